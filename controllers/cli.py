@@ -1,0 +1,113 @@
+"""The ``armguard`` command.
+
+Subcommands:
+
+- ``armguard check``: the thesis arms' Pinocchio models against their closed forms, at the
+  thesis's configurations and at seeded random states; exit code 1 if any quantity disagrees
+  by more than the tolerance.
+- ``armguard robots``: the robot catalogue.
+
+Bad arguments and armguard errors print one line to stderr and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+import robots
+from robots.analytic import INCH
+from robots.crosscheck import crosscheck, random_states
+from robots.errors import ArmguardError
+
+__all__ = ["main"]
+
+#: Configurations named in SPEC: the start q = 0 and the path starts of the scenarios.
+_THESIS_CONFIGURATIONS = {
+    "planar_2link": {
+        "q = 0 (stretched, start point (2, 0) m)": [0.0, 0.0],
+        "q_s of the circle, path start (0.75, 0) m": [-1.186399552299, 2.372799104599],
+        "q_s of the diamond, path start (0.8, 0) m": [-1.159279480727, 2.318558961455],
+    },
+    "crs_3dof": {
+        "q = 0 (stretched, start point (20, 0, 10) in)": [0.0, 0.0, 0.0],
+        "q_s elbow-up, path start (9.5, 0, 5) in": [0.0, -0.519710940414, 2.008377738902],
+    },
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit code 2, no usage dump
+        sys.stderr.write(f"armguard: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="armguard", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    check = sub.add_parser("check", help="cross-check the thesis arms against closed forms")
+    check.add_argument("--states", type=int, default=200, help="random states per arm (200)")
+    check.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    check.add_argument("--tol", type=float, default=1e-9, help="pass tolerance (1e-9)")
+    sub.add_parser("robots", help="list the robots robots.load() offers")
+    return parser
+
+
+def _fmt(v: np.ndarray, scale: float = 1.0) -> str:
+    return "(" + ", ".join(f"{x * scale:+.4f}" for x in np.asarray(v)) + ")"
+
+
+def _check(args: argparse.Namespace) -> int:
+    if args.states < 1:
+        raise robots.InvalidParameter("--states", args.states, "an integer >= 1")
+    ok = True
+    oracles = {"planar_2link": robots.analytic.planar_2link, "crs_3dof": robots.analytic.crs_3dof}
+    for name, oracle in oracles.items():
+        robot = robots.load(name)
+        print(f"\n## {name}: Pinocchio model vs closed forms ({robot!r})\n")
+        for label, q in _THESIS_CONFIGURATIONS[name].items():
+            q = np.asarray(q)
+            p = robot.ee_position(q)
+            inches = f" = {_fmt(p, 1 / INCH)} in" if name == "crs_3dof" else ""
+            print(f"- {label}")
+            print(f"    tool {_fmt(p)} m{inches}; gravity torque G {_fmt(robot.gravity(q))} N m")
+            print(f"    M diagonal {_fmt(np.diag(robot.mass_matrix(q)))} kg m^2")
+        rng = np.random.default_rng(args.seed)
+        states = [(np.asarray(q, float), np.zeros(oracle.n), np.zeros(oracle.n))
+                  for q in _THESIS_CONFIGURATIONS[name].values()]  # fmt: skip
+        states += random_states(args.states, oracle.n, rng)
+        rows = crosscheck(robot, oracle, states)
+        print(f"\n| quantity | max abs error over {rows[0].states} states | within {args.tol:g} |")
+        print("|---|---|---|")
+        for row in rows:
+            passed = row.passed(args.tol)
+            ok &= passed
+            print(f"| {row.description} | {row.max_error:.2e} | {'yes' if passed else 'NO'} |")
+    print("\nall quantities agree" if ok else "\nDISAGREEMENT: see the rows marked NO")
+    return 0 if ok else 1
+
+
+def _robots() -> int:
+    for name in robots.available():
+        e = robots.entry(name)
+        print(f"{name:28s} tool frame {e.ee_frame:20s} {e.description}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``armguard`` command; returns the process exit code."""
+    args = _build_parser().parse_args(argv)
+    try:
+        if args.command == "check":
+            return _check(args)
+        return _robots()
+    except ArmguardError as exc:
+        sys.stderr.write(f"armguard: error: {exc}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,49 @@
+"""Shared fixtures: the thesis arms, the SPEC test vectors, seeded random states."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import robots
+
+DATA = Path(__file__).parent / "data"
+N_STATES = 250  # random states per arm for the Pinocchio vs closed-form comparisons
+
+
+@pytest.fixture(scope="session")
+def vectors() -> dict:
+    """shared/spec/vectors.json, copied into tests/data/."""
+    return json.loads((DATA / "vectors.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def planar() -> robots.Robot:
+    return robots.load("planar_2link")
+
+
+@pytest.fixture(scope="session")
+def crs() -> robots.Robot:
+    return robots.load("crs_3dof")
+
+
+@pytest.fixture(scope="session")
+def thesis_arms(planar, crs):
+    """(name, Pinocchio robot, closed-form oracle) for both thesis arms."""
+    return [
+        ("planar_2link", planar, robots.analytic.planar_2link),
+        ("crs_3dof", crs, robots.analytic.crs_3dof),
+    ]
+
+
+def random_states(n: int, dof: int, seed: int, speed: float = 4.0):
+    """``n`` seeded (q, v, a) triples: q in [-pi, pi], v and a in [-speed, speed]."""
+    rng = np.random.default_rng(seed)
+    return [
+        (rng.uniform(-np.pi, np.pi, dof), rng.uniform(-speed, speed, dof),
+         rng.uniform(-speed, speed, dof))
+        for _ in range(n)
+    ]  # fmt: skip

@@ -1,0 +1,58 @@
+"""The armguard command through its installed entry point, in a subprocess."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+import robots
+from robots.analytic import PlanarTwoLink
+from robots.crosscheck import crosscheck, random_states
+
+
+def _armguard(*args: str) -> subprocess.CompletedProcess:
+    exe = shutil.which("armguard")
+    cmd = [exe] if exe else [sys.executable, "-m", "controllers.cli"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_check_passes_and_prints_the_table():
+    run = _armguard("check", "--states", "50")
+    assert run.returncode == 0, run.stderr
+    assert "all quantities agree" in run.stdout
+    assert run.stdout.count("| yes |") == 2 * 9
+    assert "(+20.0000, +0.0000, +10.0000) in" in run.stdout  # CRS start point of Fig 4.12
+
+
+def test_robots_lists_the_catalogue():
+    run = _armguard("robots")
+    assert run.returncode == 0
+    names = [line.split()[0] for line in run.stdout.splitlines()]
+    assert names == robots.available()
+
+
+@pytest.mark.parametrize(
+    "args", [("fly",), ("check", "--states", "0"), ("check", "--states", "many"), ()]
+)
+def test_bad_usage_is_one_line_and_exit_code_2(args):
+    run = _armguard(*args)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("armguard: error:")
+    assert "Traceback" not in run.stderr
+
+
+def test_crosscheck_detects_a_wrong_model():
+    """A closed form with a 10 % heavier link 2 is caught (the check can fail)."""
+    robot = robots.load("planar_2link")
+    import numpy as np
+
+    states = random_states(20, 2, np.random.default_rng(0))
+    good = {r.quantity: r for r in crosscheck(robot, robots.analytic.planar_2link, states)}
+    bad = {r.quantity: r for r in crosscheck(robot, PlanarTwoLink(m2=1.1), states)}
+    assert all(r.passed(1e-9) for r in good.values())
+    assert not bad["mass_matrix"].passed(1e-3) and not bad["gravity"].passed(1e-3)
+    assert bad["fk"].passed(1e-9)  # kinematics unchanged
