@@ -1,8 +1,40 @@
-"""armguard avoidance: obstacles, clearance and the off-line (global) avoidance planner.
+"""armguard avoidance: obstacles, reference paths, clearance and the global (off-line) planner.
 
 It builds on :mod:`robots`; :mod:`controllers` builds on it.
 """
 
+from avoidance.geometry import Point, Wall, tool_point
+from avoidance.joint_reference import JointReference, ik_along, solve_ik
+from avoidance.paths import Circle, Clipped, Hold, Line, Path, Polygon, Sequence, thesis_reference
+from avoidance.planner import METHODS, OptimizeSettings, Plan, PlanningError, plan
+from avoidance.points import PointSet, wall_distances
+from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import ArmguardError, InvalidParameter
 
-__all__ = ["ArmguardError", "InvalidParameter"]
+__all__ = [
+    "METHODS",
+    "ArmguardError",
+    "Circle",
+    "Clipped",
+    "Hold",
+    "InvalidParameter",
+    "JointReference",
+    "JointTrajectory",
+    "Line",
+    "OptimizeSettings",
+    "Path",
+    "Plan",
+    "PlanningError",
+    "Point",
+    "PointSet",
+    "Polygon",
+    "Sequence",
+    "Wall",
+    "central_differences",
+    "ik_along",
+    "plan",
+    "solve_ik",
+    "thesis_reference",
+    "tool_point",
+    "wall_distances",
+]

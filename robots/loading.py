@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from robots import analytic
 from robots.errors import ModelError, UnknownFrame, UnknownRobot
 from robots.robot import Robot
 
@@ -42,6 +43,7 @@ class RobotEntry:
         gravity: Gravity vector in the world frame (m/s^2), shape (3,).
         armature: Motor inertia per joint (kg m^2), or None to keep the model's.
         locked_joints: Joints removed from the model, held at their home value.
+        closed_form: Name of the matching closed form in :mod:`robots.analytic`, or None.
     """
 
     name: str
@@ -53,6 +55,7 @@ class RobotEntry:
     gravity: tuple[float, float, float] = (0.0, 0.0, -G0)
     armature: tuple[float, ...] | None = None
     locked_joints: tuple[str, ...] = ()
+    closed_form: str | None = None
 
 
 def _erd(
@@ -72,6 +75,7 @@ _CATALOGUE: dict[str, RobotEntry] = {
             "thesis 2-link planar arm: 1 m links, 1 kg, x-y plane, gravity -y",
             urdf="planar_2link/planar_2link.urdf",
             gravity=(0.0, -G0, 0.0),
+            closed_form="planar_2link",
         ),
         RobotEntry(
             "crs_3dof",
@@ -79,6 +83,7 @@ _CATALOGUE: dict[str, RobotEntry] = {
             "thesis CRS-like arm: waist, shoulder, elbow; 10 in links, 1 kg, gravity -z",
             urdf="crs_3dof/crs_3dof.urdf",
             armature=(200e-6, 200e-6, 200e-6),
+            closed_form="crs_3dof",
         ),
         _erd("ur3", "tool0", "Universal Robots UR3, 6 DOF", loader="UR3Loader"),
         _erd("ur3_limited", "tool0", "UR3 with joint limits of +-pi"),
@@ -147,6 +152,8 @@ def load(name: str | os.PathLike, *, ee_frame: str | None = None) -> Robot:
     if e.armature is not None:
         robot.model.armature = np.asarray(e.armature, dtype=float)
         robot.data = robot.model.createData()
+    if e.closed_form is not None and ee_frame in (None, e.ee_frame):
+        robot.analytic = getattr(analytic, e.closed_form)
     return robot
 
 

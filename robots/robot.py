@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from robots.analytic import CrsThreeDof, PlanarTwoLink
 from robots.errors import InvalidParameter, ModelError, UnknownFrame
 from robots.validate import as_vector
 
@@ -42,6 +43,8 @@ class Robot:
         q0: The home configuration, shape (nq,) (the thesis arms: q = 0, stretched).
         urdf_path: The URDF the model was built from, or None.
         source: Where the model comes from (``"armguard"``, ``"example-robot-data"``, ``"urdf"``).
+        analytic: The closed-form model of :mod:`robots.analytic` that this robot is (the two
+            thesis arms, with their own tool frame), used for analytic IK; else None.
     """
 
     def __init__(
@@ -65,6 +68,7 @@ class Robot:
         self.collision_model = collision_model
         self.urdf_path = urdf_path
         self.source = source
+        self.analytic: PlanarTwoLink | CrsThreeDof | None = None
         self.ee_frame = ee_frame
         self.ee_frame_id = self.frame_id(ee_frame)
         self.q0 = pin.neutral(model) if q0 is None else self.check_configuration(q0, "q0")

@@ -1,0 +1,532 @@
+r"""Global (off-line) avoidance: the whole joint trajectory is planned clear, then tracked.
+
+The trajectory is planned before the motion starts (SPEC 5.2). Two methods, both returning a
+:class:`Plan` whose :class:`~avoidance.trajectory.JointTrajectory` starts with the thesis's hold
+phase (the path start held for ``hold`` s) and then follows the path:
+
+``"global-clip"``
+    The thesis's global technique, the baseline: the part of the Cartesian path that violates a
+    wall is replaced by its projection on the wall (plus ``margin``), IK on one branch gives the
+    joint reference, and its velocity and acceleration come from central differences on the
+    control grid (SPEC 6.3), so the corners of the clipped path carry their feed-forward as
+    one-step impulses. Only the tool point is kept clear; the arm needs a closed-form IK or is
+    solved by numerical IK along the path.
+
+``"global-optimize"``
+    Trajectory optimisation over the whole motion as one sparse QP solved by OSQP, iterated as a
+    sequential QP. Variables: joint positions, velocities and accelerations at every control
+    tick, tied by the exact double-integrator steps that a computed-torque loop with a
+    zero-order-hold torque reproduces
+    (:math:`q_{k+1} = q_k + v_k\,dt + a_k\,dt^2/2`, :math:`v_{k+1} = v_k + a_k\,dt`), so the
+    tracking loop follows the plan without lag. Cost: tool distance to the (unclipped) reference
+    (Gauss-Newton linearised), acceleration (smoothness), and a proximal term on the step.
+    Constraints: the linearised wall distance of every checked point at every tick and at the
+    middle of every tick, at least ``margin``; joint position limits; rest at the start.
+    Iterated until the distance constraints hold on the non-linearised model, at every tick and
+    at ``check_factor`` times finer sampling. It keeps whole-arm points clear and works for
+    redundant arms, where ``"global-clip"`` cannot.
+
+The ``margin`` (m) covers the tracking error of the computed-torque loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from avoidance.geometry import Point, Wall, tool_point
+from avoidance.joint_reference import JointReference, default_branch, ik_along, solve_ik
+from avoidance.paths import Clipped, Path, thesis_reference
+from avoidance.points import PointSet, wall_distances
+from avoidance.trajectory import JointTrajectory, central_differences
+from robots.errors import ArmguardError, InvalidParameter
+from robots.robot import Robot
+from robots.validate import as_scalar
+
+__all__ = ["METHODS", "OptimizeSettings", "Plan", "PlanningError", "plan", "trajectory_clearance"]
+
+METHODS = ("global-clip", "global-optimize")
+
+
+class PlanningError(ArmguardError):
+    """The planner could not find a trajectory clear of the walls.
+
+    Attributes:
+        method: The method that failed.
+        status: The QP solver's status, or what went wrong.
+        min_clearance: The best clearance reached (m; negative is inside a wall).
+    """
+
+    def __init__(self, method: str, status: str, min_clearance: float) -> None:
+        self.method = method
+        self.status = status
+        self.min_clearance = float(min_clearance)
+        super().__init__(
+            f"{method}: no trajectory clear of the walls ({status}; best clearance "
+            f"{min_clearance * 1e3:.4g} mm)"
+        )
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """Weights and tolerances of ``"global-optimize"``.
+
+    Attributes:
+        position_scale: Tool deviation (m) that costs as much as ``acceleration_scale``.
+        acceleration_scale: Joint acceleration (rad/s^2) that costs as much as
+            ``position_scale``; smaller values smooth more (and deviate more at corners).
+        step_scale: Joint step (rad) per SQP iteration that costs as much (proximal term).
+        max_iterations: SQP iterations at most.
+        violation_tol: Distance (m) below ``margin`` still accepted as clear.
+        step_tol: SQP stops when no joint moves more than this (rad) and the walls are clear.
+        check_factor: Samples per control tick for the final clearance check.
+        eps: OSQP's absolute and relative tolerance.
+    """
+
+    position_scale: float = 1e-3
+    acceleration_scale: float = 2e3
+    step_scale: float = 1.0
+    max_iterations: int = 10
+    violation_tol: float = 1e-7
+    step_tol: float = 1e-5
+    check_factor: int = 10
+    eps: float = 1e-8
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned joint trajectory and how it was obtained.
+
+    Attributes:
+        trajectory: Hold phase then the motion, on the control grid.
+        method: ``"global-clip"`` or ``"global-optimize"``.
+        margin: Clearance planned for (m).
+        planning_time: Wall-clock time of :func:`plan` (s).
+        iterations: SQP iterations (0 for ``"global-clip"``).
+        min_clearance: Smallest distance of a checked point to a wall along the trajectory,
+            at every tick and ``check_factor`` times finer (m).
+        status: ``"solved"`` or what stopped the iterations.
+        history: Per SQP iteration: OSQP status, iterations, solve time (s), worst violation
+            of the distance constraints (m) and largest joint step (rad).
+    """
+
+    trajectory: JointTrajectory
+    method: str
+    margin: float
+    planning_time: float
+    iterations: int
+    min_clearance: float
+    status: str
+    history: list[dict] = field(default_factory=list)
+
+
+def trajectory_clearance(
+    robot: Robot,
+    trajectory: JointTrajectory,
+    walls: Sequence[Wall],
+    points: Sequence[Point] | None = None,
+    factor: int = 10,
+) -> float:
+    """Smallest signed distance (m) of ``points`` to ``walls`` along ``trajectory``.
+
+    It is checked at every tick, and ``factor`` times per tick on the constant-acceleration
+    parabolas between ticks wherever a point is within reach of a wall during that tick. An
+    interval is refined when the clearance at either end is less than twice the distance
+    the point travels over it plus 0.1 mm; farther from the walls no point can reach them
+    within one tick.
+    """
+    if not walls:
+        return float("inf")
+    pts = PointSet(robot, points)
+    pos = np.array([pts.positions_at(q) for q in trajectory.q])  # (N, m, 3)
+    d = np.array([wall_distances(p, pts.radii, walls).min(axis=1) for p in pos])  # (N, m)
+    worst = float(d.min())
+    if len(trajectory.t) < 2 or factor <= 1:
+        return worst
+    travel = np.linalg.norm(np.diff(pos, axis=0), axis=2)  # (N-1, m)
+    near = np.minimum(d[:-1], d[1:]) < 2.0 * travel + 1e-4
+    s = np.arange(1, factor) / factor * trajectory.dt
+    for k in np.flatnonzero(near.any(axis=1)):
+        q, v, a = trajectory.q[k], trajectory.v[k], trajectory.a[k]
+        for sk in s:
+            p = pts.positions_at(q + v * sk + 0.5 * a * sk * sk)
+            worst = min(worst, float(wall_distances(p, pts.radii, walls).min()))
+    return worst
+
+
+def plan(
+    robot: Robot,
+    path: Path,
+    obstacles: Sequence[Wall],
+    *,
+    method: str = "global-optimize",
+    points: Sequence[Point] | None = None,
+    dt: float = 1e-3,
+    hold: float = 0.0,
+    branch: str | None = None,
+    q_start: np.ndarray | None = None,
+    margin: float | None = None,
+    settings: OptimizeSettings | None = None,
+) -> Plan:
+    """Plan a joint trajectory that follows ``path`` with ``points`` clear of ``obstacles``.
+
+    Args:
+        robot: The arm.
+        path: The tool reference (world, m); its start is held for ``hold`` s first.
+        obstacles: Half-space walls.
+        method: ``"global-clip"`` or ``"global-optimize"``.
+        points: Robot points kept clear (default: the tool point).
+        dt: Control period (s): the grid of the plan.
+        hold: Time the path start is held before the motion (s).
+        branch: IK branch for the thesis arms (default the thesis's).
+        q_start: Initial guess of the start configuration, for arms solved numerically.
+        margin: Planned clearance (m); default 0 for ``"global-clip"`` (the thesis),
+            2e-5 for ``"global-optimize"``.
+        settings: Tuning of ``"global-optimize"``.
+
+    Raises:
+        InvalidParameter: bad arguments (unknown method, ``"global-clip"`` with other points
+            than the tool point, ``dt <= 0``...).
+        UnreachableError, SingularTargetError: the path leaves the workspace (IK).
+        PlanningError: ``"global-optimize"`` found no clear trajectory.
+    """
+    started = time.perf_counter()
+    if method not in METHODS:
+        raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
+    dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+    hold = as_scalar("hold", hold, low=0.0)
+    walls = list(obstacles)
+    if not all(isinstance(w, Wall) for w in walls):
+        raise InvalidParameter("obstacles", obstacles, "a list of avoidance.Wall")
+    points = list(points) if points is not None else [tool_point(robot)]
+    if method == "global-clip":
+        margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)
+        return _plan_clip(robot, path, walls, points, dt, hold, branch, q_start, margin, started)
+    margin = 2e-5 if margin is None else as_scalar("margin", margin, low=0.0)
+    settings = settings or OptimizeSettings()
+    qp = _SequentialQP(robot, path, walls, points, dt, hold, branch, q_start, margin, settings)
+    return qp.run(started)
+
+
+# --------------------------------------------------------------------------- global-clip
+def _grid(duration: float, dt: float) -> np.ndarray:
+    steps = round(duration / dt)
+    return np.arange(steps + 1) * dt
+
+
+def _initial_configurations(
+    robot: Robot,
+    targets: np.ndarray,
+    branch: str | None,
+    q_start: np.ndarray | None,
+    path: Path,
+) -> np.ndarray:
+    """Joint positions reaching ``targets`` (N, 3): closed-form IK if the arm has one."""
+    if robot.analytic is not None and q_start is None:
+        ref = JointReference(robot, path, branch=branch or default_branch(robot))
+        return np.array([ref.position(p) for p in targets])
+    q0 = robot.q0 if q_start is None else robot.check_configuration(q_start, "q_start")
+    q0 = solve_ik(robot, targets[0], q0)
+    return ik_along(robot, targets, q0)
+
+
+def _plan_clip(robot, path, walls, points, dt, hold, branch, q_start, margin, started) -> Plan:
+    tool = tool_point(robot)
+    if any(p.frame != tool.frame or any(p.offset) for p in points):
+        raise InvalidParameter(
+            "points", [p.label for p in points],
+            "only the tool point for 'global-clip' (the thesis's technique); "
+            "use method='global-optimize' to keep other points clear",
+        )  # fmt: skip
+    radius = max(p.radius for p in points)
+    reference = Clipped(thesis_reference(path, hold), walls, clearance=margin + radius)
+    t = _grid(reference.duration, dt)
+    targets, _, _ = reference.sample_many(t)
+    q = _initial_configurations(robot, targets, branch, q_start, reference)
+    v, a = central_differences(q, dt)
+    traj = JointTrajectory(t, q, v, a)
+    clearance = trajectory_clearance(robot, traj, walls, points)
+    return Plan(traj, "global-clip", margin, time.perf_counter() - started, 0, clearance, "solved")
+
+
+# ----------------------------------------------------------------------- global-optimize
+class _SequentialQP:
+    """The sparse SQP of ``"global-optimize"``, in step-scaled variables.
+
+    Variables per tick k = 0..K: ``q_k``, ``u_k = v_k dt`` and (k < K) ``w_k = a_k dt^2``, all in
+    rad, so the double-integrator rows ``q_{k+1} = q_k + u_k + w_k / 2``, ``u_{k+1} = u_k + w_k``
+    have unit coefficients and OSQP sees a well-scaled problem.
+    """
+
+    def __init__(self, robot, path, walls, points, dt, hold, branch, q_start, margin, settings):
+        if robot.nq != robot.nv:
+            raise InvalidParameter(
+                "robot", robot.name, "an arm with nq == nv for 'global-optimize' (no continuous "
+                "joints stored as cos/sin)",
+            )  # fmt: skip
+        self.robot, self.path, self.walls, self.dt, self.hold = robot, path, walls, dt, hold
+        self.margin, self.s = margin, settings
+        self.points = PointSet(robot, points)
+        self.tool = PointSet(robot, None)
+        self.n = robot.nv
+        self.t = _grid(path.duration, dt)
+        self.K = len(self.t) - 1
+        self.ref, _, _ = path.sample_many(self.t)
+        clear = Clipped(path, walls, clearance=margin + max(self.points.radii.max(), 0.0))
+        targets, _, _ = clear.sample_many(self.t)
+        self.q_guess = _initial_configurations(robot, targets, branch, q_start, clear)
+
+    # index helpers ------------------------------------------------------------------
+    def _layout(self):
+        n, K = self.n, self.K
+        self.iq = lambda k: k * n
+        self.iu = lambda k: (K + 1) * n + k * n
+        self.iw = lambda k: 2 * (K + 1) * n + k * n
+        self.nx = (3 * K + 2) * n
+
+    def _build_structure(self):
+        """Constant sparsity of P and A, with index maps for in-place value updates."""
+        n, K = self.n, self.K
+        m_pts, m_walls = len(self.points), len(self.walls)
+        rows, cols, vals = [], [], []
+        r = 0
+        # Double-integrator equalities: q_{k+1} - q_k - u_k - w_k/2 = 0 ; u_{k+1} - u_k - w_k = 0
+        for k in range(K):
+            for i in range(n):
+                rows += [r] * 4
+                cols += [self.iq(k + 1) + i, self.iq(k) + i, self.iu(k) + i, self.iw(k) + i]
+                vals += [1.0, -1.0, -1.0, -0.5]
+                r += 1
+            for i in range(n):
+                rows += [r] * 3
+                cols += [self.iu(k + 1) + i, self.iu(k) + i, self.iw(k) + i]
+                vals += [1.0, -1.0, -1.0]
+                r += 1
+        self.n_dyn = r
+        for i in range(n):  # at rest at the start of the motion
+            rows.append(r)
+            cols.append(self.iu(0) + i)
+            vals.append(1.0)
+            r += 1
+        self.n_eq = r
+        for k in range(K + 1):  # joint position limits
+            for i in range(n):
+                rows.append(r)
+                cols.append(self.iq(k) + i)
+                vals.append(1.0)
+                r += 1
+        self.row_wall_knot = r
+        self.coef_start = len(vals)
+        # Wall rows at the knots: g^T q_k >= ...
+        for k in range(K + 1):
+            for _ in range(m_pts * m_walls):
+                rows += [r] * n
+                cols += [self.iq(k) + i for i in range(n)]
+                vals += [1.0] * n
+                r += 1
+        self.row_wall_mid = r
+        # Wall rows at mid-interval: g^T (q_k + u_k/2 + w_k/8) >= ...
+        for k in range(K):
+            for _ in range(m_pts * m_walls):
+                for base in (self.iq(k), self.iu(k), self.iw(k)):
+                    rows += [r] * n
+                    cols += [base + i for i in range(n)]
+                    vals += [1.0] * n
+                r += 1
+        self.m = r
+        A, self.a_perm = _csc_with_map(rows, cols, vals, (self.m, self.nx))
+        self.a_vals = np.array(vals)
+        # P: tracking (J^T J on q_k blocks, upper triangle), proximal, acceleration
+        prow, pcol = [], []
+        for k in range(K + 1):
+            for i in range(n):
+                for j in range(i, n):
+                    prow.append(self.iq(k) + i)
+                    pcol.append(self.iq(k) + j)
+        for k in range(K):
+            for i in range(n):
+                prow.append(self.iw(k) + i)
+                pcol.append(self.iw(k) + i)
+        for k in range(K + 1):  # keep every u in P's structure (tiny weight) for OSQP's scaling
+            for i in range(n):
+                prow.append(self.iu(k) + i)
+                pcol.append(self.iu(k) + i)
+        P, self.p_perm = _csc_with_map(prow, pcol, np.ones(len(prow)), (self.nx, self.nx))
+        self.triu = np.triu_indices(n)
+        return P, A
+
+    def _linearise(self, qbar: np.ndarray):
+        """Tool and point kinematics at every knot and mid-interval of the current iterate."""
+        K, n = self.K, self.n
+        tool_p = np.zeros((K + 1, 3))
+        tool_J = np.zeros((K + 1, 3, n))
+        m = len(self.points)
+        pts_p = np.zeros((K + 1, m, 3))
+        pts_J = np.zeros((K + 1, m, 3, n))
+        for k in range(K + 1):
+            p, J = self.tool.compute(qbar[k])
+            tool_p[k], tool_J[k] = p[0], J[0]
+            p, J = self.points.compute(qbar[k])
+            pts_p[k], pts_J[k] = p, J
+        return tool_p, tool_J, pts_p, pts_J
+
+    def _mid(self, x: np.ndarray) -> np.ndarray:
+        n, K = self.n, self.K
+        q = x[: (K + 1) * n].reshape(K + 1, n)
+        u = x[(K + 1) * n : 2 * (K + 1) * n].reshape(K + 1, n)
+        w = x[2 * (K + 1) * n :].reshape(K, n)
+        return q[:-1] + 0.5 * u[:-1] + 0.125 * w
+
+    def _wall_rows(self, pts_p, pts_J):
+        """Coefficients g (rows, n) and lower bounds of the linearised wall rows."""
+        normals = np.array([w.normal for w in self.walls])  # (nw, 3)
+        offsets = np.array([w.offset for w in self.walls])
+        # g[k, i, j] = n_j^T J_ki : (N, m, nw, n)
+        g = np.einsum("wc,kmcn->kmwn", normals, pts_J)
+        dist = np.einsum("wc,kmc->kmw", normals, pts_p) - offsets - self.points.radii[:, None]
+        return g, dist
+
+    def run(self, started: float) -> Plan:
+        s, n, K, dt = self.s, self.n, self.K, self.dt
+        self._layout()
+        P, A = self._build_structure()
+        robot = self.robot
+        wp = dt / s.position_scale**2
+        ww = dt / (s.acceleration_scale * dt * dt) ** 2  # w = a dt^2
+        wprox = 1.0 / s.step_scale**2
+        lower = np.tile(robot.lower_position_limit, K + 1)
+        upper = np.tile(robot.upper_position_limit, K + 1)
+
+        qbar = self.q_guess.copy()
+        x = np.zeros(self.nx)
+        x[: (K + 1) * n] = qbar.ravel()
+        # Consistent initial u, w from the guess (central differences, scaled)
+        v0, a0 = central_differences(qbar, dt)
+        v0[0] = 0.0
+        x[(K + 1) * n : 2 * (K + 1) * n] = (v0 * dt).ravel()
+        x[2 * (K + 1) * n :] = (a0[:-1] * dt * dt).ravel()
+
+        solver = osqp.OSQP()
+        history: list[dict] = []
+        status = "max_iterations"
+        setup = False
+        clearance = -np.inf
+        for _ in range(s.max_iterations):
+            qmid = self._mid(x)
+            tool_p, tool_J, pts_p, pts_J = self._linearise(qbar)
+            mid_pts_p = np.zeros((K, len(self.points), 3))
+            mid_pts_J = np.zeros((K, len(self.points), 3, n))
+            for k in range(K):
+                p, J = self.points.compute(qmid[k])
+                mid_pts_p[k], mid_pts_J[k] = p, J
+            # ---- cost
+            JtJ = np.einsum("kci,kcj->kij", tool_J, tool_J)  # (K+1, n, n)
+            b = tool_p - np.einsum("kci,ki->kc", tool_J, qbar) - self.ref  # residual offset
+            Pq = 2.0 * wp * JtJ + 2.0 * wprox * np.eye(n)[None]
+            cq = 2.0 * wp * np.einsum("kci,kc->ki", tool_J, b) - 2.0 * wprox * qbar
+            p_vals = np.concatenate([
+                Pq[:, self.triu[0], self.triu[1]].ravel(),
+                np.full(K * n, 2.0 * ww),
+                np.full((K + 1) * n, 1e-12),
+            ])  # fmt: skip
+            c = np.zeros(self.nx)
+            c[: (K + 1) * n] = cq.ravel()
+            # ---- constraints
+            g, dist = self._wall_rows(pts_p, pts_J)
+            gm, distm = self._wall_rows(mid_pts_p, mid_pts_J)
+            lin_knot = dist - np.einsum("kmwn,kn->kmw", g, qbar)
+            lin_mid = distm - np.einsum("kmwn,kn->kmw", gm, qmid)
+            lb_knot = (self.margin - lin_knot).ravel()
+            lb_mid = (self.margin - lin_mid).ravel()
+            coef = self.a_vals.copy()
+            nk = g.size
+            coef[self.coef_start : self.coef_start + nk] = g.ravel()
+            gm3 = np.concatenate([gm, 0.5 * gm, 0.125 * gm], axis=-1)  # q, u, w blocks
+            coef[self.coef_start + nk :] = gm3.ravel()
+            l_vec = np.concatenate([np.zeros(self.n_eq), lower, lb_knot, lb_mid])
+            u_vec = np.concatenate([
+                np.zeros(self.n_eq), upper, np.full(lb_knot.size + lb_mid.size, np.inf)
+            ])  # fmt: skip
+            Ax, Px = coef[self.a_perm], p_vals[self.p_perm]
+            if not setup:
+                P.data, A.data = Px, Ax
+                solver.setup(
+                    P, c, A, l_vec, u_vec, verbose=False, eps_abs=s.eps, eps_rel=s.eps,
+                    max_iter=50000, polishing=True, warm_starting=True, adaptive_rho=True,
+                )  # fmt: skip
+                setup = True
+            else:
+                solver.update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
+            solver.warm_start(x=x)
+            res = solver.solve(raise_error=False)
+            ok = res.info.status_val in (
+                osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE
+            )  # fmt: skip
+            if not ok or res.x is None or not np.all(np.isfinite(res.x)):
+                history.append({"osqp_status": res.info.status, "osqp_iterations": res.info.iter})
+                status = f"osqp: {res.info.status}"
+                break
+            x_new = np.array(res.x)
+            q_new = x_new[: (K + 1) * n].reshape(K + 1, n)
+            step = float(np.max(np.abs(q_new - qbar)))
+            x, qbar = x_new, q_new
+            traj = self._trajectory(x)
+            clearance = trajectory_clearance(robot, traj, self.walls, self.points.points,
+                                             s.check_factor)  # fmt: skip
+            violation = max(0.0, self.margin - clearance)
+            history.append({
+                "osqp_status": res.info.status, "osqp_iterations": int(res.info.iter),
+                "solve_time": float(res.info.solve_time), "violation": violation,
+                "step": step,
+            })  # fmt: skip
+            if violation <= s.violation_tol and step <= s.step_tol:
+                status = "solved"
+                break
+        traj = self._trajectory(x)
+        clearance = trajectory_clearance(robot, traj, self.walls, self.points.points,
+                                         s.check_factor)  # fmt: skip
+        if clearance < self.margin - max(s.violation_tol, 1e-6) and status != "solved":
+            raise PlanningError("global-optimize", status, clearance)
+        if status == "max_iterations" and clearance >= self.margin - s.violation_tol:
+            status = "solved"  # clear, only the step tolerance was not met
+        full = self._with_hold(traj)
+        return Plan(
+            full, "global-optimize", self.margin, time.perf_counter() - started, len(history),
+            clearance, status, history,
+        )  # fmt: skip
+
+    def _trajectory(self, x: np.ndarray) -> JointTrajectory:
+        n, K, dt = self.n, self.K, self.dt
+        q = x[: (K + 1) * n].reshape(K + 1, n)
+        v = x[(K + 1) * n : 2 * (K + 1) * n].reshape(K + 1, n) / dt
+        a = np.zeros((K + 1, n))
+        a[:K] = x[2 * (K + 1) * n :].reshape(K, n) / (dt * dt)
+        return JointTrajectory(self.t + self.hold, q.copy(), v.copy(), a)
+
+    def _with_hold(self, traj: JointTrajectory) -> JointTrajectory:
+        steps = round(self.hold / self.dt)
+        if steps == 0:
+            return traj
+        t = np.arange(steps) * self.dt
+        q = np.repeat(traj.q[:1], steps, axis=0)
+        zero = np.zeros((steps, self.n))
+        return JointTrajectory(t, q, zero, zero.copy()).then(traj)
+
+
+def _csc_with_map(rows, cols, vals, shape) -> tuple[sp.csc_matrix, np.ndarray]:
+    """A CSC matrix of the given structure and the map from entry order to CSC data order.
+
+    ``M.data = values[perm]`` then updates the matrix (and OSQP) from values given in the
+    order of ``rows, cols``.
+    """
+    idx = np.arange(1, len(rows) + 1, dtype=float)
+    M = sp.csc_matrix((idx, (np.asarray(rows), np.asarray(cols))), shape=shape)
+    M.sort_indices()
+    perm = M.data.astype(np.int64) - 1
+    M.data = np.asarray(vals, dtype=float)[perm]
+    return M, perm

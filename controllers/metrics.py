@@ -1,0 +1,64 @@
+"""Figures of merit of a run, computed from the recorded ticks.
+
+- ``max_penetration`` (m, >= 0): how far any checked point went past a wall, over the whole run.
+- ``min_clearance`` (m): the smallest signed distance of a checked point to a wall.
+- ``max_deviation`` (m): the largest distance of the tool from the wall-clipped reference
+  during the path (after the hold).
+- ``rms_tracking_error`` (m): the RMS of that distance during the path.
+- ``peak_torque`` (N m): the largest joint torque magnitude over the whole run, and
+  ``peak_torque_path`` during the path only (the approach from q = 0 to the path start is a
+  step of the reference and needs far more).
+
+Distances are sampled at every control tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from avoidance.geometry import Point, Wall
+from avoidance.paths import Path
+from avoidance.points import PointSet, wall_distances
+from controllers.simulation import SimulationResult
+from robots.robot import Robot
+
+__all__ = ["compute_metrics", "point_clearances"]
+
+
+def point_clearances(
+    robot: Robot, q: np.ndarray, walls: Sequence[Wall], points: Sequence[Point] | None
+) -> np.ndarray:
+    """Signed distances (m) of every point to every wall at every row of ``q``: (N, m, w)."""
+    pts = PointSet(robot, points)
+    out = np.zeros((len(q), len(pts), len(walls)))
+    for k, qk in enumerate(q):
+        pos, _ = pts.compute(qk)
+        out[k] = wall_distances(pos, pts.radii, walls)
+    return out
+
+
+def compute_metrics(
+    robot: Robot,
+    result: SimulationResult,
+    walls: Sequence[Wall],
+    points: Sequence[Point] | None,
+    clipped_reference: Path,
+    path_window: tuple[float, float],
+) -> dict[str, float]:
+    """The figures of merit of ``result`` (see the module docstring)."""
+    clear = point_clearances(robot, result.q, walls, points)
+    min_clear = float(clear.min()) if clear.size else float("inf")
+    t0, t1 = path_window
+    in_path = (result.t >= t0 - 1e-12) & (result.t <= t1 + 1e-12)
+    target = np.array([clipped_reference.position(t) for t in result.t[in_path]])
+    err = np.linalg.norm(result.ee[in_path] - target, axis=1)
+    return {
+        "max_penetration": max(0.0, -min_clear),
+        "min_clearance": min_clear,
+        "max_deviation": float(err.max()) if err.size else 0.0,
+        "rms_tracking_error": float(np.sqrt(np.mean(err**2))) if err.size else 0.0,
+        "peak_torque": float(np.abs(result.tau).max()),
+        "peak_torque_path": float(np.abs(result.tau[in_path]).max()) if err.size else 0.0,
+    }

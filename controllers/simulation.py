@@ -1,0 +1,223 @@
+"""Fixed-step closed-loop simulation: a controller at a fixed period, Pinocchio ABA as the plant.
+
+Every control period ``dt`` the policy is called once with the measured state and returns a
+torque, which is held constant (zero-order hold) while the plant is integrated over the period
+by one of two stated integrators:
+
+- ``"rk4"``: classical fourth-order Runge-Kutta on (q, v), configurations stepped with
+  ``pinocchio.integrate``;
+- ``"euler"``: semi-implicit (symplectic) Euler, ``v += dt a``, then ``q = q (+) dt v``.
+
+``substeps`` integrates the plant with ``substeps`` steps per control period (the torque is
+still held over the whole period). Optional torque saturation clips the command at the model's
+effort limits before it reaches the plant.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.paths import Path
+from robots.errors import ArmguardError, InvalidParameter
+from robots.robot import Robot
+from robots.validate import as_scalar
+
+__all__ = ["INTEGRATORS", "SimulationDiverged", "SimulationResult", "simulate"]
+
+INTEGRATORS = ("rk4", "euler")
+
+Policy = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+class SimulationDiverged(ArmguardError):
+    """The plant state or the commanded torque became non-finite.
+
+    Attributes:
+        t: Simulation time of the failure (s).
+        what: Which quantity.
+    """
+
+    def __init__(self, t: float, what: str) -> None:
+        self.t = float(t)
+        self.what = what
+        super().__init__(f"simulation diverged at t = {t:.6g} s: {what} is not finite")
+
+
+@dataclass
+class SimulationResult:
+    """What a run recorded, one row per control tick (N + 1 rows, the last the final state).
+
+    Attributes:
+        t: Times (s), shape (N + 1,).
+        q: Configurations (rad), shape (N + 1, nq).
+        v: Joint velocities (rad/s), shape (N + 1, nv).
+        tau: Torques applied over the following period (N m), shape (N + 1, nv); the last row is
+            the command at the final state.
+        ee: Tool position (world, m), shape (N + 1, 3).
+        ee_ref: Cartesian reference at each tick (m), shape (N + 1, 3); NaN if none was given.
+        diagnostics: Per-tick controller diagnostics, name to array of N + 1 rows.
+        metadata: Robot name, dt, integrator and whatever the caller adds (JSON-serialisable).
+        metrics: Scalar figures of the run (filled by ``controllers.run``).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    ee: np.ndarray
+    ee_ref: np.ndarray
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, float] = field(default_factory=dict)
+
+    def save(self, path: str | FilePath) -> FilePath:
+        """Write the result to a ``.npz`` file (arrays, plus metadata and metrics as JSON)."""
+        path = FilePath(path)
+        arrays = {k: getattr(self, k) for k in ("t", "q", "v", "tau", "ee", "ee_ref")}
+        arrays.update({f"diag__{k}": v for k, v in self.diagnostics.items()})
+        meta = json.dumps({"metadata": self.metadata, "metrics": self.metrics})
+        np.savez_compressed(path, __json__=np.array(meta), **arrays)
+        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+
+    @classmethod
+    def load(cls, path: str | FilePath) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as f:
+            meta = json.loads(str(f["__json__"]))
+            diag = {k[6:]: f[k] for k in f.files if k.startswith("diag__")}
+            return cls(
+                *(f[k] for k in ("t", "q", "v", "tau", "ee", "ee_ref")),
+                diagnostics=diag,
+                metadata=meta["metadata"],
+                metrics=meta["metrics"],
+            )
+
+
+def simulate(
+    robot: Robot,
+    policy: Policy,
+    *,
+    duration: float,
+    dt: float = 1e-3,
+    q0: Any = None,
+    v0: Any = None,
+    integrator: str = "rk4",
+    substeps: int = 1,
+    saturate: bool = False,
+    reference: Path | None = None,
+) -> SimulationResult:
+    """Run ``policy`` in closed loop on ``robot``'s model for ``duration`` s.
+
+    Args:
+        robot: The plant (its Pinocchio model; ABA gives the accelerations).
+        policy: ``policy(t, q, v) -> tau``, called once per control period; if it has a
+            ``diagnostics`` dict, its scalar and fixed-shape entries are recorded every tick.
+        duration: Simulated time (s, > 0).
+        dt: Control period (s), in (0, 0.1].
+        q0: Initial configuration (default ``robot.q0``).
+        v0: Initial velocity (default 0).
+        integrator: ``"rk4"`` or ``"euler"`` (semi-implicit).
+        substeps: Plant steps per control period (>= 1).
+        saturate: Clip torques at ``robot.effort_limit``.
+        reference: Cartesian reference recorded as ``ee_ref`` (not used for control).
+
+    Raises:
+        InvalidParameter: bad arguments.
+        SimulationDiverged: the state or the torque stopped being finite.
+    """
+    duration = as_scalar("duration", duration, low=0.0, low_open=True)
+    dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+    if integrator not in INTEGRATORS:
+        raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
+    if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
+        raise InvalidParameter("substeps", substeps, "an integer >= 1")
+    model = robot.model
+    data = model.createData()
+    q = robot.q0.copy() if q0 is None else robot.check_configuration(q0, "q0")
+    v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0, "v0")
+    steps = round(duration / dt)
+    n_rows = steps + 1
+    T = np.arange(n_rows) * dt
+    Q = np.zeros((n_rows, robot.nq))
+    V = np.zeros((n_rows, robot.nv))
+    TAU = np.zeros((n_rows, robot.nv))
+    EE = np.zeros((n_rows, 3))
+    REF = np.full((n_rows, 3), np.nan)
+    diag: dict[str, list] = {}
+    limit = robot.effort_limit if saturate else None
+    h = dt / substeps
+    fid = robot.ee_frame_id
+    step = _rk4 if integrator == "rk4" else _euler
+
+    for k in range(n_rows):
+        t = T[k]
+        tau = np.asarray(policy(t, q, v), dtype=float)
+        if tau.shape != (robot.nv,) or not np.all(np.isfinite(tau)):
+            raise SimulationDiverged(t, "the commanded torque")
+        if limit is not None:
+            tau = np.clip(tau, -limit, limit)
+        Q[k], V[k], TAU[k] = q, v, tau
+        pin.forwardKinematics(model, data, q)
+        EE[k] = pin.updateFramePlacement(model, data, fid).translation
+        if reference is not None:
+            REF[k] = reference.position(t)
+        _record(diag, getattr(policy, "diagnostics", None), k)
+        if k == steps:
+            break
+        for _ in range(substeps):
+            q, v = step(model, data, q, v, tau, h)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise SimulationDiverged(t + dt, "the plant state")
+
+    diagnostics = {}
+    for name, values in diag.items():
+        if len(values) != n_rows:
+            continue
+        try:
+            diagnostics[name] = np.array(values, dtype=float)
+        except (TypeError, ValueError):  # ragged or non-numeric: not recorded
+            continue
+    meta = {"robot": robot.name, "dt": dt, "integrator": integrator, "substeps": substeps,
+            "saturate": bool(saturate)}  # fmt: skip
+    return SimulationResult(T, Q, V, TAU, EE, REF, diagnostics, meta)
+
+
+def _record(store: dict[str, list], diagnostics: Any, k: int) -> None:
+    """Append the numeric diagnostics of tick ``k``; a name missing at any tick is dropped."""
+    if not isinstance(diagnostics, dict):
+        return
+    for name, value in diagnostics.items():
+        if isinstance(value, (bool, int, float, np.floating, np.integer, np.ndarray)):
+            column = store.setdefault(name, [])
+            if len(column) == k:
+                column.append(value)
+
+
+def _euler(model, data, q, v, tau, h):
+    a = pin.aba(model, data, q, v, tau)
+    v = v + h * a
+    return pin.integrate(model, q, v * h), v
+
+
+def _rk4(model, data, q, v, tau, h):
+    k1v = v
+    k1a = pin.aba(model, data, q, v, tau).copy()
+    q2 = pin.integrate(model, q, 0.5 * h * k1v)
+    k2v = v + 0.5 * h * k1a
+    k2a = pin.aba(model, data, q2, k2v, tau).copy()
+    q3 = pin.integrate(model, q, 0.5 * h * k2v)
+    k3v = v + 0.5 * h * k2a
+    k3a = pin.aba(model, data, q3, k3v, tau).copy()
+    q4 = pin.integrate(model, q, h * k3v)
+    k4v = v + h * k3a
+    k4a = pin.aba(model, data, q4, k4v, tau).copy()
+    dq = (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+    dv = (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
+    return pin.integrate(model, q, dq), v + dv
