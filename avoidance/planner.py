@@ -60,12 +60,16 @@ class PlanningError(ArmguardError):
         method: The method that failed.
         status: The QP solver's status, or what went wrong.
         min_clearance: The best clearance reached (m; negative is inside a wall).
+        history: Per SQP iteration, as in :attr:`Plan.history`.
     """
 
-    def __init__(self, method: str, status: str, min_clearance: float) -> None:
+    def __init__(
+        self, method: str, status: str, min_clearance: float, history: list | None = None
+    ) -> None:
         self.method = method
         self.status = status
         self.min_clearance = float(min_clearance)
+        self.history = list(history or [])
         super().__init__(
             f"{method}: no trajectory clear of the walls ({status}; best clearance "
             f"{min_clearance * 1e3:.4g} mm)"
@@ -80,22 +84,30 @@ class OptimizeSettings:
         position_scale: Tool deviation (m) that costs as much as ``acceleration_scale``.
         acceleration_scale: Joint acceleration (rad/s^2) that costs as much as
             ``position_scale``; smaller values smooth more (and deviate more at corners).
-        step_scale: Joint step (rad) per SQP iteration that costs as much (proximal term).
+        step_scale: Joint step (rad) per tick and SQP iteration that costs as much as
+            ``position_scale`` at first (the proximal term, relaxed by 3 after every accepted
+            step and stiffened by 10 after a rejected one).
+        posture_scale: Distance (rad) from the initial guess that costs as much; it fixes the
+            self-motion of redundant arms.
         max_iterations: SQP iterations at most.
-        violation_tol: Distance (m) below ``margin`` still accepted as clear.
+        violation_tol: Distance (m) below ``margin`` still accepted as converged.
         step_tol: SQP stops when no joint moves more than this (rad) and the walls are clear.
         check_factor: Samples per control tick for the final clearance check.
         eps: OSQP's absolute and relative tolerance.
+        slack_penalty: Cost per metre of violation of a linearised wall row and second of
+            trajectory (exact L1 penalty; large enough never to be cheaper than clearing).
     """
 
     position_scale: float = 1e-3
     acceleration_scale: float = 2e3
     step_scale: float = 1.0
+    posture_scale: float = 0.1
     max_iterations: int = 10
-    violation_tol: float = 1e-7
+    violation_tol: float = 1e-6
     step_tol: float = 1e-5
     check_factor: int = 10
     eps: float = 1e-8
+    slack_penalty: float = 1e6
 
 
 @dataclass(frozen=True)
@@ -338,8 +350,17 @@ class _SequentialQP:
                     cols += [base + i for i in range(n)]
                     vals += [1.0] * n
                 r += 1
-        self.m = r
-        A, self.a_perm = _csc_with_map(rows, cols, vals, (self.m, self.nx))
+        self.n_wall_rows = r - self.row_wall_knot
+        self.n_core, self.m_core = self.nx, r
+        self.n_core_entries = len(vals)
+        # Elastic mode: each wall row j also gets a slack s_j >= 0 with an exact L1 penalty,
+        # so a linearisation that cannot be met (a zero distance gradient, a far guess) still
+        # gives a step; the clearance check on the real model decides success. It is solved
+        # only when the plain QP is infeasible: the penalty slows OSQP down.
+        e_rows, e_cols = list(rows), list(cols)
+        for j in range(self.n_wall_rows):
+            e_rows += [self.row_wall_knot + j, r + j]
+            e_cols += [self.n_core + j, self.n_core + j]
         self.a_vals = np.array(vals)
         # P: tracking (J^T J on q_k blocks, upper triangle), proximal, acceleration
         prow, pcol = [], []
@@ -356,9 +377,18 @@ class _SequentialQP:
             for i in range(n):
                 prow.append(self.iu(k) + i)
                 pcol.append(self.iu(k) + i)
-        P, self.p_perm = _csc_with_map(prow, pcol, np.ones(len(prow)), (self.nx, self.nx))
         self.triu = np.triu_indices(n)
-        return P, A
+        ones = np.ones(len(prow))
+        nx_e, m_e = self.n_core + self.n_wall_rows, r + self.n_wall_rows
+        self.qp = {}
+        for mode, (ar, ac, shape_a, nx) in {
+            "plain": (rows, cols, (r, self.n_core), self.n_core),
+            "elastic": (e_rows, e_cols, (m_e, nx_e), nx_e),
+        }.items():
+            A, a_perm = _csc_with_map(ar, ac, np.ones(len(ar)), shape_a)
+            P, p_perm = _csc_with_map(prow, pcol, ones, (nx, nx))
+            self.qp[mode] = {"P": P, "A": A, "a_perm": a_perm, "p_perm": p_perm, "nx": nx,
+                             "solver": None}  # fmt: skip
 
     def _linearise(self, qbar: np.ndarray):
         """Tool and point kinematics at every knot and mid-interval of the current iterate."""
@@ -379,43 +409,114 @@ class _SequentialQP:
         n, K = self.n, self.K
         q = x[: (K + 1) * n].reshape(K + 1, n)
         u = x[(K + 1) * n : 2 * (K + 1) * n].reshape(K + 1, n)
-        w = x[2 * (K + 1) * n :].reshape(K, n)
-        return q[:-1] + 0.5 * u[:-1] + 0.125 * w
+        w = x[2 * (K + 1) * n : self.n_core].reshape(K, n)
+        return q[:-1] + 0.5 * u[:-1] + 0.125 * w  # the parabola at mid-interval
 
     def _wall_rows(self, pts_p, pts_J):
         """Coefficients g (rows, n) and lower bounds of the linearised wall rows."""
-        normals = np.array([w.normal for w in self.walls])  # (nw, 3)
-        offsets = np.array([w.offset for w in self.walls])
+        normals = np.array([w.normal for w in self.walls]).reshape(-1, 3)  # (nw, 3)
+        offsets = np.array([w.offset for w in self.walls]).reshape(-1)
         # g[k, i, j] = n_j^T J_ki : (N, m, nw, n)
         g = np.einsum("wc,kmcn->kmwn", normals, pts_J)
         dist = np.einsum("wc,kmc->kmw", normals, pts_p) - offsets - self.points.radii[:, None]
         return g, dist
 
+    def _split(self, x: np.ndarray):
+        n, K = self.n, self.K
+        q = x[: (K + 1) * n].reshape(K + 1, n)
+        w = x[2 * (K + 1) * n : self.n_core].reshape(K, n)
+        return q, w  # positions and scaled accelerations
+
+    def _merit(self, x: np.ndarray) -> tuple[float, float]:
+        """The nonlinear merit of ``x`` and its worst wall violation.
+
+        The merit is the objective plus the L1 penalty on violations of ``margin`` at the
+        knots and mid-intervals; the violation is in m.
+        """
+        q, w = self._split(x)
+        qmid = self._mid(x)
+        err = np.array([self.tool.positions_at(qk)[0] for qk in q]) - self.ref
+        cost = self.wp * float(np.sum(err**2)) + self.ww * float(np.sum(w**2))
+        cost += self.wpost * float(np.sum((q - self.posture) ** 2))
+        if not self.walls:
+            return cost, 0.0
+        viol = 0.0
+        worst = 0.0
+        for qs in (q, qmid):
+            for qk in qs:
+                d = wall_distances(self.points.positions_at(qk), self.points.radii, self.walls)
+                short = np.maximum(0.0, self.margin - d)
+                viol += float(short.sum())
+                worst = max(worst, float(short.max()))
+        return cost + self.s.slack_penalty * self.dt * viol, worst
+
+    def _solve(self, mode: str, Px, c, Ax, l_vec, u_vec, x0):
+        """Solve the plain or elastic QP with its own persistent OSQP workspace."""
+        qp = self.qp[mode]
+        n_w = self.n_wall_rows
+        if mode == "elastic":
+            Ax = np.concatenate([Ax[: self.n_core_entries], np.ones(2 * n_w)])[qp["a_perm"]]
+            c = np.concatenate([c, np.full(n_w, self.s.slack_penalty * self.dt)])
+            l_vec = np.concatenate([l_vec, np.zeros(n_w)])
+            u_vec = np.concatenate([u_vec, np.full(n_w, np.inf)])
+            x0 = np.concatenate([x0, np.zeros(n_w)])
+        else:
+            Ax = Ax[qp["a_perm"]]
+        Px = Px[qp["p_perm"]]
+        if qp["solver"] is None:
+            P, A = qp["P"], qp["A"]
+            P.data, A.data = Px, Ax
+            qp["solver"] = osqp.OSQP()
+            qp["solver"].setup(
+                P, c, A, l_vec, u_vec, verbose=False, eps_abs=self.s.eps, eps_rel=self.s.eps,
+                max_iter=20000, polishing=True, warm_starting=True, adaptive_rho=True,
+            )  # fmt: skip
+        else:
+            qp["solver"].update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
+        qp["solver"].warm_start(x=x0)
+        res = qp["solver"].solve(raise_error=False)
+        solved = res.info.status_val in (
+            osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE
+        )  # fmt: skip
+        x = None
+        if solved and res.x is not None and np.all(np.isfinite(res.x)):
+            x = np.array(res.x[: self.n_core])
+        info = {"mode": mode, "osqp_status": res.info.status,
+                "osqp_iterations": int(res.info.iter), "solve_time": float(res.info.solve_time)}
+        return x, info  # fmt: skip
+
     def run(self, started: float) -> Plan:
+        """Run the sequential QP with a Levenberg-Marquardt proximal term.
+
+        A step that does not lower the nonlinear merit (objective plus L1 penalty on wall
+        violations) is rejected and retried with a stiffer proximal weight; an accepted one
+        relaxes it. A linearisation the plain QP cannot meet is solved in elastic mode.
+        """
         s, n, K, dt = self.s, self.n, self.K, self.dt
         self._layout()
-        P, A = self._build_structure()
+        self._build_structure()
         robot = self.robot
-        wp = dt / s.position_scale**2
-        ww = dt / (s.acceleration_scale * dt * dt) ** 2  # w = a dt^2
-        wprox = 1.0 / s.step_scale**2
+        self.wp = dt / s.position_scale**2
+        self.ww = dt / (s.acceleration_scale * dt * dt) ** 2  # w = a dt^2
+        self.wpost = dt / s.posture_scale**2
+        self.posture = self.q_guess.copy()
+        mu = 1.0 / s.step_scale**2  # proximal weight per tick, adapted
+        mu_min, mu_max = 1e-3 * mu, 1e8 * mu
         lower = np.tile(robot.lower_position_limit, K + 1)
         upper = np.tile(robot.upper_position_limit, K + 1)
+        n_w = self.n_wall_rows
 
         qbar = self.q_guess.copy()
-        x = np.zeros(self.nx)
+        x = np.zeros(self.n_core)
         x[: (K + 1) * n] = qbar.ravel()
-        # Consistent initial u, w from the guess (central differences, scaled)
-        v0, a0 = central_differences(qbar, dt)
+        v0, a0 = central_differences(qbar, dt)  # a start for u and w
         v0[0] = 0.0
         x[(K + 1) * n : 2 * (K + 1) * n] = (v0 * dt).ravel()
         x[2 * (K + 1) * n :] = (a0[:-1] * dt * dt).ravel()
-
-        solver = osqp.OSQP()
+        merit, worst = np.inf, np.inf  # the guess is no consistent double integrator
+        last_step = np.inf
         history: list[dict] = []
         status = "max_iterations"
-        setup = False
-        clearance = -np.inf
         for _ in range(s.max_iterations):
             qmid = self._mid(x)
             tool_p, tool_J, pts_p, pts_J = self._linearise(qbar)
@@ -424,79 +525,75 @@ class _SequentialQP:
             for k in range(K):
                 p, J = self.points.compute(qmid[k])
                 mid_pts_p[k], mid_pts_J[k] = p, J
-            # ---- cost
-            JtJ = np.einsum("kci,kcj->kij", tool_J, tool_J)  # (K+1, n, n)
-            b = tool_p - np.einsum("kci,ki->kc", tool_J, qbar) - self.ref  # residual offset
-            Pq = 2.0 * wp * JtJ + 2.0 * wprox * np.eye(n)[None]
-            cq = 2.0 * wp * np.einsum("kci,kc->ki", tool_J, b) - 2.0 * wprox * qbar
-            p_vals = np.concatenate([
-                Pq[:, self.triu[0], self.triu[1]].ravel(),
-                np.full(K * n, 2.0 * ww),
-                np.full((K + 1) * n, 1e-12),
-            ])  # fmt: skip
-            c = np.zeros(self.nx)
-            c[: (K + 1) * n] = cq.ravel()
-            # ---- constraints
+            # ---- constraints, linearised at the iterate
             g, dist = self._wall_rows(pts_p, pts_J)
             gm, distm = self._wall_rows(mid_pts_p, mid_pts_J)
-            lin_knot = dist - np.einsum("kmwn,kn->kmw", g, qbar)
-            lin_mid = distm - np.einsum("kmwn,kn->kmw", gm, qmid)
-            lb_knot = (self.margin - lin_knot).ravel()
-            lb_mid = (self.margin - lin_mid).ravel()
+            lb_knot = (self.margin - (dist - np.einsum("kmwn,kn->kmw", g, qbar))).ravel()
+            lb_mid = (self.margin - (distm - np.einsum("kmwn,kn->kmw", gm, qmid))).ravel()
             coef = self.a_vals.copy()
             nk = g.size
             coef[self.coef_start : self.coef_start + nk] = g.ravel()
             gm3 = np.concatenate([gm, 0.5 * gm, 0.125 * gm], axis=-1)  # q, u, w blocks
-            coef[self.coef_start + nk :] = gm3.ravel()
+            coef[self.coef_start + nk : self.coef_start + nk + gm3.size] = gm3.ravel()
             l_vec = np.concatenate([np.zeros(self.n_eq), lower, lb_knot, lb_mid])
-            u_vec = np.concatenate([
-                np.zeros(self.n_eq), upper, np.full(lb_knot.size + lb_mid.size, np.inf)
-            ])  # fmt: skip
-            Ax, Px = coef[self.a_perm], p_vals[self.p_perm]
-            if not setup:
-                P.data, A.data = Px, Ax
-                solver.setup(
-                    P, c, A, l_vec, u_vec, verbose=False, eps_abs=s.eps, eps_rel=s.eps,
-                    max_iter=50000, polishing=True, warm_starting=True, adaptive_rho=True,
-                )  # fmt: skip
-                setup = True
-            else:
-                solver.update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
-            solver.warm_start(x=x)
-            res = solver.solve(raise_error=False)
-            ok = res.info.status_val in (
-                osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE
-            )  # fmt: skip
-            if not ok or res.x is None or not np.all(np.isfinite(res.x)):
-                history.append({"osqp_status": res.info.status, "osqp_iterations": res.info.iter})
-                status = f"osqp: {res.info.status}"
+            u_vec = np.concatenate([np.zeros(self.n_eq), upper, np.full(n_w, np.inf)])
+            # ---- cost (Gauss-Newton on the tool error), the proximal term added per attempt
+            JtJ = np.einsum("kci,kcj->kij", tool_J, tool_J)  # (K+1, n, n)
+            b = tool_p - np.einsum("kci,ki->kc", tool_J, qbar) - self.ref
+            base_P = 2.0 * self.wp * JtJ + 2.0 * self.wpost * np.eye(n)[None]
+            base_c = (2.0 * self.wp * np.einsum("kci,kc->ki", tool_J, b)
+                      - 2.0 * self.wpost * self.posture)  # fmt: skip
+            accepted = False
+            for _attempt in range(8):
+                Pq = base_P + 2.0 * mu * np.eye(n)[None]
+                p_vals = np.concatenate([
+                    Pq[:, self.triu[0], self.triu[1]].ravel(),
+                    np.full(K * n, 2.0 * self.ww),
+                    np.full((K + 1) * n, 1e-12),
+                ])  # fmt: skip
+                c = np.zeros(self.n_core)
+                c[: (K + 1) * n] = (base_c - 2.0 * mu * qbar).ravel()
+                x_new, info = self._solve("plain", p_vals, c, coef, l_vec, u_vec, x)
+                if x_new is None:
+                    history.append(info | {"accepted": False, "proximal": mu})
+                    x_new, info = self._solve("elastic", p_vals, c, coef, l_vec, u_vec, x)
+                if x_new is None:
+                    history.append(info | {"accepted": False, "proximal": mu})
+                    mu = min(10.0 * mu, mu_max)
+                    continue
+                new_merit, new_worst = self._merit(x_new)
+                q_new, _ = self._split(x_new)
+                step = float(np.max(np.abs(q_new - qbar)))
+                ok = new_merit <= merit * (1.0 + 1e-12) or step <= s.step_tol
+                history.append(info | {"accepted": ok, "proximal": mu, "violation": new_worst,
+                                       "step": step, "merit": new_merit})  # fmt: skip
+                if ok:
+                    x, qbar, last_step = x_new, q_new.copy(), step
+                    merit, worst = new_merit, new_worst
+                    mu = max(mu / 3.0, mu_min)
+                    accepted = True
+                    break
+                mu = min(10.0 * mu, mu_max)
+            if not accepted:
+                status = "no step lowers the merit"
                 break
-            x_new = np.array(res.x)
-            q_new = x_new[: (K + 1) * n].reshape(K + 1, n)
-            step = float(np.max(np.abs(q_new - qbar)))
-            x, qbar = x_new, q_new
-            traj = self._trajectory(x)
-            clearance = trajectory_clearance(robot, traj, self.walls, self.points.points,
-                                             s.check_factor)  # fmt: skip
-            violation = max(0.0, self.margin - clearance)
-            history.append({
-                "osqp_status": res.info.status, "osqp_iterations": int(res.info.iter),
-                "solve_time": float(res.info.solve_time), "violation": violation,
-                "step": step,
-            })  # fmt: skip
-            if violation <= s.violation_tol and step <= s.step_tol:
+            if worst <= s.violation_tol and last_step <= s.step_tol:
                 status = "solved"
                 break
         traj = self._trajectory(x)
         clearance = trajectory_clearance(robot, traj, self.walls, self.points.points,
                                          s.check_factor)  # fmt: skip
-        if clearance < self.margin - max(s.violation_tol, 1e-6) and status != "solved":
-            raise PlanningError("global-optimize", status, clearance)
-        if status == "max_iterations" and clearance >= self.margin - s.violation_tol:
-            status = "solved"  # clear, only the step tolerance was not met
+        if clearance < 0.0:
+            raise PlanningError("global-optimize", status, clearance, history)
+        if status != "solved" and clearance >= self.margin - s.violation_tol:
+            status = "solved"  # clear by the margin; only the step tolerance was not met
+        elif status != "solved":
+            short = 1e3 * (self.margin - clearance)
+            status = f"{status}; clear, {short:.3g} mm short of the margin"
         full = self._with_hold(traj)
+        iterations = sum(1 for h in history if h.get("accepted"))
         return Plan(
-            full, "global-optimize", self.margin, time.perf_counter() - started, len(history),
+            full, "global-optimize", self.margin, time.perf_counter() - started, iterations,
             clearance, status, history,
         )  # fmt: skip
 
@@ -505,7 +602,7 @@ class _SequentialQP:
         q = x[: (K + 1) * n].reshape(K + 1, n)
         v = x[(K + 1) * n : 2 * (K + 1) * n].reshape(K + 1, n) / dt
         a = np.zeros((K + 1, n))
-        a[:K] = x[2 * (K + 1) * n :].reshape(K, n) / (dt * dt)
+        a[:K] = x[2 * (K + 1) * n : self.n_core].reshape(K, n) / (dt * dt)
         return JointTrajectory(self.t + self.hold, q.copy(), v.copy(), a)
 
     def _with_hold(self, traj: JointTrajectory) -> JointTrajectory:
