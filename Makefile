@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.armguard-installed
 
-.PHONY: demo test lint setup clean
+.PHONY: demo test lint setup clean bench
 
 setup: $(STAMP)
 
@@ -16,6 +16,11 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/armguard check
+	$(BIN)/armguard run fig4_5 --method global-clip
+	$(BIN)/armguard run fig4_5 --method global-optimize
+
+bench: $(STAMP)
+	cd benchmarks && ../$(BIN)/python global_planning.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -6,6 +6,9 @@ Subcommands:
   thesis's configurations and at seeded random states; exit code 1 if any quantity disagrees
   by more than the tolerance.
 - ``armguard robots``: the robot catalogue.
+- ``armguard list``: the registered scenarios.
+- ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario,
+  print its figures, write ``metrics.json`` and ``trajectory.npz`` to ``out/NAME/``.
 
 Bad arguments and armguard errors print one line to stderr and exit with code 2.
 """
@@ -13,12 +16,16 @@ Bad arguments and armguard errors print one line to stderr and exit with code 2.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 import robots
+from controllers import scenarios
+from controllers.runner import METHODS, run
 from robots.analytic import INCH
 from robots.crosscheck import crosscheck, random_states
 from robots.errors import ArmguardError
@@ -53,6 +60,14 @@ def _build_parser() -> argparse.ArgumentParser:
     check.add_argument("--seed", type=int, default=0, help="random seed (0)")
     check.add_argument("--tol", type=float, default=1e-9, help="pass tolerance (1e-9)")
     sub.add_parser("robots", help="list the robots robots.load() offers")
+    sub.add_parser("list", help="list the registered scenarios")
+    run = sub.add_parser("run", help="run a scenario and report its figures")
+    run.add_argument("name", help="scenario name (armguard list)")
+    run.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
+    run.add_argument("--kp", type=float, help="position gain (1/s^2)")
+    run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
+    run.add_argument("--dt", type=float, help="control period (s)")
+    run.add_argument("--out", default="out", help="output folder (out/)")
     return parser
 
 
@@ -97,12 +112,53 @@ def _robots() -> int:
     return 0
 
 
+def _list() -> int:
+    for name in scenarios.names():
+        sc = scenarios.get(name)
+        kv = "2 sqrt(Kp)" if sc.kv is None else f"{sc.kv:g}"
+        print(f"{name:10s} {sc.robot:13s} {sc.method:16s} Kp {sc.kp:g} Kv {kv:8s} "
+              f"{sc.duration:6.2f} s  {sc.description}")  # fmt: skip
+    return 0
+
+
+_SUMMARY = (
+    ("max_penetration", "max penetration", 1e3, "mm"),
+    ("max_deviation", "max deviation from the clipped path", 1e3, "mm"),
+    ("rms_tracking_error", "RMS tracking error", 1e3, "mm"),
+    ("peak_torque", "peak torque", 1.0, "N m"),
+    ("peak_torque_path", "peak torque on the path", 1.0, "N m"),
+    ("planning_time", "planning time", 1.0, "s"),
+    ("simulation_time", "simulation time", 1.0, "s"),
+)
+
+
+def _run(args: argparse.Namespace) -> int:
+    sc = scenarios.get(args.name)
+    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt)
+    folder = Path(args.out) / sc.name
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "metrics.json").write_text(
+        json.dumps({"metadata": result.metadata, "metrics": result.metrics}, indent=2) + "\n"
+    )
+    result.save(folder / "trajectory.npz")
+    print(f"{sc.name} ({sc.description}), method {result.metadata['method']}\n")
+    print("| figure | value |\n|---|---|")
+    for key, label, scale, unit in _SUMMARY:
+        print(f"| {label} | {result.metrics[key] * scale:.4g} {unit} |")
+    print(f"\nwrote {folder / 'metrics.json'} and {folder / 'trajectory.npz'}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``armguard`` command; returns the process exit code."""
     args = _build_parser().parse_args(argv)
     try:
         if args.command == "check":
             return _check(args)
+        if args.command == "list":
+            return _list()
+        if args.command == "run":
+            return _run(args)
         return _robots()
     except ArmguardError as exc:
         sys.stderr.write(f"armguard: error: {exc}\n")

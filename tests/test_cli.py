@@ -56,3 +56,38 @@ def test_crosscheck_detects_a_wrong_model():
     assert all(r.passed(1e-9) for r in good.values())
     assert not bad["mass_matrix"].passed(1e-3) and not bad["gravity"].passed(1e-3)
     assert bad["fk"].passed(1e-9)  # kinematics unchanged
+
+
+def test_list_shows_every_scenario():
+    from controllers import scenarios
+
+    run = _armguard("list")
+    assert run.returncode == 0
+    assert [line.split()[0] for line in run.stdout.splitlines()] == scenarios.names()
+
+
+def test_run_writes_metrics_equal_to_the_api(tmp_path):
+    import json
+
+    import controllers
+
+    run = _armguard("run", "fig4_5", "--method", "global-optimize", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    assert "max penetration" in run.stdout
+    written = json.loads((tmp_path / "fig4_5" / "metrics.json").read_text())
+    api = controllers.run("fig4_5", "global-optimize").metrics
+    for key in ("max_penetration", "max_deviation", "rms_tracking_error", "peak_torque"):
+        assert written["metrics"][key] == pytest.approx(api[key], rel=1e-9, abs=1e-12)
+    back = controllers.SimulationResult.load(tmp_path / "fig4_5" / "trajectory.npz")
+    assert back.q.shape[1] == 2
+
+
+@pytest.mark.parametrize(
+    "args",
+    [("run", "fig9"), ("run", "fig4_5", "--method", "magic"), ("run", "fig4_5", "--kp", "-3")],
+)
+def test_run_bad_input_is_one_line_and_exit_code_2(args):
+    run = _armguard(*args)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("armguard: error:"), run.stderr
