@@ -3,13 +3,13 @@
 It builds on :mod:`robots`; :mod:`controllers` builds on it.
 """
 
-from avoidance.geometry import Point, Wall, tool_point
+from avoidance.geometry import Obstacle, Point, Sphere, Wall, tool_point
 from avoidance.joint_reference import JointReference, ik_along, solve_ik
 from avoidance.paths import Circle, Clipped, Hold, Line, Path, Polygon, Sequence, thesis_reference
 from avoidance.planner import METHODS, OptimizeSettings, Plan, PlanningError, plan
-from avoidance.points import PointSet, wall_distances
+from avoidance.points import PointSet, obstacle_distances, wall_distances
 from avoidance.trajectory import JointTrajectory, central_differences
-from robots.errors import ArmguardError, InvalidParameter
+from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
 __all__ = [
     "METHODS",
@@ -20,18 +20,22 @@ __all__ = [
     "InvalidParameter",
     "JointReference",
     "JointTrajectory",
+    "Obstacle",
     "Line",
     "OptimizeSettings",
     "Path",
     "Plan",
     "PlanningError",
+    "SolverFailure",
     "Point",
     "PointSet",
     "Polygon",
     "Sequence",
+    "Sphere",
     "Wall",
     "central_differences",
     "ik_along",
+    "obstacle_distances",
     "plan",
     "solve_ik",
     "thesis_reference",

@@ -1,17 +1,31 @@
 """Obstacles and the robot points kept clear of them.
 
-- :class:`Wall`: a half-space; points with ``n . p >= offset`` are free.
+- :class:`Wall`: a half-space; points with ``n . p >= offset`` are free. The offset may move.
+- :class:`Sphere`: a ball; points farther than ``radius`` from its centre are free. The centre
+  may move.
 - :class:`Point`: a point on the robot (a frame plus an offset), optionally thickened by a radius.
   A link as a capsule is its two end points with the capsule's radius: against a half-space the
   closest point of a segment is one of its ends, so this is exact.
 
-The signed distance of a point ``p`` with radius ``r`` to a wall is ``n . p - offset - r``
-(m; negative inside). Its gradient with respect to ``p`` is ``n``.
+Signed distances (m; negative inside) of a point ``p`` with radius ``r``:
+
+- wall: ``d = n . p - offset(t) - r``, gradient ``n``;
+- sphere: ``d = |p - c(t)| - R - r``, gradient ``(p - c) / |p - c|``.
+
+:meth:`Obstacle.distance_terms` also gives the time derivatives a second-order barrier needs:
+``d_dot`` and ``d_ddot`` along a point motion ``(p, p_dot, p_ddot)``, with the obstacle's own
+motion in them (tested by finite differences).
+
+A moving obstacle takes its position as a function of time ``t`` (s) and, optionally, its rate;
+without one the rate and acceleration come from central differences of the position with the
+step :data:`FD_STEP`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,55 +33,287 @@ import numpy as np
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
-__all__ = ["Point", "Wall", "tool_point"]
+__all__ = ["FD_STEP", "Obstacle", "Point", "Sphere", "Wall", "tool_point"]
+
+#: Time step (s) of the central differences that give a moving obstacle's rate and acceleration
+#: when no rate function is given.
+FD_STEP = 1e-4
+
+DistanceTerms = tuple[float, np.ndarray, float, float]
 
 
-@dataclass(frozen=True, eq=False)
-class Wall:
+def _time_function(name: str, value: Any, size: int | None) -> Callable[[float], Any]:
+    """Wrap a callable ``t -> value`` so that it validates what it returns."""
+    if not callable(value):
+        raise InvalidParameter(name, value, "a callable t -> value")
+
+    def checked(t: float) -> Any:
+        out = value(float(t))
+        if size is None:
+            return as_scalar(f"{name}(t={t:g})", out)
+        return as_vector(f"{name}(t={t:g})", out, size)
+
+    return checked
+
+
+class Obstacle(ABC):
+    """An obstacle with a signed distance to points, possibly moving in time."""
+
+    name: str
+
+    @property
+    @abstractmethod
+    def moving(self) -> bool:
+        """Whether the obstacle moves."""
+
+    @abstractmethod
+    def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
+        """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)) at time ``t`` (s)."""
+
+    @abstractmethod
+    def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances and gradients of many points at many times, for the control tick.
+
+        Args:
+            p: Point positions (m), shape (K, m, 3): ``m`` points at each of ``K`` times.
+            t: The times (s), shape (K,).
+
+        Returns:
+            ``(d, g)``: signed distances of the points' centres (m, radii not subtracted),
+            shape (K, m), and their gradients (unit vectors), shape (K, m, 3).
+        """
+
+    @abstractmethod
+    def distance_terms(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: float = 0.0
+    ) -> DistanceTerms:
+        """Distance, gradient and rates along a point motion.
+
+        Args:
+            p: Point position (m), shape (3,).
+            p_dot: Point velocity (m/s), shape (3,).
+            p_ddot: Point acceleration (m/s^2), shape (3,).
+            t: Time (s).
+            radius: Point radius (m).
+
+        Returns:
+            ``(d, g, d_dot, d_ddot)``: signed distance (m), its gradient with respect to ``p``
+            (unit vector, shape (3,)), and its first and second time derivatives (m/s, m/s^2)
+            with the obstacle's motion included. ``d_ddot`` is affine in ``p_ddot`` with
+            slope ``g``.
+        """
+
+
+class Wall(Obstacle):
     """A half-space obstacle: points with ``normal . p >= offset`` are free.
 
     Args:
         normal: Direction into the free side, shape (3,); normalised here (a zero normal is an
             :class:`~robots.errors.InvalidParameter`).
-        offset: Signed distance of the wall plane from the world origin along ``normal`` (m).
-            The offset is rescaled with the normal, so ``Wall((2, 0, 0), 0.6)`` is ``x >= 0.3``.
+        offset: Signed distance of the wall plane from the world origin along ``normal`` (m),
+            or a function ``t -> offset`` (m) for a wall that moves along its normal. A constant
+            offset is rescaled with the normal, so ``Wall((2, 0, 0), 0.6)`` is ``x >= 0.3``; a
+            moving offset must be given for the unit normal.
+        rate: For a moving wall, ``t -> d offset / dt`` (m/s); default central differences.
+        name: A label for tables and plots.
+
+    Attributes:
+        offset: The offset at ``t = 0`` (m) (for a static wall, the offset).
 
     Example:
-        The thesis's virtual wall ``x >= 0.3 m``: ``Wall((1, 0, 0), 0.3)``.
+        The thesis's virtual wall ``x >= 0.3 m``: ``Wall((1, 0, 0), 0.3)``; a wall advancing
+        at 0.1 m/s: ``Wall((1, 0, 0), lambda t: 0.25 + 0.1 * t)``.
     """
 
-    normal: np.ndarray
-    offset: float
-    name: str = field(default="wall")
-
-    def __init__(self, normal: Any, offset: Any, *, name: str = "wall") -> None:
+    def __init__(
+        self,
+        normal: Any,
+        offset: Any,
+        *,
+        rate: Callable[[float], float] | None = None,
+        name: str = "wall",
+    ) -> None:
         n = as_vector("normal", normal, 3)
         length = float(np.linalg.norm(n))
         if length < 1e-12:
             raise InvalidParameter("normal", normal, "a non-zero 3-vector")
-        d = as_scalar("offset", offset)
-        n = n / length
-        n.setflags(write=False)
-        object.__setattr__(self, "normal", n)
-        object.__setattr__(self, "offset", d / length)
-        object.__setattr__(self, "name", str(name))
+        self.normal = n / length
+        self.normal.setflags(write=False)
+        self.name = str(name)
+        if callable(offset):
+            if abs(length - 1.0) > 1e-9:
+                raise InvalidParameter(
+                    "normal", normal, "a unit vector when the offset is a function of time"
+                )
+            self._offset_fn = _time_function("offset", offset, None)
+            self._rate_fn = None if rate is None else _time_function("rate", rate, None)
+            self.offset = self._offset_fn(0.0)
+        else:
+            if rate is not None:
+                raise InvalidParameter("rate", rate, "None for a constant offset")
+            self._offset_fn = None
+            self._rate_fn = None
+            self.offset = as_scalar("offset", offset) / length
+
+    @property
+    def moving(self) -> bool:
+        """Whether the offset is a function of time."""
+        return self._offset_fn is not None
 
     def __repr__(self) -> str:
         n = ", ".join(f"{x:g}" for x in self.normal)
-        return f"Wall(normal=({n}), offset={self.offset:g}, name={self.name!r})"
+        off = "<moving>" if self.moving else f"{self.offset:g}"
+        return f"Wall(normal=({n}), offset={off}, name={self.name!r})"
 
-    def distance(self, p: np.ndarray, radius: float = 0.0) -> np.ndarray | float:
+    def offset_at(self, t: float) -> float:
+        """Offset (m) at time ``t`` (s)."""
+        return self.offset if self._offset_fn is None else self._offset_fn(t)
+
+    def rate_at(self, t: float) -> float:
+        """Offset rate (m/s) at time ``t`` (s)."""
+        if self._offset_fn is None:
+            return 0.0
+        if self._rate_fn is not None:
+            return self._rate_fn(t)
+        h = FD_STEP
+        return (self._offset_fn(t + h) - self._offset_fn(t - h)) / (2.0 * h)
+
+    def acceleration_at(self, t: float) -> float:
+        """Offset acceleration (m/s^2) at time ``t`` (s)."""
+        if self._offset_fn is None:
+            return 0.0
+        h = FD_STEP
+        if self._rate_fn is not None:
+            return (self._rate_fn(t + h) - self._rate_fn(t - h)) / (2.0 * h)
+        f = self._offset_fn
+        return (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h)
+
+    def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
         """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)); negative inside."""
-        return np.asarray(p) @ self.normal - self.offset - radius
+        return np.asarray(p) @ self.normal - self.offset_at(t) - radius
 
-    def project(self, p: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+    def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.distance_field`."""
+        if self._offset_fn is None:
+            d = p @ self.normal - self.offset
+        else:
+            d = p @ self.normal - np.array([self._offset_fn(tk) for tk in t])[:, None]
+        return d, np.broadcast_to(self.normal, p.shape)
+
+    def distance_terms(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: float = 0.0
+    ) -> DistanceTerms:
+        """See :meth:`Obstacle.distance_terms`."""
+        n = self.normal
+        d = float(n @ p) - self.offset_at(t) - radius
+        return d, n, float(n @ p_dot) - self.rate_at(t), float(n @ p_ddot) - self.acceleration_at(t)
+
+    def project(self, p: np.ndarray, clearance: float = 0.0, t: float = 0.0) -> np.ndarray:
         """The closest point of ``p`` (shape (3,) or (N, 3)) at least ``clearance`` m free.
 
         Points already free by ``clearance`` are returned unchanged (a copy).
         """
         p = np.array(p, dtype=float)
-        push = np.maximum(0.0, clearance - self.distance(p))
+        push = np.maximum(0.0, clearance - self.distance(p, t=t))
         return p + np.multiply.outer(push, self.normal)
+
+
+class Sphere(Obstacle):
+    """A ball obstacle: points farther than ``radius`` from ``center`` are free.
+
+    Args:
+        center: Centre (m), shape (3,), or a function ``t -> center`` for a moving ball.
+        radius: Radius (m, > 0).
+        velocity: For a moving ball, ``t -> d center / dt`` (m/s, shape (3,)); default central
+            differences.
+        name: A label for tables and plots.
+
+    At the centre itself the gradient is undefined; ``+x`` is used there.
+    """
+
+    def __init__(
+        self,
+        center: Any,
+        radius: Any,
+        *,
+        velocity: Callable[[float], Any] | None = None,
+        name: str = "sphere",
+    ) -> None:
+        self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
+        self.name = str(name)
+        if callable(center):
+            self._center_fn = _time_function("center", center, 3)
+            self._velocity_fn = (
+                None if velocity is None else _time_function("velocity", velocity, 3)
+            )
+            self.center = self._center_fn(0.0)
+        else:
+            if velocity is not None:
+                raise InvalidParameter("velocity", velocity, "None for a constant centre")
+            self._center_fn = None
+            self._velocity_fn = None
+            self.center = as_vector("center", center, 3)
+        self.center.setflags(write=False)
+
+    @property
+    def moving(self) -> bool:
+        """Whether the centre is a function of time."""
+        return self._center_fn is not None
+
+    def __repr__(self) -> str:
+        c = "<moving>" if self.moving else "(" + ", ".join(f"{x:g}" for x in self.center) + ")"
+        return f"Sphere(center={c}, radius={self.radius:g}, name={self.name!r})"
+
+    def center_at(self, t: float) -> np.ndarray:
+        """Centre (m) at time ``t`` (s), shape (3,)."""
+        return self.center if self._center_fn is None else self._center_fn(t)
+
+    def velocity_at(self, t: float) -> np.ndarray:
+        """Centre velocity (m/s) at time ``t`` (s), shape (3,)."""
+        if self._center_fn is None:
+            return np.zeros(3)
+        if self._velocity_fn is not None:
+            return self._velocity_fn(t)
+        h = FD_STEP
+        return (self._center_fn(t + h) - self._center_fn(t - h)) / (2.0 * h)
+
+    def acceleration_at(self, t: float) -> np.ndarray:
+        """Centre acceleration (m/s^2) at time ``t`` (s), shape (3,)."""
+        if self._center_fn is None:
+            return np.zeros(3)
+        h = FD_STEP
+        if self._velocity_fn is not None:
+            return (self._velocity_fn(t + h) - self._velocity_fn(t - h)) / (2.0 * h)
+        f = self._center_fn
+        return (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h)
+
+    def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
+        """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)); negative inside."""
+        return np.linalg.norm(np.asarray(p) - self.center_at(t), axis=-1) - self.radius - radius
+
+    def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.distance_field`."""
+        if self._center_fn is None:
+            r = p - self.center
+        else:
+            r = p - np.array([self._center_fn(tk) for tk in t])[:, None, :]
+        rho = np.linalg.norm(r, axis=-1)
+        safe = np.where(rho > 1e-12, rho, 1.0)
+        g = np.where((rho > 1e-12)[..., None], r / safe[..., None], np.array([1.0, 0.0, 0.0]))
+        return rho - self.radius, g
+
+    def distance_terms(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: float = 0.0
+    ) -> DistanceTerms:
+        """See :meth:`Obstacle.distance_terms`."""
+        r = p - self.center_at(t)
+        rho = float(np.linalg.norm(r))
+        g = r / rho if rho > 1e-12 else np.array([1.0, 0.0, 0.0])
+        w = p_dot - self.velocity_at(t)
+        d_dot = float(g @ w)
+        curvature = (float(w @ w) - d_dot * d_dot) / rho if rho > 1e-12 else 0.0
+        d_ddot = float(g @ (p_ddot - self.acceleration_at(t))) + curvature
+        return rho - self.radius - radius, g, d_dot, d_ddot
 
 
 @dataclass(frozen=True)

@@ -305,8 +305,9 @@ class Clipped(Path):
 
     This is the thesis's avoided path ``x_d = max(x_ref, x_wall)`` (SPEC 5.2, 6.3) for any
     half-space: ``p_c = p + max(0, clearance - d(p)) n``; its velocity and acceleration lose their
-    normal components while the point is clipped. Walls are applied in order, which is the exact
-    projection for one wall or mutually orthogonal walls.
+    normal components while the point is clipped (a moving wall's own rate is not added: the
+    clipped path is where the point should be, sampled at ``t``). Walls are applied in order,
+    which is the exact projection for one wall or mutually orthogonal walls.
     """
 
     def __init__(self, path: Path, walls: Iterable[Wall], clearance: float = 0.0) -> None:
@@ -318,15 +319,15 @@ class Clipped(Path):
     def sample(self, t: float) -> Sample:
         """The clipped sample at time ``t`` (s)."""
         p, v, a = self.path.sample(t)
-        return self._clip(p, v, a)
+        return self._clip(p, v, a, t)
 
     def _sample(self, t: float) -> Sample:
-        return self._clip(*self.path._sample(t))
+        return self._clip(*self.path._sample(t), t)
 
-    def _clip(self, p: np.ndarray, v: np.ndarray, a: np.ndarray) -> Sample:
+    def _clip(self, p: np.ndarray, v: np.ndarray, a: np.ndarray, t: float) -> Sample:
         p, v, a = p.copy(), v.copy(), a.copy()
         for wall in self.walls:
-            push = self.clearance - wall.distance(p)
+            push = self.clearance - wall.distance(p, t=t)
             if push > 0.0:
                 n = wall.normal
                 p += push * n

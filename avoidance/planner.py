@@ -37,12 +37,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import osqp
-import scipy.sparse as sp
 
 from avoidance.geometry import Point, Wall, tool_point
 from avoidance.joint_reference import JointReference, default_branch, ik_along, solve_ik
 from avoidance.paths import Clipped, Path, thesis_reference
 from avoidance.points import PointSet, wall_distances
+from avoidance.sparse import csc_with_map
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import ArmguardError, InvalidParameter
 from robots.robot import Robot
@@ -190,7 +190,9 @@ def plan(
     Args:
         robot: The arm.
         path: The tool reference (world, m); its start is held for ``hold`` s first.
-        obstacles: Half-space walls.
+        obstacles: Half-space walls. Off-line planning knows the obstacles beforehand: a moving
+            wall is planned at its position at ``t = 0`` (the local controller is the answer
+            to walls that move).
         method: ``"global-clip"`` or ``"global-optimize"``.
         points: Robot points kept clear (default: the tool point).
         dt: Control period (s): the grid of the plan.
@@ -385,8 +387,8 @@ class _SequentialQP:
             "plain": (rows, cols, (r, self.n_core), self.n_core),
             "elastic": (e_rows, e_cols, (m_e, nx_e), nx_e),
         }.items():
-            A, a_perm = _csc_with_map(ar, ac, np.ones(len(ar)), shape_a)
-            P, p_perm = _csc_with_map(prow, pcol, ones, (nx, nx))
+            A, a_perm = csc_with_map(ar, ac, np.ones(len(ar)), shape_a)
+            P, p_perm = csc_with_map(prow, pcol, ones, (nx, nx))
             self.qp[mode] = {"P": P, "A": A, "a_perm": a_perm, "p_perm": p_perm, "nx": nx,
                              "solver": None}  # fmt: skip
 
@@ -613,17 +615,3 @@ class _SequentialQP:
         q = np.repeat(traj.q[:1], steps, axis=0)
         zero = np.zeros((steps, self.n))
         return JointTrajectory(t, q, zero, zero.copy()).then(traj)
-
-
-def _csc_with_map(rows, cols, vals, shape) -> tuple[sp.csc_matrix, np.ndarray]:
-    """A CSC matrix of the given structure and the map from entry order to CSC data order.
-
-    ``M.data = values[perm]`` then updates the matrix (and OSQP) from values given in the
-    order of ``rows, cols``.
-    """
-    idx = np.arange(1, len(rows) + 1, dtype=float)
-    M = sp.csc_matrix((idx, (np.asarray(rows), np.asarray(cols))), shape=shape)
-    M.sort_indices()
-    perm = M.data.astype(np.int64) - 1
-    M.data = np.asarray(vals, dtype=float)[perm]
-    return M, perm

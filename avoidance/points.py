@@ -13,10 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from avoidance.geometry import Point, Wall, tool_point
+from avoidance.geometry import Obstacle, Point, Wall, tool_point
 from robots.robot import Robot
 
-__all__ = ["PointSet", "wall_distances"]
+__all__ = ["PointSet", "obstacle_distances", "wall_distances"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -74,6 +74,25 @@ class PointSet:
             else:
                 self.positions[i] = placement.translation
 
+    def bias_accelerations(self, data: pin.Data, out: np.ndarray | None = None) -> np.ndarray:
+        """Point accelerations at zero joint acceleration, ``Jdot v`` (m/s^2), shape (m, 3).
+
+        ``data`` must hold ``pinocchio.forwardKinematics(model, data, q, v, 0)``. A point at
+        world offset ``r`` from its frame accelerates with ``a_o + alpha x r + w x (w x r)``
+        (classical accelerations; tested by finite differences).
+        """
+        model = self._model
+        out = np.empty((len(self.points), 3)) if out is None else out
+        for i, fid in enumerate(self.frame_ids):
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, _LWA)
+            out[i] = acc.linear
+            if self._has_offset[i]:
+                placement = pin.updateFramePlacement(model, data, fid)
+                r = placement.rotation @ self.offsets[i]
+                w = pin.getFrameVelocity(model, data, fid, _LWA).angular
+                out[i] += np.cross(acc.angular, r) + np.cross(w, np.cross(w, r))
+        return out
+
     def compute(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Run the kinematics at ``q`` on an internal data; returns (positions, jacobians).
 
@@ -104,3 +123,13 @@ def wall_distances(
     normals = np.array([w.normal for w in walls])
     offsets = np.array([w.offset for w in walls])
     return positions @ normals.T - offsets[None, :] - radii[:, None]
+
+
+def obstacle_distances(
+    positions: np.ndarray, radii: np.ndarray, obstacles: Sequence[Obstacle], t: float = 0.0
+) -> np.ndarray:
+    """Signed distances (m) of every point to every obstacle at time ``t`` (s), shape (m, o)."""
+    out = np.zeros((len(positions), len(obstacles)))
+    for j, obstacle in enumerate(obstacles):
+        out[:, j] = obstacle.distance(positions, t=t) - radii
+    return out

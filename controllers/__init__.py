@@ -1,20 +1,29 @@
-"""armguard controllers: computed torque, simulation, scenarios and the command line.
+"""armguard controllers: computed torque, local avoidance, simulation, scenarios, the command.
 
 It builds on :mod:`robots` and :mod:`avoidance`.
 """
 
 from controllers import scenarios
 from controllers.computed_torque import ComputedTorque, TrajectoryTracker
-from controllers.runner import METHODS, run
+from controllers.local_avoidance import FALLBACKS, LocalAvoidance, LocalSettings
+from controllers.runner import LOCAL_METHODS, METHODS, ApproachThenTrack, run
 from controllers.simulation import SimulationResult, simulate
-from robots.errors import ArmguardError, InvalidParameter
+from controllers.thesis_local import ThesisLocal
+from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
 __all__ = [
+    "FALLBACKS",
+    "LOCAL_METHODS",
     "METHODS",
+    "ApproachThenTrack",
     "ArmguardError",
     "ComputedTorque",
     "InvalidParameter",
+    "LocalAvoidance",
+    "LocalSettings",
     "SimulationResult",
+    "SolverFailure",
+    "ThesisLocal",
     "TrajectoryTracker",
     "run",
     "scenarios",

@@ -3,13 +3,14 @@
 - ``max_penetration`` (m, >= 0): how far any checked point went past a wall, over the whole run.
 - ``min_clearance`` (m): the smallest signed distance of a checked point to a wall.
 - ``max_deviation`` (m): the largest distance of the tool from the wall-clipped reference
-  during the path (after the hold).
+  during the path (after the hold); with ``task_axes``, only along those axes (a redundant task
+  leaves the others free).
 - ``rms_tracking_error`` (m): the RMS of that distance during the path.
 - ``peak_torque`` (N m): the largest joint torque magnitude over the whole run, and
   ``peak_torque_path`` during the path only (the approach from q = 0 to the path start is a
   step of the reference and needs far more).
 
-Distances are sampled at every control tick.
+Distances are sampled at every control tick, moving obstacles at the tick's time.
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from avoidance.geometry import Point, Wall
+from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.points import PointSet, wall_distances
+from avoidance.points import PointSet, obstacle_distances
 from controllers.simulation import SimulationResult
 from robots.robot import Robot
 
@@ -28,32 +29,43 @@ __all__ = ["compute_metrics", "point_clearances"]
 
 
 def point_clearances(
-    robot: Robot, q: np.ndarray, walls: Sequence[Wall], points: Sequence[Point] | None
+    robot: Robot,
+    q: np.ndarray,
+    walls: Sequence[Obstacle],
+    points: Sequence[Point] | None,
+    t: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Signed distances (m) of every point to every wall at every row of ``q``: (N, m, w)."""
+    """Signed distances (m) of every point to every obstacle at every row of ``q``: (N, m, o).
+
+    ``t`` (s, shape (N,)) places moving obstacles; default 0 for every row.
+    """
     pts = PointSet(robot, points)
     out = np.zeros((len(q), len(pts), len(walls)))
     for k, qk in enumerate(q):
-        pos, _ = pts.compute(qk)
-        out[k] = wall_distances(pos, pts.radii, walls)
+        out[k] = obstacle_distances(pts.positions_at(qk), pts.radii, walls,
+                                    0.0 if t is None else float(t[k]))  # fmt: skip
     return out
 
 
 def compute_metrics(
     robot: Robot,
     result: SimulationResult,
-    walls: Sequence[Wall],
+    walls: Sequence[Obstacle],
     points: Sequence[Point] | None,
     clipped_reference: Path,
     path_window: tuple[float, float],
+    task_axes: Sequence[int] | None = None,
 ) -> dict[str, float]:
     """The figures of merit of ``result`` (see the module docstring)."""
-    clear = point_clearances(robot, result.q, walls, points)
+    clear = point_clearances(robot, result.q, walls, points, result.t)
     min_clear = float(clear.min()) if clear.size else float("inf")
     t0, t1 = path_window
     in_path = (result.t >= t0 - 1e-12) & (result.t <= t1 + 1e-12)
     target = np.array([clipped_reference.position(t) for t in result.t[in_path]])
-    err = np.linalg.norm(result.ee[in_path] - target, axis=1)
+    diff = result.ee[in_path] - target
+    if task_axes is not None and diff.size:
+        diff = diff[:, list(task_axes)]
+    err = np.linalg.norm(diff, axis=1)
     return {
         "max_penetration": max(0.0, -min_clear),
         "min_clearance": min_clear,

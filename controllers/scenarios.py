@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from avoidance.geometry import Point, Wall
+from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.paths import Circle, Clipped, Path, Polygon, Sequence, thesis_reference
+from controllers.local_avoidance import LocalSettings
+from robots.analytic import INCH
 from robots.errors import InvalidParameter, UnknownRobot
 
 __all__ = ["Scenario", "get", "names", "register"]
@@ -29,7 +31,8 @@ class Scenario:
         name: Registry key (e.g. ``"fig4_5"``).
         robot: Robot name for :func:`robots.load`.
         path: The tool path (world, m), after the hold phase.
-        walls: Half-space obstacles.
+        walls: The obstacles (walls and spheres; the global methods and the thesis's local law
+            take walls only).
         kp: Position gain (1/s^2) of the computed-torque loop.
         kv: Velocity gain (1/s); None means ``2 sqrt(kp)``.
         method: The method the thesis used for this figure.
@@ -41,12 +44,16 @@ class Scenario:
         figure: The thesis figure reproduced, if any.
         description: One line for listings.
         plot_unit: ``"m"`` or ``"in"``: how the thesis draws this scenario.
+        tags: Free labels (``"thesis"``, ``"redundant"``...).
+        task_axes: World axes of the tool the local controller tracks (None: all).
+        settings: Tuning of the local controller (None: :class:`LocalSettings` defaults).
+        update_step: Update step of the thesis-style local law (s).
     """
 
     name: str
     robot: str
     path: Path
-    walls: tuple[Wall, ...]
+    walls: tuple[Obstacle, ...]
     kp: float
     kv: float | None = None
     method: str = "global-clip"
@@ -59,6 +66,9 @@ class Scenario:
     description: str = ""
     plot_unit: str = "m"
     tags: tuple[str, ...] = field(default=())
+    task_axes: tuple[int, ...] | None = None
+    settings: LocalSettings | None = None
+    update_step: float = 0.01
 
     @property
     def duration(self) -> float:
@@ -76,7 +86,7 @@ class Scenario:
 
     def clipped_reference(self) -> Clipped:
         """The reference with its part inside the walls projected onto them (SPEC 6.3)."""
-        return Clipped(self.reference(), self.walls)
+        return Clipped(self.reference(), [w for w in self.walls if isinstance(w, Wall)])
 
 
 _REGISTRY: dict[str, Scenario] = {}
@@ -131,4 +141,49 @@ register(Scenario(
     "fig4_6", "planar_2link", PLANAR_DIAMOND, (THESIS_WALL,), kp=100.0, kv=20.0,
     method="global-clip", figure="4.6",
     description="planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, global, Kp 100",
+))  # fmt: skip
+register(Scenario(
+    "fig4_7", "planar_2link", PLANAR_CIRCLE, (THESIS_WALL,), kp=95.0, kv=19.5,
+    method="local", figure="4.7", tags=("thesis",),
+    description="planar arm, circle r = 0.25 m at 8 rad/s, wall x >= 0.3 m, local, Kp 95",
+))  # fmt: skip
+register(Scenario(
+    "fig4_8", "planar_2link", PLANAR_DIAMOND, (THESIS_WALL,), kp=35.0, kv=11.83,
+    method="local", figure="4.8", tags=("thesis",),
+    description="planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, local, Kp 35",
+))  # fmt: skip
+#: Fig 4.12: centre (7, 0, 5) in in the floor frame, radius 2.5 in, z = 5 in plane, 6 rad/s.
+CRS_CIRCLE = Circle((7.0 * INCH, 0.0, 5.0 * INCH), 2.5 * INCH, 6.0)
+CRS_WALL = Wall((1.0, 0.0, 0.0), 5.0 * INCH, name="virtual wall x = 5 in")
+register(Scenario(
+    "fig4_12", "crs_3dof", CRS_CIRCLE, (CRS_WALL,), kp=45.0, kv=13.42,
+    method="local", figure="4.12", plot_unit="in", branch="elbow_up", tags=("thesis",),
+    description="CRS arm, circle r = 2.5 in in z = 5 in at 6 rad/s, wall x >= 5 in, local, Kp 45",
+))  # fmt: skip
+
+# ----------------------------------------------------------------------------- beyond the thesis
+#: The CRS arm with a 2-D task: the tool's (y, z) follow a vertical circle in the plane x = 7 in
+#: that the wall x >= 6.5 in runs next to; x is free, so the arm has one redundant DOF, and
+#: gradient projection spends it on pushing the tool and the elbow off the wall.
+CRS_YZ_CIRCLE = Circle((7.0 * INCH, 0.0, 6.0 * INCH), 2.0 * INCH, 3.0,
+                       axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))  # fmt: skip
+register(Scenario(
+    "crs_redundant", "crs_3dof", CRS_YZ_CIRCLE,
+    (Wall((1.0, 0.0, 0.0), 6.5 * INCH, name="wall x = 6.5 in"),), kp=45.0, kv=13.42,
+    method="local", plot_unit="in", branch="elbow_up", task_axes=(1, 2),
+    points=(Point("tool"), Point("elbow")), tags=("redundant",),
+    description="CRS arm, 2-D task (tool y, z) on a vertical circle next to a wall, gradient "
+                "projection on the free x",
+))  # fmt: skip
+#: The Panda (7 DOF) with its tool on a vertical circle in front of it and a wall behind its
+#: elbow: the elbow and the wrist are checked; gradient projection moves them off the wall in
+#: the arm's self-motion while the tool tracks.
+register(Scenario(
+    "panda_wall", "panda", Circle((0.35, 0.0, 0.45), 0.1, 3.0,
+                                  axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))),
+    (Wall((1.0, 0.0, 0.0), -0.2, name="wall x = -0.2 m behind the arm"),), kp=100.0,
+    method="local", hold=1.0, tags=("redundant",),
+    points=(Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")),
+    description="Panda, tool on a vertical circle, wall behind the elbow, elbow and wrist "
+                "checked",
 ))  # fmt: skip

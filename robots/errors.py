@@ -22,6 +22,7 @@ __all__ = [
     "InvalidParameter",
     "ModelError",
     "SingularTargetError",
+    "SolverFailure",
     "UnknownFrame",
     "UnknownRobot",
     "UnreachableError",
@@ -163,3 +164,23 @@ class SingularTargetError(ArmguardError, ValueError):
         self.point = np.array(point, dtype=float)
         self.reason = reason
         super().__init__(f"target {_short(self.point)} is a singular point: {reason}")
+
+
+class SolverFailure(ArmguardError):
+    """A QP solve failed and the caller asked not to fall back (``strict`` mode).
+
+    Attributes:
+        status: The solver's status text (e.g. ``"maximum iterations reached"``).
+        iterations: Iterations the solver ran.
+        rows: Names of the constraint rows found violated or in conflict (may be empty).
+    """
+
+    def __init__(self, status: str, iterations: int, rows: Sequence[str] = ()) -> None:
+        self.status = str(status)
+        self.iterations = int(iterations)
+        self.rows = list(rows)
+        where = f"; rows: {', '.join(self.rows[:6])}" if self.rows else ""
+        more = f" (+{len(self.rows) - 6} more)" if len(self.rows) > 6 else ""
+        super().__init__(
+            f"QP solver failed: {self.status} after {self.iterations} iterations{where}{more}"
+        )
