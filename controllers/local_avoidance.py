@@ -14,12 +14,15 @@ velocities :math:`v_k`, tied by the exact double-integrator rows
 
 Cost (every term is a weighted least-squares term; weights in :class:`LocalSettings`):
 
-- **task**, the tool acceleration tracking the Cartesian PD law,
+- **task**: the tool acceleration tracking the Cartesian PD law,
   :math:`\ddot x^* = \ddot x_{ref} + K_v(\dot x_{ref} - \dot x) + K_p(x_{ref} - x)`, as
-  :math:`\|J a_0 + \dot J \dot q - \ddot x^*\|^2`, and, at every knot, the tool position
-  (linearised) tracking :math:`x_{ref}(t + \tau_k) - e(\tau_k)`, where :math:`e` is the tracking
-  error decaying by the same PD law. In free space both give the PD law's closed-loop motion (the
-  thesis's gains keep their meaning); near a wall the knots let the solution deviate early;
+  :math:`\|J a_0 + \dot J \dot q - \ddot x^*\|^2`; and at every knot the tool position
+  (linearised about the previous solution) and velocity tracking the reference at the knot's
+  time, moved out of the obstacles (for one wall the thesis's clipped path). With
+  ``horizon=1`` the knot tracks the motion under the PD command instead, and the QP is the
+  classic reactive law; with a longer horizon the knots see the wall and the corners coming,
+  and the tool leaves a path that runs into a wall before it gets there, which no reactive law
+  can do. A reference farther than ``max_task_error`` is dragged to that distance;
 - **gradient projection**, :math:`\|N_k (a_k - (k_H \nabla H - k_d v_k))\|^2` at every stage,
   :math:`N = I - J^+ J` from the damped pseudo-inverse of the task Jacobian, and :math:`H` the
   clearance criterion :func:`clearance_criterion`; it vanishes where the task takes every degree
@@ -32,8 +35,14 @@ sparsity never changes and OSQP is set up once):
 - **wall distance** of every (point, obstacle) pair: the second-order barrier
   :math:`\ddot d + (\alpha_0 + \alpha_1)\dot d + \alpha_0\alpha_1 (d - d_s) \ge 0` on
   :math:`a_0` (the obstacle's own velocity and acceleration in :math:`\dot d, \ddot d`), and
-  the linearised distance :math:`d(q_k) \ge d_s` at every knot, the first of them the next tick;
-- **torque limits** :math:`\tau_{min} \le M(q_k) a_k + h(q_k, v_k) \le \tau_{max}` at every stage;
+  the distance at the next tick (second-order Taylor expansion), the linearised distance
+  :math:`d(q_k) \ge d_s` at every knot, and a terminal row at the last knot,
+  :math:`d_N + (T_b/2)\,\dot d_N \ge d_s`, so that the horizon ends in a state that can still
+  brake;
+- **torque limits** :math:`\tau_{min} \le \tau_k \le \tau_{max}` at every stage: exact,
+  :math:`M(q) a_0 + h(q, v)`, on the first; the RNEA linearised in
+  :math:`(a_k, v_k, \delta_k)` about the plan (Pinocchio's RNEA derivatives) on the others, so
+  the plan knows what braking at speed costs (Coriolis and centrifugal torques included);
 - **joint limits**: positions by the same second-order barrier on :math:`a_0` and as bounds at
   every knot; velocities as bounds at every knot.
 
@@ -42,13 +51,16 @@ from the measured state (a real-time iteration); it also warm-starts OSQP.
 
 Fallback, in this order, in the same tick, never a NaN torque:
 
-1. ``"qp"``: the QP above, accepted when OSQP reports *solved* and the solution meets the hard
-   rows acting on the applied acceleration (:attr:`LocalSettings.check_tolerance`);
-2. ``"relaxed"``: a one-stage QP on :math:`a_0` alone, the reactive law: the first-stage task
+1. ``"qp"``: the QP above, accepted when OSQP reports *solved* (or *solved inaccurate*) and the
+   solution meets the hard rows acting on the applied acceleration
+   (:attr:`LocalSettings.check_tolerance`);
+2. ``"previous"``: the previous tick's plan shifted by one tick (it was planned to brake in
+   time), if its first acceleration still meets those rows;
+3. ``"relaxed"``: a one-stage QP on :math:`a_0` alone, the reactive law: the first-stage task
    term, the distance, barrier and joint-barrier rows softened by slacks of large cost, the
    torque rows hard (so it is always feasible); the rows whose slack is used are reported in
    ``diagnostics["conflicts"]``;
-3. ``"brake"``: damped gravity compensation ``tau = h(q, v) - M k_b v``, clipped to the torque
+4. ``"brake"``: damped gravity compensation ``tau = h(q, v) - M k_b v``, clipped to the torque
    limits, when both solves fail.
 """
 
@@ -75,10 +87,11 @@ from robots.validate import as_scalar, as_vector
 __all__ = ["FALLBACKS", "LocalAvoidance", "LocalSettings", "clearance_criterion"]
 
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
-FALLBACKS = ("qp", "relaxed", "brake")
+FALLBACKS = ("qp", "previous", "relaxed", "brake")
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _SOLVED = osqp.SolverStatus.OSQP_SOLVED
+_SLACK_SCALE = 1e-4  # m: the unit of the relaxed fallback's slack variables
 # statuses whose solution is checked against the rows: an inaccurate one (OSQP met its looser
 # tolerances only) is used if the check of the rows acting on a_0 passes, and is flagged as such;
 # anything else (maximum iterations, infeasible, non-convex, interrupted) goes to the fallback
@@ -112,25 +125,46 @@ class LocalSettings:
             (finer resolution where the plan is applied, coarser look-ahead after).
         fine_step: Their length (s).
         tracking_weight: Weight of the knot tool-position tracking (1/m^2, per unit horizon time).
+        velocity_weight: Weight of the knot tool-velocity tracking relative to the position's
+            (s^2): a velocity error of 1 m/s costs as much as a position error of
+            ``sqrt(velocity_weight)`` m. It damps the plan, which otherwise would race to a far
+            target at the velocity limits.
         acceleration_weight: Weight of the first-stage tool-acceleration PD term ((m/s^2)^-2).
         nullspace_weight: Weight of the gradient-projection term ((rad/s^2)^-2).
         nullspace_gain: ``k_H`` (rad/s^2 per unit of grad H, which is 1/m * m/rad).
         nullspace_damping: ``k_d`` (1/s), the self-motion damping.
         influence_distance: ``d_inf`` of :func:`clearance_criterion` (m).
         regularization: Weight of ``|a_k|^2`` ((rad/s^2)^-2).
+        smoothing_weight: Weight of ``|a_0 - a_0(previous tick)|^2`` ((rad/s^2)^-2): it keeps the
+            applied acceleration from chattering between ticks.
+        max_task_error: The tool error the task acts on is saturated at this norm (m): a
+            reference farther away (or jumping through a wall) is shifted, along the whole
+            horizon, to this distance from the tool, so it pulls no harder than one this far.
+        max_joint_error: The same for the joint-space task (rad).
         task_damping: Damping ``lambda`` of the task pseudo-inverse (m), for ``N``.
         barrier_gains: ``(alpha_0, alpha_1)`` of the wall barrier (1/s).
         joint_barrier_gains: The same for the joint position limits (1/s).
         safety_distance: ``d_s`` (m): the distance every point keeps from every obstacle.
         activation_distance: A (point, obstacle) row is switched on when the predicted distance is
             below this (m); farther rows keep an infinite bound.
+        braking_time: ``T_b`` (s) of the terminal rows: at the end of the horizon every point
+            must be able to stop before its obstacles at a constant deceleration lasting
+            ``T_b``, i.e. ``d_N + (T_b / 2) d_dot_N >= d_s`` (a point racing at a wall is seen
+            before the horizon reaches it).
+        plan_torque_fraction: The stages after the first plan with this fraction of the torque
+            limits (the first, applied, has all of it): the reserve absorbs what the linearised
+            plan mispredicts, so that a planned braking can be carried out.
         brake_gain: ``k_b`` of the ``"brake"`` fallback (1/s).
         acceleration_scale: Variable scaling of the QP (rad/s^2): accelerations are solved in
             units of it, velocities of it times ``h``, displacements of it times ``h^2``.
-        slack_weight: Cost of the relaxed fallback's slacks (per (m/s^2)^2).
+        slack_weight: Cost of the relaxed fallback's slacks (per m^2: its soft rows are
+            expressed as distances, or rad^2 for the joint barrier).
         eps_abs, eps_rel: OSQP tolerances (OSQP's defaults, 1e-3, let rows be missed by 1e-4
             and more).
         max_iter: OSQP iteration limit per solve.
+        rho: OSQP's initial ADMM step.
+        adaptive_rho_interval: OSQP adapts rho every this many iterations (a fixed interval, so
+            runs are reproducible: OSQP's default adapts on measured time).
         polish: OSQP solution polishing.
         check_tolerance: A solution is rejected when applying its first acceleration for one
             tick would miss a distance or joint-position row by more than this (m or rad).
@@ -138,28 +172,36 @@ class LocalSettings:
             the torque is then clipped to the limits exactly.
     """
 
-    horizon: int = 10
+    horizon: int = 16
     horizon_step: float = 6e-3
     fine_steps: int = 0
     fine_step: float = 2e-3
     tracking_weight: float = 1e6
+    velocity_weight: float = 3e-3
     acceleration_weight: float = 1e-4
     nullspace_weight: float = 1e-2
     nullspace_gain: float = 20.0
     nullspace_damping: float = 10.0
     influence_distance: float = 0.1
     regularization: float = 1e-5
+    smoothing_weight: float = 1e-4
+    max_task_error: float = 0.05
+    max_joint_error: float = 3.2
     task_damping: float = 1e-3
     barrier_gains: tuple[float, float] = (400.0, 400.0)
     joint_barrier_gains: tuple[float, float] = (40.0, 40.0)
     safety_distance: float = 0.0
     activation_distance: float = 0.15
+    braking_time: float = 0.1
+    plan_torque_fraction: float = 0.8
     brake_gain: float = 20.0
     acceleration_scale: float = 100.0
     slack_weight: float = 1e8
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
     max_iter: int = 4000
+    rho: float = 0.1
+    adaptive_rho_interval: int = 100
     polish: bool = True
     check_tolerance: float = 1e-5
     torque_tolerance: float = 1e-4
@@ -169,15 +211,19 @@ class LocalSettings:
             raise InvalidParameter("horizon", self.horizon, "an integer >= 1")
         if not isinstance(self.fine_steps, int) or not 0 <= self.fine_steps <= self.horizon:
             raise InvalidParameter("fine_steps", self.fine_steps, "an integer in [0, horizon]")
-        if not isinstance(self.max_iter, int) or self.max_iter < 1:
-            raise InvalidParameter("max_iter", self.max_iter, "an integer >= 1")
-        positive = ("horizon_step", "fine_step", "tracking_weight", "influence_distance",
+        for name in ("max_iter", "adaptive_rho_interval"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise InvalidParameter(name, value, "an integer >= 1")
+        positive = ("rho", "plan_torque_fraction", "braking_time", "max_task_error",
+                    "max_joint_error", "horizon_step", "fine_step", "tracking_weight",
+                    "influence_distance",
                     "task_damping", "brake_gain", "acceleration_scale", "slack_weight", "eps_abs",
                     "eps_rel", "check_tolerance", "torque_tolerance",
                     "activation_distance")  # fmt: skip
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("horizon", "max_iter", "polish", "fine_steps"):
+            if f.name in ("horizon", "max_iter", "polish", "fine_steps", "adaptive_rho_interval"):
                 continue
             if f.name in ("barrier_gains", "joint_barrier_gains"):
                 pair = as_vector(f.name, value, 2)
@@ -214,7 +260,8 @@ class LocalAvoidance:
         diagnostics: The last tick's figures: ``status`` (index into :data:`FALLBACKS`),
             ``fallback`` (its name), ``osqp_status``, ``iterations``, ``solve_time`` (OSQP's own,
             s), ``tick_time`` (the whole call, s), ``rows_on`` (distance rows switched on),
-            ``rows_binding`` (those at their bound), ``min_distance`` (m, now), ``violation``
+            ``rows_binding`` (those at their bound: non-zero multiplier; 0 on a fallback tick),
+            ``min_distance`` (m, now), ``violation``
             (worst hard-row violation of the accepted solution), ``conflicts`` (names of the rows
             the relaxed fallback softened), ``task_error`` (m).
     """
@@ -279,6 +326,8 @@ class LocalAvoidance:
         self._setup_solvers()
         self._t_prev: float | None = None
         self._x_prev: np.ndarray | None = None
+        self._a_applied: np.ndarray | None = None
+        self._y: np.ndarray | None = None
         self.diagnostics: dict[str, Any] = {}
         self.ticks = 0
         self.failures = dict.fromkeys(FALLBACKS, 0)
@@ -389,6 +438,14 @@ class LocalAvoidance:
                 r += 1
         groups["knot_distance"] = (start, r)
         start = r
+        for _ in range(Pn):  # terminal braking rows: d(q_N) + T_b/2 d_dot_N >= d_s
+            for j in range(n):
+                entry(r, self.iq[N] + j, 0.0)
+            for j in range(n):
+                entry(r, self.iv[N] + j, 0.0)
+            r += 1
+        groups["terminal"] = (start, r)
+        start = r
         for _ in range(Pn):  # second-order barrier rows on a_0
             for j in range(n):
                 entry(r, self.ia[0] + j, 0.0)
@@ -401,10 +458,15 @@ class LocalAvoidance:
             r += 1
         groups["next_tick"] = (start, r)
         start = r
-        for k in range(N):  # torque rows: M_k a_k
+        for k in range(N):  # torque rows: M_k a_k (+ dtau/dv v_k + dtau/dq delta_k for k >= 1)
             for i in range(n):
                 for j in range(n):
                     entry(r + i, self.ia[k] + j, 0.0)
+                if k > 0:
+                    for j in range(n):
+                        entry(r + i, self.iv[k] + j, 0.0)
+                    for j in range(n):
+                        entry(r + i, self.iq[k] + j, 0.0)
             r += n
         groups["torque"] = (start, r)
         self._n_var = len(vals) - self._n_const
@@ -488,6 +550,14 @@ class LocalAvoidance:
         # rows: the soft rows (their a_0 entries, then their slack), then the torque rows
         soft_a = np.isin(self._A_rows, self._soft_rows) & (self._A_cols < n)
         self._r_soft_entries = np.flatnonzero(soft_a)
+        # the soft rows in metres (radians for the joint barrier), so that one slack weight fits
+        # them all: barrier rows / (alpha0 alpha1), next-tick rows * dt^2 / 2
+        scale = np.ones(self.n_rows)
+        scale[slice(*self.groups["barrier"])] = 1.0 / np.prod(self.s.barrier_gains)
+        scale[slice(*self.groups["next_tick"])] = 0.5 * self.dt * self.dt
+        scale[slice(*self.groups["joint_barrier"])] = 1.0 / np.prod(self.s.joint_barrier_gains)
+        self._r_row_scale = scale[self._soft_rows]
+        self._r_entry_scale = scale[self._A_rows[soft_a]]
         local_row = {int(r): k for k, r in enumerate(self._soft_rows)}
         ar = [np.array([local_row[int(r)] for r in self._A_rows[soft_a]], dtype=int),
               np.arange(ns)]
@@ -502,13 +572,15 @@ class LocalAvoidance:
                                          np.ones(n_entries), (ns + n, nr))  # fmt: skip
         s = self.s
         opts = dict(verbose=False, eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter,
-                    polishing=s.polish, warm_starting=True, adaptive_rho=True,
+                    polishing=s.polish, warm_starting=True, adaptive_rho=True, rho=s.rho,
+                    adaptive_rho_interval=s.adaptive_rho_interval,
                     check_termination=10)  # fmt: skip
         inf = np.full(self.n_rows, np.inf)
         self._solver = osqp.OSQP()
         self._solver.setup(P, np.zeros(self.nx), A, -inf, inf, **opts)
         self._relaxed = osqp.OSQP()
-        opts.update(polishing=False, eps_abs=1e-7, eps_rel=1e-7)  # tiny and well conditioned
+        # tiny and well conditioned: its own tolerances and iteration limit
+        opts.update(polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000)
         self._relaxed.setup(Pr, np.zeros(nr), Ar, -np.full(ns + n, np.inf),
                             np.full(ns + n, np.inf), **opts)  # fmt: skip
         # per-tick buffers
@@ -518,6 +590,8 @@ class LocalAvoidance:
         self._Jk = np.zeros((N + 1, m, 3, n))
         self._Mk = np.zeros((N, n, n))
         self._hk = np.zeros((N, n))
+        self._torque_rows = np.zeros((N, n, 3 * n))  # [M | dtau/dv | dtau/dq] per stage
+        self._torque_at = np.zeros((N, n))  # torque of the linearisation point, minus the rows
         self._c = np.zeros(self.nx)
         self._l = np.zeros(self.n_rows)
         self._u = np.zeros(self.n_rows)
@@ -533,6 +607,7 @@ class LocalAvoidance:
         """Forget the previous tick (the next one starts from a straight-line linearisation)."""
         self._t_prev = None
         self._x_prev = None
+        self._a_applied = None
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Simulation policy form: ``torque(q, v, t=t)`` along the ``reference``."""
@@ -596,6 +671,7 @@ class LocalAvoidance:
         d_now = self._fill_rows(q, v, t, xbar)
         x, info = self._solve_chain(xbar)
         a0 = x[: self.n] if x is not None else None
+        self._a_applied = None if a0 is None else a0.copy()
         if a0 is not None:
             tau = pin.rnea(self.model, self.data, q, v, a0)
             tau = np.clip(tau, -self.torque_limit, self.torque_limit)
@@ -653,6 +729,7 @@ class LocalAvoidance:
         M = pin.crba(model, data, q)
         self._Mk[0] = np.triu(M) + np.triu(M, 1).T
         self._hk[0] = pin.nonLinearEffects(model, data, q, v)
+        self._torque_at[0] = self._hk[0]
         self._q_knots = [q]
         for k in range(1, N + 1):
             dq = xbar[self.iq[k] : self.iq[k] + n]
@@ -663,23 +740,32 @@ class LocalAvoidance:
             pts.update(data)
             self._Pk[k], self._Jk[k] = pts.positions, pts.jacobians
             if k < N:
-                M = pin.crba(model, data, qk)
-                self._Mk[k] = np.triu(M) + np.triu(M, 1).T
+                # the torque of stage k linearised in (a_k, v_k, delta_k) about the plan
                 vk = xbar[self.iv[k] : self.iv[k] + n]
-                self._hk[k] = pin.nonLinearEffects(model, data, qk, vk)
+                ak = xbar[self.ia[k] : self.ia[k] + n]
+                dq_, dv_, da_ = pin.computeRNEADerivatives(model, data, qk, vk, ak)
+                M = np.triu(da_) + np.triu(da_, 1).T
+                rows = self._torque_rows[k]
+                rows[:, :n], rows[:, n : 2 * n], rows[:, 2 * n :] = M, dv_, dq_
+                self._Mk[k] = M
+                tau_bar = pin.rnea(model, data, qk, vk, ak)
+                self._torque_at[k] = tau_bar - M @ ak - dv_ @ vk - dq_ @ dq
 
-    def _targets(self, t: float, sample: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Tool reference now (p, v, a) and at the knots (N, 3)."""
+    def _targets(self, t: float, sample: tuple) -> tuple[tuple, np.ndarray, np.ndarray]:
+        """Tool reference now (p, v, a), and its positions and velocities at the knots (N, 3)."""
         x_ref, xd_ref, xdd_ref = sample
         if x_ref is None:
             ref = self.reference
             p0, v0, a0 = ref.sample(t)
-            knots = np.array([ref.position(t + tk) for tk in self.tau])
+            rows = [ref.sample(t + tk) for tk in self.tau]
+            knots = np.array([r[0] for r in rows])
+            speeds = np.array([r[1] for r in rows])
         else:
             p0, v0, a0 = x_ref, xd_ref, xdd_ref
             tau = self.tau[:, None]
             knots = p0 + v0 * tau + 0.5 * a0 * tau * tau
-        return (p0, v0, a0), knots
+            speeds = v0 + a0 * tau
+        return (p0, v0, a0), knots, speeds
 
     def _fill_cost(self, q, v, t, xbar, joint, cart, jref) -> None:
         s, n, N = self.s, self.n, self.s.horizon
@@ -696,7 +782,7 @@ class LocalAvoidance:
         v_tool = J0 @ v
         if joint:
             q_ref, v_ref, a_ref = jref
-            e0 = pin.difference(self.model, q, q_ref)
+            e0 = _capped(pin.difference(self.model, q, q_ref), s.max_joint_error)
             ed0 = v_ref - v
             a_star = a_ref + self.joint_kv * ed0 + self.joint_kp * e0
             PAA[0] += 2.0 * s.acceleration_weight * eye
@@ -706,30 +792,48 @@ class LocalAvoidance:
             for k in range(1, N + 1):
                 tk = self.tau[k - 1]
                 e = phi[k - 1, :, 0, 0] * e0 + phi[k - 1, :, 0, 1] * ed0
+                e_dot = phi[k - 1, :, 1, 0] * e0 + phi[k - 1, :, 1, 1] * ed0
                 target = e0 + v_ref * tk + 0.5 * a_ref * tk * tk - e
                 wk = self.knot_weight[k - 1]
+                wv = wk * s.velocity_weight
                 PDD[k - 1] += 2.0 * wk * eye
                 c[self.iq[k] : self.iq[k] + n] -= 2.0 * wk * target
+                PVV[k - 1] += 2.0 * wv * eye
+                c[self.iv[k] : self.iv[k] + n] -= 2.0 * wv * (v_ref + a_ref * tk - e_dot)
             self._ref_now = None
         else:
-            (p0, v0, acc0), knots = self._targets(t, cart)
+            (p0, v0, acc0), knots, speeds = self._targets(t, cart)
             self._ref_now = p0
-            e0 = p0 - Pk[0, 0]
+            raw = p0 - Pk[0, 0]
+            e0 = _capped(raw, s.max_task_error)
+            knots = knots - (raw - e0)  # a far reference is dragged to within the cap
             ed0 = v0 - v_tool
             x_star = acc0 + self.kv * ed0 + self.kp * e0
             WJ = w[:, None] * J0
             self._task0 = (J0, w, x_star - self._bias[0])
             PAA[0] += 2.0 * s.acceleration_weight * (J0.T @ WJ)
             c[: n] += 2.0 * s.acceleration_weight * (WJ.T @ (self._bias[0] - x_star))
-            goals = self._project_goals(knots, t)
+            if s.horizon == 1:  # reactive: the knot follows the PD command x_star exactly
+                tau = self.tau[:, None]
+                knots = Pk[0, 0] + v_tool * tau + 0.5 * x_star * tau * tau
+                speeds = v_tool + x_star * tau
+            goals, speeds = self._project_goals(knots, speeds, t)
             for k in range(1, N + 1):
                 Jt = Jk[k, 0]
                 WJt = w[:, None] * Jt
+                JWJ = Jt.T @ WJt
                 dbar = xbar[self.iq[k] : self.iq[k] + n]
                 wk = self.knot_weight[k - 1]
-                PDD[k - 1] += 2.0 * wk * (Jt.T @ WJt)
+                wv = wk * s.velocity_weight
+                PDD[k - 1] += 2.0 * wk * JWJ
                 resid = Pk[k, 0] - Jt @ dbar - goals[k - 1]
                 c[self.iq[k] : self.iq[k] + n] += 2.0 * wk * (WJt.T @ resid)
+                PVV[k - 1] += 2.0 * wv * JWJ
+                c[self.iv[k] : self.iv[k] + n] -= 2.0 * wv * (WJt.T @ speeds[k - 1])
+        # smoothing of the applied acceleration from tick to tick (no bang-bang chatter)
+        if s.smoothing_weight > 0.0 and self._a_applied is not None:
+            PAA[0] += 2.0 * s.smoothing_weight * eye
+            c[:n] -= 2.0 * s.smoothing_weight * self._a_applied
         # gradient projection on every stage, regularisation
         rows = list(self.task_axes)
         lam2 = s.task_damping**2
@@ -750,23 +854,29 @@ class LocalAvoidance:
                 c[self.ia[k] : self.ia[k] + n] -= B @ goal
                 c[self.iv[k] : self.iv[k] + n] -= kd * (B @ goal)
 
-    def _project_goals(self, goals: np.ndarray, t: float) -> np.ndarray:
+    def _project_goals(
+        self, goals: np.ndarray, speeds: np.ndarray, t: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The knot goals of the tool moved out of the obstacles (by the safety distance).
 
-        For one wall this is the exact projection, the thesis's clipped path at the knots; the
-        hard rows then bind only where the dynamics make them, which keeps the QP well
-        conditioned (a goal inside a wall makes the rows carry large multipliers).
+        For one wall this is the exact projection, the thesis's clipped path at the knots (a
+        moved goal loses the normal part of its velocity); the hard rows then bind only where
+        the dynamics make them, which keeps the QP well conditioned (a goal inside a wall makes
+        the rows carry large multipliers).
         """
         if not self.obstacles:
-            return goals
-        goals = goals.copy()
+            return goals, speeds
+        goals, speeds = goals.copy(), speeds.copy()
         times = t + self.tau
         clear = self.s.safety_distance + self._tool_radius
         for ob in self.obstacles:
             d, g = ob.distance_field(goals[:, None, :], times)
             push = np.maximum(clear - d[:, 0], 0.0)
             goals += push[:, None] * g[:, 0]
-        return goals
+            moved = push > 0.0
+            normal = np.einsum("kc,kc->k", speeds, g[:, 0])
+            speeds -= (moved * normal)[:, None] * g[:, 0]
+        return goals, speeds
 
     def _criterion_gradients(self, t: float) -> np.ndarray:
         """``grad_q H`` at q and at knots 1..N-1, shape (N, nv)."""
@@ -819,13 +929,34 @@ class LocalAvoidance:
                 rows[:, :, j] = np.einsum("kmi,kmin->kmn", grad, J)
             dbar = xbar[self.iq[1] : self.iq[1] + N * n].reshape(N, n)
             bound = s.safety_distance - dist + np.einsum("kmon,kn->kmo", rows, dbar)
-            on = dist < s.activation_distance
+            # a pair's rows switch on when the plan brings it near, or when its current
+            # approach speed would, over the horizon plus a braking time
+            reach = np.zeros((m, n_ob))
+            for j, ob in enumerate(self.obstacles):
+                d0, g0 = ob.distance_field(self._Pk[:1, 1:], np.array([t]))
+                d_dot = np.einsum("mi,min,n->m", g0[0], self._Jk[0, 1:], v)
+                horizon = self.tau[-1] + s.braking_time
+                reach[:, j] = d0[0] - self._radii + np.minimum(d_dot, 0.0) * horizon
+            on = (dist < s.activation_distance) | (reach < s.activation_distance)[None]
             Avar[off : off + N * Pn * n] = rows.reshape(-1)
             lower[lo:hi] = np.where(on, bound, -np.inf).reshape(-1)
             self._rows_on = int(on.sum())
+            # terminal: the last knot must be able to brake before the obstacle, at a constant
+            # deceleration over braking_time: d_N + (T_b / 2) d_dot_N >= d_s
+            half = 0.5 * s.braking_time
+            last = rows[-1].reshape(Pn, n)
+            block = np.concatenate([last, half * last], axis=1)
+            Avar[off + N * Pn * n : off + N * Pn * n + 2 * Pn * n] = block.reshape(-1)
+            lo, hi = g["terminal"]
+            v_last = xbar[self.iv[N] : self.iv[N] + n]
+            stop = dist[-1] + half * np.einsum("mon,n->mo", rows[-1], v_last)
+            on_last = (stop < s.activation_distance) | on[-1]
+            lower[lo:hi] = np.where(on_last, bound[-1], -np.inf).reshape(-1)
+            upper[lo:hi] = np.inf
+            self._rows_on += int(on_last.sum())
         else:
             self._rows_on = 0
-        off += N * Pn * n
+        off += N * Pn * n + 2 * Pn * n
         # second-order barrier on a_0
         lo, hi = g["barrier"]
         d_now = np.zeros((m, n_ob))
@@ -836,6 +967,7 @@ class LocalAvoidance:
             brow = np.zeros((m, n_ob, n))
             blo = np.zeros((m, n_ob))
             nlo = np.zeros((m, n_ob))
+            d_rate = np.zeros((m, n_ob))
             dt = self.dt
             two_over_dt2 = 2.0 / (dt * dt)
             for i in range(m):
@@ -843,11 +975,14 @@ class LocalAvoidance:
                 for j, ob in enumerate(self.obstacles):
                     d, grad, ddot, dddot = ob.distance_terms(P0[i], pd, bias[i], t, self._radii[i])
                     d_now[i, j] = d
+                    d_rate[i, j] = ddot
                     brow[i, j] = grad @ J0[i]
                     gap = d - s.safety_distance
                     blo[i, j] = -dddot - (a0g + a1g) * ddot - a0g * a1g * gap
                     nlo[i, j] = -dddot - (gap + ddot * dt) * two_over_dt2
-            on = d_now < s.activation_distance
+            # on when near, or when the approach speed would bring it near within the horizon
+            reach_now = d_now + np.minimum(d_rate, 0.0) * (self.tau[-1] + s.braking_time)
+            on = (d_now < s.activation_distance) | (reach_now < s.activation_distance)
             Avar[off : off + Pn * n] = brow.reshape(-1)
             lower[lo:hi] = np.where(on, blo, -np.inf).reshape(-1)
             upper[lo:hi] = np.inf
@@ -859,10 +994,12 @@ class LocalAvoidance:
         off += 2 * Pn * n
         # torque rows
         lo, hi = g["torque"]
-        Avar[off : off + N * n * n] = self._Mk.reshape(-1)
-        lim = self.torque_limit
-        lower[lo:hi] = (-lim[None, :] - self._hk).reshape(-1)
-        upper[lo:hi] = (lim[None, :] - self._hk).reshape(-1)
+        Avar[off : off + n * n] = self._Mk[0].reshape(-1)
+        Avar[off + n * n : off + n * n + (N - 1) * 3 * n * n] = self._torque_rows[1:].reshape(-1)
+        lim = np.tile(self.torque_limit, (N, 1))
+        lim[1:] *= s.plan_torque_fraction  # the plan keeps a reserve for what it mispredicts
+        lower[lo:hi] = (-lim - self._torque_at).reshape(-1)
+        upper[lo:hi] = (lim - self._torque_at).reshape(-1)
         # joint position barrier on a_0
         lo, hi = g["joint_barrier"]
         b0, b1 = s.joint_barrier_gains
@@ -873,7 +1010,7 @@ class LocalAvoidance:
             upper[lo:hi] = np.where(np.isfinite(self.q_max), brake + b0 * b1 * (self.q_max - q),
                                     np.inf)  # fmt: skip
         lo = self.groups["torque"][0]
-        finite = np.where(np.isfinite(lim), lim, 0.0)
+        finite = np.where(np.isfinite(self.torque_limit), self.torque_limit, 0.0)
         self._tol[lo : lo + n] = self.s.torque_tolerance * (1.0 + finite)
         # joint position and velocity bounds at the knots
         lo, hi = g["joint_position"]
@@ -905,27 +1042,34 @@ class LocalAvoidance:
         if x is not None and violation <= 1.0:
             info.update(status=0, fallback="qp", osqp_status=status, iterations=iters,
                         solve_time=solve_time, violation=violation,
-                        rows_binding=self._binding(x),
+                        rows_binding=self._binding(),
                         inaccurate=int(status != "solved"))  # fmt: skip
             return x, info
         if x is not None:
             status = f"{status}, but rows missed: {', '.join(self.row_name(r) for r in bad[:3])}"
         if self.strict:
             raise SolverFailure(status, iters, [self.row_name(r) for r in bad])
-        # 2. relaxed: the one-stage QP with soft distance rows
+        # 2. the previous tick's plan, shifted to now: it was planned to brake in time
+        if self._x_prev is not None:
+            miss, _ = self._check(xbar)
+            if miss <= 1.0:
+                info.update(status=1, fallback="previous", osqp_status=status, inaccurate=1,
+                            iterations=iters, solve_time=solve_time, violation=miss,
+                            rows_binding=0, primary_status=status)  # fmt: skip
+                return xbar, info
+        # 3. relaxed: the one-stage QP with soft distance rows
         status2, iters2, time2, a0, slack = self._solve_relaxed()
         if a0 is not None:
             x = np.zeros(self.nx)
             x[: self.n] = a0
-            tol = self._tol[self._soft_rows]
-            used = np.abs(slack) > tol
-            info.update(status=1, fallback="relaxed", osqp_status=status2, inaccurate=1,
+            used = np.abs(slack) > self.s.check_tolerance  # slacks in m (rad)
+            info.update(status=2, fallback="relaxed", osqp_status=status2, inaccurate=1,
                         iterations=iters + iters2, solve_time=solve_time + time2,
-                        violation=self._check(x)[0], rows_binding=self._binding(x),
+                        violation=self._check(x)[0], rows_binding=0,
                         conflicts=[self.row_name(int(r)) for r in self._soft_rows[used]],
                         primary_status=status)  # fmt: skip
             return x, info
-        info.update(status=2, fallback="brake", osqp_status=status2, inaccurate=1,
+        info.update(status=3, fallback="brake", osqp_status=status2, inaccurate=1,
                     iterations=iters + iters2,
                     solve_time=solve_time + time2, violation=np.inf, rows_binding=0,
                     primary_status=status)  # fmt: skip
@@ -945,23 +1089,27 @@ class LocalAvoidance:
         info = res.info
         x = res.x
         ok = info.status_val in _USABLE and x is not None and np.all(np.isfinite(x))
+        self._y = np.array(res.y) if ok and res.y is not None else None
         return info.status, int(info.iter), float(info.run_time), (np.array(x) * D if ok else None)
 
     def _solve_relaxed(self):
         """The one-stage fallback QP; returns (status, iterations, time, a_0 or None, slacks)."""
         n, ns, sc = self.n, self.n_slack, self.s.acceleration_scale
         Jt, w, target = self._task0
-        H = 2.0 * (Jt.T @ (w[:, None] * Jt)) + 2e-6 * np.eye(n)
-        c = -2.0 * (Jt.T @ (w * target))
+        wt = self.s.acceleration_weight  # the task is a tie-breaker next to the slacks
+        H = 2.0 * wt * (Jt.T @ (w[:, None] * Jt)) + 2.0 * self.s.regularization * np.eye(n)
+        c = -2.0 * wt * (Jt.T @ (w * target))
         iu, ju = self._r_iu
-        Pv = np.concatenate([H[iu, ju] * sc * sc, np.full(ns, 2.0 * self.s.slack_weight)])
+        ss = _SLACK_SCALE  # slacks solved in units of 0.1 mm, for the conditioning
+        Pv = np.concatenate([H[iu, ju] * sc * sc, np.full(ns, 2.0 * self.s.slack_weight * ss * ss)])
         Ax = self._Ax_full
-        Av = np.concatenate([Ax[self._r_soft_entries] * sc, np.ones(ns),
+        Av = np.concatenate([Ax[self._r_soft_entries] * (sc * self._r_entry_scale), np.full(ns, ss),
                              Ax[self._r_torque_entries] * sc])  # fmt: skip
         lo = self.groups["torque"][0]
         tq = slice(lo, lo + n)
-        lower = np.concatenate([self._l[self._soft_rows], self._l[tq]])
-        upper = np.concatenate([self._u[self._soft_rows], self._u[tq]])
+        rs = self._r_row_scale
+        lower = np.concatenate([self._l[self._soft_rows] * rs, self._l[tq]])
+        upper = np.concatenate([self._u[self._soft_rows] * rs, self._u[tq]])
         solver = self._relaxed
         try:
             solver.update(q=np.concatenate([c * sc, np.zeros(ns)]), l=lower, u=upper,
@@ -979,7 +1127,7 @@ class LocalAvoidance:
         if self._check(x, soft=True)[0] > 1.0:
             return "relaxed solution misses the torque rows", int(info.iter), \
                 float(info.run_time), None, None
-        return info.status, int(info.iter), float(info.run_time), a0, np.array(y[n:])
+        return info.status, int(info.iter), float(info.run_time), a0, np.array(y[n:]) * ss
 
     def _check(self, x: np.ndarray, soft: bool = False) -> tuple[float, list[int]]:
         """The worst miss of a row acting on the applied ``a_0``, in units of its tolerance.
@@ -999,12 +1147,13 @@ class LocalAvoidance:
             bad = self._torque0[bad]
         return (float(miss.max()) if miss.size else 0.0), bad.tolist()
 
-    def _binding(self, x: np.ndarray) -> int:
+    def _binding(self) -> int:
+        """Distance rows at their bound in the last solution: those with a non-zero multiplier."""
+        if self._y is None:
+            return 0
         lo, hi = self.groups["knot_distance"][0], self.groups["next_tick"][1]
-        A = self._A
-        Ax = (A @ x)[lo:hi]
-        lower = self._l[lo:hi]
-        return int(np.sum(np.isfinite(lower) & (Ax - lower <= 1e-6 * (1.0 + np.abs(lower)))))
+        y = self._y[lo:hi]
+        return int(np.sum(np.abs(y) > 1e-8 * (1.0 + np.abs(self._y).max())))
 
     def _brake(self, v: np.ndarray) -> np.ndarray:
         """The last fallback: damped gravity compensation within the torque limits."""
@@ -1012,6 +1161,22 @@ class LocalAvoidance:
         return np.clip(tau, -self.torque_limit, self.torque_limit)
 
     # ------------------------------------------------------------------ introspection
+    def clearance(self, q: Any, t: float = 0.0) -> tuple[float, np.ndarray]:
+        """The gradient-projection criterion at ``q`` and time ``t`` (s): ``(H, grad_q H)``.
+
+        ``H`` is :func:`clearance_criterion` over every (point, obstacle) pair; its gradient
+        ``sum_i dH/dd_i J_d,i^T`` (shape (nv,), 1/rad) is the term the null-space cost ascends.
+        """
+        q = self.robot.check_configuration(q)
+        P, J = self._pts.compute(q)
+        H, grad = 0.0, np.zeros(self.n)
+        for ob in self.obstacles:
+            d, g = ob.distance_field(P[None, 1:], np.array([float(t)]))
+            h, dH = clearance_criterion(d[0] - self._radii, self.s.influence_distance)
+            H += h
+            grad += np.einsum("m,mj,mjn->n", dH, g[0], J[1:])
+        return H, grad
+
     def row_name(self, row: int) -> str:
         """A readable name of QP row ``row`` (e.g. ``"distance[knot 3, tool, wall]"``)."""
         n = self.n
@@ -1023,7 +1188,7 @@ class LocalAvoidance:
             raise InvalidParameter("row", row, f"a row index in [0, {self.n_rows})")
         n_ob = max(len(self.obstacles), 1)
         pairs = max(self.n_pairs, 1)
-        if name in ("knot_distance", "barrier", "next_tick"):
+        if name in ("knot_distance", "barrier", "next_tick", "terminal"):
             k, pair = divmod(i, pairs) if name == "knot_distance" else (None, i)
             pt, ob = divmod(pair, n_ob)
             where = f"knot {k + 1}, " if k is not None else ""
@@ -1036,6 +1201,12 @@ class LocalAvoidance:
     def with_settings(self, **changes: Any) -> LocalSettings:
         """A copy of the settings with ``changes`` (to build a variant controller)."""
         return replace(self.s, **changes)
+
+
+def _capped(x: np.ndarray, cap: float) -> np.ndarray:
+    """``x`` scaled down to norm ``cap`` if longer (a saturated error)."""
+    norm = float(np.linalg.norm(x))
+    return x * (cap / norm) if norm > cap else x
 
 
 def _task_gain(name: str, value: Any) -> np.ndarray:

@@ -1,0 +1,127 @@
+"""Property: no checked point ever goes past a wall by more than 0.05 mm, and no NaN.
+
+Hypothesis draws (derandomized, so every run of ``make test`` checks the same cases) a start
+state that is clear of the wall and can brake in time, a wall of random normal and offset, and a
+reachable reference that is often behind the wall: held still, or a straight move, or a jump
+straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
+the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import robots
+from avoidance import Point, PointSet, Wall
+from avoidance.paths import Hold, Line, Path
+from controllers import LocalAvoidance, simulate
+from controllers.metrics import point_clearances
+
+PENETRATION = 0.05e-3  # m
+DURATION = 0.2  # s
+
+POINTS = {
+    "planar_2link": [Point("tool"), Point("link2")],
+    "crs_3dof": [Point("tool"), Point("elbow")],
+    "panda": [Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")],
+}
+
+
+class _Jump(Path):
+    """The start point until ``at``, then the target: a reference that jumps in one tick."""
+
+    def __init__(self, start: np.ndarray, target: np.ndarray, at: float, duration: float):
+        self.a, self.b, self.at, self.duration = start, target, at, duration
+
+    def _sample(self, t: float):
+        return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)
+
+
+@functools.cache
+def _robot(name: str) -> robots.Robot:
+    return robots.load(name)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _case(name: str, data: st.DataObject):
+    robot = _robot(name)
+    seed = data.draw(st.integers(0, 2**32 - 1), label="seed")
+    rng = np.random.default_rng(seed)
+    pts = PointSet(robot, POINTS[name])
+    # start and target configurations away from the elbow singularities (stretched or folded:
+    # there the torque limits leave the tool almost no acceleration along the arm, and no
+    # controller can promise to brake), a modest start velocity
+
+    def regular() -> np.ndarray:
+        while True:
+            q = robot.random_configuration(rng)
+            if name == "panda" or abs(np.sin(q[-1])) >= 0.3:
+                return q
+
+    q0 = regular()
+    v0 = rng.uniform(-1.0, 1.0, robot.nv)
+    # a wall: random normal (in the plane for the planar arm), offset leaving every checked
+    # point clear by 2-8 cm plus the braking distance of its start speed at 30 m/s^2
+    normal = rng.normal(size=3)
+    if name == "planar_2link":
+        normal[2] = 0.0
+    normal = _unit(normal)
+    P, J = pts.compute(q0)
+    speed_in = np.maximum(-(np.einsum("c,mcn,n->m", normal, J, v0)), 0.0)
+    clearance = rng.uniform(0.02, 0.08) + speed_in**2 / 60.0
+    offset = float(np.min(P @ normal - clearance))
+    wall = Wall(normal, offset)
+    # a reachable reference, often behind the wall
+    target = pts.positions_at(regular())[0]
+    start = P[0].copy()
+    kind = data.draw(st.sampled_from(["hold", "line", "jump"]), label="reference")
+    if kind == "hold":
+        reference = Hold(target, DURATION)
+    elif kind == "line":
+        reference = Line(start, target, rng.uniform(0.05, 0.3))
+    else:  # on the start point for 50 ms, then straight through the wall in one tick
+        reference = _Jump(start, target, 0.05, DURATION)
+    return robot, q0, v0, wall, reference
+
+
+def _check(name: str, data: st.DataObject) -> None:
+    robot, q0, v0, wall, reference = _case(name, data)
+    ctl = LocalAvoidance(robot, obstacles=[wall], points=POINTS[name], kp=100.0,
+                         reference=reference)  # fmt: skip
+    res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN
+    assert np.all(np.isfinite(res.tau))
+    clear = point_clearances(robot, res.q, [wall], POINTS[name])
+    assert clear.min() >= -PENETRATION, (
+        f"penetration {-clear.min() * 1e3:.4f} mm; fallbacks {ctl.failures}"
+    )
+    assert ctl.ticks == len(res.t)
+
+
+def _settings(n: int) -> settings:
+    return settings(max_examples=n, derandomize=True, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+
+
+@_settings(100)
+@given(data=st.data())
+def test_planar_arm_never_enters_the_wall(data):
+    _check("planar_2link", data)
+
+
+@_settings(70)
+@given(data=st.data())
+def test_crs_arm_never_enters_the_wall(data):
+    _check("crs_3dof", data)
+
+
+@_settings(30)
+@given(data=st.data())
+def test_panda_never_enters_the_wall(data):
+    _check("panda", data)

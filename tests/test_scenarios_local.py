@@ -1,0 +1,111 @@
+"""The thesis's local scenarios end to end: armguard's local QP against the thesis-style law.
+
+The targets of the local-avoidance issue, measured on the Pinocchio plant (RK4, 1 ms): on every
+thesis scenario the QP keeps every checked point out of the wall (penetration <= 0.05 mm) and
+deviates from the wall-clipped path no more than the thesis-style law at its 10 ms update step
+on the same scenario, run side by side here.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import robots
+from controllers import LocalSettings, run
+from controllers.metrics import point_clearances
+from controllers.scenarios import get
+
+PENETRATION = 0.05e-3  # m
+#: SPEC 6.3 / the issue: the thesis-style law at 10 ms (deviation, penetration), in m
+THESIS_10MS = {
+    "fig4_7": (28.7e-3, 14.7e-3), "fig4_8": (3.1e-3, 1.3e-3), "fig4_12": (5.6e-3, 2.5e-3),
+}  # fmt: skip
+
+
+@functools.cache
+def _run(name: str, method: str, **kwargs):
+    return run(name, method, **kwargs)
+
+
+def test_thesis_law_reproduces_the_step_size_sweep_of_spec_8():
+    """SPEC 8: planar circle, Kp 95: (max error, penetration) at 1 and 10 ms update steps."""
+    expected = {0.001: (3.0e-3, 2.4e-3), 0.01: (28.7e-3, 14.7e-3)}
+    for step, (dev, pen) in expected.items():
+        m = _run("fig4_7", "thesis-local", update_step=step).metrics
+        assert m["max_deviation"] == pytest.approx(dev, rel=0.05)
+        assert m["max_penetration"] == pytest.approx(pen, rel=0.05)
+
+
+@pytest.mark.parametrize("name", list(THESIS_10MS))
+def test_thesis_law_at_10ms_matches_the_issue_figures(name):
+    m = _run(name, "thesis-local").metrics
+    dev, pen = THESIS_10MS[name]
+    assert m["max_deviation"] == pytest.approx(dev, rel=0.05)
+    assert m["max_penetration"] == pytest.approx(pen, rel=0.1)
+
+
+@pytest.mark.parametrize("name", list(THESIS_10MS))
+def test_local_qp_beats_the_thesis_law_on_both_axes(name):
+    local = _run(name, "local").metrics
+    thesis = _run(name, "thesis-local").metrics
+    assert local["max_penetration"] <= PENETRATION
+    assert local["max_deviation"] <= thesis["max_deviation"]
+    assert local["max_deviation"] <= THESIS_10MS[name][0]
+    assert local["solver_failures"] <= 5
+    assert local["ticks_brake"] == 0
+
+
+def test_local_qp_on_the_circle_against_the_thesis_law_at_fine_steps():
+    """Fig 4.7: the law at 1 ms (3.0 mm / 2.4 mm) needs 2.6 kN m; the QP holds the wall within
+    150/40 N m, tracks with a smaller RMS error than the law at 1 ms, and deviates less than
+    the law at 5 ms (its maximum deviation is the velocity step where the loop starts)."""
+    local = _run("fig4_7", "local")
+    law1 = _run("fig4_7", "thesis-local", update_step=0.001).metrics
+    law5 = _run("fig4_7", "thesis-local", update_step=0.005).metrics
+    m = local.metrics
+    assert m["max_penetration"] <= PENETRATION < law1["max_penetration"]
+    assert m["rms_tracking_error"] < law1["rms_tracking_error"]
+    assert m["max_deviation"] < law5["max_deviation"]
+    limit = np.array(local.metadata["torque_limit"])
+    assert np.all(np.abs(local.tau) <= limit + 1e-9)
+    assert law1["peak_torque_path"] > 10 * m["peak_torque_path"]
+
+
+@pytest.mark.parametrize("name", ["fig4_7", "fig4_8", "fig4_12", "crs_redundant", "panda_wall"])
+def test_every_local_scenario_starts_cleanly(name):
+    """From q = 0 (stretched, singular for the thesis arms): the joint-space approach."""
+    r = _run(name, "local")
+    assert np.all(np.isfinite(r.tau))
+    assert np.all(r.diagnostics["status"][:300] == 0)
+    sc = get(name)
+    robot = robots.load(sc.robot)
+    clear = point_clearances(robot, r.q, sc.walls, sc.points, r.t)
+    assert clear.min() >= -PENETRATION
+    # at the path start the tool is on the reference (along the task's axes), within the
+    # anticipation of the reference's velocity step there (the horizon sees it coming)
+    k = round(sc.hold / sc.dt)
+    axes = list(sc.task_axes or (0, 1, 2))
+    assert np.linalg.norm((r.ee[k] - sc.path.start)[axes]) < 1e-2
+
+
+@pytest.mark.parametrize(("name", "point", "gain_mm"), [("crs_redundant", 1, 20.0),
+                                                        ("panda_wall", 1, 20.0)])
+def test_gradient_projection_gains_clearance_at_unchanged_task_error(name, point, gain_mm):
+    sc = get(name)
+    robot = robots.load(sc.robot)
+    base = sc.settings or LocalSettings()
+    results = {}
+    for label, weight in (("off", 0.0), ("on", base.nullspace_weight)):
+        st = LocalSettings(**{**base.__dict__, "nullspace_weight": weight})
+        r = run(sc, "local", local_settings=st)
+        in_loop = r.t >= sc.hold
+        clear = point_clearances(robot, r.q[in_loop], sc.walls, sc.points)[:, point, 0]
+        results[label] = (clear.min(), r.metrics["rms_tracking_error"], r.metrics)
+    gained = results["on"][0] - results["off"][0]
+    assert gained * 1e3 >= gain_mm
+    assert abs(results["on"][1] - results["off"][1]) < 0.05e-3  # task RMS unchanged (m)
+    for label in ("on", "off"):
+        assert results[label][2]["max_penetration"] <= PENETRATION
