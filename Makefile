@@ -18,9 +18,10 @@ demo: $(STAMP)
 	$(BIN)/armguard check
 	$(BIN)/armguard run fig4_5 --method global-clip
 	$(BIN)/armguard run fig4_5 --method global-optimize
+	$(BIN)/armguard run fig4_7
 
 bench: $(STAMP)
-	cd benchmarks && ../$(BIN)/python global_planning.py
+	cd benchmarks && ../$(BIN)/python global_planning.py && ../$(BIN)/python local_scenarios.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -7,8 +7,9 @@ Subcommands:
   by more than the tolerance.
 - ``armguard robots``: the robot catalogue.
 - ``armguard list``: the registered scenarios.
-- ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario,
-  print its figures, write ``metrics.json`` and ``trajectory.npz`` to ``out/NAME/``.
+- ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario
+  with a global (``global-clip``, ``global-optimize``) or local (``local``, ``thesis-local``)
+  method, print its figures, write ``metrics.json`` and ``trajectory.npz`` to ``out/NAME/``.
 
 Bad arguments and armguard errors print one line to stderr and exit with code 2.
 """
@@ -129,6 +130,9 @@ _SUMMARY = (
     ("peak_torque_path", "peak torque on the path", 1.0, "N m"),
     ("planning_time", "planning time", 1.0, "s"),
     ("simulation_time", "simulation time", 1.0, "s"),
+    ("median_tick_time", "median tick time", 1e3, "ms"),
+    ("p99_tick_time", "p99 tick time", 1e3, "ms"),
+    ("solver_failures", "fallback ticks", 1.0, ""),
 )
 
 
@@ -144,7 +148,9 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{sc.name} ({sc.description}), method {result.metadata['method']}\n")
     print("| figure | value |\n|---|---|")
     for key, label, scale, unit in _SUMMARY:
-        print(f"| {label} | {result.metrics[key] * scale:.4g} {unit} |")
+        if key in result.metrics:  # the planning figures for global runs, the solver's for local
+            value = f"{result.metrics[key] * scale:.4g} {unit}".strip()
+            print(f"| {label} | {value} |")
     print(f"\nwrote {folder / 'metrics.json'} and {folder / 'trajectory.npz'}")
     return 0
 

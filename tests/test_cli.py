@@ -91,3 +91,21 @@ def test_run_bad_input_is_one_line_and_exit_code_2(args):
     assert run.returncode == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("armguard: error:"), run.stderr
+
+
+def test_run_local_methods_print_the_solver_figures(tmp_path):
+    import json
+
+    import controllers
+
+    run = _armguard("run", "fig4_12", "--method", "thesis-local", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    api = controllers.run("fig4_12", "thesis-local").metrics
+    assert written["metrics"]["max_deviation"] == pytest.approx(api["max_deviation"], rel=1e-9)
+    run = _armguard("run", "fig4_12", "--out", str(tmp_path))  # the scenario's method: local
+    assert run.returncode == 0, run.stderr
+    assert "median tick time" in run.stdout and "fallback ticks" in run.stdout
+    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    assert written["metadata"]["method"] == "local"
+    assert written["metrics"]["max_penetration"] <= 0.05e-3

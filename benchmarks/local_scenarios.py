@@ -1,0 +1,73 @@
+"""The local (on-line) layer on every local scenario: armguard's QP beside the thesis's law.
+
+For each scenario: max penetration, max deviation from the wall-clipped path, RMS error and peak
+torque on the path, solver fallbacks, median and p99 tick time (the whole ``torque`` call) and
+OSQP's own median solve time; the thesis-style law at its 10 ms and 1 ms update steps on the
+same scenario, side by side in one run. And for the redundant scenarios, the clearance that the
+gradient-projection term gains at unchanged task error (the same run with its weight set to 0).
+
+Run: .venv/bin/python benchmarks/local_scenarios.py  (writes results/local_scenarios.md)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from common import write
+
+import robots
+from controllers import LocalSettings, run, scenarios
+from controllers.metrics import point_clearances
+
+THESIS = ("fig4_7", "fig4_8", "fig4_12")
+REDUNDANT = {"crs_redundant": 1, "panda_wall": 1}  # scenario: index of the point compared
+
+
+def _mm(x: float) -> str:
+    return f"{x * 1e3:.3f}"
+
+
+def main() -> None:
+    rows = []
+    header = ("| scenario | method | max penetration (mm) | max deviation (mm) | RMS (mm) | "
+              "peak torque on the path (N m) | fallback ticks | tick median / p99 (ms) | "
+              "OSQP solve median (ms) |\n|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    for name in THESIS + tuple(REDUNDANT):
+        variants = [("local", {})]
+        if name in THESIS:
+            variants += [("thesis-local", {"update_step": 0.01}),
+                         ("thesis-local", {"update_step": 0.001})]  # fmt: skip
+        for method, kwargs in variants:
+            m = run(name, method, **kwargs).metrics
+            label = method if not kwargs else f"{method} {kwargs['update_step'] * 1e3:.0f} ms"
+            if method == "local":
+                tick = f"{m['median_tick_time'] * 1e3:.2f} / {m['p99_tick_time'] * 1e3:.2f}"
+                solve = f"{m['median_solve_time'] * 1e3:.3f}"
+                fails = str(m["solver_failures"])
+            else:
+                tick = solve = fails = "-"
+            rows.append(f"| {name} | {label} | {_mm(m['max_penetration'])} | "
+                        f"{_mm(m['max_deviation'])} | {_mm(m['rms_tracking_error'])} | "
+                        f"{m['peak_torque_path']:.1f} | {fails} | {tick} | {solve} |")  # fmt: skip
+    gp = ["| scenario | point | min clearance without / with GP (mm) | task RMS without / "
+          "with (mm) |\n|---|---|---|---|"]  # fmt: skip
+    for name, point in REDUNDANT.items():
+        sc = scenarios.get(name)
+        robot = robots.load(sc.robot)
+        base = sc.settings or LocalSettings()
+        out = []
+        for weight in (0.0, base.nullspace_weight):
+            r = run(sc, "local", local_settings=dataclasses.replace(base, nullspace_weight=weight))
+            loop = r.t >= sc.hold
+            c = point_clearances(robot, r.q[loop], sc.walls, sc.points)[:, point, 0]
+            out.append((float(np.min(c)), r.metrics["rms_tracking_error"]))
+        gp.append(f"| {name} | {sc.points[point].label} | {_mm(out[0][0])} / {_mm(out[1][0])} | "
+                  f"{_mm(out[0][1])} / {_mm(out[1][1])} |")  # fmt: skip
+    body = (header + "\n" + "\n".join(rows) + "\n\nGradient projection on the redundant "
+            "scenarios (clearance of the point over the loop):\n\n" + "\n".join(gp) + "\n")
+    write("local_scenarios", "Local avoidance on the thesis and redundant scenarios", body)
+
+
+if __name__ == "__main__":
+    main()
