@@ -470,23 +470,15 @@ class LocalAvoidance:
             r += n
         groups["torque"] = (start, r)
         self._n_var = len(vals) - self._n_const
-        start = r  # constant identity rows
-        for i in range(n):
-            entry(r + i, self.ia[0] + i, 1.0)
-        r += n
-        groups["joint_barrier"] = (start, r)
-        start = r
-        for k in range(1, N + 1):
-            for i in range(n):
-                entry(r + i, self.iq[k] + i, 1.0)
-            r += n
-        groups["joint_position"] = (start, r)
-        start = r
-        for k in range(1, N + 1):
-            for i in range(n):
-                entry(r + i, self.iv[k] + i, 1.0)
-            r += n
-        groups["joint_velocity"] = (start, r)
+        # constant identity rows: the joint barrier on a_0, then positions and velocities
+        for name, firsts in (("joint_barrier", [self.ia[0]]), ("joint_position", self.iq[1:]),
+                             ("joint_velocity", self.iv[1:])):  # fmt: skip
+            start = r
+            for first in firsts:
+                for i in range(n):
+                    entry(r + i, first + i, 1.0)
+                r += n
+            groups[name] = (start, r)
         self.groups = groups
         self.n_rows = r
         self._A_rows, self._A_cols = np.array(rows), np.array(cols)
