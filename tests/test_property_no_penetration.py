@@ -4,7 +4,9 @@ Hypothesis draws (derandomized, so every run of ``make test`` checks the same ca
 state that is clear of the wall and can brake in time, a wall of random normal and offset, and a
 reachable reference that is often behind the wall: held still, or a straight move, or a jump
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
-the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant.
+the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant. Start and target
+configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched and folded
+singularities, where the torque limits leave the tool almost no acceleration along the arm.
 """
 
 from __future__ import annotations
