@@ -217,6 +217,8 @@ def plan(
     walls = list(obstacles)
     if not all(isinstance(w, Wall) for w in walls):
         raise InvalidParameter("obstacles", obstacles, "a list of avoidance.Wall")
+    # off-line: the walls as they are known when planning, at t = 0
+    walls = [Wall(w.normal, w.offset_at(0.0), name=w.name) if w.moving else w for w in walls]
     points = list(points) if points is not None else [tool_point(robot)]
     if method == "global-clip":
         margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)

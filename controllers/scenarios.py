@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from avoidance.geometry import Obstacle, Point, Wall
+from avoidance.geometry import Obstacle, Point, Sphere, Wall
 from avoidance.paths import Circle, Clipped, Path, Polygon, Sequence, thesis_reference
 from controllers.local_avoidance import LocalSettings
 from robots.analytic import INCH
@@ -186,4 +186,44 @@ register(Scenario(
     points=(Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")),
     description="Panda, tool on a vertical circle, wall behind the elbow, elbow and wrist "
                 "checked",
+))  # fmt: skip
+
+
+def _advancing_offset(t: float) -> float:
+    """The offset (m) of the moving wall at time ``t`` (s).
+
+    0.25 until the loop starts, then a smooth advance to 0.35 m over the loop (smoothstep, zero
+    speed at both ends), then 0.35.
+    """
+    u = min(max((t - 2.0) / PLANAR_CIRCLE.duration, 0.0), 1.0)
+    return 0.25 + 0.1 * u * u * (3.0 - 2.0 * u)
+
+
+def _advancing_rate(t: float) -> float:
+    """Its speed (m/s)."""
+    T = PLANAR_CIRCLE.duration
+    u = (t - 2.0) / T
+    return 0.0 if not 0.0 < u < 1.0 else 0.1 * 6.0 * u * (1.0 - u) / T
+
+
+#: The thesis's conclusion as a number: a wall that advances from x = 0.25 m to 0.35 m during the
+#: Fig 4.7 loop. The global plan, made for the wall where it is at t = 0, runs into it; the local
+#: QP, which sees the wall move (its velocity and acceleration are in the barrier rows), does not.
+MOVING_WALL = Wall((1.0, 0.0, 0.0), _advancing_offset, rate=_advancing_rate,
+                   name="wall advancing from x = 0.25 to 0.35 m")  # fmt: skip
+register(Scenario(
+    "moving_wall", "planar_2link", PLANAR_CIRCLE, (MOVING_WALL,), kp=95.0, kv=19.5,
+    method="local", tags=("moving",),
+    description="planar arm, Fig 4.7 circle, the wall advances from x = 0.25 to 0.35 m during "
+                "the loop",
+))  # fmt: skip
+#: A ball on the Fig 4.7 circle, the whole arm checked: the tool and both links (as capsules:
+#: their end points and middles with a radius).
+register(Scenario(
+    "sphere_obstacle", "planar_2link", PLANAR_CIRCLE,
+    (Sphere((0.5, 0.25, 0.0), 0.05, name="ball r = 5 cm on the circle"),), kp=95.0, kv=19.5,
+    method="local", tags=("sphere",),
+    points=(Point("tool", radius=0.01), Point("link2", radius=0.02),
+            Point("link2", (0.5, 0.0, 0.0), 0.02), Point("link1", (0.5, 0.0, 0.0), 0.02)),
+    description="planar arm, Fig 4.7 circle with a ball on it, tool and links checked",
 ))  # fmt: skip

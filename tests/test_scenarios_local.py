@@ -109,3 +109,23 @@ def test_gradient_projection_gains_clearance_at_unchanged_task_error(name, point
     assert abs(results["on"][1] - results["off"][1]) < 0.05e-3  # task RMS unchanged (m)
     for label in ("on", "off"):
         assert results[label][2]["max_penetration"] <= PENETRATION
+
+
+def test_moving_wall_off_line_cannot_react_on_line_can():
+    """The thesis's conclusion as a number: the global plan, made for the wall at t = 0, runs
+    into the advancing wall; the local QP, with the wall's motion in its rows, does not."""
+    local = _run("moving_wall", "local").metrics
+    assert local["max_penetration"] <= PENETRATION
+    for method in ("global-optimize", "global-clip"):
+        assert _run("moving_wall", method).metrics["max_penetration"] > 5e-3
+    assert local["ticks_brake"] == 0
+
+
+def test_sphere_on_the_path_keeps_the_whole_arm_clear():
+    r = _run("sphere_obstacle", "local")
+    sc = get("sphere_obstacle")
+    clear = point_clearances(robots.load(sc.robot), r.q, sc.walls, sc.points, r.t)
+    assert clear.min() >= -PENETRATION
+    assert r.metrics["max_penetration"] <= PENETRATION
+    with pytest.raises(robots.InvalidParameter, match="method"):
+        run("sphere_obstacle", "global-clip")  # the global methods take walls only
