@@ -9,7 +9,9 @@ Subcommands:
 - ``armguard list``: the registered scenarios.
 - ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario
   with a global (``global-clip``, ``global-optimize``) or local (``local``, ``thesis-local``)
-  method, print its figures, write ``metrics.json`` and ``trajectory.npz`` to ``out/NAME/``.
+  method, print its figures, write ``metrics.json``, ``trajectory.npz`` and the PNG figures of
+  :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a progress bar on
+  stderr for runs longer than a second.
 
 Bad arguments and armguard errors print one line to stderr and exit with code 2.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -26,6 +29,7 @@ import numpy as np
 
 import robots
 from controllers import scenarios
+from controllers.plots import save_figures
 from controllers.runner import METHODS, run
 from robots.analytic import INCH
 from robots.crosscheck import crosscheck, random_states
@@ -69,7 +73,33 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
     run.add_argument("--dt", type=float, help="control period (s)")
     run.add_argument("--out", default="out", help="output folder (out/)")
+    run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
+
+
+class _Progress:
+    """A tqdm bar on stderr for runs longer than a second (none before that, none if quiet)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.bar = None
+        self.started = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.started < 1.0:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="tick", file=sys.stderr, leave=False,
+                            desc="simulating")  # fmt: skip
+        self.bar.n = done
+        self.bar.refresh()
+        if done >= total:
+            self.bar.close()
 
 
 def _fmt(v: np.ndarray, scale: float = 1.0) -> str:
@@ -138,7 +168,8 @@ _SUMMARY = (
 
 def _run(args: argparse.Namespace) -> int:
     sc = scenarios.get(args.name)
-    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt)
+    progress = _Progress(not args.no_progress and sys.stderr.isatty())
+    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt, progress=progress)
     folder = Path(args.out) / sc.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "metrics.json").write_text(
@@ -151,7 +182,10 @@ def _run(args: argparse.Namespace) -> int:
         if key in result.metrics:  # the planning figures for global runs, the solver's for local
             value = f"{result.metrics[key] * scale:.4g} {unit}".strip()
             print(f"| {label} | {value} |")
-    print(f"\nwrote {folder / 'metrics.json'} and {folder / 'trajectory.npz'}")
+    written = [folder / "metrics.json", folder / "trajectory.npz"]
+    if not args.no_plot:
+        written += save_figures(robots.load(sc.robot), sc, result, folder)
+    print("\nwrote " + ", ".join(str(p) for p in written))
     return 0
 
 

@@ -21,6 +21,7 @@ figures (fallback counts, median and p99 tick and solve times).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -101,6 +102,7 @@ def run(
     settings: OptimizeSettings | None = None,
     local_settings: LocalSettings | None = None,
     update_step: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``method`` and return the recorded result with its metrics.
 
@@ -117,6 +119,7 @@ def run(
         settings: Tuning of ``"global-optimize"``.
         local_settings: Tuning of ``"local"`` (default: the scenario's).
         update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
+        progress: ``progress(ticks_done, ticks_total)`` during the simulation (a progress bar).
     """
     sc = get(scenario) if isinstance(scenario, str) else scenario
     method = method or sc.method
@@ -167,7 +170,7 @@ def run(
     started = time.perf_counter()
     result = simulate(
         robot, policy, duration=sc.duration, dt=dt, q0=sc.q0, integrator=integrator,
-        saturate=saturate, reference=reference,
+        saturate=saturate, reference=reference, progress=progress,
     )  # fmt: skip
     extra["simulation_time"] = time.perf_counter() - started
     result.metrics = compute_metrics(

@@ -112,6 +112,7 @@ def simulate(
     substeps: int = 1,
     saturate: bool = False,
     reference: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run ``policy`` in closed loop on ``robot``'s model for ``duration`` s.
 
@@ -127,6 +128,8 @@ def simulate(
         substeps: Plant steps per control period (>= 1).
         saturate: Clip torques at ``robot.effort_limit``.
         reference: Cartesian reference recorded as ``ee_ref`` (not used for control).
+        progress: Called as ``progress(ticks_done, ticks_total)`` every 100 ticks and at the end
+            (a progress bar).
 
     Raises:
         InvalidParameter: bad arguments.
@@ -169,6 +172,8 @@ def simulate(
         if reference is not None:
             REF[k] = reference.position(t)
         _record(diag, getattr(policy, "diagnostics", None), k)
+        if progress is not None and (k % 100 == 0 or k == steps):
+            progress(k + 1, n_rows)
         if k == steps:
             break
         for _ in range(substeps):

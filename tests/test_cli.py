@@ -109,3 +109,21 @@ def test_run_local_methods_print_the_solver_figures(tmp_path):
     written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
     assert written["metadata"]["method"] == "local"
     assert written["metrics"]["max_penetration"] <= 0.05e-3
+
+
+def test_run_writes_real_figures(tmp_path):
+    import matplotlib.image
+
+    run = _armguard("run", "fig4_12", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    folder = tmp_path / "fig4_12"
+    sizes = {"path.png": (550, 1200), "clearance.png": (450, 800), "joints.png": (600, 800),
+             "solver.png": (500, 800)}  # fmt: skip
+    for name, (h, w) in sizes.items():
+        image = matplotlib.image.imread(folder / name)
+        assert image.shape[:2] == (h, w), name
+        assert image[..., :3].std() > 0.05, f"{name} is blank"
+    run = _armguard("run", "fig4_12", "--method", "thesis-local", "--no-plot", "--out",
+                    str(tmp_path / "quiet"))  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert not list((tmp_path / "quiet" / "fig4_12").glob("*.png"))

@@ -1,0 +1,195 @@
+"""Figures of a recorded run, as PNG files, with matplotlib (headless, Agg backend).
+
+:func:`save_figures` writes, for a :class:`~controllers.simulation.SimulationResult` of a
+scenario:
+
+- ``path.png``: the thesis-style path figure: the reference path, the executed tool path, the
+  walls (at their position at the end of the run, and at the start if they move), the start and
+  end points, with equal aspect, in the thesis's units (m for the planar arm; for the CRS arm the
+  two panels of Fig 4.12, top view and side view, in inches);
+- ``clearance.png``: the signed distance of every checked point to every obstacle against time,
+  with the safety distance;
+- ``joints.png``: joint torques and joint positions against time;
+- ``solver.png`` (local runs): OSQP's solve time and the fallback level of every tick.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path as FilePath
+
+import matplotlib
+
+matplotlib.use("Agg")  # never a window: the figures are files
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from avoidance.geometry import Sphere, Wall
+from controllers.local_avoidance import FALLBACKS
+from controllers.metrics import point_clearances
+from controllers.scenarios import Scenario
+from controllers.simulation import SimulationResult
+from robots.analytic import INCH
+from robots.robot import Robot
+
+__all__ = ["save_figures"]
+
+_DPI = 100
+
+
+def save_figures(
+    robot: Robot, scenario: Scenario, result: SimulationResult, folder: str | FilePath
+) -> list[FilePath]:
+    """Write the run's PNG figures to ``folder``; returns their paths."""
+    folder = FilePath(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [
+        _path_figure(scenario, result, folder / "path.png"),
+        _clearance_figure(robot, scenario, result, folder / "clearance.png"),
+        _joints_figure(robot, result, folder / "joints.png"),
+    ]
+    if "solve_time" in result.diagnostics:
+        paths.append(_solver_figure(result, folder / "solver.png"))
+    return paths
+
+
+def _views(scenario: Scenario) -> tuple[float, str, list[tuple[int, int, str]]]:
+    if scenario.plot_unit == "in":
+        return 1.0 / INCH, "in", [(0, 1, "top view"), (0, 2, "side view")]
+    return 1.0, "m", [(0, 1, "")]
+
+
+def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, style: dict):
+    i, j = axes
+    lo, hi = ax.get_xlim(), ax.get_ylim()
+    if isinstance(ob, Wall):
+        n = ob.normal[[i, j]]
+        if np.linalg.norm(n) < 1e-9:
+            return  # the wall is parallel to this view
+        n_len = float(np.linalg.norm(n))
+        # points p of the view plane with n . p = offset (the rest of p on the axes' plane)
+        offset = ob.offset_at(t) * scale / n_len
+        n = n / n_len
+        tangent = np.array([-n[1], n[0]])
+        span = 2.0 * max(hi[1] - lo[1], lo[1] - hi[1], hi[0] - lo[0], 1e-3)
+        centre = np.array([np.mean(lo), np.mean(hi)])
+        foot = centre + (offset - centre @ n) * n
+        a, b = foot - span * tangent, foot + span * tangent
+        ax.plot([a[0], b[0]], [a[1], b[1]], **style)
+    elif isinstance(ob, Sphere):
+        c = ob.center_at(t)[[i, j]] * scale
+        ax.add_patch(plt.Circle(c, ob.radius * scale, fill=False, **style))
+
+
+def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) -> FilePath:
+    scale, unit, views = _views(scenario)
+    fig, axes = plt.subplots(1, len(views), figsize=(6 * len(views), 5.5), dpi=_DPI,
+                             squeeze=False)  # fmt: skip
+    t0, t1 = scenario.loop
+    ref = scenario.reference()
+    clipped = scenario.clipped_reference()
+    loop = np.linspace(t0, t1, 600)
+    ref_pts = np.array([ref.position(t) for t in loop]) * scale
+    clip_pts = np.array([clipped.position(t) for t in loop]) * scale
+    ee = result.ee * scale
+    for ax, (i, j, title) in zip(axes[0], views, strict=True):
+        ax.plot(ref_pts[:, i], ref_pts[:, j], "--", color="0.55", lw=1.2, label="reference path")
+        ax.plot(clip_pts[:, i], clip_pts[:, j], ":", color="tab:green", lw=1.5,
+                label="avoidance (clipped) path")  # fmt: skip
+        ax.plot(ee[:, i], ee[:, j], color="tab:blue", lw=1.4, label="executed tool path")
+        ax.plot(*ee[0, [i, j]], "o", color="tab:red", label="start point")
+        ax.plot(*(np.asarray(scenario.path.start) * scale)[[i, j]], "s", color="k",
+                label="end point (path start)")  # fmt: skip
+        data = np.vstack([ref_pts[:, [i, j]], ee[:, [i, j]]])
+        lo, hi = data.min(axis=0), data.max(axis=0)
+        centre, half = 0.5 * (lo + hi), 0.6 * max(float(np.max(hi - lo)), 1e-3)
+        ax.set_xlim(centre[0] - half, centre[0] + half)
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        ax.set_aspect("equal", adjustable="box")
+        for ob in scenario.walls:
+            moving = getattr(ob, "moving", False)
+            _obstacle_artists(ax, ob, (i, j), result.t[-1], scale,
+                              {"color": "tab:orange", "lw": 2.0, "label": ob.name})  # fmt: skip
+            if moving:
+                _obstacle_artists(ax, ob, (i, j), 0.0, scale,
+                                  {"color": "tab:orange", "lw": 1.0, "ls": "--",
+                                   "label": f"{ob.name} at t = 0"})  # fmt: skip
+        ax.set_xlim(centre[0] - half, centre[0] + half)  # the obstacles do not rescale the view
+        ax.set_ylim(centre[1] - half, centre[1] + half)
+        names = "xyz"
+        ax.set_xlabel(f"{names[i]} ({unit})")
+        ax.set_ylabel(f"{names[j]} ({unit})")
+        ax.grid(True, alpha=0.3)
+        if title:
+            ax.set_title(title)
+    axes[0][0].legend(loc="best", fontsize=8)
+    method = result.metadata.get("method", "")
+    title = textwrap.fill(f"{scenario.name} ({method}): {scenario.description}", 110)
+    fig.suptitle(title, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _clearance_figure(
+    robot: Robot, scenario: Scenario, result: SimulationResult, out: FilePath
+) -> FilePath:
+    clear = point_clearances(robot, result.q, scenario.walls, scenario.points, result.t)
+    points = scenario.points or (None,)
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=_DPI)
+    for p in range(clear.shape[1]):
+        for o, ob in enumerate(scenario.walls):
+            label = f"{points[p].label if points[p] else 'tool'} - {ob.name}"
+            ax.plot(result.t, clear[:, p, o] * 1e3, lw=1.2, label=label)
+    ax.axhline(0.0, color="tab:red", lw=1.0, ls="--", label="safety distance (0)")
+    ax.axvspan(*scenario.loop, color="0.9", zorder=0, label="the loop")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("clearance (mm)")
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _joints_figure(robot: Robot, result: SimulationResult, out: FilePath) -> FilePath:
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), dpi=_DPI, sharex=True)
+    names = robot.joint_names or [str(i) for i in range(robot.nv)]
+    for i in range(robot.nv):
+        top.plot(result.t, result.tau[:, i], lw=1.0, label=names[i])
+    for i in range(robot.nq):
+        bottom.plot(result.t, result.q[:, i], lw=1.0, label=names[i] if i < len(names) else i)
+    top.set_ylabel("torque (N m)")
+    bottom.set_ylabel("joint position (rad)")
+    bottom.set_xlabel("t (s)")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best", ncol=2)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _solver_figure(result: SimulationResult, out: FilePath) -> FilePath:
+    d = result.diagnostics
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5), dpi=_DPI, sharex=True)
+    top.semilogy(result.t, np.maximum(d["solve_time"], 1e-7) * 1e3, lw=0.8, label="OSQP solve")
+    if "tick_time" in d:
+        top.semilogy(result.t, d["tick_time"] * 1e3, lw=0.8, alpha=0.7, label="whole tick")
+    top.set_ylabel("time (ms)")
+    top.legend(fontsize=8)
+    bottom.step(result.t, d["status"], where="post", lw=1.0)
+    bottom.set_yticks(range(len(FALLBACKS)), FALLBACKS)
+    bottom.set_ylabel("fallback")
+    bottom.set_xlabel("t (s)")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
