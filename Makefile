@@ -16,8 +16,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/armguard check
-	$(BIN)/armguard run fig4_5 --method global-clip
-	$(BIN)/armguard run fig4_5 --method global-optimize
+	$(BIN)/armguard compare fig4_7
 	$(BIN)/armguard run fig4_7
 
 bench: $(STAMP)

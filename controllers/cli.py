@@ -13,6 +13,11 @@ Subcommands:
   :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a progress bar on
   stderr for runs longer than a second.
 
+- ``armguard compare NAME [--out DIR] [--sweep auto|yes|no]``: the thesis's global and local
+  pipelines and armguard's global planner and local QP on one scenario (and the thesis law's
+  step-size sweep for the planar circle): a table printed and written as ``compare.md`` and
+  ``compare.json``, and ``compare.png``, the executed paths overlaid.
+
 Bad arguments and armguard errors print one line to stderr and exit with code 2.
 """
 
@@ -29,6 +34,7 @@ import numpy as np
 
 import robots
 from controllers import scenarios
+from controllers.compare import compare, markdown_table, write_comparison
 from controllers.plots import save_figures
 from controllers.runner import METHODS, run
 from robots.analytic import INCH
@@ -75,6 +81,11 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="out", help="output folder (out/)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    cmp = sub.add_parser("compare", help="the thesis's pipelines and armguard's side by side")
+    cmp.add_argument("name", help="scenario name (armguard list)")
+    cmp.add_argument("--out", default="out", help="output folder (out/)")
+    cmp.add_argument("--sweep", choices=("auto", "yes", "no"), default="auto",
+                     help="the thesis law's step-size sweep (auto: for the planar circle)")
     return parser
 
 
@@ -189,6 +200,17 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    sc = scenarios.get(args.name)
+    sweep = {"auto": None, "yes": True, "no": False}[args.sweep]
+    rows, results = compare(sc, sweep=sweep,
+                            progress=lambda label: print(f"running {label} ...", file=sys.stderr))
+    written = write_comparison(sc, rows, results, Path(args.out) / sc.name)
+    print(markdown_table(sc, rows))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``armguard`` command; returns the process exit code."""
     args = _build_parser().parse_args(argv)
@@ -197,6 +219,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _check(args)
         if args.command == "list":
             return _list()
+        if args.command == "compare":
+            return _compare(args)
         if args.command == "run":
             return _run(args)
         return _robots()

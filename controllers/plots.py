@@ -33,7 +33,7 @@ from controllers.simulation import SimulationResult
 from robots.analytic import INCH
 from robots.robot import Robot
 
-__all__ = ["save_figures"]
+__all__ = ["draw_obstacles", "save_figures", "view_scale"]
 
 _DPI = 100
 
@@ -54,10 +54,32 @@ def save_figures(
     return paths
 
 
+def view_scale(scenario: Scenario) -> tuple[float, str]:
+    """The factor from metres to the scenario's plot unit, and the unit's name."""
+    return (1.0 / INCH, "in") if scenario.plot_unit == "in" else (1.0, "m")
+
+
 def _views(scenario: Scenario) -> tuple[float, str, list[tuple[int, int, str]]]:
-    if scenario.plot_unit == "in":
-        return 1.0 / INCH, "in", [(0, 1, "top view"), (0, 2, "side view")]
-    return 1.0, "m", [(0, 1, "")]
+    scale, unit = view_scale(scenario)
+    if unit == "in":
+        return scale, unit, [(0, 1, "top view"), (0, 2, "side view")]
+    return scale, unit, [(0, 1, "")]
+
+
+def draw_obstacles(
+    ax, scenario: Scenario, axes: tuple[int, int], t: float, scale: float, color: str = "tab:orange"
+) -> None:
+    """Draw the scenario's obstacles on ``ax`` (world axes ``axes``) at time ``t`` (s).
+
+    A moving obstacle is drawn also where it was at t = 0, dashed.
+    """
+    for ob in scenario.walls:
+        _obstacle_artists(ax, ob, axes, t, scale,
+                          {"color": color, "lw": 2.0, "label": ob.name})  # fmt: skip
+        if getattr(ob, "moving", False):
+            _obstacle_artists(ax, ob, axes, 0.0, scale,
+                              {"color": color, "lw": 1.0, "ls": "--",
+                               "label": f"{ob.name} at t = 0"})  # fmt: skip
 
 
 def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, style: dict):
@@ -107,14 +129,7 @@ def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) ->
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)
         ax.set_aspect("equal", adjustable="box")
-        for ob in scenario.walls:
-            moving = getattr(ob, "moving", False)
-            _obstacle_artists(ax, ob, (i, j), result.t[-1], scale,
-                              {"color": "tab:orange", "lw": 2.0, "label": ob.name})  # fmt: skip
-            if moving:
-                _obstacle_artists(ax, ob, (i, j), 0.0, scale,
-                                  {"color": "tab:orange", "lw": 1.0, "ls": "--",
-                                   "label": f"{ob.name} at t = 0"})  # fmt: skip
+        draw_obstacles(ax, scenario, (i, j), result.t[-1], scale)
         ax.set_xlim(centre[0] - half, centre[0] + half)  # the obstacles do not rescale the view
         ax.set_ylim(centre[1] - half, centre[1] + half)
         names = "xyz"

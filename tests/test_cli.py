@@ -127,3 +127,26 @@ def test_run_writes_real_figures(tmp_path):
                     str(tmp_path / "quiet"))  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert not list((tmp_path / "quiet" / "fig4_12").glob("*.png"))
+
+
+def test_compare_writes_the_table_equal_to_the_api(tmp_path):
+    import json
+
+    import matplotlib.image
+
+    import controllers
+
+    run = _armguard("compare", "fig4_12", "--sweep", "no", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    assert "armguard local QP" in run.stdout and "thesis global" in run.stdout
+    folder = tmp_path / "fig4_12"
+    rows = json.loads((folder / "compare.json").read_text())["rows"]
+    assert [r["method"] for r in rows] == ["global-clip", "thesis-local", "global-optimize",
+                                           "local"]  # fmt: skip
+    local = controllers.run("fig4_12", "local").metrics
+    assert rows[3]["max_deviation_m"] == pytest.approx(local["max_deviation"], rel=1e-9)
+    assert rows[3]["max_penetration_m"] <= 0.05e-3 < rows[1]["max_penetration_m"]
+    assert (folder / "compare.md").read_text().count("\n") >= 6
+    assert matplotlib.image.imread(folder / "compare.png")[..., :3].std() > 0.05
+    bad = _armguard("compare", "fig9")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1

@@ -1,0 +1,172 @@
+"""``armguard compare``: the thesis's pipelines and armguard's controllers on one scenario.
+
+:func:`compare` runs, on the same scenario, the thesis-style global pipeline
+(``"global-clip"``), the thesis-style local law (``"thesis-local"`` at the scenario's update
+step), armguard's global planner (``"global-optimize"``) and armguard's local QP (``"local"``),
+and, for the planar circle (and any scenario asked), the thesis's step-size sweep of the local
+law (SPEC 8: 1, 2, 5, 10, 20 ms). It returns one row per run and writes ``compare.md``,
+``compare.json`` and ``compare.png`` (the executed tool paths overlaid on the reference and the
+walls).
+
+Compute time: the planning time for the global methods, the median tick time for the local QP
+(the thesis-style law is a clip and an IK per update step, reported as its simulation time per
+tick).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from avoidance.geometry import Wall
+from controllers.runner import run
+from controllers.scenarios import Scenario, get
+from controllers.simulation import SimulationResult
+
+__all__ = ["PIPELINES", "SWEEP_STEPS", "compare", "write_comparison"]
+
+#: (label, method) of the four pipelines, in the order of the table.
+PIPELINES = (
+    ("thesis global (clip + IK)", "global-clip"),
+    ("thesis local (clip every update step)", "thesis-local"),
+    ("armguard global-optimize", "global-optimize"),
+    ("armguard local QP", "local"),
+)
+#: SPEC 8's update steps of the thesis-style local law (s).
+SWEEP_STEPS = (0.001, 0.002, 0.005, 0.01, 0.02)
+
+
+def _row(label: str, method: str, result: SimulationResult) -> dict[str, Any]:
+    m = result.metrics
+    ticks = max(len(result.t), 1)
+    if method.startswith("global"):
+        compute, what = m.get("planning_time", float("nan")), "planning"
+    elif method == "local":
+        compute, what = m.get("median_tick_time", float("nan")), "median tick"
+    else:
+        compute, what = m["simulation_time"] / ticks, "per tick (whole loop)"
+    return {
+        "pipeline": label, "method": method,
+        "max_penetration_m": m["max_penetration"], "max_deviation_m": m["max_deviation"],
+        "rms_error_m": m["rms_tracking_error"], "peak_torque_path_Nm": m["peak_torque_path"],
+        "compute_time_s": float(compute), "compute_what": what,
+        "solver_failures": m.get("solver_failures", 0),
+    }  # fmt: skip
+
+
+def compare(
+    scenario: Scenario | str,
+    *,
+    sweep: bool | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[list[dict[str, Any]], dict[str, SimulationResult]]:
+    """Run the four pipelines (and the step-size sweep) on ``scenario``.
+
+    Args:
+        scenario: A scenario or its name; the global pipelines need walls only (they are left
+            out, with a row saying why, for a scenario with spheres).
+        sweep: Run the thesis law's step-size sweep; default for the planar circle scenarios.
+        progress: Called with the label of each run as it starts.
+
+    Returns:
+        The table rows (dicts, SI units in the keys) and the results by label.
+    """
+    sc = get(scenario) if isinstance(scenario, str) else scenario
+    walls_only = all(isinstance(w, Wall) for w in sc.walls)
+    if sweep is None:
+        sweep = sc.robot == "planar_2link" and sc.path.__class__.__name__ == "Circle"
+    rows, results = [], {}
+    for label, method in PIPELINES:
+        if not walls_only and method != "local":
+            rows.append({"pipeline": label, "method": method, "skipped": "walls only"})
+            continue
+        if progress:
+            progress(label)
+        results[label] = r = run(sc, method)
+        rows.append(_row(label, method, r))
+    if sweep and walls_only:
+        for step in SWEEP_STEPS:
+            label = f"thesis local, update step {step * 1e3:g} ms"
+            if progress:
+                progress(label)
+            r = run(sc, "thesis-local", update_step=step)
+            results[label] = r
+            rows.append(_row(label, "thesis-local", r))
+    return rows, results
+
+
+def write_comparison(
+    scenario: Scenario | str,
+    rows: Sequence[dict[str, Any]],
+    results: dict[str, SimulationResult],
+    folder: str | FilePath,
+) -> list[FilePath]:
+    """Write ``compare.md``, ``compare.json`` and ``compare.png`` to ``folder``."""
+    sc = get(scenario) if isinstance(scenario, str) else scenario
+    folder = FilePath(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    md = folder / "compare.md"
+    md.write_text(markdown_table(sc, rows))
+    js = folder / "compare.json"
+    js.write_text(json.dumps({"scenario": sc.name, "rows": list(rows)}, indent=2) + "\n")
+    png = folder / "compare.png"
+    pipelines = {label for label, _ in PIPELINES}
+    _overlay(sc, {k: v for k, v in results.items() if k in pipelines}, png)
+    return [md, js, png]
+
+
+def markdown_table(sc: Scenario, rows: Sequence[dict[str, Any]]) -> str:
+    """The comparison as a markdown table (mm, N m, ms)."""
+    lines = [f"# {sc.name}: {sc.description}", "",
+             "| pipeline | max penetration (mm) | max deviation (mm) | RMS (mm) | peak torque on "
+             "the path (N m) | compute (ms) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        if "skipped" in r:
+            lines.append(f"| {r['pipeline']} | - | - | - | - | not run: {r['skipped']} |")
+            continue
+        lines.append(
+            f"| {r['pipeline']} | {r['max_penetration_m'] * 1e3:.3f} | "
+            f"{r['max_deviation_m'] * 1e3:.3f} | {r['rms_error_m'] * 1e3:.3f} | "
+            f"{r['peak_torque_path_Nm']:.1f} | {r['compute_time_s'] * 1e3:.3g} "
+            f"({r['compute_what']}) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def _overlay(sc: Scenario, results: dict[str, SimulationResult], out: FilePath) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from controllers.plots import draw_obstacles, view_scale
+
+    scale, unit = view_scale(sc)
+    fig, ax = plt.subplots(figsize=(7, 6), dpi=100)
+    t0, t1 = sc.loop
+    loop = np.linspace(t0, t1, 600)
+    ref = np.array([sc.reference().position(t) for t in loop]) * scale
+    ax.plot(ref[:, 0], ref[:, 1], "--", color="0.5", label="reference path")
+    for label, r in results.items():
+        window = r.t >= t0 - 0.05
+        ax.plot(r.ee[window, 0] * scale, r.ee[window, 1] * scale, lw=1.2, label=label)
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    centre, half = 0.5 * (lo + hi), 0.7 * float(np.max(hi - lo))
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    draw_obstacles(ax, sc, (0, 1), t1, scale, color="k")
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"{sc.name}: the loop, every pipeline", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
