@@ -155,11 +155,15 @@ def _robots() -> int:
 
 
 def _list() -> int:
-    for name in scenarios.names():
+    names = scenarios.names()
+    width = max(len(n) for n in names)
+    for name in names:
         sc = scenarios.get(name)
         kv = "2 sqrt(Kp)" if sc.kv is None else f"{sc.kv:g}"
-        print(f"{name:10s} {sc.robot:13s} {sc.method:16s} Kp {sc.kp:g} Kv {kv:8s} "
-              f"{sc.duration:6.2f} s  {sc.description}")  # fmt: skip
+        obstacles = ", ".join(w.name for w in sc.walls)
+        gains = f"Kp {sc.kp:g} Kv {kv}"
+        print(f"{name:{width}s}  {sc.robot:12s}  {sc.method:15s}  {gains:20s}  "
+              f"{sc.duration:6.2f} s  {obstacles}")  # fmt: skip
     return 0
 
 
