@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.armguard-installed
 
-.PHONY: demo test lint setup clean bench
+.PHONY: demo test lint setup clean bench figures
 
 setup: $(STAMP)
 
@@ -30,3 +30,12 @@ test: lint
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache *.egg-info
+
+# the thesis's figures as armguard reproduces them, committed under docs/figures/
+figures: $(STAMP)
+	mkdir -p docs/figures
+	for s in fig4_5 fig4_6 fig4_7 fig4_8 fig4_12 moving_wall; do \
+	  $(BIN)/armguard run $$s --out out/figures --no-progress > /dev/null && \
+	  cp out/figures/$$s/path.png docs/figures/$$s.png; done
+	$(BIN)/armguard compare fig4_7 --out out/figures > /dev/null
+	cp out/figures/fig4_7/compare.png docs/figures/fig4_7_compare.png

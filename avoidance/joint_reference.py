@@ -105,25 +105,33 @@ def solve_ik(
     """Configuration putting ``frame``'s origin (default the tool) at ``target`` (m).
 
     Damped Newton steps from ``q_init``; for a redundant arm the minimum-norm step keeps the
-    solution near ``q_init``. Raises :class:`UnreachableError` if the residual does not fall
+    solution near ``q_init``. If they stall (a singular start gives no gradient) or do not
+    converge, up to five restarts from seeded perturbations of ``q_init``. Raises :class:`UnreachableError` if the residual does not fall
     below ``tol`` (m), with the residual as the excess.
     """
     fid = robot.frame_id(frame) if frame else robot.ee_frame_id
     model, data = robot.model, robot.data
-    q = np.array(q_init, dtype=float)
+    start = np.array(q_init, dtype=float)
     target = np.asarray(target, dtype=float)
     err = np.inf
-    for _ in range(max_iter):
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        err_vec = target - data.oMf[fid].translation
-        err = float(np.linalg.norm(err_vec))
-        if err < tol:
-            return q
-        J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-        JJt = J @ J.T + damping * np.eye(3)
-        dq = J.T @ np.linalg.solve(JJt, err_vec)
-        q = pin.integrate(model, q, dq)
+    rng = np.random.default_rng(0)  # seeded: the same restarts every call
+    for attempt in range(6):
+        # a start on a singularity (an arm stretched towards the target) gives no gradient:
+        # the later attempts start from seeded perturbations of q_init
+        q = start if attempt == 0 else pin.integrate(model, start, rng.normal(0.0, 0.3, model.nv))
+        for _ in range(max_iter):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            err_vec = target - data.oMf[fid].translation
+            err = float(np.linalg.norm(err_vec))
+            if err < tol:
+                return q
+            J = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+            JJt = J @ J.T + damping * np.eye(3)
+            dq = J.T @ np.linalg.solve(JJt, err_vec)
+            if float(np.linalg.norm(dq)) < 1e-12:
+                break  # stalled
+            q = pin.integrate(model, q, dq)
     reach = (0.0, float("inf"))
     raise UnreachableError(target, float(np.linalg.norm(target)), reach, err,
                            what=f"numerical IK stopped {err:.3g} m short of it")  # fmt: skip

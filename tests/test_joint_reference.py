@@ -76,3 +76,18 @@ def test_numerical_ik_reaches_targets_on_any_arm():
         np.testing.assert_allclose(ur5.ee_position(q), target, atol=1e-9)
     with pytest.raises(UnreachableError, match="short of it"):
         solve_ik(ur5, np.array([5.0, 0.0, 0.0]), ur5.q0, max_iter=30)
+
+
+def test_numerical_ik_leaves_a_singular_start():
+    """From q = 0 (stretched) towards a point on the arm's line there is no gradient; the
+    seeded restarts find the solution, and FK closes on the target."""
+    import numpy as np
+
+    import robots
+    from avoidance import solve_ik
+
+    arm = robots.load("planar_2link")
+    q = solve_ik(arm, np.array([0.7, 0.0, 0.0]), np.zeros(2))
+    np.testing.assert_allclose(arm.ee_position(q), [0.7, 0.0, 0.0], atol=1e-9)
+    again = solve_ik(arm, np.array([0.7, 0.0, 0.0]), np.zeros(2))
+    np.testing.assert_array_equal(q, again)  # seeded: the same answer every call
