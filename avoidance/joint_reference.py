@@ -106,8 +106,9 @@ def solve_ik(
 
     Damped Newton steps from ``q_init``; for a redundant arm the minimum-norm step keeps the
     solution near ``q_init``. If they stall (a singular start gives no gradient) or do not
-    converge, up to five restarts from seeded perturbations of ``q_init``. Raises :class:`UnreachableError` if the residual does not fall
-    below ``tol`` (m), with the residual as the excess.
+    converge, up to five restarts from seeded perturbations of ``q_init``. Raises
+    :class:`UnreachableError` if the residual does not fall below ``tol`` (m), with the residual
+    as the excess.
     """
     fid = robot.frame_id(frame) if frame else robot.ee_frame_id
     model, data = robot.model, robot.data
