@@ -68,7 +68,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -413,7 +413,6 @@ class LocalAvoidance:
 
         groups = {}
         start = r
-        eye = np.eye(n)
         for k in range(N):  # dynamics: delta_{k+1} - delta_k - h v_k - h^2/2 a_k = (k=0: h v)
             hk = h[k]
             for i in range(n):
@@ -489,7 +488,6 @@ class LocalAvoidance:
             [np.arange(*groups[g]) for g in ("barrier", "next_tick", "joint_barrier")]
         )
         self._dyn_rhs = np.zeros(groups["dynamics"][1])
-        del eye
         # per-row tolerance of the solution check (inf: not checked, re-planned next tick)
         tol = np.full(r, np.inf)
         over_tick = self.s.check_tolerance * 2.0 / (self.dt * self.dt)  # m or rad -> per s^2
@@ -497,7 +495,12 @@ class LocalAvoidance:
             tol[slice(*groups[name])] = over_tick
         lo = groups["torque"][0]
         self._torque0 = np.arange(lo, lo + n)
+        finite = np.where(np.isfinite(self.torque_limit), self.torque_limit, 0.0)
+        tol[lo : lo + n] = self.s.torque_tolerance * (1.0 + finite)
         self._tol = tol
+        plan = np.tile(self.torque_limit, (N, 1))
+        plan[1:] *= self.s.plan_torque_fraction  # the plan keeps a reserve for what it mispredicts
+        self._stage_limits = plan
 
     def _gains_in_time(self) -> None:
         """The PD error decay ``[e, e_dot](tau) = Phi(tau) [e0, e_dot0]`` at every knot."""
@@ -580,8 +583,10 @@ class LocalAvoidance:
         m = len(self._pts)
         self._Pk = np.zeros((N + 1, m, 3))
         self._Jk = np.zeros((N + 1, m, 3, n))
-        self._Mk = np.zeros((N, n, n))
-        self._hk = np.zeros((N, n))
+        self._M0 = np.zeros((n, n))
+        self._h0 = np.zeros(n)
+        self._eye = np.eye(n)
+        self._eye_task = np.eye(len(self.task_axes))
         self._torque_rows = np.zeros((N, n, 3 * n))  # [M | dtau/dv | dtau/dq] per stage
         self._torque_at = np.zeros((N, n))  # torque of the linearisation point, minus the rows
         self._c = np.zeros(self.nx)
@@ -719,14 +724,12 @@ class LocalAvoidance:
         pts.update(data)
         self._Pk[0], self._Jk[0] = pts.positions, pts.jacobians
         M = pin.crba(model, data, q)
-        self._Mk[0] = np.triu(M) + np.triu(M, 1).T
-        self._hk[0] = pin.nonLinearEffects(model, data, q, v)
-        self._torque_at[0] = self._hk[0]
-        self._q_knots = [q]
+        self._M0[:] = np.triu(M) + np.triu(M, 1).T
+        self._h0[:] = pin.nonLinearEffects(model, data, q, v)
+        self._torque_at[0] = self._h0
         for k in range(1, N + 1):
             dq = xbar[self.iq[k] : self.iq[k] + n]
             qk = pin.integrate(model, q, dq)
-            self._q_knots.append(qk)
             pin.computeJointJacobians(model, data, qk)
             pin.updateFramePlacements(model, data)
             pts.update(data)
@@ -739,7 +742,6 @@ class LocalAvoidance:
                 M = np.triu(da_) + np.triu(da_, 1).T
                 rows = self._torque_rows[k]
                 rows[:, :n], rows[:, n : 2 * n], rows[:, 2 * n :] = M, dv_, dq_
-                self._Mk[k] = M
                 tau_bar = pin.rnea(model, data, qk, vk, ak)
                 self._torque_at[k] = tau_bar - M @ ak - dv_ @ vk - dq_ @ dq
 
@@ -768,7 +770,7 @@ class LocalAvoidance:
         PVV[:] = 0.0
         PDD[:] = 0.0
         c[:] = 0.0
-        eye = np.eye(n)
+        eye = self._eye
         w = self._axis_w
         J0 = Jk[0, 0]
         v_tool = J0 @ v
@@ -832,7 +834,7 @@ class LocalAvoidance:
         grad_h = self._criterion_gradients(t)
         for k in range(N):
             Jt = Jk[k, 0][rows]
-            Nk = eye - Jt.T @ np.linalg.solve(Jt @ Jt.T + lam2 * np.eye(len(rows)), Jt)
+            Nk = eye - Jt.T @ np.linalg.solve(Jt @ Jt.T + lam2 * self._eye_task, Jt)
             rho = self.h[k] / s.horizon_step  # weights per unit time
             B = 2.0 * rho * s.nullspace_weight * (Nk.T @ Nk)
             PAA[k] += B + 2.0 * rho * s.regularization * eye
@@ -887,6 +889,34 @@ class LocalAvoidance:
             out += np.einsum("km,kmj,kmjn->kn", dH, g, J)
         return out
 
+    def _stage0_distance_terms(self, v: np.ndarray, t: float) -> tuple:
+        """Every (point, obstacle) pair now, computed once per tick.
+
+        Returns its distance, whether it is near (now, or within the horizon plus a braking
+        time at its approach speed), its distance Jacobian row and the bounds of its barrier and
+        next-tick rows on a_0; shapes (m, o) and (m, o, nv).
+        """
+        s, n, m, n_ob = self.s, self.n, len(self.points), len(self.obstacles)
+        d_now, d_rate = np.zeros((m, n_ob)), np.zeros((m, n_ob))
+        brow = np.zeros((m, n_ob, n))
+        blo, nlo = np.zeros((m, n_ob)), np.zeros((m, n_ob))
+        P0, J0, bias = self._Pk[0, 1:], self._Jk[0, 1:], self._bias[1:]
+        a0g, a1g = s.barrier_gains
+        dt = self.dt
+        two_over_dt2 = 2.0 / (dt * dt)
+        for i in range(m):
+            pd = J0[i] @ v
+            for j, ob in enumerate(self.obstacles):
+                d, grad, ddot, dddot = ob.distance_terms(P0[i], pd, bias[i], t, self._radii[i])
+                d_now[i, j], d_rate[i, j] = d, ddot
+                brow[i, j] = grad @ J0[i]
+                gap = d - s.safety_distance
+                blo[i, j] = -dddot - (a0g + a1g) * ddot - a0g * a1g * gap
+                nlo[i, j] = -dddot - (gap + ddot * dt) * two_over_dt2
+        reach = d_now + np.minimum(d_rate, 0.0) * (self.tau[-1] + s.braking_time)
+        near = (d_now < s.activation_distance) | (reach < s.activation_distance)
+        return d_now, near, brow, blo, nlo
+
     def _fill_rows(self, q, v, t, xbar) -> np.ndarray:
         s, n, N = self.s, self.n, self.s.horizon
         lower, upper = self._l, self._u
@@ -904,6 +934,7 @@ class LocalAvoidance:
         upper[lo:hi] = rhs
         Avar = self._Avar
         off = 0
+        d_now, near_now, brow, blo, nlo = self._stage0_distance_terms(v, t)
         # knot distance rows
         lo, hi = g["knot_distance"]
         lower[lo:hi] = -np.inf
@@ -921,15 +952,8 @@ class LocalAvoidance:
                 rows[:, :, j] = np.einsum("kmi,kmin->kmn", grad, J)
             dbar = xbar[self.iq[1] : self.iq[1] + N * n].reshape(N, n)
             bound = s.safety_distance - dist + np.einsum("kmon,kn->kmo", rows, dbar)
-            # a pair's rows switch on when the plan brings it near, or when its current
-            # approach speed would, over the horizon plus a braking time
-            reach = np.zeros((m, n_ob))
-            for j, ob in enumerate(self.obstacles):
-                d0, g0 = ob.distance_field(self._Pk[:1, 1:], np.array([t]))
-                d_dot = np.einsum("mi,min,n->m", g0[0], self._Jk[0, 1:], v)
-                horizon = self.tau[-1] + s.braking_time
-                reach[:, j] = d0[0] - self._radii + np.minimum(d_dot, 0.0) * horizon
-            on = (dist < s.activation_distance) | (reach < s.activation_distance)[None]
+            # a pair's rows switch on when the plan brings it near, or when it is near now
+            on = (dist < s.activation_distance) | near_now[None]
             Avar[off : off + N * Pn * n] = rows.reshape(-1)
             lower[lo:hi] = np.where(on, bound, -np.inf).reshape(-1)
             self._rows_on = int(on.sum())
@@ -949,47 +973,23 @@ class LocalAvoidance:
         else:
             self._rows_on = 0
         off += N * Pn * n + 2 * Pn * n
-        # second-order barrier on a_0
-        lo, hi = g["barrier"]
-        d_now = np.zeros((m, n_ob))
+        # second-order barrier and next-tick distance on a_0
         if Pn:
-            P0, J0 = self._Pk[0, 1:], self._Jk[0, 1:]
-            bias = self._bias[1:]
-            a0g, a1g = s.barrier_gains
-            brow = np.zeros((m, n_ob, n))
-            blo = np.zeros((m, n_ob))
-            nlo = np.zeros((m, n_ob))
-            d_rate = np.zeros((m, n_ob))
-            dt = self.dt
-            two_over_dt2 = 2.0 / (dt * dt)
-            for i in range(m):
-                pd = J0[i] @ v
-                for j, ob in enumerate(self.obstacles):
-                    d, grad, ddot, dddot = ob.distance_terms(P0[i], pd, bias[i], t, self._radii[i])
-                    d_now[i, j] = d
-                    d_rate[i, j] = ddot
-                    brow[i, j] = grad @ J0[i]
-                    gap = d - s.safety_distance
-                    blo[i, j] = -dddot - (a0g + a1g) * ddot - a0g * a1g * gap
-                    nlo[i, j] = -dddot - (gap + ddot * dt) * two_over_dt2
-            # on when near, or when the approach speed would bring it near within the horizon
-            reach_now = d_now + np.minimum(d_rate, 0.0) * (self.tau[-1] + s.braking_time)
-            on = (d_now < s.activation_distance) | (reach_now < s.activation_distance)
+            lo, hi = g["barrier"]
             Avar[off : off + Pn * n] = brow.reshape(-1)
-            lower[lo:hi] = np.where(on, blo, -np.inf).reshape(-1)
+            lower[lo:hi] = np.where(near_now, blo, -np.inf).reshape(-1)
             upper[lo:hi] = np.inf
             lo, hi = g["next_tick"]
             Avar[off + Pn * n : off + 2 * Pn * n] = brow.reshape(-1)
-            lower[lo:hi] = np.where(on, nlo, -np.inf).reshape(-1)
+            lower[lo:hi] = np.where(near_now, nlo, -np.inf).reshape(-1)
             upper[lo:hi] = np.inf
-            self._rows_on += 2 * int(on.sum())
+            self._rows_on += 2 * int(near_now.sum())
         off += 2 * Pn * n
         # torque rows
         lo, hi = g["torque"]
-        Avar[off : off + n * n] = self._Mk[0].reshape(-1)
+        Avar[off : off + n * n] = self._M0.reshape(-1)
         Avar[off + n * n : off + n * n + (N - 1) * 3 * n * n] = self._torque_rows[1:].reshape(-1)
-        lim = np.tile(self.torque_limit, (N, 1))
-        lim[1:] *= s.plan_torque_fraction  # the plan keeps a reserve for what it mispredicts
+        lim = self._stage_limits
         lower[lo:hi] = (-lim - self._torque_at).reshape(-1)
         upper[lo:hi] = (lim - self._torque_at).reshape(-1)
         # joint position barrier on a_0
@@ -1001,9 +1001,6 @@ class LocalAvoidance:
                                     -np.inf)  # fmt: skip
             upper[lo:hi] = np.where(np.isfinite(self.q_max), brake + b0 * b1 * (self.q_max - q),
                                     np.inf)  # fmt: skip
-        lo = self.groups["torque"][0]
-        finite = np.where(np.isfinite(self.torque_limit), self.torque_limit, 0.0)
-        self._tol[lo : lo + n] = self.s.torque_tolerance * (1.0 + finite)
         # joint position and velocity bounds at the knots
         lo, hi = g["joint_position"]
         lower[lo:hi] = np.tile(self.q_min - q, N)
@@ -1149,7 +1146,7 @@ class LocalAvoidance:
 
     def _brake(self, v: np.ndarray) -> np.ndarray:
         """The last fallback: damped gravity compensation within the torque limits."""
-        tau = self._hk[0] - self._Mk[0] @ (self.s.brake_gain * v)
+        tau = self._h0 - self._M0 @ (self.s.brake_gain * v)
         return np.clip(tau, -self.torque_limit, self.torque_limit)
 
     # ------------------------------------------------------------------ introspection
@@ -1189,10 +1186,6 @@ class LocalAvoidance:
         if name in ("joint_position", "joint_velocity", "torque", "dynamics"):
             return f"{name}[stage {i // n}, {joint}]"
         return f"{name}[{joint}]"
-
-    def with_settings(self, **changes: Any) -> LocalSettings:
-        """A copy of the settings with ``changes`` (to build a variant controller)."""
-        return replace(self.s, **changes)
 
 
 def _capped(x: np.ndarray, cap: float) -> np.ndarray:

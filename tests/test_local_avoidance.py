@@ -183,18 +183,15 @@ def test_fixed_sparsity_and_one_workspace():
     ref = Hold((0.2, 0.1, 0.0), 1.0)  # behind the wall: the tool runs to it and stays on it
     ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, reference=ref)
     solver, relaxed, nnz = ctl._solver, ctl._relaxed, ctl._A.nnz
-    rows_on, binding = [], []
+    rows_on = []
     v = np.zeros(2)
     for k in range(400):
         tau = ctl.torque(q, v, t=k * 1e-3)
         rows_on.append(ctl.diagnostics["rows_on"])
-        binding.append(ctl.diagnostics["rows_binding"])
         a = robot.forward_dynamics(q, v, tau)
         v = v + 1e-3 * a
         q = pin.integrate(robot.model, q, 1e-3 * v)
     assert min(rows_on) == 0 and max(rows_on) > 0  # switched on during the run
-    # the tool's goals are projected onto the wall, so its rows hold without binding much
-    assert max(binding) <= max(rows_on)
     assert ctl._solver is solver and ctl._relaxed is relaxed and ctl._A.nnz == nnz
     assert ctl.ticks == 400 and sum(ctl.failures.values()) == 400
     assert ctl.failures["brake"] == 0
