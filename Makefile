@@ -11,16 +11,18 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade pip
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,viz]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	@touch $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/armguard check
 	$(BIN)/armguard compare fig4_7
-	$(BIN)/armguard run fig4_7
+	$(BIN)/armguard run fig4_7 --html
+	@echo "open out/fig4_7/playback.html in a browser: the run in meshcat, offline"
 
 bench: $(STAMP)
-	cd benchmarks && ../$(BIN)/python global_planning.py && ../$(BIN)/python local_scenarios.py
+	cd benchmarks && ../$(BIN)/python global_planning.py && ../$(BIN)/python local_scenarios.py \
+	  && ../$(BIN)/python playback.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

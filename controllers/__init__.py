@@ -1,4 +1,4 @@
-"""armguard controllers: computed torque, local avoidance, simulation, scenarios, the command.
+"""armguard controllers: computed torque, local avoidance, simulation, scenarios, playback, CLI.
 
 It builds on :mod:`robots` and :mod:`avoidance`.
 """
@@ -6,9 +6,11 @@ It builds on :mod:`robots` and :mod:`avoidance`.
 from controllers import scenarios
 from controllers.computed_torque import ComputedTorque, TrajectoryTracker
 from controllers.local_avoidance import FALLBACKS, LocalAvoidance, LocalSettings
+from controllers.playback import Playback
 from controllers.runner import LOCAL_METHODS, METHODS, ApproachThenTrack, run
 from controllers.simulation import SimulationResult, simulate
 from controllers.thesis_local import ThesisLocal
+from controllers.viewer_server import ViewerServer
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
 __all__ = [
@@ -21,10 +23,12 @@ __all__ = [
     "InvalidParameter",
     "LocalAvoidance",
     "LocalSettings",
+    "Playback",
     "SimulationResult",
     "SolverFailure",
     "ThesisLocal",
     "TrajectoryTracker",
+    "ViewerServer",
     "run",
     "scenarios",
     "simulate",

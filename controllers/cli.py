@@ -11,7 +11,9 @@ Subcommands:
   with a global (``global-clip``, ``global-optimize``) or local (``local``, ``thesis-local``)
   method, print its figures, write ``metrics.json``, ``trajectory.npz`` and the PNG figures of
   :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a progress bar on
-  stderr for runs longer than a second.
+  stderr for runs longer than a second; ``--html`` writes ``playback.html`` (the run in meshcat,
+  self-contained, offline); ``--meshcat`` plays it in a live viewer on 127.0.0.1 (``--host``
+  to expose it, ``--port``, ``--loop``, ``--serve-for S``) until Ctrl-C, then stops the server.
 
 - ``armguard compare NAME [--out DIR] [--sweep auto|yes|no]``: the thesis's global and local
   pipelines and armguard's global planner and local QP on one scenario (and the thesis law's
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from collections.abc import Sequence
@@ -35,8 +38,10 @@ import numpy as np
 import robots
 from controllers import scenarios
 from controllers.compare import compare, markdown_table, write_comparison
+from controllers.playback import Playback
 from controllers.plots import save_figures
 from controllers.runner import METHODS, run
+from controllers.viewer_server import LOOPBACK
 from robots.analytic import INCH
 from robots.crosscheck import crosscheck, random_states
 from robots.errors import ArmguardError
@@ -81,6 +86,18 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="out", help="output folder (out/)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--html", action="store_true",
+                     help="write playback.html: the run in meshcat, one file that plays offline")
+    run.add_argument("--meshcat", action="store_true",
+                     help="play the run in a live meshcat viewer until Ctrl-C")
+    run.add_argument("--host", help="address the live viewer listens on (default 127.0.0.1, "
+                     "loopback only; 0.0.0.0 exposes it to the network)")
+    run.add_argument("--port", type=int, help="HTTP port of the live viewer (default 7000+)")
+    run.add_argument("--loop", action="store_true", help="repeat the live animation forever")
+    run.add_argument("--serve-for", type=float, metavar="S",
+                     help="stop the live viewer after S seconds (default: at Ctrl-C)")
+    run.add_argument("--fps", type=float, default=30.0,
+                     help="playback keyframes per simulated second (30)")
     cmp = sub.add_parser("compare", help="the thesis's pipelines and armguard's side by side")
     cmp.add_argument("name", help="scenario name (armguard list)")
     cmp.add_argument("--out", default="out", help="output folder (out/)")
@@ -182,6 +199,15 @@ _SUMMARY = (
 
 
 def _run(args: argparse.Namespace) -> int:
+    live_only = {"--host": args.host, "--port": args.port, "--serve-for": args.serve_for,
+                 "--loop": args.loop or None}  # fmt: skip
+    for flag, value in live_only.items():
+        if value is not None and not args.meshcat:
+            raise robots.InvalidParameter(flag, value, "a live viewer option: add --meshcat")
+    if not 1.0 <= args.fps <= 240.0:
+        raise robots.InvalidParameter("--fps", args.fps, "keyframes per second in [1, 240]")
+    if args.serve_for is not None and not args.serve_for > 0:
+        raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
     sc = scenarios.get(args.name)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
     result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt, progress=progress)
@@ -200,8 +226,35 @@ def _run(args: argparse.Namespace) -> int:
     written = [folder / "metrics.json", folder / "trajectory.npz"]
     if not args.no_plot:
         written += save_figures(robots.load(sc.robot), sc, result, folder)
-    print("\nwrote " + ", ".join(str(p) for p in written))
+    playback = Playback(result, scenario=sc, fps=args.fps) if args.html or args.meshcat else None
+    if args.html:
+        written.append(playback.save_html(folder / "playback.html"))
+    print("\nwrote " + ", ".join(str(p) for p in written), flush=True)
+    if args.meshcat:
+        _serve(playback, args)
     return 0
+
+
+def _serve(playback: Playback, args: argparse.Namespace) -> None:
+    """The live viewer: serve until Ctrl-C, SIGTERM or ``--serve-for``; always stopped."""
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    server = None
+    try:
+        server = playback.serve(host=args.host or LOOPBACK, port=args.port, loop=args.loop)
+        exposed = "" if server.host == LOOPBACK else f" (listening on {server.host}: exposed)"
+        until = f"for {args.serve_for:g} s" if args.serve_for else "until Ctrl-C"
+        print(f"meshcat viewer: {server.url}{exposed}; serving {until}", flush=True)
+        server.wait(args.serve_for)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if server is not None:
+            server.close()
+        signal.signal(signal.SIGTERM, previous)
+    print("meshcat viewer stopped", flush=True)
 
 
 def _compare(args: argparse.Namespace) -> int:

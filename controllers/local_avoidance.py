@@ -263,7 +263,9 @@ class LocalAvoidance:
             ``rows_binding`` (those at their bound: non-zero multiplier; 0 on a fallback tick),
             ``min_distance`` (m, now), ``violation``
             (worst hard-row violation of the accepted solution), ``conflicts`` (names of the rows
-            the relaxed fallback softened), ``task_error`` (m).
+            the relaxed fallback softened), ``task_error`` (m), ``pair_state`` (one int8 per
+            (point, obstacle) pair, point-major, shape (m * o,): 0 free, 1 its distance rows are
+            switched on, 2 one of them is binding; what the playback colours the points by).
     """
 
     def __init__(
@@ -328,6 +330,7 @@ class LocalAvoidance:
         self._x_prev: np.ndarray | None = None
         self._a_applied: np.ndarray | None = None
         self._y: np.ndarray | None = None
+        self._pair_on = np.zeros((len(self.points), len(self.obstacles)), dtype=bool)
         self.diagnostics: dict[str, Any] = {}
         self.ticks = 0
         self.failures = dict.fromkeys(FALLBACKS, 0)
@@ -984,6 +987,7 @@ class LocalAvoidance:
             lower[lo:hi] = np.where(near_now, nlo, -np.inf).reshape(-1)
             upper[lo:hi] = np.inf
             self._rows_on += 2 * int(near_now.sum())
+            self._pair_on[:] = near_now | on.any(axis=0) | on_last
         off += 2 * Pn * n
         # torque rows
         lo, hi = g["torque"]
@@ -1024,14 +1028,15 @@ class LocalAvoidance:
     def _solve_chain(self, xbar: np.ndarray) -> tuple[np.ndarray | None, dict[str, Any]]:
         Pv = self._p_values()
         Ax = self._Ax_full
-        info: dict[str, Any] = {"conflicts": [], "rows_on": self._rows_on}
+        info: dict[str, Any] = {"conflicts": [], "rows_on": self._rows_on,
+                                "pair_state": self._pair_state(False)}  # fmt: skip
         # 1. the QP
         status, iters, solve_time, x = self._solve_main(Pv, Ax, xbar)
         violation, bad = self._check(x) if x is not None else (np.inf, [])
         if x is not None and violation <= 1.0:
             info.update(status=0, fallback="qp", osqp_status=status, iterations=iters,
                         solve_time=solve_time, violation=violation,
-                        rows_binding=self._binding(),
+                        rows_binding=self._binding(), pair_state=self._pair_state(True),
                         inaccurate=int(status != "solved"))  # fmt: skip
             return x, info
         if x is not None:
@@ -1143,6 +1148,21 @@ class LocalAvoidance:
         lo, hi = self.groups["knot_distance"][0], self.groups["next_tick"][1]
         y = self._y[lo:hi]
         return int(np.sum(np.abs(y) > 1e-8 * (1.0 + np.abs(self._y).max())))
+
+    def _pair_state(self, solved: bool) -> np.ndarray:
+        """Per (point, obstacle) pair: 0 free, 1 rows on, 2 a row binding (needs ``solved``)."""
+        state = self._pair_on.astype(np.int8).reshape(-1)
+        if solved and self._y is not None and self.n_pairs:
+            g, N, Pn = self.groups, self.s.horizon, self.n_pairs
+            y = self._y
+            tol = 1e-8 * (1.0 + np.abs(y).max())
+            binding = np.zeros(Pn, dtype=bool)
+            for name, stages in (("knot_distance", N), ("terminal", 1), ("barrier", 1),
+                                 ("next_tick", 1)):  # fmt: skip
+                lo, hi = g[name]
+                binding |= (np.abs(y[lo:hi]) > tol).reshape(stages, Pn).any(axis=0)
+            state[binding] = 2
+        return state
 
     def _brake(self, v: np.ndarray) -> np.ndarray:
         """The last fallback: damped gravity compensation within the torque limits."""
