@@ -103,6 +103,28 @@ class Obstacle(ABC):
             slope ``g``.
         """
 
+    def distance_terms_many(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`distance_terms` of ``m`` points at once (the reactive tick's batch).
+
+        Args:
+            p: Positions (m), shape (m, 3).
+            p_dot: Velocities (m/s), shape (m, 3).
+            p_ddot: Accelerations (m/s^2), shape (m, 3).
+            t: Time (s).
+            radius: The points' radii (m), shape (m,).
+
+        Returns:
+            ``(d, g, d_dot, d_ddot)`` of shapes (m,), (m, 3), (m,), (m,). This default loops
+            over :meth:`distance_terms`; walls and spheres override it with array code.
+        """
+        rows = [self.distance_terms(p[i], p_dot[i], p_ddot[i], t, float(radius[i]))
+                for i in range(len(p))]  # fmt: skip
+        d, g, dd, ddd = zip(*rows, strict=True) if rows else ((), (), (), ())
+        return (np.array(d, dtype=float), np.array(g, dtype=float).reshape(-1, 3),
+                np.array(dd, dtype=float), np.array(ddd, dtype=float))  # fmt: skip
+
 
 class Wall(Obstacle):
     """A half-space obstacle: points with ``normal . p >= offset`` are free.
@@ -207,6 +229,24 @@ class Wall(Obstacle):
         n = self.normal
         d = float(n @ p) - self.offset_at(t) - radius
         return d, n, float(n @ p_dot) - self.rate_at(t), float(n @ p_ddot) - self.acceleration_at(t)
+
+    def distance_terms_many(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.distance_terms_many`."""
+        n = self.normal
+        if self._offset_fn is None:
+            return (p @ n - (self.offset + radius), self._normals(len(p)), p_dot @ n, p_ddot @ n)
+        return (p @ n - (self.offset_at(t) + radius), self._normals(len(p)),
+                p_dot @ n - self.rate_at(t), p_ddot @ n - self.acceleration_at(t))  # fmt: skip
+
+    def _normals(self, m: int) -> np.ndarray:
+        cache = getattr(self, "_normal_rows", None)
+        if cache is None or len(cache) != m:
+            cache = np.tile(self.normal, (m, 1))
+            cache.setflags(write=False)
+            self._normal_rows = cache
+        return cache
 
     def project(self, p: np.ndarray, clearance: float = 0.0, t: float = 0.0) -> np.ndarray:
         """The closest point of ``p`` (shape (3,) or (N, 3)) at least ``clearance`` m free.
@@ -313,6 +353,21 @@ class Sphere(Obstacle):
         d_dot = float(g @ w)
         curvature = (float(w @ w) - d_dot * d_dot) / rho if rho > 1e-12 else 0.0
         d_ddot = float(g @ (p_ddot - self.acceleration_at(t))) + curvature
+        return rho - self.radius - radius, g, d_dot, d_ddot
+
+    def distance_terms_many(
+        self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """See :meth:`Obstacle.distance_terms_many`."""
+        r = p - self.center_at(t)
+        rho = np.sqrt(np.einsum("ij,ij->i", r, r))
+        ok = rho > 1e-12
+        safe = np.where(ok, rho, 1.0)
+        g = np.where(ok[:, None], r / safe[:, None], np.array([1.0, 0.0, 0.0]))
+        w = p_dot - self.velocity_at(t)
+        d_dot = np.einsum("ij,ij->i", g, w)
+        curvature = np.where(ok, (np.einsum("ij,ij->i", w, w) - d_dot * d_dot) / safe, 0.0)
+        d_ddot = np.einsum("ij,ij->i", g, p_ddot - self.acceleration_at(t)) + curvature
         return rho - self.radius - radius, g, d_dot, d_ddot
 
 

@@ -7,6 +7,7 @@ from controllers import scenarios
 from controllers.computed_torque import ComputedTorque, TrajectoryTracker
 from controllers.local_avoidance import FALLBACKS, LocalAvoidance, LocalSettings
 from controllers.playback import Playback
+from controllers.reactive import REACTIVE_FALLBACKS, ReactiveAvoidance, ReactiveSettings
 from controllers.runner import LOCAL_METHODS, METHODS, ApproachThenTrack, run
 from controllers.simulation import SimulationResult, simulate
 from controllers.thesis_local import ThesisLocal
@@ -17,6 +18,7 @@ __all__ = [
     "FALLBACKS",
     "LOCAL_METHODS",
     "METHODS",
+    "REACTIVE_FALLBACKS",
     "ApproachThenTrack",
     "ArmguardError",
     "ComputedTorque",
@@ -24,6 +26,8 @@ __all__ = [
     "LocalAvoidance",
     "LocalSettings",
     "Playback",
+    "ReactiveAvoidance",
+    "ReactiveSettings",
     "SimulationResult",
     "SolverFailure",
     "ThesisLocal",

@@ -344,28 +344,8 @@ class LocalAvoidance:
         )
 
     def _limits(self, torque_limit: Any) -> None:
-        r, n = self.robot, self.n
-        if torque_limit is None:
-            lim = np.array(r.effort_limit, dtype=float)
-            lim[~np.isfinite(lim) | (lim <= 0.0)] = np.inf
-        else:
-            text = isinstance(torque_limit, (str, bytes))
-            lim = None if text else np.asarray(torque_limit, dtype=float)
-            if lim is None or lim.ndim > 1 or (lim.ndim == 1 and lim.shape != (n,)):
-                raise InvalidParameter(
-                    "torque_limit", torque_limit, f"a positive scalar or ({n},) vector (N m)"
-                )
-            lim = np.broadcast_to(lim, (n,)).astype(float)
-            if np.any(np.isnan(lim)) or np.any(lim <= 0.0):
-                raise InvalidParameter("torque_limit", torque_limit, "positive values (N m)")
-        self.torque_limit = lim
-        flat = self.model.nq == n
-        lo = np.array(self.model.lowerPositionLimit) if flat else np.full(n, -np.inf)
-        hi = np.array(self.model.upperPositionLimit) if flat else np.full(n, np.inf)
-        self.q_min = np.where(np.abs(lo) < 1e9, lo, -np.inf)
-        self.q_max = np.where(np.abs(hi) < 1e9, hi, np.inf)
-        vel = np.array(r.velocity_limit, dtype=float)
-        self.v_max = np.where(np.isfinite(vel) & (vel > 0.0), vel, np.inf)
+        self.torque_limit, self.q_min, self.q_max, self.v_max = arm_limits(self.robot,
+                                                                           torque_limit)
 
     def _layout(self) -> None:
         """Fix the variable and row layout, the sparsity of P and A, and the constant values."""
@@ -1206,6 +1186,44 @@ class LocalAvoidance:
         if name in ("joint_position", "joint_velocity", "torque", "dynamics"):
             return f"{name}[stage {i // n}, {joint}]"
         return f"{name}[{joint}]"
+
+
+def arm_limits(
+    robot: Robot, torque_limit: Any = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The limits the controllers enforce: torque (N m), joint position (rad), velocity (rad/s).
+
+    Args:
+        robot: The arm; its URDF limits are the defaults (non-positive or absent: none).
+        torque_limit: Override of the torque limits, a positive scalar or (nv,).
+
+    Returns:
+        ``(torque_limit, q_min, q_max, v_max)``, each (nv,), ``inf`` where there is no limit
+        (and no position limits for a model whose nq differs from nv).
+    """
+    n = robot.nv
+    if torque_limit is None:
+        lim = np.array(robot.effort_limit, dtype=float)
+        lim[~np.isfinite(lim) | (lim <= 0.0)] = np.inf
+    else:
+        text = isinstance(torque_limit, (str, bytes))
+        lim = None if text else np.asarray(torque_limit, dtype=float)
+        if lim is None or lim.ndim > 1 or (lim.ndim == 1 and lim.shape != (n,)):
+            raise InvalidParameter(
+                "torque_limit", torque_limit, f"a positive scalar or ({n},) vector (N m)"
+            )
+        lim = np.broadcast_to(lim, (n,)).astype(float)
+        if np.any(np.isnan(lim)) or np.any(lim <= 0.0):
+            raise InvalidParameter("torque_limit", torque_limit, "positive values (N m)")
+    model = robot.model
+    flat = model.nq == n
+    lo = np.array(model.lowerPositionLimit) if flat else np.full(n, -np.inf)
+    hi = np.array(model.upperPositionLimit) if flat else np.full(n, np.inf)
+    q_min = np.where(np.abs(lo) < 1e9, lo, -np.inf)
+    q_max = np.where(np.abs(hi) < 1e9, hi, np.inf)
+    vel = np.array(robot.velocity_limit, dtype=float)
+    v_max = np.where(np.isfinite(vel) & (vel > 0.0), vel, np.inf)
+    return lim, q_min, q_max, v_max
 
 
 def _capped(x: np.ndarray, cap: float) -> np.ndarray:

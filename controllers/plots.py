@@ -28,6 +28,7 @@ import numpy as np
 from avoidance.geometry import Sphere, Wall
 from controllers.local_avoidance import FALLBACKS
 from controllers.metrics import point_clearances
+from controllers.reactive import REACTIVE_FALLBACKS
 from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult
 from robots.analytic import INCH
@@ -199,7 +200,8 @@ def _solver_figure(result: SimulationResult, out: FilePath) -> FilePath:
     top.set_ylabel("time (ms)")
     top.legend(fontsize=8)
     bottom.step(result.t, d["status"], where="post", lw=1.0)
-    bottom.set_yticks(range(len(FALLBACKS)), FALLBACKS)
+    levels = REACTIVE_FALLBACKS if result.metadata.get("method") == "reactive" else FALLBACKS
+    bottom.set_yticks(range(len(levels)), levels)
     bottom.set_ylabel("fallback")
     bottom.set_xlabel("t (s)")
     for ax in (top, bottom):

@@ -5,6 +5,7 @@ Methods (:data:`METHODS`):
 - ``"global-clip"``, ``"global-optimize"``: the whole joint trajectory is planned first
   (:func:`avoidance.plan`), then a computed-torque loop tracks it on the Pinocchio plant;
 - ``"local"``: :class:`~controllers.LocalAvoidance`, one OSQP solve per tick;
+- ``"reactive"``: :class:`~controllers.ReactiveAvoidance`, the single-step QP (the fast form);
 - ``"thesis-local"``: the thesis's local law (:class:`~controllers.ThesisLocal`), the
   scenario's reference clipped and inverted every ``update_step``.
 
@@ -33,6 +34,7 @@ from avoidance.planner import OptimizeSettings, plan
 from controllers.computed_torque import ComputedTorque, TrajectoryTracker
 from controllers.local_avoidance import FALLBACKS, LocalAvoidance, LocalSettings
 from controllers.metrics import compute_metrics
+from controllers.reactive import REACTIVE_FALLBACKS, ReactiveAvoidance, ReactiveSettings
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult, simulate
 from controllers.thesis_local import ThesisLocal
@@ -43,7 +45,7 @@ from robots.validate import as_scalar
 
 __all__ = ["LOCAL_METHODS", "METHODS", "ApproachThenTrack", "run", "start_configuration"]
 
-LOCAL_METHODS = ("local", "thesis-local")
+LOCAL_METHODS = ("local", "reactive", "thesis-local")
 METHODS = GLOBAL_METHODS + LOCAL_METHODS
 
 
@@ -72,7 +74,8 @@ class ApproachThenTrack:
         approach: End of the joint-space phase (s).
     """
 
-    def __init__(self, controller: LocalAvoidance, q_start: np.ndarray, approach: float) -> None:
+    def __init__(self, controller: LocalAvoidance | ReactiveAvoidance, q_start: np.ndarray,
+                 approach: float) -> None:  # fmt: skip
         self.controller = controller
         self.q_start = np.asarray(q_start, dtype=float)
         self.approach = float(approach)
@@ -101,6 +104,7 @@ def run(
     margin: float | None = None,
     settings: OptimizeSettings | None = None,
     local_settings: LocalSettings | None = None,
+    reactive_settings: ReactiveSettings | None = None,
     update_step: float | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
@@ -118,6 +122,7 @@ def run(
         margin: Planned clearance (m) for the global planner.
         settings: Tuning of ``"global-optimize"``.
         local_settings: Tuning of ``"local"`` (default: the scenario's).
+        reactive_settings: Tuning of ``"reactive"``.
         update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
         progress: ``progress(ticks_done, ticks_total)`` during the simulation (a progress bar).
     """
@@ -156,6 +161,14 @@ def run(
                              step=step, branch=sc.branch)  # fmt: skip
         meta.update({"kp": policy.controller.kp.tolist(), "kv": policy.controller.kv.tolist(),
                      "update_step": policy.step})  # fmt: skip
+    elif method == "reactive":
+        controller = ReactiveAvoidance(
+            robot, obstacles=sc.walls, points=sc.points, kp=kp, kv=kv, dt=dt,
+            reference=reference, task_axes=sc.task_axes, settings=reactive_settings,
+        )  # fmt: skip
+        policy = ApproachThenTrack(controller, start_configuration(robot, sc), 0.5 * sc.hold)
+        meta.update({"kp": controller.kp.tolist(), "kv": controller.kv.tolist(),
+                     "torque_limit": [float(x) for x in controller.torque_limit]})  # fmt: skip
     else:
         controller = LocalAvoidance(
             robot, obstacles=sc.walls, points=sc.points, kp=kp, kv=kv, dt=dt,
@@ -175,21 +188,22 @@ def run(
     extra["simulation_time"] = time.perf_counter() - started
     result.metrics = compute_metrics(
         robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop,
-        task_axes=sc.task_axes if method == "local" else None,
+        task_axes=sc.task_axes if method in ("local", "reactive") else None,
     )  # fmt: skip
     result.metrics.update(extra)
-    if method == "local":
-        result.metrics.update(_solver_figures(result))
+    if method in ("local", "reactive"):
+        result.metrics.update(_solver_figures(result, FALLBACKS if method == "local"
+                                              else REACTIVE_FALLBACKS))  # fmt: skip
     result.metadata.update(meta)
     return result
 
 
-def _solver_figures(result: SimulationResult) -> dict[str, float]:
+def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[str, float]:
     d = result.diagnostics
     out: dict[str, float] = {}
     if "status" in d:
         status = d["status"].astype(int)
-        for i, name in enumerate(FALLBACKS[1:], start=1):
+        for i, name in enumerate(levels[1:], start=1):
             out[f"ticks_{name}"] = int(np.sum(status == i))
         out["solver_failures"] = int(np.sum(status > 0))
     for key in ("tick_time", "solve_time"):

@@ -4,7 +4,8 @@ Hypothesis draws (derandomized, so every run of ``make test`` checks the same ca
 state that is clear of the wall and can brake in time, a wall of random normal and offset, and a
 reachable reference that is often behind the wall: held still, or a straight move, or a jump
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
-the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant. Start and target
+the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
+``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``. Start and target
 configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched and folded
 singularities, where the torque limits leave the tool almost no acceleration along the arm.
 """
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 import robots
 from avoidance import Point, PointSet, Wall
 from avoidance.paths import Hold, Line, Path
-from controllers import LocalAvoidance, simulate
+from controllers import LocalAvoidance, ReactiveAvoidance, simulate
 from controllers.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
@@ -93,10 +94,9 @@ def _case(name: str, data: st.DataObject):
     return robot, q0, v0, wall, reference
 
 
-def _check(name: str, data: st.DataObject) -> None:
+def _check(name: str, data: st.DataObject, form: type = LocalAvoidance) -> None:
     robot, q0, v0, wall, reference = _case(name, data)
-    ctl = LocalAvoidance(robot, obstacles=[wall], points=POINTS[name], kp=100.0,
-                         reference=reference)  # fmt: skip
+    ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN
     assert np.all(np.isfinite(res.tau))
     clear = point_clearances(robot, res.q, [wall], POINTS[name])
@@ -127,3 +127,23 @@ def test_crs_arm_never_enters_the_wall(data):
 @given(data=st.data())
 def test_panda_never_enters_the_wall(data):
     _check("panda", data)
+
+
+# the single-step reactive form, on the same cases (it has no look-ahead: only its barrier and
+# next-tick rows stand between the point and the wall)
+@_settings(100)
+@given(data=st.data())
+def test_reactive_planar_arm_never_enters_the_wall(data):
+    _check("planar_2link", data, ReactiveAvoidance)
+
+
+@_settings(70)
+@given(data=st.data())
+def test_reactive_crs_arm_never_enters_the_wall(data):
+    _check("crs_3dof", data, ReactiveAvoidance)
+
+
+@_settings(30)
+@given(data=st.data())
+def test_reactive_panda_never_enters_the_wall(data):
+    _check("panda", data, ReactiveAvoidance)

@@ -1,0 +1,291 @@
+"""The single-step reactive QP: every term against an independent oracle, its rows, fallbacks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from avoidance import Point, Sphere, Wall
+from avoidance.paths import Hold
+from controllers import (
+    REACTIVE_FALLBACKS,
+    ReactiveAvoidance,
+    ReactiveSettings,
+    SolverFailure,
+    run,
+    simulate,
+)
+from controllers.metrics import point_clearances
+from robots.errors import InvalidParameter
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _tool_acceleration(robot, q, v, a):
+    """The tool's classical acceleration (m/s^2) from Pinocchio's kinematics (the oracle)."""
+    model, data = robot.model, robot.model.createData()
+    pin.forwardKinematics(model, data, q, v, a)
+    return pin.getFrameClassicalAcceleration(model, data, robot.ee_frame_id, LWA).linear
+
+
+def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
+    """No row on: J a + Jdot v is the Cartesian PD command on the task axes (to 1e-6)."""
+    far = Wall((1, 0, 0), -5.0)
+    exact = ReactiveSettings(nullspace_weight=1e-10, regularization=1e-12)
+    ctl = ReactiveAvoidance(planar, obstacles=[far], kp=95.0, kv=19.5, task_axes=(0, 1),
+                            torque_limit=1e6, settings=exact)  # fmt: skip
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = np.array([rng.uniform(-1, 1), rng.uniform(0.5, 2.5)])
+        v = rng.uniform(-1, 1, 2)
+        x_ref, xd_ref, xdd_ref = rng.uniform(-0.2, 0.2, (3, 3))
+        x_ref = x_ref + np.array([1.0, 0.5, 0.0])
+        tau = ctl.torque(q, v, x_ref, xd_ref, xdd_ref)
+        a = ctl.acceleration
+        x = planar.ee_position(q)
+        xd = planar.ee_jacobian(q) @ v
+        command = xdd_ref + 19.5 * (xd_ref - xd) + 95.0 * (x_ref - x)
+        acc = _tool_acceleration(planar, q, v, a)
+        np.testing.assert_allclose(acc[:2], command[:2], rtol=1e-5, atol=1e-5)
+        # and the torque is the inverse dynamics of that acceleration
+        np.testing.assert_allclose(tau, pin.rnea(planar.model, planar.model.createData(), q, v, a),
+                                   atol=1e-9)  # fmt: skip
+        assert ctl.diagnostics["rows_on"] == 0
+
+
+def test_an_active_wall_row_holds_the_barrier(planar):
+    """Near the wall and closing: d_dd >= -(a0 + a1) d_dot - a0 a1 d, checked by Pinocchio."""
+    wall = Wall((1, 0, 0), 0.8)  # 0.1 m from the tool
+    s = ReactiveSettings()
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e6)
+    q = np.array([-1.0, 2.2])
+    J = planar.ee_jacobian(q)
+    v = np.linalg.lstsq(J[:2], [-1.0, 0.0], rcond=None)[0]  # the tool towards the wall at 1 m/s
+    x = planar.ee_position(q)
+    target = x + np.array([-0.5, 0.0, 0.0])  # behind the wall
+    ctl.torque(q, v, target)
+    assert ctl.diagnostics["rows_on"] == 1
+    a = ctl.acceleration
+    d = wall.distance(x)
+    d_dot = wall.normal @ (J @ v)
+    d_ddot = wall.normal @ _tool_acceleration(planar, q, v, a)
+    a0, a1 = s.barrier_gains
+    assert d_ddot >= -(a0 + a1) * d_dot - a0 * a1 * d - 1e-3
+    # the braking row: it still can stop at the deceleration b
+    b, k = s.braking_deceleration, s.braking_gain
+    root = np.sqrt(2 * b * d)
+    assert d_ddot >= -(b * d_dot) / root - k * (d_dot + root) - 1e-3
+    assert ctl.diagnostics["pair_state"][0] == 2  # binding: the task pulls through the wall
+
+
+def test_torque_limits_hold(planar):
+    ctl = ReactiveAvoidance(planar, obstacles=[], kp=400.0, torque_limit=[20.0, 5.0])
+    tau = ctl.torque([0.3, 1.2], [0.0, 0.0], [1.2, 0.8, 0.0])
+    assert np.all(np.abs(tau) <= [20.0 + 1e-9, 5.0 + 1e-9])
+    assert ctl.diagnostics["fallback"] == "qp"
+
+
+def test_the_static_wall_path_equals_the_general_one(planar):
+    """Static walls take a matrix shortcut; a 'moving' wall at a constant offset does not."""
+    static = Wall((0.6, 0.8, 0), 0.35)
+    general = Wall((0.6, 0.8, 0), lambda t: 0.35)
+    pts = [Point("tool"), Point("link2", offset=(0.3, 0, 0), radius=0.02)]
+    a = ReactiveAvoidance(planar, obstacles=[static], points=pts, kp=95.0)
+    b = ReactiveAvoidance(planar, obstacles=[general], points=pts, kp=95.0)
+    assert a._walls is not None and b._walls is None
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q, v = np.array([rng.uniform(-1, 1), rng.uniform(0.5, 2.5)]), rng.uniform(-1, 1, 2)
+        x = planar.ee_position(q) + rng.uniform(-0.3, 0.3, 3)
+        np.testing.assert_allclose(a.torque(q, v, x), b.torque(q, v, x), atol=1e-6)
+        np.testing.assert_array_equal(a.diagnostics["pair_state"], b.diagnostics["pair_state"])
+
+
+@pytest.mark.parametrize("obstacle", [
+    Wall((0.6, 0.8, 0), lambda t: 0.2 + 0.1 * t),
+    Sphere((0.8, 0.3, 0.0), 0.1),
+    Sphere(lambda t: (0.8, 0.3 + 0.2 * t, 0.0), 0.1),
+])  # fmt: skip
+def test_batched_distance_terms_equal_the_single_ones(obstacle):
+    rng = np.random.default_rng(1)
+    P, Pd, Pdd = rng.normal(size=(3, 6, 3))
+    radii = rng.uniform(0, 0.05, 6)
+    d, g, dd, ddd = obstacle.distance_terms_many(P, Pd, Pdd, 0.4, radii)
+    for i in range(6):
+        one = obstacle.distance_terms(P[i], Pd[i], Pdd[i], 0.4, radii[i])
+        np.testing.assert_allclose([d[i], dd[i], ddd[i]], [one[0], one[2], one[3]], atol=1e-12)
+        np.testing.assert_allclose(g[i], one[1], atol=1e-12)
+
+
+def test_points_with_offsets_are_frames_of_a_private_model(planar):
+    """A point with an offset gets its own frame: its position and Jacobian match PointSet's."""
+    from avoidance import PointSet
+
+    pts = [Point("link2", offset=(0.5, 0.0, 0.0), radius=0.03)]
+    ctl = ReactiveAvoidance(planar, obstacles=[Wall((0, 1, 0), -3.0)], points=pts, kp=50.0)
+    q, v = np.array([0.4, 0.9]), np.array([0.3, -0.2])
+    ctl.torque(q, v, [1.0, 1.0, 0.0])
+    ref = PointSet(planar, pts)
+    P, J = ref.compute(q)
+    np.testing.assert_allclose(ctl._Pos[1], P[0], atol=1e-12)
+    np.testing.assert_allclose(ctl._Jac[1], J[0], atol=1e-12)
+    assert planar.model.nframes == ctl.model.nframes - 1  # the robot's model is untouched
+
+
+def test_gradient_projection_moves_the_elbow_away_without_moving_the_tool(crs):
+    """CRS arm, 2-D task (y, z): the null-space term pushes the elbow off a ceiling."""
+    q = np.array([0.0, -0.9, 1.6])
+    elbow = crs.model.getFrameId("elbow")
+    p_elbow = crs.frame_position(q, elbow)
+    wall = Wall((0, 0, -1), -p_elbow[2] - 0.05, name="ceiling")  # 5 cm over the elbow
+    assert wall.distance(crs.ee_position(q)) > 0.05
+    pts = [Point("tool"), Point("elbow")]
+    base = {"obstacles": [wall], "points": pts, "kp": 45.0, "task_axes": (1, 2),
+            "torque_limit": 1e6}  # fmt: skip
+    with_gp = ReactiveAvoidance(crs, **base)
+    without = ReactiveAvoidance(crs, **base, settings=ReactiveSettings(nullspace_gain=0.0))
+    v = np.zeros(3)
+    x = crs.ee_position(q)
+    with_gp.torque(q, v, x)
+    without.torque(q, v, x)
+    a1, a0 = with_gp.acceleration, without.acceleration
+    J = crs.ee_jacobian(q)
+    # soft priority (weight 1e-4): under 1e-3 of the null-space change leaks into the task
+    np.testing.assert_allclose(J[1:] @ (a1 - a0), 0.0, atol=1e-3 * np.abs(a1 - a0).max())
+    Je = crs.frame_jacobian(q, elbow)[:3]
+    assert wall.normal @ (Je @ (a1 - a0)) > 0.0  # the elbow accelerates away from the wall
+
+
+# ------------------------------------------------------------------ fallbacks
+def _inside(planar):
+    wall = Wall((1, 0, 0), 1.5)  # the tool at q below is at x ~ 1.1: inside by 0.4 m
+    return wall, np.array([0.3, 1.2]), np.zeros(2)
+
+
+def test_a_start_inside_the_wall_relaxes_and_names_the_row(planar):
+    wall, q, v = _inside(planar)
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0)
+    tau = ctl.torque(q, v, [1.6, 0.0, 0.0])
+    d = ctl.diagnostics
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= planar.effort_limit + 1e-9)
+    assert d["fallback"] == "relaxed" and d["status"] == 1
+    assert d["conflicts"] == ["distance: tool / " + wall.name]
+    assert "infeasible" in d["primary_status"] or "missed" in d["primary_status"]
+
+
+def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
+    wall, q, v = _inside(planar)
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, strict=True)
+    with pytest.raises(SolverFailure) as err:
+        ctl.torque(q, v, [1.6, 0.0, 0.0])
+    assert err.value.status
+
+
+@pytest.mark.parametrize("fault", ["raise", "max_iter"])
+def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
+    wall = Wall((1, 0, 0), 0.3)
+    settings = ReactiveSettings(max_iter=1) if fault == "max_iter" else None
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings)
+    if fault == "raise":
+        def broken(ext):
+            raise RuntimeError("injected")
+
+        ctl._fault = broken
+    q, v = np.array([-1.1, 2.3]), np.zeros(2)
+    tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
+    assert np.all(np.isfinite(tau))
+    d = ctl.diagnostics
+    if fault == "max_iter":  # one ADMM step: accepted only if every row holds, else relaxed
+        assert d["inaccurate"] == 1
+        assert d["fallback"] == "relaxed" or d["violation"] <= ctl.s.check_tolerance
+    else:
+        assert d["fallback"] in ("relaxed", "brake")
+    if fault == "raise":
+        assert "injected" in ctl.diagnostics["primary_status"]
+        ctl._fault = None
+        ctl.torque(q, v, [0.2, 0.0, 0.0])
+        assert ctl.diagnostics["fallback"] == "qp"  # recovered on the next tick
+
+
+def test_the_brake_is_damped_gravity_compensation(planar):
+    """Both QPs fail: the torque is h - M (k v), within the limits."""
+    ctl = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
+
+    def broken(ext):
+        raise RuntimeError("injected")
+
+    ctl._fault = broken
+    ctl._relaxed.solve = lambda **kw: (_ for _ in ()).throw(RuntimeError("relaxed too"))
+    q, v = np.array([-1.1, 2.3]), np.array([0.4, -0.3])
+    tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
+    expected = planar.nonlinear_effects(q, v) - planar.mass_matrix(q) @ (20.0 * v)
+    np.testing.assert_allclose(tau, np.clip(expected, -planar.effort_limit,
+                                            planar.effort_limit), atol=1e-9)  # fmt: skip
+    assert ctl.diagnostics["fallback"] == "brake"
+    assert ctl.failures["brake"] == 1
+
+
+def test_closed_loop_on_the_thesis_circle_never_enters_the_wall():
+    result = run("fig4_7", "reactive")
+    assert result.metrics["max_penetration"] <= 0.05e-3
+    assert result.metrics["solver_failures"] == 0
+    assert result.metadata["method"] == "reactive"
+    assert set(np.unique(result.diagnostics["status"])) <= set(range(len(REACTIVE_FALLBACKS)))
+
+
+def test_a_moving_sphere_is_kept_clear(planar):
+    ball = Sphere(lambda t: (0.9 - 0.2 * t, 0.45, 0.0), 0.08, name="ball")
+    pts = [Point("tool", radius=0.02), Point("link2", offset=(0.5, 0, 0), radius=0.02)]
+    q0 = np.array([-0.2, 1.2])
+    target = planar.ee_position(q0)
+    ctl = ReactiveAvoidance(planar, obstacles=[ball], points=pts, kp=100.0,
+                            reference=Hold(target, 1.0))  # fmt: skip
+    res = simulate(planar, ctl, duration=1.0, q0=q0)
+    clear = point_clearances(planar, res.q, [ball], pts, res.t)
+    assert clear.min() >= -0.05e-3
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [({"kp": "fast"}, "kp"), ({"kp": -1.0}, "kp"), ({"dt": 0.0}, "dt"),
+     ({"obstacles": ["wall"]}, "obstacles[0]"), ({"settings": {"eps": 1}}, "settings"),
+     ({"torque_limit": [1.0]}, "torque_limit"), ({"task_axes": (0, 0)}, "task_axes")],
+)  # fmt: skip
+def test_bad_arguments_name_the_field(planar, kwargs, field):
+    args = {"obstacles": [], "kp": 10.0, **kwargs}
+    with pytest.raises(InvalidParameter) as err:
+        ReactiveAvoidance(planar, **args)
+    assert field in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [({"eps": 0.0}, "eps"), ({"max_iter": 0}, "max_iter"), ({"barrier_gains": (1.0,)},
+     "barrier_gains"), ({"braking_deceleration": float("nan")}, "braking_deceleration")],
+)  # fmt: skip
+def test_bad_settings_name_the_field(kwargs, field):
+    with pytest.raises(InvalidParameter) as err:
+        ReactiveSettings(**kwargs)
+    assert field in str(err.value)
+
+
+def test_no_reference_at_all_is_an_error(planar):
+    ctl = ReactiveAvoidance(planar, obstacles=[], kp=10.0)
+    with pytest.raises(InvalidParameter, match="x_ref"):
+        ctl.torque([0.1, 0.2], [0.0, 0.0])
+    with pytest.raises(InvalidParameter, match="q"):
+        ctl.torque([np.nan, 0.2], [0.0, 0.0], [1.0, 0.0, 0.0])
+
+
+def test_a_joint_reference_is_tracked_in_free_space(planar):
+    ctl = ReactiveAvoidance(planar, obstacles=[], kp=10.0, joint_kp=50.0, torque_limit=1e6)
+    q, v = np.array([0.2, 0.5]), np.array([0.1, 0.0])
+    q_ref = np.array([0.4, 0.9])
+    ctl.torque(q, v, q_ref=q_ref)
+    a_star = 50.0 * (q_ref - q) - 2 * np.sqrt(50.0) * v
+    s = ctl.s
+    a_null = -s.nullspace_damping * v  # no obstacle: no clearance gradient
+    w = s.nullspace_weight
+    expected = (a_star + w * a_null) / (1.0 + w + s.regularization)  # the QP's minimiser
+    np.testing.assert_allclose(ctl.acceleration, expected, rtol=1e-6, atol=1e-6)
