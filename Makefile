@@ -20,9 +20,17 @@ demo: $(STAMP)
 	$(BIN)/armguard run fig4_7 --html
 	@echo "open out/fig4_7/playback.html in a browser: the run in meshcat, offline"
 
-bench: $(STAMP)
-	cd benchmarks && ../$(BIN)/python global_planning.py && ../$(BIN)/python local_scenarios.py \
-	  && ../$(BIN)/python playback.py
+BENCH_STAMP := $(VENV)/.armguard-bench-installed
+
+# the peers (pink, daqp, proxsuite, quadprog, qpsolvers) are in the bench extra
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,bench]'
+	@touch $(BENCH_STAMP)
+
+# every committed benchmarks/results/*.md, regenerated (about 5 minutes on 2 cores)
+bench: $(BENCH_STAMP)
+	cd benchmarks && for s in tick scaling peers local_scenarios global_planning playback; do \
+	  ../$(BIN)/python $$s.py || exit 1; done
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

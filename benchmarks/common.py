@@ -63,3 +63,65 @@ def write(name: str, title: str, body: str) -> Path:
     path.write_text(text)
     print(text)
     return path
+
+
+# ---------------------------------------------------------------------------------- cases
+# One real scenario per arm for the tick benchmarks: the tool runs a circle that crosses a
+# wall (half of it behind), so the wall rows switch on and off every loop.
+
+#: Checked points per arm: the tool plus, on the 6- and 7-joint arms, three links (4 rows).
+CASE_POINTS = {
+    "planar_2link": [("tool", 0.0)],
+    "crs_3dof": [("tool", 0.0)],
+    "ur5": [("tool0", 0.0), ("wrist_1_link", 0.05), ("wrist_2_link", 0.05),
+            ("forearm_link", 0.05)],
+    "panda": [("panda_hand_tcp", 0.0), ("panda_link4", 0.06), ("panda_link5", 0.06),
+              ("panda_link6", 0.06)],
+}  # fmt: skip
+
+
+def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
+    """(robot, points, wall, reference, q0) of an arm's circle across a wall.
+
+    The circle starts at the tool's position at q0 (the thesis arms: the path start of their
+    thesis figure), in the vertical plane of the world x axis; the wall's plane holds the
+    circle's centre, so the tool is inside the wall half the time if nothing stops it.
+    """
+    import numpy as np
+
+    import robots
+    from avoidance import Circle, Point, Wall
+    from controllers import scenarios
+    from controllers.runner import start_configuration
+
+    robot = robots.load(name)
+    points = [Point(frame, radius=r) for frame, r in CASE_POINTS[name]]
+    if name in ("planar_2link", "crs_3dof"):
+        sc = scenarios.get("fig4_7" if name == "planar_2link" else "fig4_12")
+        q0 = start_configuration(robot, sc)
+        return robot, points, sc.walls[0], sc.path, q0
+    q0 = robot.q0.copy()
+    p0 = robot.ee_position(q0)
+    centre = p0 + np.array([radius, 0.0, 0.0])
+    path = Circle(centre, radius, 2.0 * np.pi / period, axes=((1, 0, 0), (0, 0, 1)),
+                  start_angle=np.pi, turns=2.0)  # fmt: skip
+    wall = Wall((-1.0, 0.0, 0.0), -centre[0], name=f"wall x <= {centre[0]:.3f} m")
+    return robot, points, wall, path, q0
+
+
+def record(robot, controller, path, q0, duration: float | None = None):
+    """The closed loop (RK4 plant at 1 ms) of ``controller`` on ``path``; returns the ticks as
+    (t, q, v, x_ref, xd_ref, xdd_ref) tuples, to be replayed by fresh controllers."""
+    from controllers import simulate
+
+    duration = path.duration if duration is None else duration
+    result = simulate(robot, lambda t, q, v: controller.torque(q, v, *path.sample(t), t=t),
+                      duration=duration, dt=1e-3, q0=q0)  # fmt: skip
+    return [(t, q, v, *path.sample(t)) for t, q, v in zip(result.t, result.q, result.v,
+                                                           strict=True)]  # fmt: skip
+
+
+def percentile(xs, p: float) -> float:
+    import numpy as np
+
+    return float(np.percentile(xs, p))

@@ -65,6 +65,7 @@ _INF = 1e30  # OSQP's infinity
 _SOLVED = 1  # OSQP_SOLVED
 _SOLVED_INACCURATE = 2
 _CHECKED = (2, 7, 8)  # inaccurate, iteration or time limit: accepted if the rows hold
+_SCALAR_PAIRS = 4  # up to this many pairs, their bounds are computed with Python floats
 
 
 @dataclass(frozen=True)
@@ -338,7 +339,8 @@ class ReactiveAvoidance:
         self._inv_dt = 1.0 / self.dt
         self._diag = s.nullspace_weight + s.regularization
         self._all_axes = bool(np.all(self._S == 1.0))
-        self._Pdiag = np.eye(n) * self._diag
+        self._p_flat = self._iu * n + self._ju  # P's upper triangle in CSC order, flat indices
+        self._p_reg = np.where(self._iu == self._ju, self._diag, 0.0)  # w + eps on the diagonal
         self._Px_joint = (np.eye(n) * (1.0 + self._diag))[self._iu, self._ju]
         self._position_limits = bool(self.model.nq == n)
         self._oMf = self.data.oMf
@@ -356,11 +358,17 @@ class ReactiveAvoidance:
         self._crba_full = bool(np.allclose(M0, M0.T))
         b0, b1 = s.joint_barrier_gains
         self._jbf = (b0 + b1, b0 * b1)
-        with np.errstate(invalid="ignore"):  # a joint row: a >= j0 q_min - (j1 v + j0 q)
-            self._jlo = np.maximum(self._jbf[1] * self.q_min, -_INF)
-            self._jhi = np.minimum(self._jbf[1] * self.q_max, _INF)
-            self._vlo = np.maximum(-self.v_max / self.dt, -_INF)
-            self._vhi = np.minimum(self.v_max / self.dt, _INF)
+        # a joint row: j0 q_min - (j1 v + j0 q) and (-v_max - v) / dt <= a
+        #               <= j0 q_max - (j1 v + j0 q) and (v_max - v) / dt
+        j1, j0 = self._jbf
+        eye, zero = np.eye(n), np.zeros((n, n))
+        self._joint_matrix = np.block([[-j1 * eye, -j0 * eye], [-eye / self.dt, zero],
+                                       [-j1 * eye, -j0 * eye], [-eye / self.dt, zero]])  # fmt: skip
+        with np.errstate(invalid="ignore"):
+            self._joint_offsets = np.concatenate([
+                np.maximum(j0 * self.q_min, -_INF), np.maximum(-self.v_max / self.dt, -_INF),
+                np.minimum(j0 * self.q_max, _INF), np.minimum(self.v_max / self.dt, _INF)])
+        self._qv = np.zeros(2 * n)
 
     # ------------------------------------------------------------------ the tick
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -448,35 +456,21 @@ class ReactiveAvoidance:
         if Pn:
             rows = self._point_rows
             P, J, B = Pos[rows], Jac[rows], Acc[rows]
-            gd = self._gap_rate  # (2, Pn): d - d_s and d_dot
             if self._walls is not None:  # static walls: a few products for every pair
                 NT = self._walls_T
                 gJ = np.matmul(NT.T, J).reshape(Pn, self.n)
                 d = (P @ NT - self._wall_offsets).reshape(-1)
                 ddd = (B @ NT).reshape(-1)
-                np.dot(gJ, v, out=gd[1])
+                dd = gJ @ v
             else:
-                d, gd[1], ddd, gJ = self._pair_terms(P, J @ v, B, J, t)
-            np.subtract(d, s.safety_distance, out=gd[0])
-            # the largest of the barrier's and the next tick's bounds, -min(C [gap; d_dot]), and
-            # of the braking row: phi = d_dot + sqrt(2 b gap) >= 0 (it can still stop at the
-            # deceleration b) held by phi_dot >= -k phi
-            bound = (self._bound_matrix @ gd).min(axis=0)
-            b, k = self._braking
-            root = np.sqrt(2.0 * b * np.maximum(gd[0], 1e-9))
-            closing = np.minimum(gd[1], 0.0)
-            np.minimum(bound, gd[1] * (b / root + k) + k * root, out=bound)
-            bound = -ddd - bound
-            # on when near now, or within the braking time plus the stopping distance
-            on = (d + s.braking_time * closing - closing * closing * (0.5 / b)
-                  < s.activation_distance)  # fmt: skip
-            l[:Pn] = np.where(on, bound, -_INF)
-            state[:] = on
-            min_distance = float(d.min())
+                d, dd, ddd, gJ = self._pair_terms(P, J @ v, B, J, t)
+            if Pn <= _SCALAR_PAIRS:
+                rows_on, min_distance = self._bounds_scalar(d, dd, ddd)
+            else:
+                rows_on, min_distance = self._bounds_vector(d, dd, ddd)
         else:
-            gJ = self._gJ
-            on = self._gJ[:, 0] > 0.0
-            min_distance = np.inf
+            gJ, d = self._gJ, self._gJ[:, 0]
+            rows_on, min_distance = 0, np.inf
         t2 = time.perf_counter()
         # 3. the QP's data: cost, torque and joint rows
         Jt, bt = Jac[0], Acc[0]
@@ -502,20 +496,22 @@ class ReactiveAvoidance:
             else:
                 SJ, e = self._S[:, None] * Jt, self._S * e
                 qvec = SJ.T @ (self._S * (bt - x_star)) - w * a_n
-            Px = (SJ.T @ SJ + self._Pdiag)[self._iu, self._ju]
+            Px = (SJ.T @ SJ).take(self._p_flat) + self._p_reg
             task_error = math.sqrt(e @ e)
         n = self.n
         lim = self._torque_bound
         np.subtract(-lim, h, out=l[Pn : Pn + n])
         np.subtract(lim, h, out=u[Pn : Pn + n])
-        vd = v * self._inv_dt
-        if self._position_limits:
-            brake = self._jbf[0] * v + self._jbf[1] * q
-            np.fmax(self._jlo - brake, self._vlo - vd, out=l[Pn + n :])
-            np.fmin(self._jhi - brake, self._vhi - vd, out=u[Pn + n :])
-        else:
-            np.subtract(self._vlo, vd, out=l[Pn + n :])
-            np.subtract(self._vhi, vd, out=u[Pn + n :])
+        # joint rows: the tighter of the position barrier and the velocity limit, both affine in
+        # (v, q): one product gives the four candidate bounds
+        qv = self._qv
+        qv[:n] = v
+        qv[n:] = q if self._position_limits else 0.0
+        bounds = self._joint_matrix @ qv + self._joint_offsets
+        np.fmax(bounds[:n], bounds[n : 2 * n], out=l[Pn + n :])
+        np.fmin(bounds[2 * n : 3 * n], bounds[3 * n :], out=u[Pn + n :])
+        np.maximum(l, -_INF, out=l)  # an absent limit stays OSQP's infinity, not beyond it
+        np.minimum(u, _INF, out=u)
         A = self._Acols
         A[:, :Pn] = gJ.T
         A[:, Pn : Pn + n] = M
@@ -569,7 +565,7 @@ class ReactiveAvoidance:
             if self.strict:
                 raise SolverFailure(why, iters, self._missed(a, gJ, M))
             ext.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after a fault
-            tau, info_out = self._fallback(Px, qvec, gJ, M, h, v, on)
+            tau, info_out = self._fallback(Px, qvec, gJ, M, h, v)
             info_out["primary_status"] = why
             self.acceleration = np.linalg.solve(M, tau - h)
         np.minimum(tau, lim, out=tau)
@@ -580,13 +576,60 @@ class ReactiveAvoidance:
         times = self.phase_times
         times[0], times[1], times[2] = t1 - started, t2 - t1, t3 - t2
         times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
-        info_out["rows_on"] = int(on.sum())
+        info_out["rows_on"] = rows_on
         info_out["min_distance"] = min_distance
         info_out["task_error"] = task_error
         info_out["pair_state"] = state.copy()
         info_out["tick_time"] = t6 - started
         self.diagnostics = info_out
         return tau
+
+    # The pair rows' bounds. A row is on when the pair is near now, or within the braking time
+    # plus its stopping distance; its bound is the largest of the second-order barrier's
+    # (d_dd >= -(c0 gap + c1 d_dot)), the next tick's (d_dd >= -k2 (gap + dt d_dot)) and the
+    # braking row's: phi = d_dot + sqrt(2 b gap) >= 0 (it can still stop at the deceleration
+    # b), held by phi_dot >= -k phi, i.e. d_dd >= -(d_dot (b / root + k) + k root). In the QP
+    # row g J a >= bound - d_dd0. Two implementations of the same arithmetic: Python floats
+    # for a few pairs (a numpy call costs a microsecond, a float operation tens of
+    # nanoseconds), arrays for many; tested equal.
+    def _bounds_scalar(self, d, dd, ddd) -> tuple[int, float]:
+        s = self.s
+        c0, c1 = self._bound_matrix[0]
+        k2 = self._two_dt2
+        dt, ds, b, k = self.dt, s.safety_distance, *self._braking
+        tb, act, half_b = s.braking_time, s.activation_distance, 0.5 / b
+        lower, state = self._l, self._state
+        on_count = 0
+        dl, ddl, dddl = d.tolist(), dd.tolist(), ddd.tolist()
+        for i in range(len(dl)):
+            di, ri = dl[i], ddl[i]
+            closing = ri if ri < 0.0 else 0.0
+            if di + tb * closing - closing * closing * half_b < act:
+                g = di - ds
+                root = math.sqrt(2.0 * b * (g if g > 1e-9 else 1e-9))
+                worst = min(c0 * g + c1 * ri, k2 * (g + dt * ri), ri * (b / root + k) + k * root)
+                lower[i] = -dddl[i] - worst
+                state[i] = 1
+                on_count += 1
+            else:
+                lower[i] = -_INF
+                state[i] = 0
+        return on_count, min(dl)
+
+    def _bounds_vector(self, d, dd, ddd) -> tuple[int, float]:
+        s = self.s
+        b, k = self._braking
+        gd = self._gap_rate
+        np.subtract(d, s.safety_distance, out=gd[0])
+        gd[1] = dd
+        bound = (self._bound_matrix @ gd).min(axis=0)
+        root = np.sqrt(2.0 * b * np.maximum(gd[0], 1e-9))
+        closing = np.minimum(dd, 0.0)
+        np.minimum(bound, dd * (b / root + k) + k * root, out=bound)
+        on = d + s.braking_time * closing - closing * closing * (0.5 / b) < s.activation_distance
+        self._l[: self.n_pairs] = np.where(on, -ddd - bound, -_INF)
+        self._state[:] = on
+        return int(np.count_nonzero(on)), float(d.min())
 
     def _pair_terms(self, P, Pd, B, J, t):
         """Distances, rates and distance Jacobian rows of every pair, any obstacles."""
@@ -626,7 +669,7 @@ class ReactiveAvoidance:
             return f"torque: {self.robot.joint_names[row - Pn]}"
         return f"joint limits: {self.robot.joint_names[row - Pn - n]}"
 
-    def _fallback(self, Px, qvec, gJ, M, h, v, on) -> tuple[np.ndarray, dict[str, Any]]:
+    def _fallback(self, Px, qvec, gJ, M, h, v) -> tuple[np.ndarray, dict[str, Any]]:
         s, n, Pn = self.s, self.n, self.n_pairs
         nz = n + Pn + n
         P = np.zeros((nz, nz))
@@ -638,6 +681,7 @@ class ReactiveAvoidance:
         dense[:Pn, :n] = gJ
         dense[Pn : Pn + n, :n] = M
         Ax2 = dense[self._A1_rows, self._A1_cols]  # CSC data order
+        on = self._state > 0  # the pairs whose rows are on (no binding marks yet)
         l2 = np.concatenate([self._l, np.where(on, 0.0, -_INF)]) if Pn else self._l.copy()
         u2 = np.concatenate([self._u, np.full(Pn, _INF)]) if Pn else self._u.copy()
         q2 = np.concatenate([qvec, np.zeros(Pn + n)])

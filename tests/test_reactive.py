@@ -289,3 +289,26 @@ def test_a_joint_reference_is_tracked_in_free_space(planar):
     w = s.nullspace_weight
     expected = (a_star + w * a_null) / (1.0 + w + s.regularization)  # the QP's minimiser
     np.testing.assert_allclose(ctl.acceleration, expected, rtol=1e-6, atol=1e-6)
+
+
+def test_scalar_and_array_row_bounds_agree(planar, monkeypatch):
+    """Few pairs: Python floats; many: arrays. The same arithmetic, so the same QP."""
+    import controllers.reactive as reactive
+
+    walls = [Wall((1, 0, 0), 0.3), Wall((0.6, -0.8, 0), -0.4), Wall((0, 1, 0), -0.9)]
+    pts = [Point("tool", radius=0.01), Point("link2", offset=(0.4, 0, 0))]
+    scalar = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0)
+    monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 0)
+    array = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0)
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        q, v = np.array([rng.uniform(-1.5, 0.5), rng.uniform(0.5, 2.5)]), rng.uniform(-2, 2, 2)
+        x = planar.ee_position(q) + rng.uniform(-0.4, 0.4, 3)
+        monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 8)
+        t1 = scalar.torque(q, v, x)
+        l1 = scalar._l.copy()
+        monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 0)
+        t2 = array.torque(q, v, x)
+        np.testing.assert_allclose(l1, array._l, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(t1, t2, rtol=1e-5, atol=1e-6)  # OSQP to its tolerance
+        assert scalar.diagnostics["rows_on"] == array.diagnostics["rows_on"]

@@ -1,0 +1,158 @@
+"""How the tick grows: with the number of (point, obstacle) rows, with the number of joints; and
+the global planner's time against the length of its horizon.
+
+1. Rows: ``ReactiveAvoidance`` on the Panda's circle across a wall (benchmarks/common.py), with
+   1 checked point (the tool) and 1..64 walls, and with 4 points and 1..16 walls (4..64 rows).
+   The extra walls stand around the workspace at 0.05..0.3 m from the tool's circle, so some of
+   their rows switch on. The marginal cost of a row is the slope of a least-squares line
+   through the medians.
+2. Joints: the same controller, tool point and one wall, on planar_2link (2), crs_3dof (3),
+   ur5 (6) and panda (7).
+3. Global planner: ``avoidance.plan`` on the planar arm's Fig 4.7 circle with 1/2 to 4 loops
+   (the horizon: 785 to 6,284 samples at 1 ms), ``global-clip`` and ``global-optimize``.
+
+Every case is recorded once in closed loop and replayed by fresh controllers, interleaved in
+blocks of 200 ticks; 300 warm-up ticks are not counted. Medians of the per-tick wall time.
+
+Run: .venv/bin/python benchmarks/scaling.py  (writes results/scaling.md)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from common import median, record, repeat, wall_case, write
+
+from avoidance import Circle, Point, PointSet, Wall, plan
+from controllers import ReactiveAvoidance, scenarios
+
+WARMUP, BLOCK = 300, 200
+
+
+def _walls(first: Wall, count: int, positions: np.ndarray, radii: np.ndarray,
+           rng: np.random.Generator) -> list[Wall]:  # fmt: skip
+    """``first`` and ``count - 1`` random walls that every checked point clears by 5-30 cm over
+    the whole recorded motion (``positions``: (ticks, points, 3)), so the rows switch on and
+    off and the problem stays feasible."""
+    walls = [first]
+    for i in range(count - 1):
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        closest = float(np.min(positions @ normal - radii))
+        walls.append(Wall(normal, closest - rng.uniform(0.05, 0.3), name=f"extra {i}"))
+    return walls
+
+
+class _Case:
+    def __init__(self, robot, points, walls, ticks):
+        self.c = ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0)
+        self.ticks, self.k, self.times, self.on = ticks, 0, [], []
+        self.rows = len(points) * len(walls)
+
+    def block(self, n: int) -> None:
+        for _ in range(n):
+            t, q, v, x, xd, xdd = self.ticks[self.k % len(self.ticks)]
+            started = time.perf_counter()
+            self.c.torque(q, v, x, xd, xdd, t=t, check=False)
+            if self.k >= WARMUP:
+                self.times.append(time.perf_counter() - started)
+                self.on.append(self.c.diagnostics["rows_on"])
+            self.k += 1
+
+
+def _run_interleaved(cases: dict, ticks_each: int) -> None:
+    while any(c.k < WARMUP + ticks_each for c in cases.values()):
+        for c in cases.values():
+            if c.k < WARMUP + ticks_each:
+                c.block(BLOCK)
+
+
+def _slope(rows: list[int], times: list[float]) -> tuple[float, float]:
+    A = np.column_stack([rows, np.ones(len(rows))])
+    (slope, intercept), *_ = np.linalg.lstsq(A, np.asarray(times), rcond=None)
+    return float(slope), float(intercept)
+
+
+def main() -> None:
+    us = 1e6
+    rng = np.random.default_rng(7)
+    robot, points4, wall, path, q0 = wall_case("panda")
+    ticks = record(robot, ReactiveAvoidance(robot, obstacles=[wall], points=points4, kp=100.0),
+                   path, q0)  # fmt: skip
+    pts = PointSet(robot, points4)
+    positions = np.array([pts.positions_at(q) for _, q, *_ in ticks])
+    many = _walls(wall, 64, positions, pts.radii, rng)
+    tool = [Point("panda_hand_tcp")]
+    cases = {}
+    for w in (1, 2, 4, 8, 16, 32, 64):
+        cases[("1 point", w)] = _Case(robot, tool, many[:w], ticks)
+    for w in (1, 2, 4, 8, 16):
+        cases[("4 points", w)] = _Case(robot, points4, many[:w], ticks)
+    _run_interleaved(cases, 3000)
+    rows_lines = ["| points | walls | rows | rows on (mean) | fallback ticks | tick median (us) |",
+                  "|---|---|---|---|---|---|"]  # fmt: skip
+    fits = {}
+    for label in ("1 point", "4 points"):
+        xs, ys = [], []
+        for (lab, w), c in cases.items():
+            if lab != label:
+                continue
+            med = median(c.times) * us
+            fallbacks = c.c.failures["relaxed"] + c.c.failures["brake"]
+            rows_lines.append(f"| {label} | {w} | {c.rows} | {np.mean(c.on):.1f} | {fallbacks} "
+                              f"| {med:.1f} |")  # fmt: skip
+            xs.append(c.rows)
+            ys.append(med)
+        fits[label] = _slope(xs, ys)
+    # joints
+    joint_cases = {}
+    for arm in ("planar_2link", "crs_3dof", "ur5", "panda"):
+        r, pts, w, p, q = wall_case(arm)
+        t = record(r, ReactiveAvoidance(r, obstacles=[w], points=pts[:1], kp=100.0), p, q)
+        joint_cases[arm] = _Case(r, pts[:1], [w], t)
+    _run_interleaved(joint_cases, 3000)
+    joint_lines = ["| arm | joints | tick median (us) |", "|---|---|---|"]
+    for arm, c in joint_cases.items():
+        joint_lines.append(f"| {arm} | {c.c.n} | {median(c.times) * us:.1f} |")
+    # the global planner against its horizon
+    sc = scenarios.get("fig4_7")
+    planar = wall_case("planar_2link")[0]
+    circle = sc.path
+    plan_lines = ["| loops | samples (1 ms) | global-clip (s, median of 3) | "
+                  "global-optimize (s, median of 3) | optimize / clip |",
+                  "|---|---|---|---|---|"]  # fmt: skip
+    for turns in (0.5, 1.0, 2.0, 4.0):
+        path = Circle(circle.center, circle.radius, circle.omega, turns=turns)
+        samples = round(path.duration / 1e-3) + 1
+        times = {}
+        for method in ("global-clip", "global-optimize"):
+            times[method] = median(repeat(lambda m=method, p=path: plan(
+                planar, p, sc.walls, method=m, dt=1e-3), 3))  # fmt: skip
+        plan_lines.append(f"| {turns:g} | {samples} | {times['global-clip']:.3f} | "
+                          f"{times['global-optimize']:.3f} | "
+                          f"{times['global-optimize'] / times['global-clip']:.1f} |")  # fmt: skip
+    body = "\n".join([
+        "## Tick against the number of (point, obstacle) rows (ReactiveAvoidance, Panda)",
+        "",
+        *rows_lines,
+        "",
+        *(f"- {label}: **{slope:.2f} us per row** (least squares over the medians; "
+          f"{intercept:.1f} us at zero rows)" for label, (slope, intercept) in fits.items()),
+        "",
+        "Up to 4 pairs the rows' bounds are computed with Python floats, beyond with arrays "
+        "(armguard's controller picks; both tested equal).",
+        "",
+        "## Tick against the number of joints (tool point, one wall)",
+        "",
+        *joint_lines,
+        "",
+        "## The global planner against its horizon (planar arm, Fig 4.7's circle and wall)",
+        "",
+        *plan_lines,
+    ])  # fmt: skip
+    write("scaling", "How the tick and the planner grow", body)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,172 @@
+"""The cost of a control tick, phase by phase, on four arms.
+
+For each arm (planar_2link, crs_3dof, ur5, panda with its fingers locked) one real scenario: the
+tool's circle crosses a wall, so the wall rows switch on and off (benchmarks/common.py: tool
+only on the thesis arms, tool and three links, 4 rows, on UR5 and Panda; torque limits on). The
+closed loop is recorded once; fresh controllers then replay the recorded states tick by tick,
+which reproduces the same QPs and warm starts without timing the plant. The arms are
+interleaved in blocks of 250 ticks, so machine noise hits every case alike; the first 500 ticks
+of each are warm-up and are not counted.
+
+- ``ReactiveAvoidance`` (the single-step form, the form pink and mink have): its phases as the
+  controller times them (``phase_times``: kinematics and Jacobians, distances and rows, QP data,
+  OSQP update, OSQP solve as Python sees it; OSQP's own solve timer beside it; the rest:
+  acceptance, torque, diagnostics), the whole tick without and with input validation, and the
+  bare Pinocchio work of the tick for reference.
+- ``LocalAvoidance`` (the look-ahead form, 16 knots 6 ms apart): the whole tick and OSQP's own
+  solve time, with its QP's size.
+
+Run: .venv/bin/python benchmarks/tick.py  (writes results/tick.md)
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+from common import CASE_POINTS, median, percentile, record, wall_case, write
+
+from controllers import LocalAvoidance, ReactiveAvoidance
+
+ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
+KP = 100.0
+WARMUP, BLOCK = 500, 250
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _reactive(robot, points, wall):
+    return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=KP)
+
+
+def _local(robot, points, wall):
+    return LocalAvoidance(robot, obstacles=[wall], points=points, kp=KP)
+
+
+def _pinocchio_only(robot, frames):
+    """The tick's Pinocchio calls alone (kinematics, frame terms, CRBA, NLE), per state."""
+    model, data = robot.model, robot.model.createData()
+    zero = np.zeros(robot.nv)
+    ids = [model.getFrameId(f) for f in frames]
+
+    def tick(q, v):
+        pin.forwardKinematics(model, data, q, v, zero)
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacements(model, data)
+        for fid in ids:
+            _ = data.oMf[fid].translation  # the access is part of the cost
+            pin.getFrameJacobian(model, data, fid, LWA)
+            pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+
+    return tick
+
+
+class _Replay:
+    """A fresh controller replaying a recorded sequence, a block of ticks at a time."""
+
+    def __init__(self, controller, ticks, check: bool, warmup: int, count: int):
+        self.c, self.ticks, self.check, self.k = controller, ticks, check, 0
+        self.warmup, self.target = warmup, warmup + count
+        self.times, self.phases, self.osqp = [], [], []
+
+    def block(self, n: int) -> None:
+        c = self.c
+        for _ in range(n):
+            t, q, v, x, xd, xdd = self.ticks[self.k % len(self.ticks)]
+            if self.k % len(self.ticks) == 0 and self.k:
+                c.reset()
+            started = time.perf_counter()
+            c.torque(q, v, x, xd, xdd, t=t, check=self.check)
+            elapsed = time.perf_counter() - started
+            if self.k >= self.warmup:
+                self.times.append(elapsed)
+                self.osqp.append(c.diagnostics["solve_time"])
+                if hasattr(c, "phase_times"):
+                    self.phases.append(c.phase_times.copy())
+            self.k += 1
+
+
+def main() -> None:
+    cases = {}
+    for arm in ARMS:
+        robot, points, wall, path, q0 = wall_case(arm)
+        ticks = record(robot, _reactive(robot, points, wall), path, q0)
+        cases[arm] = (robot, points, wall, ticks)
+        print(f"{arm}: recorded {len(ticks)} ticks", flush=True)
+    replays = {}
+    for arm, (robot, points, wall, ticks) in cases.items():
+        n = len(ticks)
+        replays[(arm, "reactive")] = _Replay(_reactive(robot, points, wall), ticks, False,
+                                             WARMUP, 2 * n)  # fmt: skip
+        replays[(arm, "reactive+check")] = _Replay(_reactive(robot, points, wall), ticks, True,
+                                                   WARMUP, 2 * n)  # fmt: skip
+        replays[(arm, "local")] = _Replay(_local(robot, points, wall), ticks, False, 100, n)
+    pin_times = {arm: [] for arm in ARMS}
+    pin_ticks = {}
+    for arm, (robot, *_rest) in cases.items():
+        frames = [f for f, _ in CASE_POINTS[arm]] + [robot.ee_frame]
+        pin_ticks[arm] = _pinocchio_only(robot, list(dict.fromkeys(frames)))
+    r = 0
+    while any(rep.k < rep.target for rep in replays.values()):
+        for key, rep in replays.items():  # interleaved: a block of every case in turn
+            if rep.k < rep.target:
+                rep.block(BLOCK if key[1] != "local" else BLOCK // 5)  # look-ahead: ~30x slower
+        for arm in ARMS:
+            tick, ticks = pin_ticks[arm], cases[arm][3]
+            for _t, q, v, *_ in ticks[(r * BLOCK) % len(ticks) :][:BLOCK]:
+                started = time.perf_counter()
+                tick(q, v)
+                pin_times[arm].append(time.perf_counter() - started)
+        r += 1
+    us = 1e6
+    phase_names = ReactiveAvoidance.PHASES
+    head = ("| arm | nv | rows | " + " | ".join(phase_names)
+            + " | OSQP's own solve | tick median | tick p99 | with input checks | "
+              "Pinocchio alone | ticks |")  # fmt: skip
+    lines = [head, "|" + "---|" * (len(phase_names) + 9)]
+    for arm in ARMS:
+        rep, chk = replays[(arm, "reactive")], replays[(arm, "reactive+check")]
+        phases = np.median(np.array(rep.phases), axis=0) * us
+        robot = cases[arm][0]
+        lines.append(
+            f"| {arm} | {robot.nv} | {len(CASE_POINTS[arm])} | "
+            + " | ".join(f"{p:.1f}" for p in phases)
+            + f" | {median(rep.osqp) * us:.1f} | **{median(rep.times) * us:.1f}** | "
+            f"{percentile(rep.times, 99) * us:.1f} | {median(chk.times) * us:.1f} | "
+            f"{median(pin_times[arm]) * us:.1f} | {len(rep.times)} |"
+        )  # fmt: skip
+    local_lines = ["| arm | QP variables x rows | tick median (us) | tick p99 (us) | "
+                   "OSQP's own solve median (us) | ratio to the reactive tick | ticks |",
+                   "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for arm in ARMS:
+        rep = replays[(arm, "local")]
+        c = rep.c
+        size = f"{c.nx} x {c.n_rows}" if hasattr(c, "n_rows") else f"{c.nx}"
+        ratio = median(rep.times) / median(replays[(arm, "reactive")].times)
+        local_lines.append(
+            f"| {arm} | {size} | {median(rep.times) * us:.0f} | "
+            f"{percentile(rep.times, 99) * us:.0f} | {median(rep.osqp) * us:.0f} | "
+            f"{ratio:.1f}x | {len(rep.times)} |"
+        )  # fmt: skip
+    body = "\n".join([
+        "## ReactiveAvoidance (single step), microseconds per tick, medians",
+        "",
+        *lines,
+        "",
+        "Phases are the controller's own timers (medians of each phase, so they need not add "
+        "up to the tick's median). `qp_build`: cost, torque and joint rows; `torque`: "
+        "acceptance, tau = M a + h, diagnostics. 'With input checks': the same tick through "
+        "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio calls "
+        "without any of armguard's code.",
+        "",
+        "## LocalAvoidance (16 knots, 6 ms apart), the look-ahead form",
+        "",
+        *local_lines,
+    ])  # fmt: skip
+    write("tick", "The cost of a control tick", body)
+
+
+if __name__ == "__main__":
+    main()
