@@ -27,9 +27,9 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,bench]'
 	@touch $(BENCH_STAMP)
 
-# every committed benchmarks/results/*.md, regenerated (about 5 minutes on 2 cores)
+# every committed benchmarks/results/*.md, regenerated (about 12 minutes on 2 cores)
 bench: $(BENCH_STAMP)
-	cd benchmarks && for s in tick scaling peers local_scenarios global_planning playback; do \
+	cd benchmarks && for s in tick scaling peers local_scenarios global_planning playback long_run; do \
 	  ../$(BIN)/python $$s.py || exit 1; done
 
 lint: $(STAMP)

@@ -210,7 +210,8 @@ def _run(args: argparse.Namespace) -> int:
         raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
     sc = scenarios.get(args.name)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
-    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt, progress=progress)
+    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt, progress=progress,
+                 on_interrupt="return")  # Ctrl-C: the partial result is saved below
     folder = Path(args.out) / sc.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "metrics.json").write_text(
@@ -224,6 +225,13 @@ def _run(args: argparse.Namespace) -> int:
             value = f"{result.metrics[key] * scale:.4g} {unit}".strip()
             print(f"| {label} | {value} |")
     written = [folder / "metrics.json", folder / "trajectory.npz"]
+    if result.metadata.get("interrupted"):
+        if progress.bar is not None:
+            progress.bar.close()
+        at = result.metadata["interrupted_at"]
+        print(f"\ninterrupted at t = {at:.3f} s: the partial result ({len(result.t)} ticks) is "
+              f"in {folder / 'trajectory.npz'} and {folder / 'metrics.json'}", flush=True)
+        return 130
     if not args.no_plot:
         written += save_figures(robots.load(sc.robot), sc, result, folder)
     playback = Playback(result, scenario=sc, fps=args.fps) if args.html or args.meshcat else None
@@ -284,6 +292,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ArmguardError as exc:
         sys.stderr.write(f"armguard: error: {exc}\n")
         return 2
+    except KeyboardInterrupt:  # outside a simulation (which saves its partial result)
+        sys.stderr.write("armguard: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":

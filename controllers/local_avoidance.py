@@ -557,8 +557,12 @@ class LocalAvoidance:
         self._solver = osqp.OSQP()
         self._solver.setup(P, np.zeros(self.nx), A, -inf, inf, **opts)
         self._relaxed = osqp.OSQP()
-        # tiny and well conditioned: its own tolerances and iteration limit
-        opts.update(polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000)
+        # tiny and well conditioned: its own tolerances and iteration limit. It is feasible by
+        # construction (free slacks, only torque rows hard), so OSQP's infeasibility test is
+        # made all but impossible: deep inside a wall the slacks are huge, and the default
+        # tolerances then mistake slow progress for a certificate of infeasibility
+        opts.update(polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000,
+                    eps_prim_inf=1e-12, eps_dual_inf=1e-12)  # fmt: skip
         self._relaxed.setup(Pr, np.zeros(nr), Ar, -np.full(ns + n, np.inf),
                             np.full(ns + n, np.inf), **opts)  # fmt: skip
         # per-tick buffers

@@ -61,7 +61,7 @@ def compute_metrics(
     min_clear = float(clear.min()) if clear.size else float("inf")
     t0, t1 = path_window
     in_path = (result.t >= t0 - 1e-12) & (result.t <= t1 + 1e-12)
-    target = np.array([clipped_reference.position(t) for t in result.t[in_path]])
+    target = np.array([clipped_reference.position(t) for t in result.t[in_path]]).reshape(-1, 3)
     diff = result.ee[in_path] - target
     if task_axes is not None and diff.size:
         diff = diff[:, list(task_axes)]
@@ -71,6 +71,6 @@ def compute_metrics(
         "min_clearance": min_clear,
         "max_deviation": float(err.max()) if err.size else 0.0,
         "rms_tracking_error": float(np.sqrt(np.mean(err**2))) if err.size else 0.0,
-        "peak_torque": float(np.abs(result.tau).max()),
+        "peak_torque": float(np.abs(result.tau).max()) if result.tau.size else 0.0,
         "peak_torque_path": float(np.abs(result.tau[in_path]).max()) if err.size else 0.0,
     }

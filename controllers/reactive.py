@@ -321,7 +321,8 @@ class ReactiveAvoidance:
         self._relaxed.setup(P1, np.zeros(nz), A1, np.full(A1.shape[0], -_INF),
                             np.full(A1.shape[0], _INF), verbose=False, eps_abs=s.eps,
                             eps_rel=s.eps, max_iter=4 * s.max_iter, rho=s.rho,
-                            polishing=True)  # fmt: skip
+                            polishing=True, eps_prim_inf=1e-12,
+                            eps_dual_inf=1e-12)  # feasible by construction  # fmt: skip
         self._M = np.zeros((n, n))
         self._h = np.zeros(n)
         self._gJ = np.zeros((Pn, n))

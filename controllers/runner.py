@@ -107,6 +107,7 @@ def run(
     reactive_settings: ReactiveSettings | None = None,
     update_step: float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    on_interrupt: str = "raise",
 ) -> SimulationResult:
     """Run ``scenario`` with ``method`` and return the recorded result with its metrics.
 
@@ -125,6 +126,9 @@ def run(
         reactive_settings: Tuning of ``"reactive"``.
         update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
         progress: ``progress(ticks_done, ticks_total)`` during the simulation (a progress bar).
+        on_interrupt: ``"return"``: Ctrl-C stops the simulation and returns the partial result
+            (its metrics over what was recorded; ``metadata["interrupted"]``); ``"raise"``: the
+            ``KeyboardInterrupt`` goes through (the default).
     """
     sc = get(scenario) if isinstance(scenario, str) else scenario
     method = method or sc.method
@@ -183,7 +187,7 @@ def run(
     started = time.perf_counter()
     result = simulate(
         robot, policy, duration=sc.duration, dt=dt, q0=sc.q0, integrator=integrator,
-        saturate=saturate, reference=reference, progress=progress,
+        saturate=saturate, reference=reference, progress=progress, on_interrupt=on_interrupt,
     )  # fmt: skip
     extra["simulation_time"] = time.perf_counter() - started
     result.metrics = compute_metrics(
@@ -207,9 +211,9 @@ def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[s
             out[f"ticks_{name}"] = int(np.sum(status == i))
         out["solver_failures"] = int(np.sum(status > 0))
     for key in ("tick_time", "solve_time"):
-        if key in d:
+        if key in d and len(d[key]):
             out[f"median_{key}"] = float(np.median(d[key]))
             out[f"p99_{key}"] = float(np.percentile(d[key], 99))
-    if "iterations" in d:
+    if "iterations" in d and len(d["iterations"]):
         out["max_iterations"] = int(d["iterations"].max())
     return out

@@ -113,6 +113,7 @@ def simulate(
     saturate: bool = False,
     reference: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    on_interrupt: str = "raise",
 ) -> SimulationResult:
     """Run ``policy`` in closed loop on ``robot``'s model for ``duration`` s.
 
@@ -130,6 +131,10 @@ def simulate(
         reference: Cartesian reference recorded as ``ee_ref`` (not used for control).
         progress: Called as ``progress(ticks_done, ticks_total)`` every 100 ticks and at the end
             (a progress bar).
+        on_interrupt: What Ctrl-C (``KeyboardInterrupt``) during the run does: ``"raise"``
+            (default) lets it through; ``"return"`` stops and returns the ticks recorded so far:
+            a valid result with ``metadata["interrupted"] = True`` and ``"interrupted_at"``
+            (the time of its last tick, s). ``armguard run`` saves that on Ctrl-C.
 
     Raises:
         InvalidParameter: bad arguments.
@@ -141,6 +146,8 @@ def simulate(
         raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
     if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
         raise InvalidParameter("substeps", substeps, "an integer >= 1")
+    if on_interrupt not in ("raise", "return"):
+        raise InvalidParameter("on_interrupt", on_interrupt, "'raise' or 'return'")
     model = robot.model
     data = model.createData()
     q = robot.q0.copy() if q0 is None else robot.check_configuration(q0, "q0")
@@ -159,38 +166,49 @@ def simulate(
     fid = robot.ee_frame_id
     step = _rk4 if integrator == "rk4" else _euler
 
-    for k in range(n_rows):
-        t = T[k]
-        tau = np.asarray(policy(t, q, v), dtype=float)
-        if tau.shape != (robot.nv,) or not np.all(np.isfinite(tau)):
-            raise SimulationDiverged(t, "the commanded torque")
-        if limit is not None:
-            tau = np.clip(tau, -limit, limit)
-        Q[k], V[k], TAU[k] = q, v, tau
-        pin.forwardKinematics(model, data, q)
-        EE[k] = pin.updateFramePlacement(model, data, fid).translation
-        if reference is not None:
-            REF[k] = reference.position(t)
-        _record(diag, getattr(policy, "diagnostics", None), k)
-        if progress is not None and (k % 100 == 0 or k == steps):
-            progress(k + 1, n_rows)
-        if k == steps:
-            break
-        for _ in range(substeps):
-            q, v = step(model, data, q, v, tau, h)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise SimulationDiverged(t + dt, "the plant state")
+    done = 0  # rows fully recorded
+    interrupted = False
+    try:
+        for k in range(n_rows):
+            t = T[k]
+            tau = np.asarray(policy(t, q, v), dtype=float)
+            if tau.shape != (robot.nv,) or not np.all(np.isfinite(tau)):
+                raise SimulationDiverged(t, "the commanded torque")
+            if limit is not None:
+                tau = np.clip(tau, -limit, limit)
+            Q[k], V[k], TAU[k] = q, v, tau
+            pin.forwardKinematics(model, data, q)
+            EE[k] = pin.updateFramePlacement(model, data, fid).translation
+            if reference is not None:
+                REF[k] = reference.position(t)
+            _record(diag, getattr(policy, "diagnostics", None), k)
+            done = k + 1
+            if progress is not None and (k % 100 == 0 or k == steps):
+                progress(k + 1, n_rows)
+            if k == steps:
+                break
+            for _ in range(substeps):
+                q, v = step(model, data, q, v, tau, h)
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                raise SimulationDiverged(t + dt, "the plant state")
+    except KeyboardInterrupt:
+        if on_interrupt == "raise":
+            raise
+        interrupted = True
 
+    T, Q, V, TAU, EE, REF = (a[:done] for a in (T, Q, V, TAU, EE, REF))
     diagnostics = {}
     for name, values in diag.items():
-        if len(values) != n_rows:
+        if len(values) < done:
             continue
         try:
-            diagnostics[name] = np.array(values, dtype=float)
+            diagnostics[name] = np.array(values[:done], dtype=float)
         except (TypeError, ValueError):  # ragged or non-numeric: not recorded
             continue
-    meta = {"robot": robot.name, "dt": dt, "integrator": integrator, "substeps": substeps,
-            "saturate": bool(saturate)}  # fmt: skip
+    meta: dict[str, Any] = {"robot": robot.name, "dt": dt, "integrator": integrator,
+                            "substeps": substeps, "saturate": bool(saturate)}  # fmt: skip
+    if interrupted:
+        meta.update(interrupted=True, interrupted_at=float(T[-1]) if done else 0.0)
     return SimulationResult(T, Q, V, TAU, EE, REF, diagnostics, meta)
 
 

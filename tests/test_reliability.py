@@ -1,0 +1,340 @@
+"""Reliability: hard cases in closed loop, Ctrl-C, determinism, memory over long runs, security.
+
+Both on-line forms (the look-ahead ``LocalAvoidance`` and the single-step ``ReactiveAvoidance``)
+go through the same hard cases: a start inside the wall, a wall that moves faster than the arm
+can brake, torque limits too low to hold the arm against gravity, a reference that jumps far
+through the wall in one tick. Every tick must give finite torques within the limits and report
+its status; penetration must be bounded and must go away once the problem is feasible again.
+"""
+
+from __future__ import annotations
+
+import ast
+import http.server
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tracemalloc
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import robots
+from avoidance import Wall
+from avoidance.paths import Hold
+from avoidance.paths import Path as RefPath
+from controllers import LocalAvoidance, ReactiveAvoidance, SimulationResult, run, scenarios
+from controllers.metrics import point_clearances
+from controllers.simulation import simulate
+from robots.errors import ModelError
+
+ROOT = Path(__file__).resolve().parent.parent
+FORMS = [LocalAvoidance, ReactiveAvoidance]
+
+
+class _Jump(RefPath):
+    def __init__(self, a, b, at, duration):
+        self.a, self.b, self.at, self.duration = np.asarray(a), np.asarray(b), at, duration
+
+    def _sample(self, t):
+        return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)
+
+
+def _loop(robot, ctl, q0, duration, v0=None):
+    """Closed loop recording every tick's status; asserts finite torques within limits."""
+    statuses, conflicts = [], []
+    limit = getattr(ctl, "torque_limit", robot.effort_limit)
+
+    def policy(t, q, v):
+        tau = ctl(t, q, v)
+        assert np.all(np.isfinite(tau)), t
+        assert np.all(np.abs(tau) <= limit + 1e-9), (t, tau)
+        statuses.append(ctl.diagnostics["fallback"])
+        conflicts.append(list(ctl.diagnostics.get("conflicts", [])))
+        return tau
+
+    res = simulate(robot, policy, duration=duration, q0=q0, v0=v0)
+    return res, statuses, conflicts
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_a_start_inside_the_wall_is_pushed_out_and_recovers(planar, form):
+    q0 = np.array([-0.4, 1.4])
+    tool = planar.ee_position(q0)
+    wall = Wall((1, 0, 0), tool[0] + 0.02, name="wall")  # the tool 2 cm inside
+    target = tool + np.array([0.05, 0.0, 0.0])  # on the free side
+    ctl = form(planar, obstacles=[wall], kp=50.0, reference=Hold(target, 1.0))
+    res, statuses, conflicts = _loop(planar, ctl, q0, 1.0)
+    d = np.array([wall.distance(p) for p in res.ee])
+    assert d[0] == pytest.approx(-0.02, abs=1e-9)
+    # the first tick falls back, and names the tool's wall row among the rows that gave way
+    assert statuses[0] == "relaxed"
+    assert any("tool" in c and "wall" in c for c in conflicts[0]), conflicts[0]
+    assert d.min() >= -0.02 - 1e-3  # at rest under gravity: at most 1 mm deeper on the way
+    out = np.flatnonzero(d >= 0.0)
+    assert out.size and out[0] < 300  # out within 0.3 s ...
+    assert np.all(d[out[0] :] >= -0.05e-3)  # ... and stays out
+    assert statuses[-1] == "qp"  # back to the regular QP
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_a_wall_faster_than_the_arm_can_brake(planar, form):
+    """The wall sweeps into the tool at 3 m/s for 80 ms, then stops 21 cm past its start."""
+    q0 = np.array([-0.4, 1.4])
+    x0 = planar.ee_position(q0)[0]
+
+    def face(t):  # free: x <= face(t); 3 cm in front of the tool, then sweeping in
+        return x0 + 0.03 - 3.0 * min(max(t - 0.05, 0.0), 0.08)
+
+    wall = Wall((-1, 0, 0), lambda t: -face(t), name="sweeping wall")
+    ctl = form(planar, obstacles=[wall], kp=50.0, reference=Hold(planar.ee_position(q0), 1.5))
+    res, statuses, _ = _loop(planar, ctl, q0, 1.5)
+    d = np.array([wall.distance(p, t=t) for p, t in zip(res.ee, res.t, strict=True)])
+    depth = -d.min()
+    assert depth < 0.1  # bounded (the wall itself travels 0.27 m)
+    settled = res.t > 1.0  # the wall has stopped at 0.14 s: the arm must be out by then
+    assert np.all(d[settled] >= -0.05e-3), (form.__name__, d[settled].min())
+    assert statuses[-1] == "qp"
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_torque_limits_too_low_for_gravity(planar, form):
+    """2 N m cannot hold 1 kg links out straight: the arm sags, every tick reports it."""
+    q0 = np.array([0.0, 0.3])
+    target = planar.ee_position(q0)
+    ctl = form(planar, obstacles=[Wall((1, 0, 0), -5.0)], kp=50.0, torque_limit=2.0,
+               reference=Hold(target, 0.6))  # fmt: skip
+    res, statuses, _ = _loop(planar, ctl, q0, 0.6)
+    assert np.all(np.abs(res.tau) <= 2.0 + 1e-9)
+    assert np.all(np.isfinite(res.q))
+    assert res.ee[-1][1] < target[1] - 0.05  # it sagged: the limits, not a silent lie
+    assert set(statuses) <= {"qp", "previous", "relaxed", "brake"}
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_a_reference_jumping_through_the_wall_in_one_tick(planar, form):
+    q0 = np.array([-0.9, 2.0])
+    tool = planar.ee_position(q0)
+    wall = Wall((1, 0, 0), tool[0] - 0.05, name="wall")
+    behind = tool - np.array([0.5, 0.0, 0.0])  # 45 cm behind the wall
+    ctl = form(planar, obstacles=[wall], kp=100.0, reference=_Jump(tool, behind, 0.05, 0.5))
+    res, statuses, _ = _loop(planar, ctl, q0, 0.5)
+    clear = point_clearances(planar, res.q, [wall], None)
+    assert clear.min() >= -0.05e-3, clear.min()
+    assert statuses.count("brake") == 0
+
+
+# ---------------------------------------------------------------------------------- Ctrl-C
+def test_simulate_returns_the_ticks_before_an_interrupt(planar):
+    def make():
+        return ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0,
+                                 reference=Hold([1.0, 0.5, 0.0], 1.0))  # fmt: skip
+
+    full = simulate(planar, make(), duration=0.2, q0=[-0.5, 1.5])
+    ctl = make()
+    calls = []
+
+    def interrupted(t, q, v):
+        calls.append(t)
+        if len(calls) > 50:
+            raise KeyboardInterrupt
+        return ctl(t, q, v)
+
+    part = simulate(planar, interrupted, duration=0.2, q0=[-0.5, 1.5], on_interrupt="return")
+    assert len(part.t) == 50 and part.metadata["interrupted"] is True
+    assert part.metadata["interrupted_at"] == pytest.approx(0.049)
+    np.testing.assert_array_equal(part.q, full.q[:50])  # the same ticks, bit for bit
+    assert all(len(v) == 50 for v in part.diagnostics.values())
+    with pytest.raises(KeyboardInterrupt):
+        simulate(planar, interrupted, duration=0.2, q0=[-0.5, 1.5])
+
+
+def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
+    exe = Path(sys.executable).with_name("armguard")
+    proc = subprocess.Popen([str(exe), "run", "fig4_8", "--no-plot", "--no-progress",
+                             "--out", str(tmp_path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(8.0)  # imports, IK, then well into the 12 s simulation (about 25 s of work)
+    assert proc.poll() is None, "the run ended before the interrupt"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert "interrupted at t = " in out
+    result = SimulationResult.load(tmp_path / "fig4_8" / "trajectory.npz")
+    assert result.metadata["interrupted"] is True
+    assert 0 < len(result.t) < 12001
+    assert np.all(np.isfinite(result.q))
+    metrics = json.loads((tmp_path / "fig4_8" / "metrics.json").read_text())
+    assert metrics["metadata"]["interrupted"] is True
+    assert metrics["metrics"]["max_penetration"] == pytest.approx(
+        result.metrics["max_penetration"])
+
+
+# ---------------------------------------------------------------------------------- determinism
+@pytest.mark.parametrize("method", ["local", "reactive"])
+def test_two_runs_are_bit_identical(method):
+    sc = replace(scenarios.get("fig4_7"), hold=0.5)
+    a, b = run(sc, method), run(sc, method)
+    for key in ("q", "v", "tau", "ee"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    np.testing.assert_array_equal(a.diagnostics["status"], b.diagnostics["status"])
+
+
+# ---------------------------------------------------------------------------------- memory
+def _ticks(ctl, robot, q, v, n, dt=1e-3):
+    data = robot.model.createData()
+    for k in range(n):
+        tau = ctl(k * dt, q, v)
+        a = pin.aba(robot.model, data, q, v, tau)
+        v = v + dt * a
+        q = pin.integrate(robot.model, q, dt * v)
+    return q, v
+
+
+def _rss() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.parametrize(("form", "measure"), [(ReactiveAvoidance, "tracemalloc"),
+                                               (LocalAvoidance, "rss")])  # fmt: skip
+def test_memory_stays_flat_over_10000_ticks(form, measure):
+    """After a warm-up, 10,000 more ticks (the reference circling past a wall) leave less than
+    1 MB more memory: tracemalloc's count for the reactive form; the resident set size for the
+    look-ahead form (tracemalloc makes its many small numpy temporaries 15x slower).
+    benchmarks/long_run.py runs 100,000 ticks of each."""
+    robot = robots.load("planar_2link")
+    sc = scenarios.get("fig4_7")
+    from avoidance.paths import Sequence as Seq
+
+    loops = Seq([sc.path] * 40)
+    ctl = form(robot, obstacles=sc.walls, kp=95.0, reference=loops)
+    q, v = ctl.robot.q0 + np.array([-1.19, 2.37]), np.zeros(2)
+    q, v = _ticks(ctl, robot, q, v, 1000)
+    if measure == "tracemalloc":
+        tracemalloc.start()
+        try:
+            before = tracemalloc.take_snapshot()
+            _ticks(ctl, robot, q, v, 10_000)
+            after = tracemalloc.take_snapshot()
+        finally:
+            tracemalloc.stop()
+        growth = sum(s.size_diff for s in after.compare_to(before, "filename"))
+    else:
+        before = _rss()
+        _ticks(ctl, robot, q, v, 10_000)
+        growth = _rss() - before
+    assert growth < 1_000_000, growth
+
+
+# ---------------------------------------------------------------------------------- security
+def test_no_user_string_is_ever_evaluated_as_code():
+    """No eval, exec, compile or pickle loading anywhere in the package's source."""
+    banned = {"eval", "exec", "compile", "__import__"}
+    for folder in ("robots", "avoidance", "controllers"):
+        for path in (ROOT / folder).rglob("*.py"):
+            tree = ast.parse(path.read_text(), filename=str(path))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Call):
+                    name = getattr(node.func, "id", getattr(node.func, "attr", ""))
+                    assert name not in banned, f"{path}:{node.lineno}: {name}"
+                    func = node.func
+                    owner = getattr(getattr(func, "value", None), "id", "")
+                    loads = isinstance(func, ast.Attribute) and func.attr in ("load", "loads")
+                    assert not (loads and owner in ("pickle", "marshal")), f"{path}: pickle"
+    # results are read with allow_pickle=False
+    assert "allow_pickle=False" in (ROOT / "controllers" / "simulation.py").read_text()
+
+
+def test_loading_a_urdf_never_fetches_from_the_network(tmp_path):
+    """A URDF whose mesh is an http URL: armguard loads no byte from it (a local server
+    counts the requests), and says what is wrong or loads the rest."""
+    hits = []
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            hits.append(self.path)
+            self.send_response(404)
+            self.end_headers()
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), Handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        url = f"http://127.0.0.1:{server.server_port}/arm.stl"
+        urdf = tmp_path / "remote_mesh.urdf"
+        urdf.write_text(f"""<robot name="remote">
+  <link name="base"/>
+  <link name="arm"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1"
+    iyz="0" izz="0.1"/></inertial>
+    <visual><geometry><mesh filename="{url}"/></geometry></visual></link>
+  <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+</robot>""")
+        try:
+            robots.load(urdf)
+        except ModelError as exc:
+            assert "remote_mesh.urdf" in str(exc)
+        time.sleep(0.2)
+    finally:
+        server.shutdown()
+    assert hits == []
+
+
+# ---------------------------------------------------------------------------------- solver faults
+class _Info:
+    """An OSQP info whose status says the problem is infeasible, whatever was solved."""
+
+    def __init__(self, real):
+        self._real = real
+        self.status_val, self.status = 3, "primal infeasible"
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+
+def test_a_forced_non_solved_status_falls_back_in_the_same_tick(planar):
+    """Both forms: the solver 'solves', but reports an infeasible status: never trusted."""
+    from types import SimpleNamespace
+
+    q, v, x = np.array([-1.1, 2.3]), np.zeros(2), [0.2, 0.0, 0.0]
+    local = LocalAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
+    real = local._solver.solve
+
+    def lying(**kw):
+        res = real(**kw)
+        return SimpleNamespace(x=res.x, y=res.y, info=_Info(res.info))
+
+    local._solver.solve = lying
+    assert np.all(np.isfinite(local.torque(q, v, x)))
+    assert local.diagnostics["fallback"] != "qp"
+    assert "infeasible" in local.diagnostics["primary_status"]
+    local._solver.solve = real
+    local.torque(q, v, x)
+    assert local.diagnostics["fallback"] == "qp"  # it continues
+
+    reactive = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
+    ext = reactive._ext
+
+    class Lying:
+        def __getattr__(self, name):
+            return _Info(ext.info) if name == "info" else getattr(ext, name)
+
+    reactive._ext = Lying()
+    assert np.all(np.isfinite(reactive.torque(q, v, x)))
+    assert reactive.diagnostics["fallback"] == "relaxed"
+    assert "infeasible" in reactive.diagnostics["primary_status"]
+    reactive._ext = ext
+    reactive.torque(q, v, x)
+    assert reactive.diagnostics["fallback"] == "qp"
