@@ -30,7 +30,14 @@ import robots
 from avoidance import Wall
 from avoidance.paths import Hold
 from avoidance.paths import Path as RefPath
-from controllers import LocalAvoidance, ReactiveAvoidance, SimulationResult, run, scenarios
+from controllers import (
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveAvoidance,
+    SimulationResult,
+    run,
+    scenarios,
+)
 from controllers.metrics import point_clearances
 from controllers.simulation import simulate
 from robots.errors import ModelError
@@ -216,7 +223,9 @@ def test_memory_stays_flat_over_10000_ticks(form, measure):
     from avoidance.paths import Sequence as Seq
 
     loops = Seq([sc.path] * 40)
-    ctl = form(robot, obstacles=sc.walls, kp=95.0, reference=loops)
+    # the look-ahead form with 4 knots instead of 16: the same code paths, 4x fewer numbers
+    extra = {"settings": LocalSettings(horizon=4)} if form is LocalAvoidance else {}
+    ctl = form(robot, obstacles=sc.walls, kp=95.0, reference=loops, **extra)
     q, v = ctl.robot.q0 + np.array([-1.19, 2.37]), np.zeros(2)
     q, v = _ticks(ctl, robot, q, v, 1000)
     if measure == "tracemalloc":
