@@ -8,12 +8,13 @@ Subcommands:
 - ``armguard robots``: the robot catalogue.
 - ``armguard list``: the registered scenarios.
 - ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario
-  with a global (``global-clip``, ``global-optimize``) or local (``local``, ``thesis-local``)
-  method, print its figures, write ``metrics.json``, ``trajectory.npz`` and the PNG figures of
-  :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a progress bar on
-  stderr for runs longer than a second; ``--html`` writes ``playback.html`` (the run in meshcat,
-  self-contained, offline); ``--meshcat`` plays it in a live viewer on 127.0.0.1 (``--host``
-  to expose it, ``--port``, ``--loop``, ``--serve-for S``) until Ctrl-C, then stops the server.
+  with a global (``global-clip``, ``global-optimize``) or local (``local``, ``reactive``,
+  ``thesis-local``) method, print its figures, write ``metrics.json``, ``trajectory.npz`` and
+  the PNG figures of :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a
+  progress bar on stderr for runs longer than a second; ``--html`` writes ``playback.html``
+  (the run in meshcat, self-contained, offline); ``--meshcat`` plays it in a live viewer on
+  127.0.0.1 (``--host`` to expose it, ``--port``, ``--loop``, ``--serve-for S``) until Ctrl-C,
+  then stops the server. Ctrl-C during the simulation saves the partial result and exits 130.
 
 - ``armguard compare NAME [--out DIR] [--sweep auto|yes|no]``: the thesis's global and local
   pipelines and armguard's global planner and local QP on one scenario (and the thesis law's
