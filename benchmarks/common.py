@@ -125,3 +125,64 @@ def percentile(xs, p: float) -> float:
     import numpy as np
 
     return float(np.percentile(xs, p))
+
+
+class Replay:
+    """A fresh controller replaying recorded ticks a block at a time: the tick without the plant.
+
+    Replaying the states of a recorded closed loop gives the controller the same QPs and warm
+    starts as the loop had; at the end of the recording it starts over (after a ``reset()``).
+
+    Args:
+        controller: ``LocalAvoidance`` or ``ReactiveAvoidance`` (fresh).
+        ticks: The recording of :func:`record`.
+        check: Run the tick with input validation.
+        warmup: Ticks not counted.
+        count: Ticks counted (default the recording's length).
+
+    Attributes:
+        times: Wall time of each counted tick (s).
+        osqp: OSQP's own solve time of each (s).
+        rows_on: Distance rows switched on at each.
+        phases: The controller's ``phase_times`` at each, if it has them.
+    """
+
+    def __init__(self, controller, ticks, *, check: bool = False, warmup: int = 300,
+                 count: int | None = None):  # fmt: skip
+        self.c, self.ticks, self.check, self.k = controller, ticks, check, 0
+        self.warmup = warmup
+        self.target = warmup + (len(ticks) if count is None else count)
+        self.times, self.osqp, self.rows_on, self.phases = [], [], [], []
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.target
+
+    def block(self, n: int) -> None:
+        import time
+
+        c, ticks = self.c, self.ticks
+        for _ in range(n):
+            t, q, v, x, xd, xdd = ticks[self.k % len(ticks)]
+            if self.k and self.k % len(ticks) == 0:
+                c.reset()
+            started = time.perf_counter()
+            c.torque(q, v, x, xd, xdd, t=t, check=self.check)
+            elapsed = time.perf_counter() - started
+            if self.k >= self.warmup:
+                d = c.diagnostics
+                self.times.append(elapsed)
+                self.osqp.append(d["solve_time"])
+                self.rows_on.append(d["rows_on"])
+                if hasattr(c, "phase_times"):
+                    self.phases.append(c.phase_times.copy())
+            self.k += 1
+
+
+def interleave(cases: dict, block) -> None:
+    """Run every case a block at a time in turn until all are done, so machine noise hits
+    them alike. ``block``: ticks per turn, or a function of the case's key giving them."""
+    while not all(c.done for c in cases.values()):
+        for key, c in cases.items():
+            if not c.done:
+                c.block(block(key) if callable(block) else block)

@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from common import median, percentile, record, wall_case, write
+from common import Replay, interleave, median, percentile, record, wall_case, write
 
 from avoidance import PointSet
 from controllers import ReactiveAvoidance, ReactiveSettings
@@ -48,24 +48,11 @@ def _armguard(robot, points, wall, q0):
                              settings=settings)  # fmt: skip
 
 
-class _ArmguardReplay:
-    def __init__(self, controller, ticks):
-        self.c, self.ticks, self.k, self.times = controller, ticks, 0, []
-
-    def block(self, n: int) -> None:
-        for _ in range(n):
-            t, q, v, x, xd, xdd = self.ticks[self.k % len(self.ticks)]
-            started = time.perf_counter()
-            self.c.torque(q, v, x, xd, xdd, t=t, check=False)
-            if self.k >= WARMUP:
-                self.times.append(time.perf_counter() - started)
-            self.k += 1
-
-
 class _Pink:
     """pink's differential IK loop on the same task: one step = solve_ik + integrate."""
 
-    def __init__(self, robot, path, wall, q0, points, *, barriers: bool, solver: str):
+    def __init__(self, robot, path, wall, q0, points, *, barriers: bool, solver: str,
+                 steps: int):  # fmt: skip
         import pink
         from pink.barriers import PositionBarrier
         from pink.tasks import FrameTask, PostureTask
@@ -88,16 +75,21 @@ class _Pink:
                 kw = {"p_min": limit} if sign > 0 else {"p_max": limit}
                 self.barriers.append(PositionBarrier(p.frame, indices=[axis], **kw))
         self.k, self.t, self.times, self.q, self.failures = 0, 0.0, [], [q0.copy()], 0
-        self.target = pin.SE3.Identity()
+        self.pose = pin.SE3.Identity()
+        self.steps = steps
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.steps
 
     def block(self, n: int) -> None:
         import pink
 
         dt = 1e-3
         for _ in range(n):
-            self.target.translation = self.path.sample(self.t)[0]
+            self.pose.translation = self.path.sample(self.t)[0]
             started = time.perf_counter()
-            self.frame.set_target(self.target)
+            self.frame.set_target(self.pose)
             try:
                 v = pink.solve_ik(self.config, self.tasks, dt, solver=self.solver,
                                   barriers=self.barriers, safety_break=False)  # fmt: skip
@@ -140,34 +132,26 @@ def main() -> None:
     # armguard: its closed loop (behaviour), then replays of it (timing)
     rec3 = record(robot, _armguard(robot, points3, wall, q0), path, q0, duration)
     rec4 = record(robot, _armguard(robot, points4, wall, q0), path, q0, duration)
-    cases = {
-        "armguard ReactiveAvoidance, 3 wall rows": _ArmguardReplay(
-            _armguard(robot, points3, wall, q0), rec3),
-        "armguard ReactiveAvoidance, 4 wall rows": _ArmguardReplay(
-            _armguard(robot, points4, wall, q0), rec4),
-        "pink, no barrier, daqp": _Pink(robot, path, wall, q0, points3, barriers=False,
-                                        solver="daqp"),
-        "pink, no barrier, osqp": _Pink(robot, path, wall, q0, points3, barriers=False,
-                                        solver="osqp"),
-        "pink, 3 barriers, daqp": _Pink(robot, path, wall, q0, points3, barriers=True,
-                                        solver="daqp"),
-        "pink, 3 barriers, osqp": _Pink(robot, path, wall, q0, points3, barriers=True,
-                                        solver="osqp"),
-    }  # fmt: skip
     steps = WARMUP + len(rec3)
-    while any(c.k < steps for c in cases.values()):
-        for c in cases.values():
-            if c.k < steps:
-                c.block(BLOCK)
-        print(".", end="", flush=True)
-    print()
+    pink = {(b, solver): _Pink(robot, path, wall, q0, points3, barriers=b, solver=solver,
+                               steps=steps)
+            for b in (False, True) for solver in ("daqp", "osqp")}  # fmt: skip
+    cases = {
+        "armguard ReactiveAvoidance, 3 wall rows": Replay(
+            _armguard(robot, points3, wall, q0), rec3, warmup=WARMUP),
+        "armguard ReactiveAvoidance, 4 wall rows": Replay(
+            _armguard(robot, points4, wall, q0), rec4, warmup=WARMUP),
+        **{f"pink, {'3 barriers' if b else 'no barrier'}, {solver}": case
+           for (b, solver), case in pink.items()},
+    }  # fmt: skip
+    interleave(cases, BLOCK)
     us = 1e6
     ours = median(cases["armguard ReactiveAvoidance, 3 wall rows"].times)
     lines = ["| controller | step median (us) | p99 (us) | step / armguard's (3 rows) | "
              "min wall margin (mm) | tool RMS error (mm) | failed steps |",
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, c in cases.items():
-        if isinstance(c, _ArmguardReplay):
+        if isinstance(c, Replay):
             rec = rec3 if "3" in name else rec4
             pts = points3
             qs, ts = [r[1] for r in rec], [r[0] for r in rec]

@@ -19,10 +19,8 @@ Run: .venv/bin/python benchmarks/scaling.py  (writes results/scaling.md)
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
-from common import median, record, repeat, wall_case, write
+from common import Replay, interleave, median, record, repeat, wall_case, write
 
 from avoidance import Circle, Point, PointSet, Wall, plan
 from controllers import ReactiveAvoidance, scenarios
@@ -44,28 +42,9 @@ def _walls(first: Wall, count: int, positions: np.ndarray, radii: np.ndarray,
     return walls
 
 
-class _Case:
-    def __init__(self, robot, points, walls, ticks):
-        self.c = ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0)
-        self.ticks, self.k, self.times, self.on = ticks, 0, [], []
-        self.rows = len(points) * len(walls)
-
-    def block(self, n: int) -> None:
-        for _ in range(n):
-            t, q, v, x, xd, xdd = self.ticks[self.k % len(self.ticks)]
-            started = time.perf_counter()
-            self.c.torque(q, v, x, xd, xdd, t=t, check=False)
-            if self.k >= WARMUP:
-                self.times.append(time.perf_counter() - started)
-                self.on.append(self.c.diagnostics["rows_on"])
-            self.k += 1
-
-
-def _run_interleaved(cases: dict, ticks_each: int) -> None:
-    while any(c.k < WARMUP + ticks_each for c in cases.values()):
-        for c in cases.values():
-            if c.k < WARMUP + ticks_each:
-                c.block(BLOCK)
+def _case(robot, points, walls, ticks) -> Replay:
+    controller = ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0)
+    return Replay(controller, ticks, warmup=WARMUP, count=3000)
 
 
 def _slope(rows: list[int], times: list[float]) -> tuple[float, float]:
@@ -86,10 +65,10 @@ def main() -> None:
     tool = [Point("panda_hand_tcp")]
     cases = {}
     for w in (1, 2, 4, 8, 16, 32, 64):
-        cases[("1 point", w)] = _Case(robot, tool, many[:w], ticks)
+        cases[("1 point", w)] = _case(robot, tool, many[:w], ticks)
     for w in (1, 2, 4, 8, 16):
-        cases[("4 points", w)] = _Case(robot, points4, many[:w], ticks)
-    _run_interleaved(cases, 3000)
+        cases[("4 points", w)] = _case(robot, points4, many[:w], ticks)
+    interleave(cases, BLOCK)
     rows_lines = ["| points | walls | rows | rows on (mean) | fallback ticks | tick median (us) |",
                   "|---|---|---|---|---|---|"]  # fmt: skip
     fits = {}
@@ -100,9 +79,10 @@ def main() -> None:
                 continue
             med = median(c.times) * us
             fallbacks = c.c.failures["relaxed"] + c.c.failures["brake"]
-            rows_lines.append(f"| {label} | {w} | {c.rows} | {np.mean(c.on):.1f} | {fallbacks} "
+            rows = c.c.n_pairs
+            rows_lines.append(f"| {label} | {w} | {rows} | {np.mean(c.rows_on):.1f} | {fallbacks} "
                               f"| {med:.1f} |")  # fmt: skip
-            xs.append(c.rows)
+            xs.append(rows)
             ys.append(med)
         fits[label] = _slope(xs, ys)
     # joints
@@ -110,8 +90,8 @@ def main() -> None:
     for arm in ("planar_2link", "crs_3dof", "ur5", "panda"):
         r, pts, w, p, q = wall_case(arm)
         t = record(r, ReactiveAvoidance(r, obstacles=[w], points=pts[:1], kp=100.0), p, q)
-        joint_cases[arm] = _Case(r, pts[:1], [w], t)
-    _run_interleaved(joint_cases, 3000)
+        joint_cases[arm] = _case(r, pts[:1], [w], t)
+    interleave(joint_cases, BLOCK)
     joint_lines = ["| arm | joints | tick median (us) |", "|---|---|---|"]
     for arm, c in joint_cases.items():
         joint_lines.append(f"| {arm} | {c.c.n} | {median(c.times) * us:.1f} |")

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from common import CASE_POINTS, median, percentile, record, wall_case, write
+from common import CASE_POINTS, Replay, median, percentile, record, wall_case, write
 
 from controllers import LocalAvoidance, ReactiveAvoidance
 
@@ -63,31 +63,6 @@ def _pinocchio_only(robot, frames):
     return tick
 
 
-class _Replay:
-    """A fresh controller replaying a recorded sequence, a block of ticks at a time."""
-
-    def __init__(self, controller, ticks, check: bool, warmup: int, count: int):
-        self.c, self.ticks, self.check, self.k = controller, ticks, check, 0
-        self.warmup, self.target = warmup, warmup + count
-        self.times, self.phases, self.osqp = [], [], []
-
-    def block(self, n: int) -> None:
-        c = self.c
-        for _ in range(n):
-            t, q, v, x, xd, xdd = self.ticks[self.k % len(self.ticks)]
-            if self.k % len(self.ticks) == 0 and self.k:
-                c.reset()
-            started = time.perf_counter()
-            c.torque(q, v, x, xd, xdd, t=t, check=self.check)
-            elapsed = time.perf_counter() - started
-            if self.k >= self.warmup:
-                self.times.append(elapsed)
-                self.osqp.append(c.diagnostics["solve_time"])
-                if hasattr(c, "phase_times"):
-                    self.phases.append(c.phase_times.copy())
-            self.k += 1
-
-
 def main() -> None:
     cases = {}
     for arm in ARMS:
@@ -98,20 +73,19 @@ def main() -> None:
     replays = {}
     for arm, (robot, points, wall, ticks) in cases.items():
         n = len(ticks)
-        replays[(arm, "reactive")] = _Replay(_reactive(robot, points, wall), ticks, False,
-                                             WARMUP, 2 * n)  # fmt: skip
-        replays[(arm, "reactive+check")] = _Replay(_reactive(robot, points, wall), ticks, True,
-                                                   WARMUP, 2 * n)  # fmt: skip
-        replays[(arm, "local")] = _Replay(_local(robot, points, wall), ticks, False, 100, n)
+        for key, check in (("reactive", False), ("reactive+check", True)):
+            replays[(arm, key)] = Replay(_reactive(robot, points, wall), ticks, check=check,
+                                         warmup=WARMUP, count=2 * n)  # fmt: skip
+        replays[(arm, "local")] = Replay(_local(robot, points, wall), ticks, warmup=100)
     pin_times = {arm: [] for arm in ARMS}
     pin_ticks = {}
     for arm, (robot, *_rest) in cases.items():
         frames = [f for f, _ in CASE_POINTS[arm]] + [robot.ee_frame]
         pin_ticks[arm] = _pinocchio_only(robot, list(dict.fromkeys(frames)))
     r = 0
-    while any(rep.k < rep.target for rep in replays.values()):
+    while not all(rep.done for rep in replays.values()):
         for key, rep in replays.items():  # interleaved: a block of every case in turn
-            if rep.k < rep.target:
+            if not rep.done:
                 rep.block(BLOCK if key[1] != "local" else BLOCK // 5)  # look-ahead: ~30x slower
         for arm in ARMS:
             tick, ticks = pin_ticks[arm], cases[arm][3]

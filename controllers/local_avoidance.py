@@ -285,44 +285,18 @@ class LocalAvoidance:
         settings: LocalSettings | None = None,
         strict: bool = False,
     ) -> None:
-        self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
-        self.s = s = settings if settings is not None else LocalSettings()
-        if not isinstance(s, LocalSettings):
-            raise InvalidParameter("settings", settings, "a controllers.LocalSettings")
-        self.obstacles = list(obstacles)
-        for i, ob in enumerate(self.obstacles):
-            if not isinstance(ob, Obstacle):
-                raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance.Wall or Sphere")
-        if reference is not None and not isinstance(reference, Path):
-            raise InvalidParameter("reference", reference, "an avoidance.Path or None")
-        self.reference = reference
-        self.dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
-        self.kp = _task_gain("kp", kp)
-        self.kv = 2.0 * np.sqrt(self.kp) if kv is None else _task_gain("kv", kv)
-        n = robot.nv
-        self.n = n
-        self.joint_kp = _joint_gain("joint_kp", joint_kp, self.kp, n)
-        self.joint_kv = (
-            2.0 * np.sqrt(self.joint_kp) if joint_kv is None and joint_kp is not None
-            else _joint_gain("joint_kv", joint_kv, self.kv, n)
-        )  # fmt: skip
-        axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
-        if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
-            raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
-        self.task_axes = axes
-        self._axis_w = np.zeros(3)
-        self._axis_w[list(axes)] = 1.0
-        self.points = list(points) if points is not None else [tool_point(robot)]
-        self.strict = bool(strict)
+        common_arguments(self, robot, settings if settings is not None else LocalSettings(),
+                         LocalSettings, obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt,
+                         reference=reference, task_axes=task_axes, torque_limit=torque_limit,
+                         joint_kp=joint_kp, joint_kv=joint_kv, strict=strict)  # fmt: skip
         # the tool (task point) first, then the checked points: one PointSet, frames resolved once
         self._pts = PointSet(robot, [tool_point(robot), *self.points])
         self._radii = self._pts.radii[1:].copy()
         tool = tool_point(robot)
         self._tool_radius = max([p.radius for p in self.points
                                  if p.frame == tool.frame and not any(p.offset)], default=0.0)
-        self._limits(torque_limit)
         self._layout()
         self._gains_in_time()
         self._setup_solvers()
@@ -342,10 +316,6 @@ class LocalAvoidance:
             f"points={[p.label for p in self.points]}, kp={self.kp.tolist()}, "
             f"horizon={self.s.horizon})"
         )
-
-    def _limits(self, torque_limit: Any) -> None:
-        self.torque_limit, self.q_min, self.q_max, self.v_max = arm_limits(self.robot,
-                                                                           torque_limit)
 
     def _layout(self) -> None:
         """Fix the variable and row layout, the sparsity of P and A, and the constant values."""
@@ -1190,6 +1160,65 @@ class LocalAvoidance:
         if name in ("joint_position", "joint_velocity", "torque", "dynamics"):
             return f"{name}[stage {i // n}, {joint}]"
         return f"{name}[{joint}]"
+
+
+def common_arguments(
+    ctl: Any,
+    robot: Robot,
+    settings: Any,
+    settings_type: type,
+    *,
+    obstacles: Sequence[Obstacle],
+    points: Sequence[Point] | None,
+    kp: Any,
+    kv: Any,
+    dt: Any,
+    reference: Path | None,
+    task_axes: Sequence[int] | None,
+    torque_limit: Any,
+    joint_kp: Any,
+    joint_kv: Any,
+    strict: bool,
+) -> None:
+    """Check the arguments both on-line controllers take and set them on ``ctl``.
+
+    Sets ``robot``, ``s`` (the settings), ``obstacles``, ``points`` (default the tool point),
+    ``reference``, ``dt`` (s), ``n`` (nv), ``kp``, ``kv`` (Cartesian, (3,); ``kv`` defaults to
+    ``2 sqrt(kp)``), ``joint_kp``, ``joint_kv`` ((nv,)), ``task_axes``, ``_axis_w`` (1 on the
+    task axes, (3,)), ``strict`` and the limits of :func:`arm_limits`.
+
+    Raises:
+        InvalidParameter: the first bad argument, named.
+    """
+    ctl.robot = robot
+    if not isinstance(settings, settings_type):
+        raise InvalidParameter("settings", settings, f"a controllers.{settings_type.__name__}")
+    ctl.s = settings
+    ctl.obstacles = list(obstacles)
+    for i, ob in enumerate(ctl.obstacles):
+        if not isinstance(ob, Obstacle):
+            raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance.Wall or Sphere")
+    if reference is not None and not isinstance(reference, Path):
+        raise InvalidParameter("reference", reference, "an avoidance.Path or None")
+    ctl.reference = reference
+    ctl.dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+    ctl.kp = _task_gain("kp", kp)
+    ctl.kv = 2.0 * np.sqrt(ctl.kp) if kv is None else _task_gain("kv", kv)
+    n = ctl.n = robot.nv
+    ctl.joint_kp = _joint_gain("joint_kp", joint_kp, ctl.kp, n)
+    ctl.joint_kv = (
+        2.0 * np.sqrt(ctl.joint_kp) if joint_kv is None and joint_kp is not None
+        else _joint_gain("joint_kv", joint_kv, ctl.kv, n)
+    )  # fmt: skip
+    axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
+    if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
+        raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
+    ctl.task_axes = axes
+    ctl._axis_w = np.zeros(3)
+    ctl._axis_w[list(axes)] = 1.0
+    ctl.points = list(points) if points is not None else [tool_point(robot)]
+    ctl.strict = bool(strict)
+    ctl.torque_limit, ctl.q_min, ctl.q_max, ctl.v_max = arm_limits(robot, torque_limit)
 
 
 def arm_limits(

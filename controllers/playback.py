@@ -123,6 +123,7 @@ class Playback:
         self.points = list(pts) if pts is not None else [tool_point(robot)]
         self._frames()
         self._layout()
+        self._states = self._point_states(len(self.points))
         self.recorder = SceneRecorder()
         self._build(self.recorder.visualizer())
 
@@ -141,7 +142,7 @@ class Playback:
         """Write :meth:`html` to ``path`` (e.g. ``out/fig4_7/playback.html``); returns it."""
         path = FilePath(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.html(), encoding="utf-8")
+        self.recorder.write_html(path, title=self._title(), overlay=self._legend())
         return path
 
     def serve(
@@ -323,7 +324,7 @@ class Playback:
         data = robot.model.createData()
         radius = max(0.01 * self.span, 0.004)
         on_top = {"depthTest": False}  # drawn through the robot's meshes and the walls
-        state = self._point_states(len(pts))
+        state = self._states
         nodes = []
         for i, p in enumerate(self.points):
             base = f"{ROOT}/points/{i}"
@@ -377,7 +378,7 @@ class Playback:
         lines = [f"<b>{self._title()}</b>",
                  f"{swatch('reference')}reference &nbsp; {swatch('executed')}executed path",
                  f"{swatch('wall')}obstacle &nbsp; {swatch('point')}checked point"]  # fmt: skip
-        if self._point_states(len(self.points)) is not None:
+        if self._states is not None:
             lines.append(f"{swatch('rows_on')}its rows on &nbsp; {swatch('binding')}binding")
         lines.append(f"{self.duration:.2f} s, robot {self.robot.name}"
                      + (f", dt {meta['dt'] * 1e3:g} ms" if "dt" in meta else ""))  # fmt: skip

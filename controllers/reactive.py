@@ -50,7 +50,7 @@ from scipy import sparse
 
 from avoidance.geometry import Obstacle, Point, Wall, tool_point
 from avoidance.paths import Path
-from controllers.local_avoidance import _joint_gain, _task_gain, arm_limits
+from controllers.local_avoidance import common_arguments
 from robots.errors import InvalidParameter, SolverFailure
 from robots.robot import Robot
 from robots.validate import as_scalar, as_vector
@@ -192,37 +192,13 @@ class ReactiveAvoidance:
         settings: ReactiveSettings | None = None,
         strict: bool = False,
     ) -> None:
-        self.robot = robot
-        self.s = s = settings if settings is not None else ReactiveSettings()
-        if not isinstance(s, ReactiveSettings):
-            raise InvalidParameter("settings", settings, "a controllers.ReactiveSettings")
-        self.obstacles = list(obstacles)
-        for i, ob in enumerate(self.obstacles):
-            if not isinstance(ob, Obstacle):
-                raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance.Wall or Sphere")
-        if reference is not None and not isinstance(reference, Path):
-            raise InvalidParameter("reference", reference, "an avoidance.Path or None")
-        self.reference = reference
-        self.dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
-        self.kp = _task_gain("kp", kp)
-        self.kv = 2.0 * np.sqrt(self.kp) if kv is None else _task_gain("kv", kv)
-        n = self.n = robot.nv
-        self.joint_kp = _joint_gain("joint_kp", joint_kp, self.kp, n)
-        self.joint_kv = (
-            2.0 * np.sqrt(self.joint_kp) if joint_kv is None and joint_kp is not None
-            else _joint_gain("joint_kv", joint_kv, self.kv, n)
-        )  # fmt: skip
-        axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
-        if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
-            raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
-        self.task_axes = axes
-        self._S = np.zeros(3)
-        self._S[list(axes)] = 1.0
+        common_arguments(self, robot, settings if settings is not None else ReactiveSettings(),
+                         ReactiveSettings, obstacles=obstacles, points=points, kp=kp, kv=kv,
+                         dt=dt, reference=reference, task_axes=task_axes,
+                         torque_limit=torque_limit, joint_kp=joint_kp, joint_kv=joint_kv,
+                         strict=strict)  # fmt: skip
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
         self._posture_given = self.posture
-        self.strict = bool(strict)
-        self.points = list(points) if points is not None else [tool_point(robot)]
-        self.torque_limit, self.q_min, self.q_max, self.v_max = arm_limits(robot, torque_limit)
         self._frames()
         self._layout()
         self.failures = dict.fromkeys(REACTIVE_FALLBACKS, 0)
@@ -334,12 +310,15 @@ class ReactiveAvoidance:
         # barrier: d_dd >= -(c0 gap + c1 d_dot); next tick: d_dd >= -k2 (gap + dt d_dot)
         self._bound_matrix = np.array([[a0 * a1, a0 + a1], [k2, k2 * self.dt]])
         self._braking = (s.braking_deceleration, s.braking_gain)
+        self._scalar_constants = (a0 * a1, a0 + a1, k2, self.dt, s.safety_distance,
+                                  s.braking_deceleration, s.braking_gain, s.braking_time,
+                                  s.activation_distance, 0.5 / s.braking_deceleration)  # fmt: skip
         self._gap_rate = np.zeros((2, Pn))
         self._torque_bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
         self._dual_floor = 1e-9  # multipliers below this are round-off, not a binding row
         self._inv_dt = 1.0 / self.dt
         self._diag = s.nullspace_weight + s.regularization
-        self._all_axes = bool(np.all(self._S == 1.0))
+        self._all_axes = bool(np.all(self._axis_w == 1.0))
         self._p_flat = self._iu * n + self._ju  # P's upper triangle in CSC order, flat indices
         self._p_reg = np.where(self._iu == self._ju, self._diag, 0.0)  # w + eps on the diagonal
         self._Px_joint = (np.eye(n) * (1.0 + self._diag))[self._iu, self._ju]
@@ -495,8 +474,8 @@ class ReactiveAvoidance:
                 SJ = Jt
                 qvec = Jt.T @ (bt - x_star) - w * a_n
             else:
-                SJ, e = self._S[:, None] * Jt, self._S * e
-                qvec = SJ.T @ (self._S * (bt - x_star)) - w * a_n
+                SJ, e = self._axis_w[:, None] * Jt, self._axis_w * e
+                qvec = SJ.T @ (self._axis_w * (bt - x_star)) - w * a_n
             Px = (SJ.T @ SJ).take(self._p_flat) + self._p_reg
             task_error = math.sqrt(e @ e)
         n = self.n
@@ -540,9 +519,8 @@ class ReactiveAvoidance:
         if status == _SOLVED:
             ok, violation = True, info.prim_res
         elif a is not None and status in _CHECKED:
-            Ax = np.concatenate((a @ A[:, :-1], a))
-            violation = float(max((l - Ax).max(), (Ax - u).max(), 0.0))
-            ok = violation <= s.check_tolerance  # NaN fails too
+            violation = self._violation(a)
+            ok = violation <= s.check_tolerance
         else:
             ok = False
         if ok:
@@ -560,13 +538,13 @@ class ReactiveAvoidance:
             tau = M @ a + h
             self.acceleration = a
         else:
-            violation = self._violation(a, gJ, M) if a is not None else np.inf
+            violation = self._violation(a) if a is not None else np.inf
             why = failed or (f"{_status_name(status)}, rows missed by {violation:.3g}"
                              if a is not None else _status_name(status))  # fmt: skip
             if self.strict:
-                raise SolverFailure(why, iters, self._missed(a, gJ, M))
+                raise SolverFailure(why, iters, self._missed(a))
             ext.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after a fault
-            tau, info_out = self._fallback(Px, qvec, gJ, M, h, v)
+            tau, info_out = self._fallback(Px, qvec, M, h, v)
             info_out["primary_status"] = why
             self.acceleration = np.linalg.solve(M, tau - h)
         np.minimum(tau, lim, out=tau)
@@ -594,11 +572,7 @@ class ReactiveAvoidance:
     # for a few pairs (a numpy call costs a microsecond, a float operation tens of
     # nanoseconds), arrays for many; tested equal.
     def _bounds_scalar(self, d, dd, ddd) -> tuple[int, float]:
-        s = self.s
-        c0, c1 = self._bound_matrix[0]
-        k2 = self._two_dt2
-        dt, ds, b, k = self.dt, s.safety_distance, *self._braking
-        tb, act, half_b = s.braking_time, s.activation_distance, 0.5 / b
+        c0, c1, k2, dt, ds, b, k, tb, act, half_b = self._scalar_constants
         lower, state = self._l, self._state
         on_count = 0
         dl, ddl, dddl = d.tolist(), dd.tolist(), ddd.tolist()
@@ -644,20 +618,25 @@ class ReactiveAvoidance:
         return d.reshape(-1), dd.reshape(-1), ddd.reshape(-1), gJ
 
     # ------------------------------------------------------------------ checks and fallbacks
-    def _residuals(self, a: np.ndarray, gJ: np.ndarray, M: np.ndarray) -> np.ndarray:
-        Pn = self.n_pairs
-        Ax = np.concatenate([gJ @ a, M @ a, a]) if Pn else np.concatenate([M @ a, a])
+    def _residuals(self, a: np.ndarray) -> np.ndarray:
+        """How far each row of this tick's QP misses its bounds at ``a`` (<= 0: it holds).
+
+        The rows are those in ``_Acols`` (filled before the solve): column ``j`` of the pair
+        and torque rows is ``_Acols[j, :-1]``; the joint rows are the identity.
+        """
+        Ax = np.concatenate((a @ self._Acols[:, :-1], a))
         return np.maximum(self._l - Ax, Ax - self._u)
 
-    def _violation(self, a: np.ndarray, gJ: np.ndarray, M: np.ndarray) -> float:
+    def _violation(self, a: np.ndarray) -> float:
+        """The worst row miss at ``a`` (0 if all hold; inf for a non-finite ``a``)."""
         if not np.all(np.isfinite(a)):
             return np.inf
-        return float(max(self._residuals(a, gJ, M).max(), 0.0))
+        return float(max(self._residuals(a).max(), 0.0))
 
-    def _missed(self, a: np.ndarray | None, gJ: np.ndarray, M: np.ndarray) -> list[str]:
+    def _missed(self, a: np.ndarray | None) -> list[str]:
         if a is None or not np.all(np.isfinite(a)):
             return []
-        bad = np.flatnonzero(self._residuals(a, gJ, M) > self.s.check_tolerance)
+        bad = np.flatnonzero(self._residuals(a) > self.s.check_tolerance)
         return [self.row_name(int(i)) for i in bad]
 
     def row_name(self, row: int) -> str:
@@ -670,7 +649,7 @@ class ReactiveAvoidance:
             return f"torque: {self.robot.joint_names[row - Pn]}"
         return f"joint limits: {self.robot.joint_names[row - Pn - n]}"
 
-    def _fallback(self, Px, qvec, gJ, M, h, v) -> tuple[np.ndarray, dict[str, Any]]:
+    def _fallback(self, Px, qvec, M, h, v) -> tuple[np.ndarray, dict[str, Any]]:
         s, n, Pn = self.s, self.n, self.n_pairs
         nz = n + Pn + n
         P = np.zeros((nz, nz))
@@ -679,8 +658,7 @@ class ReactiveAvoidance:
         P[np.arange(n + Pn, nz), np.arange(n + Pn, nz)] = 1e3 * s.slack_weight  # joints last
         Px2 = P[self._iu2, self._ju2]
         dense = self._A1_dense
-        dense[:Pn, :n] = gJ
-        dense[Pn : Pn + n, :n] = M
+        dense[: Pn + n, :n] = self._Acols[:, :-1].T  # this tick's pair and torque rows
         Ax2 = dense[self._A1_rows, self._A1_cols]  # CSC data order
         on = self._state > 0  # the pairs whose rows are on (no binding marks yet)
         l2 = np.concatenate([self._l, np.where(on, 0.0, -_INF)]) if Pn else self._l.copy()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import robots
+from avoidance.paths import Path as _Path
 
 DATA = Path(__file__).parent / "data"
 N_STATES = 250  # random states per arm for the Pinocchio vs closed-form comparisons
@@ -47,3 +48,15 @@ def random_states(n: int, dof: int, seed: int, speed: float = 4.0):
          rng.uniform(-speed, speed, dof))
         for _ in range(n)
     ]  # fmt: skip
+
+
+class JumpReference(_Path):
+    """A tool reference at ``start`` until ``at`` s, then at ``target``: it jumps in one tick
+    (the known way to push peers' arms through their barriers)."""
+
+    def __init__(self, start, target, at: float, duration: float) -> None:
+        self.a, self.b = np.asarray(start, dtype=float), np.asarray(target, dtype=float)
+        self.at, self.duration = float(at), float(duration)
+
+    def _sample(self, t: float):
+        return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)

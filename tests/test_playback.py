@@ -214,17 +214,18 @@ def test_points_follow_their_frames(playbacks):
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "field"),
-    [({"fps": 0}, "fps"), ({"fps": float("nan")}, "fps"), ({"fps": "fast"}, "fps"),
-     ({"robot": "crs"}, "robot")],
+    ("robot", "fps", "field"),
+    [("planar_2link", 0, "fps"), ("planar_2link", float("nan"), "fps"),
+     ("planar_2link", "fast", "fps"), ("crs_3dof", 30.0, "robot")],
 )  # fmt: skip
-def test_bad_playback_options_name_the_field(planar, kwargs, field):
-    result = _swing(planar, 0.2)
-    if kwargs.get("robot") == "crs":
-        kwargs = {"robot": robots.load("crs_3dof")}
+def test_bad_playback_options_name_the_field(planar, robot, fps, field):
+    result = _swing(planar, 0.2)  # a planar arm's recording
     with pytest.raises(InvalidParameter) as err:
-        Playback(result, robot=kwargs.pop("robot", planar), **kwargs)
+        Playback(result, robot=robots.load(robot), fps=fps)
     assert field in str(err.value)
+
+
+def test_a_playback_needs_a_recorded_result():
     with pytest.raises(InvalidParameter, match="result"):
         Playback({"q": []})
 

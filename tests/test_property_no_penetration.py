@@ -15,12 +15,13 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from conftest import JumpReference
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import robots
 from avoidance import Point, PointSet, Wall
-from avoidance.paths import Hold, Line, Path
+from avoidance.paths import Hold, Line
 from controllers import LocalAvoidance, ReactiveAvoidance, simulate
 from controllers.metrics import point_clearances
 
@@ -32,16 +33,6 @@ POINTS = {
     "crs_3dof": [Point("tool"), Point("elbow")],
     "panda": [Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")],
 }
-
-
-class _Jump(Path):
-    """The start point until ``at``, then the target: a reference that jumps in one tick."""
-
-    def __init__(self, start: np.ndarray, target: np.ndarray, at: float, duration: float):
-        self.a, self.b, self.at, self.duration = start, target, at, duration
-
-    def _sample(self, t: float):
-        return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)
 
 
 @functools.cache
@@ -90,7 +81,7 @@ def _case(name: str, data: st.DataObject):
     elif kind == "line":
         reference = Line(start, target, rng.uniform(0.05, 0.3))
     else:  # on the start point for 50 ms, then straight through the wall in one tick
-        reference = _Jump(start, target, 0.05, DURATION)
+        reference = JumpReference(start, target, 0.05, DURATION)
     return robot, q0, v0, wall, reference
 
 

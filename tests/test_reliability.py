@@ -25,11 +25,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import JumpReference
 
 import robots
 from avoidance import Wall
 from avoidance.paths import Hold
-from avoidance.paths import Path as RefPath
 from controllers import (
     LocalAvoidance,
     LocalSettings,
@@ -44,14 +44,6 @@ from robots.errors import ModelError
 
 ROOT = Path(__file__).resolve().parent.parent
 FORMS = [LocalAvoidance, ReactiveAvoidance]
-
-
-class _Jump(RefPath):
-    def __init__(self, a, b, at, duration):
-        self.a, self.b, self.at, self.duration = np.asarray(a), np.asarray(b), at, duration
-
-    def _sample(self, t):
-        return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)
 
 
 def _loop(robot, ctl, q0, duration, v0=None):
@@ -131,7 +123,7 @@ def test_a_reference_jumping_through_the_wall_in_one_tick(planar, form):
     tool = planar.ee_position(q0)
     wall = Wall((1, 0, 0), tool[0] - 0.05, name="wall")
     behind = tool - np.array([0.5, 0.0, 0.0])  # 45 cm behind the wall
-    ctl = form(planar, obstacles=[wall], kp=100.0, reference=_Jump(tool, behind, 0.05, 0.5))
+    ctl = form(planar, obstacles=[wall], kp=100.0, reference=JumpReference(tool, behind, 0.05, 0.5))
     res, statuses, _ = _loop(planar, ctl, q0, 0.5)
     clear = point_clearances(planar, res.q, [wall], None)
     assert clear.min() >= -0.05e-3, clear.min()
