@@ -12,6 +12,7 @@ chained with :class:`Sequence` and held with :class:`Hold`.
 - :class:`Line`: a straight move with smooth timing (quintic, trapezoidal, or linear).
 - :class:`Hold`: a point held still.
 - :class:`Sequence`: paths one after the other.
+- :class:`Shifted`: a path translated by a constant vector (sweeps move paths around).
 - :class:`Clipped`: a path with the part inside walls replaced by its projection on them (the
   thesis's avoided path, SPEC 5.2).
 - :func:`thesis_reference`: SPEC 6.3's reference, a hold at the path start then the path.
@@ -37,6 +38,8 @@ __all__ = [
     "Path",
     "Polygon",
     "Sequence",
+    "Shifted",
+    "path_centre",
     "thesis_reference",
 ]
 
@@ -298,6 +301,36 @@ class Sequence(Path):
 
     def __repr__(self) -> str:
         return "Sequence([" + ", ".join(repr(p) for p in self.parts) + "])"
+
+
+class Shifted(Path):
+    """``path`` translated by the constant vector ``offset`` (m), shape (3,).
+
+    Velocity and acceleration are the original path's; the duration too.
+    """
+
+    def __init__(self, path: Path, offset: Any) -> None:
+        if not isinstance(path, Path):
+            raise InvalidParameter("path", path, "a Path")
+        self.path = path
+        self.offset = as_vector("offset", offset, 3)
+        self.duration = path.duration
+
+    def _sample(self, t: float) -> Sample:
+        p, v, a = self.path._sample(t)
+        return p + self.offset, v, a
+
+    def __repr__(self) -> str:
+        return f"Shifted({self.path!r}, offset={self.offset.tolist()})"
+
+
+def path_centre(path: Path, samples: int = 64) -> np.ndarray:
+    """The mean of ``samples`` positions evenly spaced in time over ``[0, duration)`` (m), (3,).
+
+    For a closed constant-speed loop (the thesis's circle, diamond) this is its centre.
+    """
+    times = np.arange(samples) * (path.duration / samples)
+    return path.sample_many(times)[0].mean(axis=0)
 
 
 class Clipped(Path):

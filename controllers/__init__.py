@@ -1,4 +1,4 @@
-"""armguard controllers: computed torque, local avoidance, simulation, scenarios, playback, CLI.
+"""armguard controllers: control, avoidance on-line, simulation, scenarios, sweeps, playback, CLI.
 
 It builds on :mod:`robots` and :mod:`avoidance`.
 """
@@ -10,6 +10,7 @@ from controllers.playback import Playback
 from controllers.reactive import REACTIVE_FALLBACKS, ReactiveAvoidance, ReactiveSettings
 from controllers.runner import LOCAL_METHODS, METHODS, ApproachThenTrack, run
 from controllers.simulation import SimulationResult, simulate
+from controllers.sweeps import SweepInterrupted, sweep
 from controllers.thesis_local import ThesisLocal
 from controllers.viewer_server import ViewerServer
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
@@ -30,10 +31,12 @@ __all__ = [
     "ReactiveSettings",
     "SimulationResult",
     "SolverFailure",
+    "SweepInterrupted",
     "ThesisLocal",
     "TrajectoryTracker",
     "ViewerServer",
     "run",
     "scenarios",
     "simulate",
+    "sweep",
 ]

@@ -20,6 +20,13 @@ Subcommands:
   pipelines and armguard's global planner and local QP on one scenario (and the thesis law's
   step-size sweep for the planar circle): a table printed and written as ``compare.md`` and
   ``compare.json``, and ``compare.png``, the executed paths overlaid.
+- ``armguard sweep NAME [--grid PARAM=V1,V2,...]... [--random N --seed S] [--method M]
+  [--workers K | --scheduler tcp://host:port] [--out DIR] [--resume | --overwrite]``: every
+  variant of a scenario (a grid, seeded random layouts, or both) on a Dask cluster (local by
+  default, one worker process per core; ``--workers 0``: serially, no Dask), results streamed
+  to ``out/NAME/sweep/results.jsonl`` as they finish, then ``results.csv``,
+  ``results.parquet`` (with pyarrow), ``results.md`` and ``sweep.png``; ``--parameters`` lists
+  what a grid may set. Ctrl-C keeps what finished and exits 130; ``--resume`` runs the rest.
 
 Bad arguments and armguard errors print one line to stderr and exit with code 2.
 """
@@ -104,7 +111,54 @@ def _build_parser() -> argparse.ArgumentParser:
     cmp.add_argument("--out", default="out", help="output folder (out/)")
     cmp.add_argument("--sweep", choices=("auto", "yes", "no"), default="auto",
                      help="the thesis law's step-size sweep (auto: for the planar circle)")
+    swp = sub.add_parser("sweep", help="many variants of a scenario, in parallel on Dask")
+    swp.add_argument("name", help="scenario name (armguard list)")
+    swp.add_argument("--grid", action="append", default=[], metavar="PARAM=V1,V2",
+                     help="a swept parameter and its values (repeat for a product)")
+    swp.add_argument("--random", type=int, default=0, metavar="N",
+                     help="N seeded random layouts (wall, path centre, start state)")
+    swp.add_argument("--seed", type=int, default=0, help="seed of the random layouts (0)")
+    swp.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
+    swp.add_argument("--workers", type=int, metavar="K",
+                     help="local worker processes (default one per core; 0: serial, no Dask)")
+    swp.add_argument("--scheduler", metavar="ADDRESS",
+                     help="an existing Dask scheduler, tcp://host:port, instead of a local one")
+    swp.add_argument("--out", default="out", help="output folder (out/): out/NAME/sweep/")
+    swp.add_argument("--resume", action="store_true", help="skip the variants already done")
+    swp.add_argument("--overwrite", action="store_true", help="discard earlier results")
+    swp.add_argument("--no-progress", action="store_true", help="no progress bar")
+    swp.add_argument("--no-plot", action="store_true", help="do not write sweep.png")
+    swp.add_argument("--parameters", action="store_true",
+                     help="list the parameters a grid may set, and exit")
     return parser
+
+
+def parse_grid(items: Sequence[str]) -> dict[str, list]:
+    """``["kp=35,95", "method=local,reactive"]`` as ``{"kp": [35, 95], "method": [...]}``.
+
+    Values are ints, floats, ``true``/``false``, or else strings.
+    """
+    grid: dict[str, list] = {}
+    for item in items:
+        name, sep, values = item.partition("=")
+        name = name.strip()
+        if not sep or not name or not values.strip():
+            raise robots.InvalidParameter("--grid", item, "PARAM=V1,V2,... (e.g. kp=35,95,200)")
+        if name in grid:
+            raise robots.InvalidParameter("--grid", item, f"{name} given once")
+        grid[name] = [_grid_value(v.strip()) for v in values.split(",")]
+    return grid
+
+
+def _grid_value(text: str) -> int | float | bool | str:
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
 
 
 class _Progress:
@@ -277,6 +331,33 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from controllers.sweeps import SweepInterrupted, markdown_summary, sweep
+    from controllers.variants import parameter_names
+
+    sc = scenarios.get(args.name)
+    if args.parameters:
+        print("\n".join(parameter_names(sc)))
+        return 0
+    grid = parse_grid(args.grid)
+    if not grid and not args.random:
+        raise robots.InvalidParameter("--grid", None, "at least one --grid or --random N > 0")
+    folder = Path(args.out) / sc.name / "sweep"
+    try:
+        rows = sweep(sc, grid=grid, random=args.random, seed=args.seed, method=args.method,
+                     workers=args.workers, scheduler=args.scheduler, out=folder,
+                     resume=args.resume, overwrite=args.overwrite,
+                     progress=not args.no_progress and sys.stderr.isatty(),
+                     figures=not args.no_plot, frame=False)  # fmt: skip
+    except SweepInterrupted as exc:
+        print(f"\n{exc}", flush=True)
+        return 130
+    definition = json.loads((folder / "sweep.json").read_text())
+    print(markdown_summary(rows, definition, max_rows=32))
+    print("wrote " + ", ".join(str(folder / f) for f in sorted(p.name for p in folder.iterdir())))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``armguard`` command; returns the process exit code."""
     args = _build_parser().parse_args(argv)
@@ -289,6 +370,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _compare(args)
         if args.command == "run":
             return _run(args)
+        if args.command == "sweep":
+            return _sweep(args)
         return _robots()
     except ArmguardError as exc:
         sys.stderr.write(f"armguard: error: {exc}\n")

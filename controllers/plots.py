@@ -11,6 +11,9 @@ scenario:
   with the safety distance;
 - ``joints.png``: joint torques and joint positions against time;
 - ``solver.png`` (local runs): OSQP's solve time and the fallback level of every tick.
+
+:func:`sweep_figure` draws a sweep's table (``sweep.png``): penetration and deviation against
+each swept parameter, or, for random layouts alone, their distributions.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from controllers.simulation import SimulationResult
 from robots.analytic import INCH
 from robots.robot import Robot
 
-__all__ = ["draw_obstacles", "save_figures", "view_scale"]
+__all__ = ["draw_obstacles", "save_figures", "sweep_figure", "view_scale"]
 
 _DPI = 100
 
@@ -210,3 +213,52 @@ def _solver_figure(result: SimulationResult, out: FilePath) -> FilePath:
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> FilePath | None:
+    """A sweep's figure, ``png``: penetration and deviation (mm) against the swept parameters.
+
+    Up to four numeric swept parameters, one column each; when nothing numeric was swept
+    (random layouts alone), histograms of clearance and deviation.
+    Returns ``png``, or None when no variant succeeded.
+    """
+    ok = [r for r in rows if r.get("status") == "ok"]
+    if not ok:
+        return None
+    numeric = [k for k in swept
+               if all(isinstance(r.get(k), int | float) and not isinstance(r.get(k), bool)
+                      for r in ok)][:4]  # fmt: skip
+    metrics = (("max_penetration", "max penetration (mm)"),
+               ("max_deviation", "max deviation (mm)"))  # fmt: skip
+    if numeric:
+        fig, axes = plt.subplots(2, len(numeric), figsize=(4.2 * len(numeric), 6.4),
+                                 squeeze=False)  # fmt: skip
+        for j, key in enumerate(numeric):
+            x = np.array([r[key] for r in ok], dtype=float)
+            for i, (metric, label) in enumerate(metrics):
+                ax = axes[i, j]
+                y = np.array([r[metric] for r in ok], dtype=float) * 1e3
+                ax.plot(x, y, "o", alpha=0.6, ms=4)
+                values = np.unique(x)
+                ax.plot(values, [np.median(y[x == v]) for v in values], "-", color="C3",
+                        label="median")  # fmt: skip
+                if values.size > 2 and values.min() > 0 and values.max() / values.min() >= 20:
+                    ax.set_xscale("log")
+                ax.set_xlabel(key)
+                ax.set_ylabel(label)
+                ax.grid(True, alpha=0.3)
+                if i == 0 and j == 0:
+                    ax.legend(fontsize=8)
+    else:
+        fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.6), squeeze=False)
+        for ax, (metric, label) in zip(axes[0], (("min_clearance", "min clearance (mm)"),
+                                                 metrics[1]), strict=True):  # fmt: skip
+            ax.hist(np.array([r[metric] for r in ok], dtype=float) * 1e3, bins=40)
+            ax.set_xlabel(label)
+            ax.set_ylabel("variants")
+            ax.grid(True, alpha=0.3)
+    fig.suptitle(f"sweep: {len(ok)} variants ok, {len(rows) - len(ok)} failed", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(png, dpi=_DPI)
+    plt.close(fig)
+    return FilePath(png)
