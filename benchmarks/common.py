@@ -14,7 +14,7 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parent / "results"
 
 PACKAGES = ("armguard", "pin", "osqp", "numpy", "scipy", "qpsolvers", "pin-pink", "daqp",
-            "proxsuite", "quadprog")  # fmt: skip
+            "proxsuite", "quadprog", "dask", "distributed")  # fmt: skip
 
 
 def cpu_name() -> str:

@@ -21,13 +21,15 @@ from __future__ import annotations
 import argparse
 import shutil
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from common import RESULTS, write
 
-from controllers.sweeps import sweep
+from controllers.sweeps import TIMING_COLUMNS, sweep
 
 OUT = Path(__file__).resolve().parent.parent / "out" / "bench-sweeps"
 ARMS = ("fig4_7", "fig4_12")
@@ -56,6 +58,10 @@ def step_size() -> None:
     write("sweep_step_size", "SPEC 8's step-size sweep, reproduced by `armguard sweep`", body)
 
 
+def _which(row: dict, key: str) -> str:
+    return f" (#{row['variant']})" if row[key] > 0.0 else " (none)"
+
+
 def _dist(values: list[float], scale: float, digits: int = 2) -> str:
     a = np.asarray(values) * scale
     return " / ".join(f"{x:.{digits}f}" for x in (np.median(a), np.percentile(a, 95), a.max()))
@@ -66,11 +72,10 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
     (RESULTS / "sweeps").mkdir(exist_ok=True)
     for name in ARMS:
         folder = OUT / f"{name}-{method}"
-        started = time.perf_counter()
         rows = sweep(name, method=method, random=count, seed=2026, out=folder, resume=resume,
                      overwrite=not resume, workers=workers, progress=True,
                      frame=False)  # fmt: skip
-        took = time.perf_counter() - started
+        took = sum(r["wall_time"] or 0.0 for r in rows)  # whatever a resume skipped
         shutil.copy(folder / "results.csv", RESULTS / "sweeps" / f"{name}-{method}.csv")
         ok = [r for r in rows if r["status"] == "ok"]
         failed = [r for r in rows if r["status"] != "ok"]
@@ -80,7 +85,7 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
         fallbacks = [r["solver_failures"] or 0 for r in ok]
         tables.append(
             f"| {name} | {len(rows)} | {len(ok)} | {len(failed)} | "
-            f"{pen['max_penetration'] * 1e3:.3f} (#{pen['variant']}) | "
+            f"{pen['max_penetration'] * 1e3:.3f}{_which(pen, 'max_penetration')} | "
             f"{sum(r['max_penetration'] > 1e-4 for r in ok)} | "
             f"{close['min_clearance'] * 1e3:.3f} (#{close['variant']}) | "
             f"{_dist([r['max_deviation'] for r in ok], 1e3)} (#{dev['variant']}) | "
@@ -88,9 +93,13 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
             f"{_dist([r['peak_torque'] for r in ok], 1.0, 0)} | "
             f"{sum(f > 0 for f in fallbacks)} / {sum(fallbacks)} | "
             f"{statistics.median(r['median_tick_time'] for r in ok) * 1e6:.0f} | {took:.0f} |")
-        keys = [k for k in pen if k.startswith(("wall_", "centre_", "q0_"))]
+        keys = [k for k in pen if k.startswith(("wall_", "centre_", "q0_"))
+                and k not in TIMING_COLUMNS]  # fmt: skip
         worst = ", ".join(f"{k} = {pen[k]:.4f}" for k in keys)
-        parts.append(f"- {name}, worst penetration, variant {pen['variant']}: {worst}")
+        if pen["max_penetration"] > 0.0:
+            parts.append(f"- {name}, worst penetration, variant {pen['variant']}: {worst}")
+        worst = ", ".join(f"{k} = {close[k]:.4f}" for k in keys)
+        parts.append(f"- {name}, smallest clearance, variant {close['variant']}: {worst}")
         if dev is not pen:
             worst = ", ".join(f"{k} = {dev[k]:.4f}" for k in keys)
             parts.append(f"- {name}, worst deviation, variant {dev['variant']}: {worst}")
@@ -99,7 +108,7 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
     head = ("| scenario | variants | ok | failed | worst penetration (mm) | variants > 0.1 mm | "
             "smallest clearance (mm) | max deviation median / p95 / max (mm) | RMS median / p95 "
             "/ max (mm) | peak torque median / p95 / max (N m) | variants with fallbacks / "
-            "fallback ticks | median tick (us) | wall time (s) |\n"
+            "fallback ticks | median tick (us) | CPU time of the variants (s) |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
     body = (f"`armguard sweep NAME --method {method} --random {count} --seed 2026` on each "
             f"thesis arm's local scenario, on a local Dask cluster (one worker per core). A "
@@ -121,49 +130,78 @@ def scaling(rounds: int = 3) -> None:
 
     grid = {"kp": [80.0, 95.0]}
     count = 12  # 24 variants of ~0.4 s (the reactive form)
-    times: dict[str, list[float]] = {"serial": [], "1 worker": [], "2 workers": []}
+    n = 2 * count
+    kwargs = dict(method="reactive", grid=grid, random=count, seed=7, frame=False)
     sweep("fig4_7", method="reactive", grid=grid, random=1, workers=0, frame=False)  # warm-up
+    warm = {k: _cluster_process(k) for k in (1, 2)}  # clusters that stay up, elsewhere
+    for k, (_, address) in warm.items():  # their workers warmed by a first sweep
+        sweep("fig4_7", scheduler=address, **{**kwargs, "random": k})
+    cases = {"serial (no Dask)": dict(workers=0),
+             "1 worker, cold cluster": dict(workers=1), "2 workers, cold cluster": dict(workers=2),
+             "1 worker, warm cluster": dict(scheduler=warm[1][1]),
+             "2 workers, warm cluster": dict(scheduler=warm[2][1])}  # fmt: skip
+    times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(rounds):
-        for label, workers in (("serial", 0), ("1 worker", 1), ("2 workers", 2)):
+        for label, how in cases.items():
             started = time.perf_counter()
-            rows = sweep("fig4_7", method="reactive", grid=grid, random=count, seed=7,
-                         workers=workers, frame=False)  # fmt: skip
+            rows = sweep("fig4_7", **kwargs, **how)
             times[label].append(time.perf_counter() - started)
             assert all(r["status"] == "ok" for r in rows)
-    n = 2 * count
-    med = {k: statistics.median(v) for k, v in times.items()}
-    startup, noop = [], []
+    client = Client(warm[2][1])
+    noop = []
     for _ in range(rounds):
-        t0 = time.perf_counter()
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)  # fmt: skip
-        client = Client(cluster)
-        startup.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         client.gather(client.map(_noop, range(200), pure=False))
         noop.append((time.perf_counter() - t0) / 200)
-        client.close()
+    client.close()
+    for proc, _ in warm.values():
+        proc.terminate()
+        proc.wait(30)
+    startup = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address="127.0.0.1:0", silence_logs=50)  # fmt: skip
+        Client(cluster).close()
         cluster.close()
+        startup.append(time.perf_counter() - t0)
+    med = {k: statistics.median(v) for k, v in times.items()}
     rate = {k: n / v for k, v in med.items()}
+    serial = "serial (no Dask)"
     lines = ["| execution | wall time, median of 3 (s) | variants/s | vs serial |",
              "|---|---|---|---|"]  # fmt: skip
     for k in times:
-        lines.append(f"| {k} | {med[k]:.2f} | {rate[k]:.2f} | {rate[k] / rate['serial']:.2f}x |")
-    efficiency = rate["2 workers"] / (2 * rate["1 worker"])
-    overhead = (med["1 worker"] - med["serial"]) / n
-    body = (f"{n} variants (fig4_7 in the reactive form, 12 random layouts x kp 80, 95; about "
-            f"{med['serial'] / n:.2f} s each serially), each execution {rounds} times, "
-            "interleaved; a Dask run includes starting and stopping its local cluster.\n\n"
+        lines.append(f"| {k} | {med[k]:.2f} | {rate[k]:.2f} | {rate[k] / rate[serial]:.2f}x |")
+    eff_cold = rate["2 workers, cold cluster"] / (2 * rate["1 worker, cold cluster"])
+    eff_warm = rate["2 workers, warm cluster"] / (2 * rate["1 worker, warm cluster"])
+    over_cold = (med["1 worker, cold cluster"] - med[serial]) / n
+    over_warm = (med["1 worker, warm cluster"] - med[serial]) / n
+    body = (f"{n} variants (fig4_7 in the reactive form, 12 random layouts x kp 80, 95; "
+            f"{med[serial] / n:.2f} s each serially), each execution {rounds} times, "
+            "interleaved. A cold cluster is the default `sweep(..., workers=K)`: it starts a "
+            "local cluster, its workers import Pinocchio and load the robot on their first "
+            "variant, and it stops at the end; a warm one is a cluster already up and used "
+            "once, in another process, reached with `scheduler=` (a cluster you keep for many "
+            "sweeps).\n\n"
             + "\n".join(lines) + "\n\n"
-            f"- scaling efficiency, 2 workers against 1: {efficiency:.2f}\n"
-            f"- Dask's overhead per variant against the plain loop (1 worker - serial, over "
-            f"{n}): {overhead * 1e3:.0f} ms, of which the cluster's start-up and shutdown, "
-            f"spread over the variants, is most\n"
-            f"- local cluster (2 workers) start-up: {statistics.median(startup):.2f} s; a no-op "
-            f"task's round trip: {statistics.median(noop) * 1e3:.2f} ms (median of {rounds})\n"
-            "- each worker also pays its own first import of Pinocchio and the robot's model "
-            "on its first variant\n")  # fmt: skip
+            f"- scaling efficiency, 2 workers against 1: {eff_cold:.2f} cold, {eff_warm:.2f} "
+            "warm (2 cores, one of them also running the scheduler and this script)\n"
+            f"- Dask's overhead per variant against the plain loop (1 worker minus serial, "
+            f"over {n}): {over_cold * 1e3:.0f} ms cold, {over_warm * 1e3:.0f} ms warm\n"
+            f"- a local cluster of 2 workers, started and stopped: "
+            f"{statistics.median(startup):.2f} s; a no-op task's round trip on it: "
+            f"{statistics.median(noop) * 1e3:.2f} ms (medians of {rounds})\n")  # fmt: skip
     write("sweep_scaling", "Sweeps: serial against Dask workers", body)
+
+
+def _cluster_process(workers: int) -> tuple[subprocess.Popen, str]:
+    """A local Dask cluster in its own process (its scheduler off this one's GIL)."""
+    code = ("import time; from dask.distributed import LocalCluster; "
+            f"c = LocalCluster(n_workers={workers}, threads_per_worker=1, host='127.0.0.1', "
+            "dashboard_address='127.0.0.1:0', silence_logs=50); "
+            "print(c.scheduler_address, flush=True); time.sleep(1e6)")  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    return proc, proc.stdout.readline().strip()
 
 
 def _noop(x: int) -> int:

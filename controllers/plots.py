@@ -34,6 +34,7 @@ from controllers.metrics import point_clearances
 from controllers.reactive import REACTIVE_FALLBACKS
 from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult
+from controllers.variants import UNITS
 from robots.analytic import INCH
 from robots.robot import Robot
 
@@ -244,7 +245,8 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
                         label="median")  # fmt: skip
                 if values.size > 2 and values.min() > 0 and values.max() / values.min() >= 20:
                     ax.set_xscale("log")
-                ax.set_xlabel(key)
+                unit = UNITS.get(key, "rad" if key.startswith("q0_") else "")
+                ax.set_xlabel(f"{key} ({unit})" if unit else key)
                 ax.set_ylabel(label)
                 ax.grid(True, alpha=0.3)
                 if i == 0 and j == 0:

@@ -56,6 +56,7 @@ __all__ = [
     "RANDOM_LIMITS",
     "RUN_PARAMETERS",
     "SCENARIO_PARAMETERS",
+    "UNITS",
     "apply_variant",
     "grid_variants",
     "parameter_names",
@@ -75,6 +76,12 @@ RANDOM_LIMITS = {
     "wall_tilt": math.radians(15.0), "cut": (0.05, 0.5), "start_spread": 0.25,
     "start_clearance": 0.01, "draws": 1000,
 }  # fmt: skip
+#: SI units of the numeric parameters (for tables and figures).
+UNITS = {"kp": "1/s^2", "kv": "1/s", "dt": "s", "margin": "m", "update_step": "s", "hold": "s",
+         "wall_offset": "m", "wall_angle": "rad", "centre_x": "m", "centre_y": "m",
+         "centre_z": "m", "safety_distance": "m", "activation_distance": "m",
+         "influence_distance": "m", "horizon_step": "s", "braking_time": "s",
+         "braking_deceleration": "m/s^2"}  # fmt: skip
 _SETTINGS = {"local": LocalSettings, "reactive": ReactiveSettings}
 _Q0 = re.compile(r"q0_([1-9][0-9]*)$")
 
