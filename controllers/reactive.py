@@ -243,9 +243,12 @@ class ReactiveAvoidance:
         self._point_rows = slice(rows[0], rows[0] + rows.size) if contiguous else rows
         self._radii = np.array([p.radius for p in self.points], dtype=float)
         k = len(self._frame_ids)
-        self._Pos = np.zeros((k, 3))
-        self._Jac = np.zeros((k, 3, self.n))
-        self._Acc = np.zeros((k, 3))
+        # per frame, the columns [J | p | b]: Jacobian (3, nv), position, classical acceleration
+        # side by side, so one product with the wall normals gives every pair's distance
+        # Jacobian, distance and acceleration term at once
+        n = self.n
+        self._K = np.zeros((k, 3, n + 2))
+        self._Jac, self._Pos, self._Acc = self._K[:, :, :n], self._K[:, :, n], self._K[:, :, n + 1]
 
     def _layout(self) -> None:
         n, s = self.n, self.s
@@ -264,8 +267,8 @@ class ReactiveAvoidance:
         A_i = np.concatenate([np.r_[rows[:-1], Pn + n + j] for j in range(n)])
         A_p = np.arange(n + 1) * (Pn + n + 1)
         A0 = sparse.csc_matrix((np.ones(len(A_i)), A_i, A_p), shape=(self.n_rows, n))
-        self._l = np.full(self.n_rows, -_INF)
-        self._u = np.full(self.n_rows, _INF)
+        self._lu = np.array([np.full(self.n_rows, -_INF), np.full(self.n_rows, _INF)])
+        self._l, self._u = self._lu[0], self._lu[1]  # OSQP's l and u, rows of one array
         self._solver = osqp.OSQP()
         self._solver.setup(P0, np.zeros(n), A0, self._l, self._u, verbose=False, eps_abs=s.eps,
                            eps_rel=s.eps, max_iter=s.max_iter, rho=s.rho, polishing=False,
@@ -315,9 +318,15 @@ class ReactiveAvoidance:
                                   s.activation_distance, 0.5 / s.braking_deceleration)  # fmt: skip
         self._gap_rate = np.zeros((2, Pn))
         self._torque_bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
+        self._torque_rows = np.array([-self._torque_bound, self._torque_bound])
         self._dual_floor = 1e-9  # multipliers below this are round-off, not a binding row
         self._inv_dt = 1.0 / self.dt
         self._diag = s.nullspace_weight + s.regularization
+        # a_n = k_g grad H - k_d v + k_p (q_posture - q) enters the cost as -w a_n: its scales
+        w = s.nullspace_weight
+        self._nullspace_scales = (w * s.nullspace_damping,
+                                  w * s.nullspace_gain / s.influence_distance**2,
+                                  w * s.posture_gain)  # fmt: skip
         self._all_axes = bool(np.all(self._axis_w == 1.0))
         self._p_flat = self._iu * n + self._ju  # P's upper triangle in CSC order, flat indices
         self._p_reg = np.where(self._iu == self._ju, self._diag, 0.0)  # w + eps on the diagonal
@@ -349,6 +358,9 @@ class ReactiveAvoidance:
                 np.maximum(j0 * self.q_min, -_INF), np.maximum(-self.v_max / self.dt, -_INF),
                 np.minimum(j0 * self.q_max, _INF), np.minimum(self.v_max / self.dt, _INF)])
         self._qv = np.zeros(2 * n)
+        # every limit finite: no bound can pass OSQP's infinity, so no clamping per tick
+        self._clamp = not all(np.all(np.isfinite(x)) for x in
+                              (self.torque_limit, self.q_min, self.q_max, self.v_max))  # fmt: skip
 
     # ------------------------------------------------------------------ the tick
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -435,14 +447,14 @@ class ReactiveAvoidance:
         state = self._state
         if Pn:
             rows = self._point_rows
-            P, J, B = Pos[rows], Jac[rows], Acc[rows]
-            if self._walls is not None:  # static walls: a few products for every pair
-                NT = self._walls_T
-                gJ = np.matmul(NT.T, J).reshape(Pn, self.n)
-                d = (P @ NT - self._wall_offsets).reshape(-1)
-                ddd = (B @ NT).reshape(-1)
+            if self._walls is not None:  # static walls: one product for every pair
+                G = np.matmul(self._walls, self._K[rows])  # (points, walls, [g J | g p | g b])
+                gJ = G[:, :, : self.n].reshape(Pn, self.n)
+                d = np.subtract(G[:, :, self.n], self._wall_offsets).ravel()
+                ddd = G[:, :, self.n + 1].ravel()
                 dd = gJ @ v
             else:
+                P, J, B = Pos[rows], Jac[rows], Acc[rows]
                 d, dd, ddd, gJ = self._pair_terms(P, J @ v, B, J, t)
             if Pn <= _SCALAR_PAIRS:
                 rows_on, min_distance = self._bounds_scalar(d, dd, ddd)
@@ -454,34 +466,33 @@ class ReactiveAvoidance:
         t2 = time.perf_counter()
         # 3. the QP's data: cost, torque and joint rows
         Jt, bt = Jac[0], Acc[0]
-        w = s.nullspace_weight
-        a_n = -s.nullspace_damping * v
-        if Pn and s.nullspace_gain > 0.0 and min_distance < s.influence_distance:
+        wd, wg, wp = self._nullspace_scales
+        nullspace = wd * v  # -w a_n: the null-space term's part of the cost's linear term
+        if Pn and wg and min_distance < s.influence_distance:
             near = np.maximum(s.influence_distance - d, 0.0)
-            a_n += s.nullspace_gain / s.influence_distance**2 * (near @ gJ)
-        if s.posture_gain > 0.0:
-            a_n += s.posture_gain * pin.difference(model, q, self.posture)
+            nullspace -= wg * (near @ gJ)
+        if wp:
+            nullspace -= wp * pin.difference(model, q, self.posture)
         if joint:
             error = pin.difference(model, q, q_ref)
             a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error
             Px = self._Px_joint
-            qvec = -a_star - w * a_n
-            task_error = float(np.sqrt(error @ error))
+            qvec = nullspace - a_star
+            task_error = math.hypot(*error.tolist())
         else:
             e = x_ref - Pos[0]
             x_star = xdd_ref + self.kv * (xd_ref - Jt @ v) + self.kp * e
             if self._all_axes:
                 SJ = Jt
-                qvec = Jt.T @ (bt - x_star) - w * a_n
+                qvec = Jt.T @ (bt - x_star) + nullspace
             else:
                 SJ, e = self._axis_w[:, None] * Jt, self._axis_w * e
-                qvec = SJ.T @ (self._axis_w * (bt - x_star)) - w * a_n
+                qvec = SJ.T @ (self._axis_w * (bt - x_star)) + nullspace
             Px = (SJ.T @ SJ).take(self._p_flat) + self._p_reg
-            task_error = math.sqrt(e @ e)
+            task_error = math.hypot(*e.tolist())
         n = self.n
         lim = self._torque_bound
-        np.subtract(-lim, h, out=l[Pn : Pn + n])
-        np.subtract(lim, h, out=u[Pn : Pn + n])
+        np.subtract(self._torque_rows, h, out=self._lu[:, Pn : Pn + n])
         # joint rows: the tighter of the position barrier and the velocity limit, both affine in
         # (v, q): one product gives the four candidate bounds
         qv = self._qv
@@ -490,16 +501,17 @@ class ReactiveAvoidance:
         bounds = self._joint_matrix @ qv + self._joint_offsets
         np.fmax(bounds[:n], bounds[n : 2 * n], out=l[Pn + n :])
         np.fmin(bounds[2 * n : 3 * n], bounds[3 * n :], out=u[Pn + n :])
-        np.maximum(l, -_INF, out=l)  # an absent limit stays OSQP's infinity, not beyond it
-        np.minimum(u, _INF, out=u)
+        if self._clamp:  # an absent limit stays OSQP's infinity, not beyond it
+            np.maximum(l, -_INF, out=l)
+            np.minimum(u, _INF, out=u)
         A = self._Acols
         A[:, :Pn] = gJ.T
         A[:, Pn : Pn + n] = M
         t3 = time.perf_counter()
         # 4. OSQP: the C solver directly; it warm starts from its previous solution itself
         ext = self._ext
-        ext.update_data_vec(q=qvec, l=l, u=u)
-        ext.update_data_mat(P_x=Px, P_i=None, A_x=A.reshape(-1), A_i=None)
+        ext.update_data_vec(qvec, l, u)  # positional: the binding parses keywords slowly
+        ext.update_data_mat(Px, None, A.reshape(-1), None)  # (P_x, P_i, A_x, A_i)
         t4 = time.perf_counter()
         failed: str | None = None
         try:
@@ -509,7 +521,7 @@ class ReactiveAvoidance:
             info = ext.info
             status, iters, solve_time = info.status_val, info.iter, info.solve_time
             solution = ext.solution
-            a = solution.x.copy()
+            a = solution.x  # the binding returns a fresh array
         except Exception as exc:  # any solver fault falls back, and is reported
             status, iters, solve_time, a = -1, 0, 0.0, None
             failed = f"solver raised {type(exc).__name__}: {exc}"
@@ -525,10 +537,16 @@ class ReactiveAvoidance:
             ok = False
         if ok:
             rows_binding = 0
-            if Pn:
-                binding = solution.y[:Pn] < -self._dual_floor  # a lower bound holding
+            if Pn <= _SCALAR_PAIRS:  # a lower bound holding: Python floats for a few pairs
+                floor = -self._dual_floor
+                for i, y in enumerate(solution.y.tolist()[:Pn]):
+                    if y < floor:
+                        state[i] = 2
+                        rows_binding += 1
+            else:
+                binding = solution.y[:Pn] < -self._dual_floor
                 state[binding] = 2
-                rows_binding = np.count_nonzero(binding)
+                rows_binding = int(np.count_nonzero(binding))
             info_out: dict[str, Any] = {
                 "status": 0, "fallback": "qp", "osqp_status": _STATUS.get(status, "solved"),
                 "iterations": iters, "solve_time": solve_time, "violation": violation,
@@ -548,7 +566,7 @@ class ReactiveAvoidance:
             info_out["primary_status"] = why
             self.acceleration = np.linalg.solve(M, tau - h)
         np.minimum(tau, lim, out=tau)
-        np.maximum(tau, -lim, out=tau)
+        np.maximum(tau, self._torque_rows[0], out=tau)
         self.failures[info_out["fallback"]] += 1
         self.ticks += 1
         t6 = time.perf_counter()

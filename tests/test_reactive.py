@@ -312,3 +312,25 @@ def test_scalar_and_array_row_bounds_agree(planar, monkeypatch):
         np.testing.assert_allclose(l1, array._l, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(t1, t2, rtol=1e-5, atol=1e-6)  # OSQP to its tolerance
         assert scalar.diagnostics["rows_on"] == array.diagnostics["rows_on"]
+
+
+def test_without_torque_limits_the_bounds_stay_at_osqps_infinity(planar):
+    """An infinite limit is OSQP's infinity (1e30), never beyond it; the torque is the one a
+    huge finite limit gives, to OSQP's tolerance (the per-tick clamping runs only when some
+    limit is infinite)."""
+    wall = Wall((1, 0, 0), 0.8)
+    free = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=np.inf)
+    huge = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e12)
+    assert free._clamp and not huge._clamp
+    rng = np.random.default_rng(8)
+    solved = 0
+    for _ in range(40):
+        q = np.array([rng.uniform(-1, 1), rng.uniform(0.5, 2.5)])
+        v = rng.uniform(-1, 1, 2)
+        x_ref = np.array([0.9, 0.4, 0.0]) + rng.uniform(-0.2, 0.2, 3)
+        a, b = free.torque(q, v, x_ref), huge.torque(q, v, x_ref)
+        assert np.all(np.abs(free._l) <= 1e30) and np.all(np.abs(free._u) <= 1e30)
+        assert free.diagnostics["fallback"] == huge.diagnostics["fallback"]
+        solved += free.diagnostics["fallback"] == "qp"
+        np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-3)  # OSQP's tolerance, 1e-6 scaled
+    assert solved >= 10
