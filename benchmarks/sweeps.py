@@ -68,7 +68,7 @@ def _dist(values: list[float], scale: float, digits: int = 2) -> str:
 
 
 def validation(count: int, method: str, resume: bool, workers: int | None) -> None:
-    parts, tables = [], []
+    parts, tables, figures = [], [], []
     (RESULTS / "sweeps").mkdir(exist_ok=True)
     for name in ARMS:
         folder = OUT / f"{name}-{method}"
@@ -77,6 +77,8 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
                      frame=False)  # fmt: skip
         took = sum(r["wall_time"] or 0.0 for r in rows)  # whatever a resume skipped
         shutil.copy(folder / "results.csv", RESULTS / "sweeps" / f"{name}-{method}.csv")
+        shutil.copy(folder / "sweep.png", RESULTS / "sweeps" / f"{name}-{method}.png")
+        figures.append(f"![{name}, {method}](sweeps/{name}-{method}.png)")
         ok = [r for r in rows if r["status"] == "ok"]
         failed = [r for r in rows if r["status"] != "ok"]
         pen = max(ok, key=lambda r: r["max_penetration"])
@@ -120,7 +122,8 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
             + head + "\n" + "\n".join(tables) + "\n\nThe worst cases (rerun one with "
             "`controllers.sweeps.run_variant(scenarios.get(NAME), row)`):\n\n"
             + "\n".join(parts)
-            + f"\n\nThe tables: results/sweeps/NAME-{method}.csv.\n")  # fmt: skip
+            + f"\n\nThe tables: results/sweeps/NAME-{method}.csv; the distributions of "
+            "clearance and deviation:\n\n" + "\n".join(figures) + "\n")  # fmt: skip
     write(f"sweep_validation_{method}", f"Random validation of the {method!r} controller on "
           "both thesis arms", body)  # fmt: skip
 

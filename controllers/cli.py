@@ -332,7 +332,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from controllers.sweeps import SweepInterrupted, markdown_summary, sweep
+    from controllers.sweeps import SweepInterrupted, cores, markdown_summary, sweep
     from controllers.variants import parameter_names
 
     sc = scenarios.get(args.name)
@@ -343,6 +343,9 @@ def _sweep(args: argparse.Namespace) -> int:
     if not grid and not args.random:
         raise robots.InvalidParameter("--grid", None, "at least one --grid or --random N > 0")
     folder = Path(args.out) / sc.name / "sweep"
+    where = ("serially" if args.workers == 0 else f"on {args.scheduler}" if args.scheduler
+             else f"on {args.workers or cores()} local Dask workers")  # fmt: skip
+    sys.stderr.write(f"armguard sweep {sc.name}: {where}, streaming to {folder}\n")
     try:
         rows = sweep(sc, grid=grid, random=args.random, seed=args.seed, method=args.method,
                      workers=args.workers, scheduler=args.scheduler, out=folder,

@@ -43,6 +43,7 @@ __all__ = [
     "METRIC_COLUMNS",
     "TIMING_COLUMNS",
     "SweepInterrupted",
+    "cores",
     "expand",
     "markdown_summary",
     "run_variant",
@@ -155,7 +156,7 @@ def sweep(
         seed: Seed of the random layouts.
         method: The method of every variant (default the scenario's; a grid may sweep it).
         workers: 0 runs serially in this process; K > 0 a local Dask cluster of K single-thread
-            worker processes; None one per core.
+            worker processes; None one per core (:func:`cores`).
         scheduler: Address of an existing Dask scheduler (``"tcp://host:port"``) instead of a
             local cluster.
         out: Folder to stream results into and write the tables and figure to (None: nothing
@@ -279,7 +280,7 @@ def _execute(sc: Scenario, todo: list[dict[str, Any]], workers: int | None,
         # loopback only (scheduler, workers, its HTTP port on a free port); the workers' own
         # log lines (a heartbeat racing the shutdown) are not the user's business: a variant's
         # failure is its row's error, a lost worker its future's
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+        cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
                                processes=True, dashboard_address="127.0.0.1:0",
                                silence_logs=logging.CRITICAL)  # fmt: skip
         client = Client(cluster)
@@ -297,6 +298,14 @@ def _execute(sc: Scenario, todo: list[dict[str, Any]], workers: int | None,
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity; a container's share, not the host's)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def _progress(progress: bool | Callable[[int, int], None], total: int):
@@ -403,8 +412,9 @@ def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
         dev = worst("max_deviation")
         clear = min(r["min_clearance"] for r in ok if r.get("min_clearance") is not None)
         lines += [
-            f"- worst penetration: {pen['max_penetration'] * 1e3:.3f} mm (variant "
-            f"{pen['variant']}); smallest clearance {clear * 1e3:.3f} mm",
+            f"- worst penetration: {pen['max_penetration'] * 1e3:.3f} mm "
+            + (f"(variant {pen['variant']})" if pen["max_penetration"] > 0.0 else "(none)")
+            + f"; smallest clearance {clear * 1e3:.3f} mm",
             f"- worst deviation from the clipped reference: {dev['max_deviation'] * 1e3:.2f} mm "
             f"(variant {dev['variant']}); median "
             f"{np.median([r['max_deviation'] for r in ok]) * 1e3:.2f} mm",
