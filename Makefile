@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.armguard-installed
 
-.PHONY: demo test lint setup clean bench figures
+.PHONY: demo test lint setup clean bench figures validation
 
 setup: $(STAMP)
 
@@ -27,10 +27,18 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev,bench]'
 	@touch $(BENCH_STAMP)
 
-# every committed benchmarks/results/*.md, regenerated (about 12 minutes on 2 cores)
+# every committed benchmarks/results/*.md but the validation, regenerated (about 22 minutes on
+# 2 cores)
 bench: $(BENCH_STAMP)
 	cd benchmarks && for s in tick scaling peers local_scenarios global_planning playback long_run; do \
 	  ../$(BIN)/python $$s.py || exit 1; done
+	cd benchmarks && ../$(BIN)/python sweeps.py step-size && ../$(BIN)/python sweeps.py scaling
+
+# the random validation of both on-line forms on both thesis arms (about 75 minutes on 2 cores;
+# resumable: make validation RESUME=--resume)
+validation: $(STAMP)
+	cd benchmarks && ../$(BIN)/python sweeps.py validation --count 1000 --method reactive $(RESUME) \
+	  && ../$(BIN)/python sweeps.py validation --count 500 --method local $(RESUME)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

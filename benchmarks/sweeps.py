@@ -87,7 +87,7 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
         fallbacks = [r["solver_failures"] or 0 for r in ok]
         tables.append(
             f"| {name} | {len(rows)} | {len(ok)} | {len(failed)} | "
-            f"{pen['max_penetration'] * 1e3:.3f}{_which(pen, 'max_penetration')} | "
+            f"{pen['max_penetration'] * 1e3:.3g}{_which(pen, 'max_penetration')} | "
             f"{sum(r['max_penetration'] > 1e-4 for r in ok)} | "
             f"{close['min_clearance'] * 1e3:.3f} (#{close['variant']}) | "
             f"{_dist([r['max_deviation'] for r in ok], 1e3)} (#{dev['variant']}) | "

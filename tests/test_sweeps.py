@@ -167,6 +167,18 @@ def test_two_dask_workers_give_the_serial_table_bit_for_bit_and_record_failures(
     assert all(r["median_tick_time"] > 0 for r in ok)
 
 
+def test_a_sweep_runs_unchanged_on_an_existing_cluster_by_its_address():
+    from dask.distributed import LocalCluster
+
+    kwargs = dict(grid={"kp": [80.0, 95.0]}, method="reactive", frame=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address="127.0.0.1:0", silence_logs=50) as cluster:  # fmt: skip
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        remote = sweep(FIG4_7, scheduler=cluster.scheduler_address, **kwargs)
+        assert len(cluster.scheduler.workers) == 1  # the sweep left the cluster up
+    assert untimed(remote) == untimed(sweep(FIG4_7, workers=0, **kwargs))
+
+
 def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_path,
                                                                           monkeypatch):  # fmt: skip
     import controllers.sweeps as sweeps
