@@ -83,7 +83,10 @@ UNITS = {"kp": "1/s^2", "kv": "1/s", "dt": "s", "margin": "m", "update_step": "s
          "influence_distance": "m", "horizon_step": "s", "braking_time": "s",
          "braking_deceleration": "m/s^2"}  # fmt: skip
 _SETTINGS = {"local": LocalSettings, "reactive": ReactiveSettings}
-_Q0 = re.compile(r"q0_([1-9][0-9]*)$")
+def _joint(name: str) -> int | None:
+    """The 1-based joint of a ``q0_<i>`` parameter, else None."""
+    m = re.fullmatch(r"q0_([1-9][0-9]*)", name)
+    return int(m.group(1)) if m else None
 
 
 def parameter_names(scenario: Scenario, robot: Robot | None = None) -> list[str]:
@@ -159,7 +162,7 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
             if key in params:
                 target[axis] = _number(key, params[key])
         changes["path"] = Shifted(scenario.path, target - here)
-    joints = {int(_Q0.match(k).group(1)): v for k, v in params.items() if _Q0.match(k)}
+    joints = {_joint(k): v for k, v in params.items() if _joint(k)}
     if joints:
         q0 = np.array(scenario.q0 if scenario.q0 is not None else robot.q0, dtype=float)
         for i, value in joints.items():
@@ -167,7 +170,7 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
         changes["q0"] = tuple(float(x) for x in q0)
     tuning = {k: v for k, v in params.items()
               if k not in kwargs and k not in changes and k not in SCENARIO_PARAMETERS
-              and not _Q0.match(k)}  # fmt: skip
+              and not _joint(k)}  # fmt: skip
     if tuning:
         method = kwargs.get("method") or scenario.method
         cls = _SETTINGS.get(method)
