@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +49,16 @@ def random_states(n: int, dof: int, seed: int, speed: float = 4.0):
          rng.uniform(-speed, speed, dof))
         for _ in range(n)
     ]  # fmt: skip
+
+
+def interruptible() -> None:
+    """A ``preexec_fn`` for command subprocesses that the tests stop with SIGINT.
+
+    A shell without job control starts background commands with SIGINT ignored, and Python
+    then installs no KeyboardInterrupt handler: a suite run that way (``.ci/run &``) would see
+    the command ignore the tests' Ctrl-C. The child gets the default disposition back.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 class JumpReference(_Path):

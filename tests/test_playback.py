@@ -22,6 +22,7 @@ import pinocchio as pin
 import pytest
 import umsgpack
 from browser import Page, launch, playwright
+from conftest import interruptible
 
 import robots
 from avoidance.geometry import Point, Sphere, Wall
@@ -424,7 +425,7 @@ def _armguard(*args: str, **kwargs) -> subprocess.Popen:
     exe = Path(sys.executable).with_name("armguard")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "controllers.cli"]
     return subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, **kwargs)  # fmt: skip
+                            text=True, preexec_fn=interruptible, **kwargs)  # fmt: skip
 
 
 def test_cli_meshcat_serves_until_ctrl_c_then_frees_the_port(tmp_path):

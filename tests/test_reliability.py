@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import JumpReference
+from conftest import JumpReference, interruptible
 
 import robots
 from avoidance import Wall
@@ -159,7 +159,8 @@ def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
     exe = Path(sys.executable).with_name("armguard")
     proc = subprocess.Popen([str(exe), "run", "fig4_8", "--no-plot", "--no-progress",
                              "--out", str(tmp_path)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=interruptible)  # fmt: skip
     time.sleep(8.0)  # imports, IK, then well into the 12 s simulation (about 25 s of work)
     assert proc.poll() is None, "the run ended before the interrupt"
     proc.send_signal(signal.SIGINT)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import interruptible
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -288,7 +289,8 @@ def test_armguard_sweep_ctrl_c_then_resume(tmp_path):
             "--no-plot"]  # fmt: skip
     results = tmp_path / "fig4_7" / "sweep" / "results.jsonl"
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            preexec_fn=interruptible)  # fmt: skip
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if results.exists() and results.read_text().count("\n") >= 1:
