@@ -39,6 +39,7 @@ import numpy as np
 import osqp
 
 from avoidance.geometry import Point, Wall, tool_point
+from avoidance.interrupts import raise_if_interrupted
 from avoidance.joint_reference import JointReference, default_branch, ik_along, solve_ik
 from avoidance.paths import Clipped, Path, thesis_reference
 from avoidance.points import PointSet, wall_distances
@@ -479,6 +480,7 @@ class _SequentialQP:
             qp["solver"].update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
         qp["solver"].warm_start(x=x0)
         res = qp["solver"].solve(raise_error=False)
+        raise_if_interrupted(res.info.status_val)  # Ctrl-C during the solve: OSQP caught it
         solved = res.info.status_val in (
             osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE
         )  # fmt: skip

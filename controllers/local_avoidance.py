@@ -77,6 +77,7 @@ import pinocchio as pin
 import scipy.linalg
 
 from avoidance.geometry import Obstacle, Point, tool_point
+from avoidance.interrupts import raise_if_interrupted
 from avoidance.paths import Path
 from avoidance.points import PointSet
 from avoidance.sparse import csc_with_map
@@ -1034,6 +1035,7 @@ class LocalAvoidance:
             res = solver.solve(raise_error=False)
         except Exception as exc:  # a solver fault must not escape the control loop
             return f"solver error: {exc}", 0, 0.0, None
+        raise_if_interrupted(res.info.status_val)  # Ctrl-C during the solve: OSQP caught it
         info = res.info
         x = res.x
         ok = info.status_val in _USABLE and x is not None and np.all(np.isfinite(x))
@@ -1065,6 +1067,7 @@ class LocalAvoidance:
             res = solver.solve(raise_error=False)
         except Exception as exc:
             return f"solver error: {exc}", 0, 0.0, None, None
+        raise_if_interrupted(res.info.status_val)
         info = res.info
         y = res.x
         if info.status_val != _SOLVED or y is None or not np.all(np.isfinite(y)):

@@ -49,6 +49,7 @@ import pinocchio as pin
 from scipy import sparse
 
 from avoidance.geometry import Obstacle, Point, Wall, tool_point
+from avoidance.interrupts import raise_if_interrupted
 from avoidance.paths import Path
 from controllers.local_avoidance import common_arguments
 from robots.errors import InvalidParameter, SolverFailure
@@ -520,6 +521,7 @@ class ReactiveAvoidance:
             ext.solve()
             info = ext.info
             status, iters, solve_time = info.status_val, info.iter, info.solve_time
+            raise_if_interrupted(status)  # Ctrl-C during the solve: OSQP caught it
             solution = ext.solution
             a = solution.x  # the binding returns a fresh array
         except Exception as exc:  # any solver fault falls back, and is reported
@@ -685,6 +687,7 @@ class ReactiveAvoidance:
         try:
             self._relaxed.update(q=q2, l=l2, u=u2, Px=Px2, Ax=Ax2)
             res = self._relaxed.solve(raise_error=False)
+            raise_if_interrupted(res.info.status_val)
             # best effort: any finite answer (its torque is clipped to the limits below)
             ok = res.info.status_val in (_SOLVED, *_CHECKED) and np.all(np.isfinite(res.x))
         except Exception:  # the brake below

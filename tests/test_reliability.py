@@ -340,3 +340,26 @@ def test_a_forced_non_solved_status_falls_back_in_the_same_tick(planar):
     reactive._ext = ext
     reactive.torque(q, v, x)
     assert reactive.diagnostics["fallback"] == "qp"
+
+
+@pytest.mark.parametrize("form", ["reactive", "local"])
+def test_ctrl_c_during_an_osqp_solve_stops_the_controller(planar, form):
+    """OSQP catches SIGINT while it solves and returns 'interrupted'; that must come back as
+    a KeyboardInterrupt, not be taken for a failed QP (a fallback tick and a lost Ctrl-C).
+    The solve is made to run for seconds (no termination check, 10^8 iterations), so the
+    signal sent 0.3 s in lands inside it."""
+    cls = ReactiveAvoidance if form == "reactive" else LocalAvoidance
+    wall = Wall((1.0, 0.0, 0.0), 0.3)
+    ctl = cls(planar, obstacles=[wall], kp=95.0, kv=19.5)
+    q = np.array([-1.186399552299, 2.372799104599])
+    ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])  # set up and warm
+    ctl._solver.update_settings(max_iter=10**8, check_termination=0)
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    started = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            ctl.torque(q, np.zeros(2), [0.74, 0.01, 0.0])
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - started < 5.0
