@@ -303,8 +303,6 @@ class ReactiveAvoidance:
                             eps_rel=s.eps, max_iter=4 * s.max_iter, rho=s.rho,
                             polishing=True, eps_prim_inf=1e-12,
                             eps_dual_inf=1e-12)  # feasible by construction  # fmt: skip
-        self._M = np.zeros((n, n))
-        self._h = np.zeros(n)
         self._gJ = np.zeros((Pn, n))
         self._state = np.zeros(Pn, dtype=np.int8)
         self._zero = np.zeros(n)
@@ -313,15 +311,13 @@ class ReactiveAvoidance:
         self._two_dt2 = k2 = 2.0 / (self.dt * self.dt)
         # barrier: d_dd >= -(c0 gap + c1 d_dot); next tick: d_dd >= -k2 (gap + dt d_dot)
         self._bound_matrix = np.array([[a0 * a1, a0 + a1], [k2, k2 * self.dt]])
-        self._braking = (s.braking_deceleration, s.braking_gain)
-        self._scalar_constants = (a0 * a1, a0 + a1, k2, self.dt, s.safety_distance,
+        self._pair_constants = (a0 * a1, a0 + a1, k2, self.dt, s.safety_distance,
                                   s.braking_deceleration, s.braking_gain, s.braking_time,
                                   s.activation_distance, 0.5 / s.braking_deceleration)  # fmt: skip
         self._gap_rate = np.zeros((2, Pn))
-        self._torque_bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
-        self._torque_rows = np.array([-self._torque_bound, self._torque_bound])
+        bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
+        self._torque_rows = np.array([-bound, bound])  # (lower, upper) of the torque rows
         self._dual_floor = 1e-9  # multipliers below this are round-off, not a binding row
-        self._inv_dt = 1.0 / self.dt
         self._diag = s.nullspace_weight + s.regularization
         # a_n = k_g grad H - k_d v + k_p (q_posture - q) enters the cost as -w a_n: its scales
         w = s.nullspace_weight
@@ -338,7 +334,6 @@ class ReactiveAvoidance:
         # static walls: the pair terms are a few matrix products (the common case)
         if o and all(isinstance(ob, Wall) and not ob.moving for ob in self.obstacles):
             self._walls = np.array([ob.normal for ob in self.obstacles])
-            self._walls_T = np.ascontiguousarray(self._walls.T)
             offsets = np.array([ob.offset for ob in self.obstacles])
             self._wall_offsets = offsets[None, :] + self._radii[:, None]
         else:
@@ -492,13 +487,13 @@ class ReactiveAvoidance:
             Px = (SJ.T @ SJ).take(self._p_flat) + self._p_reg
             task_error = math.hypot(*e.tolist())
         n = self.n
-        lim = self._torque_bound
         np.subtract(self._torque_rows, h, out=self._lu[:, Pn : Pn + n])
         # joint rows: the tighter of the position barrier and the velocity limit, both affine in
         # (v, q): one product gives the four candidate bounds
         qv = self._qv
         qv[:n] = v
-        qv[n:] = q if self._position_limits else 0.0
+        if self._position_limits:  # else the q half stays 0
+            qv[n:] = q
         bounds = self._joint_matrix @ qv + self._joint_offsets
         np.fmax(bounds[:n], bounds[n : 2 * n], out=l[Pn + n :])
         np.fmin(bounds[2 * n : 3 * n], bounds[3 * n :], out=u[Pn + n :])
@@ -567,8 +562,9 @@ class ReactiveAvoidance:
             tau, info_out = self._fallback(Px, qvec, M, h, v)
             info_out["primary_status"] = why
             self.acceleration = np.linalg.solve(M, tau - h)
-        np.minimum(tau, lim, out=tau)
-        np.maximum(tau, self._torque_rows[0], out=tau)
+        low, high = self._torque_rows
+        np.minimum(tau, high, out=tau)
+        np.maximum(tau, low, out=tau)
         self.failures[info_out["fallback"]] += 1
         self.ticks += 1
         t6 = time.perf_counter()
@@ -592,7 +588,7 @@ class ReactiveAvoidance:
     # for a few pairs (a numpy call costs a microsecond, a float operation tens of
     # nanoseconds), arrays for many; tested equal.
     def _bounds_scalar(self, d, dd, ddd) -> tuple[int, float]:
-        c0, c1, k2, dt, ds, b, k, tb, act, half_b = self._scalar_constants
+        c0, c1, k2, dt, ds, b, k, tb, act, half_b = self._pair_constants
         lower, state = self._l, self._state
         on_count = 0
         dl, ddl, dddl = d.tolist(), dd.tolist(), ddd.tolist()
@@ -612,16 +608,15 @@ class ReactiveAvoidance:
         return on_count, min(dl)
 
     def _bounds_vector(self, d, dd, ddd) -> tuple[int, float]:
-        s = self.s
-        b, k = self._braking
+        _, _, _, _, ds, b, k, tb, act, half_b = self._pair_constants
         gd = self._gap_rate
-        np.subtract(d, s.safety_distance, out=gd[0])
+        np.subtract(d, ds, out=gd[0])
         gd[1] = dd
         bound = (self._bound_matrix @ gd).min(axis=0)
         root = np.sqrt(2.0 * b * np.maximum(gd[0], 1e-9))
         closing = np.minimum(dd, 0.0)
         np.minimum(bound, dd * (b / root + k) + k * root, out=bound)
-        on = d + s.braking_time * closing - closing * closing * (0.5 / b) < s.activation_distance
+        on = d + tb * closing - closing * closing * half_b < act
         self._l[: self.n_pairs] = np.where(on, -ddd - bound, -_INF)
         self._state[:] = on
         return int(np.count_nonzero(on)), float(d.min())

@@ -36,7 +36,7 @@ import numpy as np
 
 from controllers.runner import METHODS, run
 from controllers.scenarios import Scenario, get
-from controllers.variants import apply_variant, grid_variants, random_variants
+from controllers.variants import apply_variant, grid_values, grid_variants, random_variants
 from robots.errors import InvalidParameter
 
 __all__ = [
@@ -228,11 +228,8 @@ def _ordered(done: Mapping[int, dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _jsonable(grid: Mapping[str, Any]) -> dict[str, list]:
-    out = {}
-    for k, v in grid.items():
-        v = [v] if isinstance(v, str | int | float | bool) else list(v)
-        out[str(k)] = [x.item() if isinstance(x, np.generic) else x for x in v]
-    return out
+    return {str(k): [x.item() if isinstance(x, np.generic) else x for x in v]
+            for k, v in grid_values(grid).items()}  # fmt: skip
 
 
 def _prepare(folder: Path, definition: dict, resume: bool, overwrite: bool) -> dict:
@@ -380,11 +377,11 @@ def write_tables(folder: Path, rows: list[dict[str, Any]], definition: dict, *,
     return written
 
 
-def _fmt(value: Any, scale: float = 1.0, digits: int = 3) -> str:
+def _fmt(value: Any, scale: float = 1.0, digits: int = 6) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     if isinstance(value, float):
-        return f"{value * scale:.{digits}g}" if scale != 1.0 else f"{value:.6g}"
+        return f"{value * scale:.{digits}g}"
     return str(value)
 
 
@@ -444,9 +441,9 @@ def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in shown:
         cells = [str(r["variant"]), *(_fmt(r.get(k)) for k in params), str(r.get("status")),
-                 _fmt(r.get("max_penetration"), 1e3), _fmt(r.get("min_clearance"), 1e3),
-                 _fmt(r.get("max_deviation"), 1e3), _fmt(r.get("rms_tracking_error"), 1e3),
+                 _fmt(r.get("max_penetration"), 1e3, 3), _fmt(r.get("min_clearance"), 1e3, 3),
+                 _fmt(r.get("max_deviation"), 1e3, 3), _fmt(r.get("rms_tracking_error"), 1e3, 3),
                  _fmt(r.get("peak_torque"), 1.0, 4), _fmt(r.get("solver_failures")),
-                 _fmt(r.get("median_tick_time"), 1e6)]  # fmt: skip
+                 _fmt(r.get("median_tick_time"), 1e6, 3)]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

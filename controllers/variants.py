@@ -58,6 +58,7 @@ __all__ = [
     "SCENARIO_PARAMETERS",
     "UNITS",
     "apply_variant",
+    "grid_values",
     "grid_variants",
     "parameter_names",
     "random_variants",
@@ -83,6 +84,9 @@ UNITS = {"kp": "1/s^2", "kv": "1/s", "dt": "s", "margin": "m", "update_step": "s
          "influence_distance": "m", "horizon_step": "s", "braking_time": "s",
          "braking_deceleration": "m/s^2"}  # fmt: skip
 _SETTINGS = {"local": LocalSettings, "reactive": ReactiveSettings}
+_TUNING = tuple(sorted({f.name for cls in _SETTINGS.values() for f in dataclasses.fields(cls)}))
+
+
 def _joint(name: str) -> int | None:
     """The 1-based joint of a ``q0_<i>`` parameter, else None."""
     m = re.fullmatch(r"q0_([1-9][0-9]*)", name)
@@ -92,15 +96,45 @@ def _joint(name: str) -> int | None:
 def parameter_names(scenario: Scenario, robot: Robot | None = None) -> list[str]:
     """Every parameter a variant of ``scenario`` may set."""
     robot = robot or load(scenario.robot)
-    tuning = {f.name for cls in _SETTINGS.values() for f in dataclasses.fields(cls)}
     return [*RUN_PARAMETERS, *SCENARIO_PARAMETERS,
-            *(f"q0_{i + 1}" for i in range(robot.nq)), *sorted(tuning)]  # fmt: skip
+            *(f"q0_{i + 1}" for i in range(robot.nq)), *_TUNING]  # fmt: skip
 
 
-def _check_names(names: Sequence[str], valid: list[str], field: str) -> None:
+def _check_names(names: Sequence[str], scenario: Scenario, field: str) -> Robot | None:
+    """Raise for a name that is not a parameter; the robot, if a ``q0_<i>`` made it needed.
+
+    The robot (a URDF to parse: half a second for the Panda) is loaded only to check joint
+    indices, so a variant without ``q0_<i>`` does not load it twice.
+    """
+    static = {*RUN_PARAMETERS, *SCENARIO_PARAMETERS, *_TUNING}
+    robot = None
     for name in names:
-        if name not in valid:
-            raise InvalidParameter(field, name, "one of " + ", ".join(valid))
+        if name in static:
+            continue
+        if _joint(name) is not None:
+            robot = robot or load(scenario.robot)
+            if _joint(name) <= robot.nq:
+                continue
+        raise InvalidParameter(field, name, "one of " + ", ".join(parameter_names(scenario,
+                                                                                  robot)))
+    return robot
+
+
+def grid_values(grid: Mapping[str, Any]) -> dict[str, list]:
+    """``grid`` with every value a list (a lone value becomes a list of one).
+
+    Raises:
+        InvalidParameter: ``grid`` is not a mapping, or a parameter has no values.
+    """
+    if not isinstance(grid, Mapping):
+        raise InvalidParameter("grid", grid, "a mapping of parameter name to a list of values")
+    out = {}
+    for name, v in grid.items():
+        values = [v] if isinstance(v, str | int | float | bool) else list(v)
+        if not values:
+            raise InvalidParameter(f"grid[{name!r}]", v, "at least one value")
+        out[name] = values
+    return out
 
 
 def grid_variants(grid: Mapping[str, Sequence[Any]], scenario: Scenario | None = None
@@ -114,19 +148,12 @@ def grid_variants(grid: Mapping[str, Sequence[Any]], scenario: Scenario | None =
     Raises:
         InvalidParameter: an unknown name, or a parameter without values.
     """
-    if not isinstance(grid, Mapping):
-        raise InvalidParameter("grid", grid, "a mapping of parameter name to a list of values")
-    names = list(grid)
+    values = grid_values(grid)
+    names = list(values)
     if scenario is not None:
-        _check_names(names, parameter_names(scenario), "grid")
-    values = []
-    for name in names:
-        v = grid[name]
-        v = [v] if isinstance(v, str | int | float | bool) else list(v)
-        if not v:
-            raise InvalidParameter(f"grid[{name!r}]", grid[name], "at least one value")
-        values.append(v)
-    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*values)]
+        _check_names(names, scenario, "grid")
+    return [dict(zip(names, combo, strict=True))
+            for combo in itertools.product(*values.values())]  # fmt: skip
 
 
 def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
@@ -143,19 +170,16 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
     """
     params = {k: v for k, v in variant.items()
               if k not in ("variant", "seed") and not k.startswith("_")}  # fmt: skip
-    robot = load(scenario.robot)
-    _check_names(list(params), parameter_names(scenario, robot), "variant")
+    robot = _check_names(list(params), scenario, "variant")
     kwargs = {k: params[k] for k in RUN_PARAMETERS if k in params}
     if "saturate" in kwargs:
         kwargs["saturate"] = _boolean("saturate", kwargs["saturate"])
     changes: dict[str, Any] = {}
     if "hold" in params:
         changes["hold"] = params["hold"]
-    wall_keys = [k for k in params if k.startswith("wall_")]
-    if wall_keys:
+    if any(k.startswith("wall_") for k in params):
         changes["walls"] = _moved_wall(scenario, params)
-    centre_keys = [k for k in ("centre_x", "centre_y", "centre_z") if k in params]
-    if centre_keys:
+    if any(k.startswith("centre_") for k in params):
         here = path_centre(scenario.path)
         target = here.copy()
         for axis, key in enumerate(("centre_x", "centre_y", "centre_z")):
@@ -168,9 +192,7 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
         for i, value in joints.items():
             q0[i - 1] = _number(f"q0_{i}", value)
         changes["q0"] = tuple(float(x) for x in q0)
-    tuning = {k: v for k, v in params.items()
-              if k not in kwargs and k not in changes and k not in SCENARIO_PARAMETERS
-              and not _joint(k)}  # fmt: skip
+    tuning = {k: v for k, v in params.items() if k in _TUNING}
     if tuning:
         method = kwargs.get("method") or scenario.method
         cls = _SETTINGS.get(method)
@@ -213,12 +235,9 @@ def _typed(name: str, value: Any, f: dataclasses.Field) -> Any:
 
 
 def _moved_wall(scenario: Scenario, params: Mapping[str, Any]) -> tuple:
+    wall = _first_wall(scenario, "variant",
+                       sorted(k for k in params if k.startswith("wall_")))  # fmt: skip
     walls = list(scenario.walls)
-    if not walls or not isinstance(walls[0], Wall) or walls[0].moving:
-        raise InvalidParameter("variant", sorted(k for k in params if k.startswith("wall_")),
-                               "wall parameters for a scenario whose first obstacle is a "
-                               "static wall")  # fmt: skip
-    wall = walls[0]
     normal = wall.normal.copy()
     given = [k for k in ("wall_nx", "wall_ny", "wall_nz") if k in params]
     if given and "wall_angle" in params:
@@ -227,10 +246,7 @@ def _moved_wall(scenario: Scenario, params: Mapping[str, Any]) -> tuple:
         if key in params:
             normal[axis] = _number(key, params[key])
     if "wall_angle" in params:
-        a = _number("wall_angle", params["wall_angle"])
-        c, s = math.cos(a), math.sin(a)
-        normal = np.array([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1],
-                           normal[2]])  # fmt: skip
+        normal = _turned(normal, _number("wall_angle", params["wall_angle"]))
     length = float(np.linalg.norm(normal))
     if given and abs(length - 1.0) > 1e-9:
         raise InvalidParameter("wall_n", normal.tolist(), "a unit normal (wall_nx, wall_ny, "
@@ -239,6 +255,20 @@ def _moved_wall(scenario: Scenario, params: Mapping[str, Any]) -> tuple:
         else wall.offset  # fmt: skip
     walls[0] = Wall(normal, offset, name=f"{wall.name} (variant)")
     return tuple(walls)
+
+
+def _first_wall(scenario: Scenario, field: str, value: Any) -> Wall:
+    """The scenario's first obstacle, which must be a static wall (else ``field`` is refused)."""
+    walls = scenario.walls
+    if not walls or not isinstance(walls[0], Wall) or walls[0].moving:
+        raise InvalidParameter(field, value, "a scenario whose first obstacle is a static wall")
+    return walls[0]
+
+
+def _turned(normal: np.ndarray, angle: float) -> np.ndarray:
+    """``normal`` turned by ``angle`` (rad) about the world z axis."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * normal[0] - s * normal[1], s * normal[0] + c * normal[1], normal[2]])
 
 
 # ----------------------------------------------------------------------------- random layouts
@@ -276,10 +306,7 @@ def random_variants(scenario: Scenario, count: int, seed: int = 0, *, start: int
     if robot.analytic is None:
         raise InvalidParameter("random", count, "random layouts of a thesis arm's scenario "
                                "(planar_2link, crs_3dof: closed-form reachability)")  # fmt: skip
-    walls = scenario.walls
-    if not walls or not isinstance(walls[0], Wall) or walls[0].moving:
-        raise InvalidParameter("random", count, "a scenario whose first obstacle is a static "
-                               "wall")  # fmt: skip
+    _first_wall(scenario, "random", count)
     layout = _Layout(robot, scenario)
     return [layout.draw(np.random.default_rng([int(seed), int(i)]))
             for i in range(start, start + count)]  # fmt: skip
@@ -324,10 +351,7 @@ class _Layout:
             samples = self.samples + shift
             if not self.reachable(samples):
                 continue
-            turn = rng.uniform(-lim["wall_turn"], lim["wall_turn"])
-            c, s = math.cos(turn), math.sin(turn)
-            n0 = self.normal
-            n = np.array([c * n0[0] - s * n0[1], s * n0[0] + c * n0[1], n0[2]])
+            n = _turned(self.normal, rng.uniform(-lim["wall_turn"], lim["wall_turn"]))
             if not self.planar:
                 tilt = rng.uniform(-lim["wall_tilt"], lim["wall_tilt"])
                 side = np.cross([0.0, 0.0, 1.0], n)
