@@ -363,3 +363,48 @@ def test_ctrl_c_during_an_osqp_solve_stops_the_controller(planar, form):
     finally:
         timer.cancel()
     assert time.perf_counter() - started < 5.0
+
+
+@pytest.mark.parametrize("form", ["reactive", "local"])
+def test_a_ctrl_c_osqp_swallowed_after_its_last_check_still_stops_the_controller(planar, form):
+    """A SIGINT that reaches OSQP's handler after its last look at its flag leaves the status
+    'solved': the flag itself must still turn it into a KeyboardInterrupt. The race is made
+    deterministic with OSQP's own exported listener: its handler installed, SIGINT sent (and
+    caught by it, not by Python), Python's handler restored, as at the end of such a solve."""
+    import ctypes
+
+    from osqp import ext_builtin
+
+    lib = ctypes.CDLL(ext_builtin.__file__)
+    cls = ReactiveAvoidance if form == "reactive" else LocalAvoidance
+    ctl = cls(planar, obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0, kv=19.5)
+    q = np.array([-1.186399552299, 2.372799104599])
+    ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])  # a normal solve: no interrupt
+    solve = ctl._ext.solve if form == "reactive" else ctl._solver.solve
+
+    def solve_and_swallow(*args, **kwargs):
+        result = solve(*args, **kwargs)
+        lib.osqp_start_interrupt_listener()
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # delivered to OSQP's handler: swallowed
+        finally:
+            lib.osqp_end_interrupt_listener()
+        return result
+
+    if form == "reactive":
+        ctl._ext = _Proxy(ctl._ext, solve=solve_and_swallow)
+    else:
+        ctl._solver = _Proxy(ctl._solver, solve=solve_and_swallow)
+    with pytest.raises(KeyboardInterrupt):
+        ctl.torque(q, np.zeros(2), [0.74, 0.01, 0.0])
+    assert lib.osqp_is_interrupted() != 0  # the status alone said nothing
+
+
+class _Proxy:
+    """An object with one attribute replaced, the rest forwarded."""
+
+    def __init__(self, inner, **replaced):
+        self._inner, self._replaced = inner, replaced
+
+    def __getattr__(self, name):
+        return self._replaced[name] if name in self._replaced else getattr(self._inner, name)
