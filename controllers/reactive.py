@@ -24,9 +24,11 @@ look-ahead), on the acceleration level, with hard rows:
 - joints: one row each with the tighter of the position barrier and the velocity limit.
 
 The tick is written for speed: frame ids resolved once (points with offsets become frames of a
-private copy of the model), every buffer preallocated, fixed sparsity (dense upper P, dense A),
-OSQP's C solver driven directly (``update_data_vec`` / ``update_data_mat``, warm start from the
-previous tick). Should the QP fail or miss a hard row, the fallback runs in the same tick:
+private copy of the model), one Pinocchio pass for every point's Jacobian and acceleration (the
+world joint Jacobian and its time derivative, :mod:`controllers.reactive_kernels`), the rest of
+the arithmetic in four compiled calls on preallocated buffers, fixed sparsity (dense upper P,
+dense A), OSQP's C solver driven directly (``update_data_vec`` / ``update_data_mat``, warm start
+from the previous tick). Should the QP fail or miss a hard row, the fallback runs in the same tick:
 ``"relaxed"`` (the distance rows softened by slack variables with a large weight, the rows in
 conflict reported) and then ``"brake"`` (damped gravity compensation within the torque limits).
 
@@ -66,7 +68,6 @@ _INF = 1e30  # OSQP's infinity
 _SOLVED = 1  # OSQP_SOLVED
 _SOLVED_INACCURATE = 2
 _CHECKED = (2, 7, 8)  # inaccurate, iteration or time limit: accepted if the rows hold
-_SCALAR_PAIRS = 4  # up to this many pairs, their bounds are computed with Python floats
 
 
 @dataclass(frozen=True)
@@ -239,17 +240,20 @@ class ReactiveAvoidance:
         point_frames = [frame_of(p) for p in self.points]
         self.model, self.data = model, model.createData()
         self._frame_ids = list(dict.fromkeys([tool, *point_frames]))  # unique, tool first
-        rows = np.array([self._frame_ids.index(f) for f in point_frames], dtype=int)
-        contiguous = rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size))
-        self._point_rows = slice(rows[0], rows[0] + rows.size) if contiguous else rows
+        self._point_frames = np.array([self._frame_ids.index(f) for f in point_frames],
+                                      dtype=np.int64)  # fmt: skip
         self._radii = np.array([p.radius for p in self.points], dtype=float)
-        k = len(self._frame_ids)
-        # per frame, the columns [J | p | b]: Jacobian (3, nv), position, classical acceleration
-        # side by side, so one product with the wall normals gives every pair's distance
-        # Jacobian, distance and acceleration term at once
-        n = self.n
-        self._K = np.zeros((k, 3, n + 2))
-        self._Jac, self._Pos, self._Acc = self._K[:, :, :n], self._K[:, :, n], self._K[:, :, n + 1]
+        k, n = len(self._frame_ids), self.n
+        # support[k, c]: joint column c moves frame k (its parent joint's supporting chain)
+        self._support = np.zeros((k, n), dtype=np.uint8)
+        for row, fid in enumerate(self._frame_ids):
+            for j in model.supports[model.frames[fid].parentJoint].tolist()[1:]:
+                joint = model.joints[j]
+                self._support[row, joint.idx_v : joint.idx_v + joint.nv] = 1
+        self._P = np.zeros((k, 3))  # positions (m)
+        self._Pd = np.zeros((k, 3))  # velocities (m/s)
+        self._Jp = np.zeros((k, 3, n))  # LOCAL_WORLD_ALIGNED linear Jacobians
+        self._B = np.zeros((k, 3))  # classical accelerations at a = 0 (m/s^2)
 
     def _layout(self) -> None:
         n, s = self.n, self.s
@@ -263,6 +267,7 @@ class ReactiveAvoidance:
         P0 = sparse.csc_matrix((np.ones(len(self._iu)), (self._iu, self._ju)), shape=(n, n))
         # A: per column j, the Pn pair rows, the n torque rows, then joint row j (dense blocks)
         self._Acols = np.zeros((n, Pn + n + 1))
+        self._Ax = self._Acols.reshape(-1)  # OSQP's A_x: the same memory
         self._Acols[:, -1] = 1.0
         rows = np.concatenate([np.arange(Pn + n), [0]])
         A_i = np.concatenate([np.r_[rows[:-1], Pn + n + j] for j in range(n)])
@@ -303,60 +308,77 @@ class ReactiveAvoidance:
                             eps_rel=s.eps, max_iter=4 * s.max_iter, rho=s.rho,
                             polishing=True, eps_prim_inf=1e-12,
                             eps_dual_inf=1e-12)  # feasible by construction  # fmt: skip
-        self._gJ = np.zeros((Pn, n))
+        from controllers import reactive_kernels as kernels  # numba: imported when first used
+
+        self._kernels = kernels
         self._state = np.zeros(Pn, dtype=np.int8)
-        self._zero = np.zeros(n)
+        self._zero, self._zero3 = np.zeros(n), np.zeros(3)
+        # the pairs' terms: distance Jacobian rows, distances, rates, acceleration terms
+        self._gJ, self._d, self._dd, self._ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
         a0, a1 = s.barrier_gains
-        self._cbf = (a0 + a1, a0 * a1)
-        self._two_dt2 = k2 = 2.0 / (self.dt * self.dt)
+        pc = np.zeros(10)
         # barrier: d_dd >= -(c0 gap + c1 d_dot); next tick: d_dd >= -k2 (gap + dt d_dot)
-        self._bound_matrix = np.array([[a0 * a1, a0 + a1], [k2, k2 * self.dt]])
-        self._pair_constants = (a0 * a1, a0 + a1, k2, self.dt, s.safety_distance,
-                                  s.braking_deceleration, s.braking_gain, s.braking_time,
-                                  s.activation_distance, 0.5 / s.braking_deceleration)  # fmt: skip
-        self._gap_rate = np.zeros((2, Pn))
+        pc[[kernels.C0, kernels.C1, kernels.K2, kernels.DT, kernels.DS]] = (
+            a0 * a1, a0 + a1, 2.0 / (self.dt * self.dt), self.dt, s.safety_distance)
+        pc[[kernels.BRAKE_B, kernels.BRAKE_K, kernels.BRAKE_T, kernels.ACTIVATION,
+            kernels.HALF_INV_B]] = (s.braking_deceleration, s.braking_gain, s.braking_time,
+                                    s.activation_distance, 0.5 / s.braking_deceleration)
+        self._pc = pc
         bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
         self._torque_rows = np.array([-bound, bound])  # (lower, upper) of the torque rows
         self._dual_floor = 1e-9  # multipliers below this are round-off, not a binding row
-        self._diag = s.nullspace_weight + s.regularization
-        # a_n = k_g grad H - k_d v + k_p (q_posture - q) enters the cost as -w a_n: its scales
+        diag = s.nullspace_weight + s.regularization
+        # a_n = k_g grad H - k_d v + k_p (q_posture - q) enters the cost as -w a_n: its scales;
+        # a joint row: j0 q_min - (j1 v + j0 q) and (-v_max - v) / dt <= a
+        #               <= j0 q_max - (j1 v + j0 q) and (v_max - v) / dt
         w = s.nullspace_weight
-        self._nullspace_scales = (w * s.nullspace_damping,
-                                  w * s.nullspace_gain / s.influence_distance**2,
-                                  w * s.posture_gain)  # fmt: skip
-        self._all_axes = bool(np.all(self._axis_w == 1.0))
-        self._p_flat = self._iu * n + self._ju  # P's upper triangle in CSC order, flat indices
-        self._p_reg = np.where(self._iu == self._ju, self._diag, 0.0)  # w + eps on the diagonal
-        self._Px_joint = (np.eye(n) * (1.0 + self._diag))[self._iu, self._ju]
+        b0, b1 = s.joint_barrier_gains
+        j0, j1 = b0 * b1, b0 + b1
+        fc = np.zeros(7)
+        fc[[kernels.W_DAMP, kernels.W_GRAD, kernels.W_POSTURE, kernels.INFLUENCE]] = (
+            w * s.nullspace_damping, w * s.nullspace_gain / s.influence_distance**2,
+            w * s.posture_gain, s.influence_distance)
+        fc[[kernels.J0, kernels.J1, kernels.INV_DT]] = (j0, j1, 1.0 / self.dt)
+        self._fc = fc
+        self._axis_w2 = self._axis_w * self._axis_w
+        self._p_reg = np.where(self._iu == self._ju, diag, 0.0)  # w + eps on the diagonal
+        self._Px_joint = (np.eye(n) * (1.0 + diag))[self._iu, self._ju]
+        self._Px = np.zeros(len(self._iu))
+        self._qvec = np.zeros(n)
         self._position_limits = bool(self.model.nq == n)
         self._oMf = self.data.oMf
         self._fault: Any = None  # a test hook: called with the C solver before each solve
-        # static walls: the pair terms are a few matrix products (the common case)
+        # static walls: the pair terms are a few products (the common case)
         if o and all(isinstance(ob, Wall) and not ob.moving for ob in self.obstacles):
             self._walls = np.array([ob.normal for ob in self.obstacles])
             offsets = np.array([ob.offset for ob in self.obstacles])
             self._wall_offsets = offsets[None, :] + self._radii[:, None]
         else:
             self._walls = None
-        q0 = pin.neutral(self.model)
-        M0 = pin.crba(self.model, self.data, q0)
-        self._crba_full = bool(np.allclose(M0, M0.T))
-        b0, b1 = s.joint_barrier_gains
-        self._jbf = (b0 + b1, b0 * b1)
-        # a joint row: j0 q_min - (j1 v + j0 q) and (-v_max - v) / dt <= a
-        #               <= j0 q_max - (j1 v + j0 q) and (v_max - v) / dt
-        j1, j0 = self._jbf
-        eye, zero = np.eye(n), np.zeros((n, n))
-        self._joint_matrix = np.block([[-j1 * eye, -j0 * eye], [-eye / self.dt, zero],
-                                       [-j1 * eye, -j0 * eye], [-eye / self.dt, zero]])  # fmt: skip
         with np.errstate(invalid="ignore"):
             self._joint_offsets = np.concatenate([
                 np.maximum(j0 * self.q_min, -_INF), np.maximum(-self.v_max / self.dt, -_INF),
                 np.minimum(j0 * self.q_max, _INF), np.minimum(self.v_max / self.dt, _INF)])
-        self._qv = np.zeros(2 * n)
         # every limit finite: no bound can pass OSQP's infinity, so no clamping per tick
         self._clamp = not all(np.all(np.isfinite(x)) for x in
                               (self.torque_limit, self.q_min, self.q_max, self.v_max))  # fmt: skip
+        self._compile()
+
+    def _compile(self) -> None:
+        """Run every kernel once, so that no tick pays for numba's compilation.
+
+        At the neutral configuration, at rest: numba compiles the kernels, or loads them from
+        its cache, now. The buffers this writes are all rewritten by every tick.
+        """
+        q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
+        M, h = self._kinematics(q, zero)
+        self._pairs(0.0)
+        self._qp(q, zero, M, h, zero3, zero3, zero3, zero, zero, 0.0, False)
+        self._kernels.finish(M, zero, h, np.zeros(self.n_rows),
+                             self.n_pairs, self._dual_floor, self._torque_rows, self._state,
+                             np.zeros(self.n))  # fmt: skip
+        self._l[: self.n_pairs] = -_INF
+        self._state[:] = 0
 
     # ------------------------------------------------------------------ the tick
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -417,97 +439,38 @@ class ReactiveAvoidance:
             x_ref, xd_ref, xdd_ref = self.reference.sample(t)
         elif check:
             x_ref = as_vector("x_ref", x_ref, 3)
-            xd_ref = np.zeros(3) if xd_ref is None else as_vector("xd_ref", xd_ref, 3)
-            xdd_ref = np.zeros(3) if xdd_ref is None else as_vector("xdd_ref", xdd_ref, 3)
+            xd_ref = self._zero3 if xd_ref is None else as_vector("xd_ref", xd_ref, 3)
+            xdd_ref = self._zero3 if xdd_ref is None else as_vector("xdd_ref", xdd_ref, 3)
+        else:
+            xd_ref = self._zero3 if xd_ref is None else xd_ref
+            xdd_ref = self._zero3 if xdd_ref is None else xdd_ref
         if self.posture is None:
             self.posture = np.array(q, dtype=float)
-        # 1. kinematics and dynamics: one pass, every frame once
-        model, data, oMf = self.model, self.data, self._oMf
-        pin.forwardKinematics(model, data, q, v, self._zero)
-        pin.computeJointJacobians(model, data)
-        pin.updateFramePlacements(model, data)
-        Pos, Jac, Acc = self._Pos, self._Jac, self._Acc
-        jacobian, acceleration = pin.getFrameJacobian, pin.getFrameClassicalAcceleration
-        for k, fid in enumerate(self._frame_ids):
-            Pos[k] = oMf[fid].translation
-            Jac[k] = jacobian(model, data, fid, _LWA)[:3]
-            Acc[k] = acceleration(model, data, fid, _LWA).linear
-        M = pin.crba(model, data, q)
-        if not self._crba_full:  # older Pinocchio bindings fill the upper triangle only
-            M = np.triu(M) + np.triu(M, 1).T
-        h = pin.nonLinearEffects(model, data, q, v)
+        # 1. kinematics and dynamics: one Pinocchio pass, every point's terms from it
+        M, h = self._kinematics(q, v)
         t1 = time.perf_counter()
-        # 2. distances: every (point, obstacle) pair at once
-        Pn = self.n_pairs
-        l, u = self._l, self._u  # noqa: E741 - OSQP's names
-        state = self._state
-        if Pn:
-            rows = self._point_rows
-            if self._walls is not None:  # static walls: one product for every pair
-                G = np.matmul(self._walls, self._K[rows])  # (points, walls, [g J | g p | g b])
-                gJ = G[:, :, : self.n].reshape(Pn, self.n)
-                d = np.subtract(G[:, :, self.n], self._wall_offsets).ravel()
-                ddd = G[:, :, self.n + 1].ravel()
-                dd = gJ @ v
-            else:
-                P, J, B = Pos[rows], Jac[rows], Acc[rows]
-                d, dd, ddd, gJ = self._pair_terms(P, J @ v, B, J, t)
-            if Pn <= _SCALAR_PAIRS:
-                rows_on, min_distance = self._bounds_scalar(d, dd, ddd)
-            else:
-                rows_on, min_distance = self._bounds_vector(d, dd, ddd)
-        else:
-            gJ, d = self._gJ, self._gJ[:, 0]
-            rows_on, min_distance = 0, np.inf
+        # 2. distances and the pair rows' bounds
+        rows_on, min_distance = self._pairs(t)
         t2 = time.perf_counter()
-        # 3. the QP's data: cost, torque and joint rows
-        Jt, bt = Jac[0], Acc[0]
-        wd, wg, wp = self._nullspace_scales
-        nullspace = wd * v  # -w a_n: the null-space term's part of the cost's linear term
-        if Pn and wg and min_distance < s.influence_distance:
-            near = np.maximum(s.influence_distance - d, 0.0)
-            nullspace -= wg * (near @ gJ)
-        if wp:
-            nullspace -= wp * pin.difference(model, q, self.posture)
+        # 3. the QP's data: cost, torque and joint rows, the constraint matrix
+        model = self.model
+        posture_error = pin.difference(model, q, self.posture) if self._fc[2] else self._zero
         if joint:
             error = pin.difference(model, q, q_ref)
             a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error
-            Px = self._Px_joint
-            qvec = nullspace - a_star
+            self._qp(q, v, M, h, self._zero3, self._zero3, self._zero3, posture_error, a_star,
+                     min_distance, joint)  # fmt: skip
             task_error = math.hypot(*error.tolist())
         else:
-            e = x_ref - Pos[0]
-            x_star = xdd_ref + self.kv * (xd_ref - Jt @ v) + self.kp * e
-            if self._all_axes:
-                SJ = Jt
-                qvec = Jt.T @ (bt - x_star) + nullspace
-            else:
-                SJ, e = self._axis_w[:, None] * Jt, self._axis_w * e
-                qvec = SJ.T @ (self._axis_w * (bt - x_star)) + nullspace
-            Px = (SJ.T @ SJ).take(self._p_flat) + self._p_reg
-            task_error = math.hypot(*e.tolist())
-        n = self.n
-        np.subtract(self._torque_rows, h, out=self._lu[:, Pn : Pn + n])
-        # joint rows: the tighter of the position barrier and the velocity limit, both affine in
-        # (v, q): one product gives the four candidate bounds
-        qv = self._qv
-        qv[:n] = v
-        if self._position_limits:  # else the q half stays 0
-            qv[n:] = q
-        bounds = self._joint_matrix @ qv + self._joint_offsets
-        np.fmax(bounds[:n], bounds[n : 2 * n], out=l[Pn + n :])
-        np.fmin(bounds[2 * n : 3 * n], bounds[3 * n :], out=u[Pn + n :])
-        if self._clamp:  # an absent limit stays OSQP's infinity, not beyond it
-            np.maximum(l, -_INF, out=l)
-            np.minimum(u, _INF, out=u)
-        A = self._Acols
-        A[:, :Pn] = gJ.T
-        A[:, Pn : Pn + n] = M
+            task_error = self._qp(q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, self._zero,
+                                  min_distance, joint)  # fmt: skip
+        Pn, state, s = self.n_pairs, self._state, self.s
+        qvec, Px = self._qvec, self._Px
         t3 = time.perf_counter()
         # 4. OSQP: the C solver directly; it warm starts from its previous solution itself
         ext = self._ext
-        ext.update_data_vec(qvec, l, u)  # positional: the binding parses keywords slowly
-        ext.update_data_mat(Px, None, A.reshape(-1), None)  # (P_x, P_i, A_x, A_i)
+        ext.update_data_vec(qvec, self._l, self._u)  # positional: keywords parse slowly
+        ext.update_data_mat(Px, None, self._Ax, None)  # (P_x, P_i, A_x, A_i)
         t4 = time.perf_counter()
         failed: str | None = None
         try:
@@ -533,24 +496,15 @@ class ReactiveAvoidance:
         else:
             ok = False
         if ok:
-            rows_binding = 0
-            if Pn <= _SCALAR_PAIRS:  # a lower bound holding: Python floats for a few pairs
-                floor = -self._dual_floor
-                for i, y in enumerate(solution.y.tolist()[:Pn]):
-                    if y < floor:
-                        state[i] = 2
-                        rows_binding += 1
-            else:
-                binding = solution.y[:Pn] < -self._dual_floor
-                state[binding] = 2
-                rows_binding = int(np.count_nonzero(binding))
+            tau = np.empty(n)
+            rows_binding = self._kernels.finish(M, a, h, solution.y, Pn, self._dual_floor,
+                                                self._torque_rows, state, tau)  # fmt: skip
             info_out: dict[str, Any] = {
                 "status": 0, "fallback": "qp", "osqp_status": _STATUS.get(status, "solved"),
                 "iterations": iters, "solve_time": solve_time, "violation": violation,
                 "rows_binding": rows_binding, "inaccurate": int(status != _SOLVED),
                 "conflicts": [],
             }  # fmt: skip
-            tau = M @ a + h
             self.acceleration = a
         else:
             violation = self._violation(a) if a is not None else np.inf
@@ -559,12 +513,13 @@ class ReactiveAvoidance:
             if self.strict:
                 raise SolverFailure(why, iters, self._missed(a))
             ext.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after a fault
+            M = np.triu(M) + np.triu(M, 1).T  # Pinocchio's CRBA: the upper triangle
             tau, info_out = self._fallback(Px, qvec, M, h, v)
             info_out["primary_status"] = why
             self.acceleration = np.linalg.solve(M, tau - h)
-        low, high = self._torque_rows
-        np.minimum(tau, high, out=tau)
-        np.maximum(tau, low, out=tau)
+            low, high = self._torque_rows
+            np.minimum(tau, high, out=tau)
+            np.maximum(tau, low, out=tau)
         self.failures[info_out["fallback"]] += 1
         self.ticks += 1
         t6 = time.perf_counter()
@@ -579,58 +534,57 @@ class ReactiveAvoidance:
         self.diagnostics = info_out
         return tau
 
-    # The pair rows' bounds. A row is on when the pair is near now, or within the braking time
-    # plus its stopping distance; its bound is the largest of the second-order barrier's
-    # (d_dd >= -(c0 gap + c1 d_dot)), the next tick's (d_dd >= -k2 (gap + dt d_dot)) and the
-    # braking row's: phi = d_dot + sqrt(2 b gap) >= 0 (it can still stop at the deceleration
-    # b), held by phi_dot >= -k phi, i.e. d_dd >= -(d_dot (b / root + k) + k root). In the QP
-    # row g J a >= bound - d_dd0. Two implementations of the same arithmetic: Python floats
-    # for a few pairs (a numpy call costs a microsecond, a float operation tens of
-    # nanoseconds), arrays for many; tested equal.
-    def _bounds_scalar(self, d, dd, ddd) -> tuple[int, float]:
-        c0, c1, k2, dt, ds, b, k, tb, act, half_b = self._pair_constants
-        lower, state = self._l, self._state
-        on_count = 0
-        dl, ddl, dddl = d.tolist(), dd.tolist(), ddd.tolist()
-        for i in range(len(dl)):
-            di, ri = dl[i], ddl[i]
-            closing = ri if ri < 0.0 else 0.0
-            if di + tb * closing - closing * closing * half_b < act:
-                g = di - ds
-                root = math.sqrt(2.0 * b * (g if g > 1e-9 else 1e-9))
-                worst = min(c0 * g + c1 * ri, k2 * (g + dt * ri), ri * (b / root + k) + k * root)
-                lower[i] = -dddl[i] - worst
-                state[i] = 1
-                on_count += 1
-            else:
-                lower[i] = -_INF
-                state[i] = 0
-        return on_count, min(dl)
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every frame's terms from one Pinocchio pass; returns ``(M, h)``.
 
-    def _bounds_vector(self, d, dd, ddd) -> tuple[int, float]:
-        _, _, _, _, ds, b, k, tb, act, half_b = self._pair_constants
-        gd = self._gap_rate
-        np.subtract(d, ds, out=gd[0])
-        gd[1] = dd
-        bound = (self._bound_matrix @ gd).min(axis=0)
-        root = np.sqrt(2.0 * b * np.maximum(gd[0], 1e-9))
-        closing = np.minimum(dd, 0.0)
-        np.minimum(bound, dd * (b / root + k) + k * root, out=bound)
-        on = d + tb * closing - closing * closing * half_b < act
-        self._l[: self.n_pairs] = np.where(on, -ddd - bound, -_INF)
-        self._state[:] = on
-        return int(np.count_nonzero(on)), float(d.min())
+        Positions, velocities, Jacobians and classical accelerations of the frames, from the
+        world joint Jacobian and its time derivative; of CRBA's ``M`` only the upper triangle
+        is read.
+        """
+        model, data, oMf, P = self.model, self.data, self._oMf, self._P
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)  # kinematics, J, dJ
+        pin.updateFramePlacements(model, data)
+        for k, fid in enumerate(self._frame_ids):
+            P[k] = oMf[fid].translation
+        self._kernels.frame_terms(data.J, data.dJ, v, P, self._support, self._Jp, self._B,
+                                  self._Pd)  # fmt: skip
+        return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
 
-    def _pair_terms(self, P, Pd, B, J, t):
-        """Distances, rates and distance Jacobian rows of every pair, any obstacles."""
-        m, o, n = len(P), len(self.obstacles), self.n
-        d, dd, ddd = np.empty((m, o)), np.empty((m, o)), np.empty((m, o))
-        G = np.empty((m, o, 3))
-        for j, ob in enumerate(self.obstacles):
-            d[:, j], G[:, j], dd[:, j], ddd[:, j] = ob.distance_terms_many(P, Pd, B, t,
-                                                                           self._radii)
-        gJ = np.matmul(G, J).reshape(m * o, n)
-        return d.reshape(-1), dd.reshape(-1), ddd.reshape(-1), gJ
+    def _pairs(self, t: float) -> tuple[int, float]:
+        """Every (point, obstacle) pair's terms and row bound; returns (rows on, nearest in m).
+
+        See :func:`~controllers.reactive_kernels.pair_bounds`.
+        """
+        if not self.n_pairs:
+            return 0, math.inf
+        k = self._kernels
+        d, dd, ddd, gJ = self._d, self._dd, self._ddd, self._gJ
+        if self._walls is not None:  # static walls
+            k.wall_pairs(self._Jp, self._B, self._P, self._Pd, self._point_frames, self._walls,
+                         self._wall_offsets, gJ, d, dd, ddd)  # fmt: skip
+        else:
+            rows = self._point_frames
+            m, o, n = len(rows), len(self.obstacles), self.n
+            G = np.empty((m, o, 3))
+            P, Pd, B = self._P[rows], self._Pd[rows], self._B[rows]
+            for j, ob in enumerate(self.obstacles):
+                d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(P, Pd, B, t,
+                                                                               self._radii)
+            gJ[:] = np.matmul(G, self._Jp[rows]).reshape(m * o, n)
+        return k.pair_bounds(d, dd, ddd, self._pc, self._l, self._state)
+
+    def _qp(self, q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, a_star, min_distance,
+            joint) -> float:  # fmt: skip
+        """The QP's data in place; returns the task error (m).
+
+        See :func:`~controllers.reactive_kernels.qp_data`.
+        """
+        return self._kernels.qp_data(
+            self._Jp, self._B, self._P, M, h, v, q, x_ref, xd_ref, xdd_ref, self.kp, self.kv,
+            self._axis_w2, self._d, self._gJ, min_distance, posture_error, a_star, self._fc,
+            joint, self._position_limits, self._clamp, self._lu, self._qvec, self._Px,
+            self._Acols, self._iu, self._ju, self._p_reg, self._Px_joint, self._joint_offsets,
+            self._torque_rows)  # fmt: skip
 
     # ------------------------------------------------------------------ checks and fallbacks
     def _residuals(self, a: np.ndarray) -> np.ndarray:

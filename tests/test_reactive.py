@@ -128,9 +128,124 @@ def test_points_with_offsets_are_frames_of_a_private_model(planar):
     ctl.torque(q, v, [1.0, 1.0, 0.0])
     ref = PointSet(planar, pts)
     P, J = ref.compute(q)
-    np.testing.assert_allclose(ctl._Pos[1], P[0], atol=1e-12)
-    np.testing.assert_allclose(ctl._Jac[1], J[0], atol=1e-12)
+    np.testing.assert_allclose(ctl._P[1], P[0], atol=1e-12)
+    np.testing.assert_allclose(ctl._Jp[1], J[0], atol=1e-12)
     assert planar.model.nframes == ctl.model.nframes - 1  # the robot's model is untouched
+
+
+_ARM_POINTS = {
+    "planar_2link": [Point("tool"), Point("link2", offset=(0.3, 0.0, 0.0)), Point("link1")],
+    "crs_3dof": [Point("tool"), Point("elbow", offset=(0.05, -0.02, 0.1))],
+    "ur5": [Point("tool0"), Point("forearm_link", offset=(0.1, 0.0, 0.05)),
+            Point("upper_arm_link")],
+    "panda": [Point("panda_hand_tcp"), Point("panda_link4", offset=(0.0, 0.05, 0.0)),
+              Point("panda_link6")],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(_ARM_POINTS))
+def test_every_points_terms_equal_pinocchio_and_finite_differences(name):
+    """The compiled point terms against independent oracles, at random states: positions and
+    Jacobians against PointSet (Pinocchio's frame Jacobians), velocities against J v, and the
+    classical acceleration at zero joint acceleration against a central difference of the
+    point velocity J(q + h v) v along the motion (for the tool, also Pinocchio's own)."""
+    import robots
+    from avoidance import PointSet
+
+    robot = robots.load(name)
+    pts = _ARM_POINTS[name]
+    ctl = ReactiveAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], points=pts, kp=50.0)
+    ref = PointSet(robot, pts)
+    rows = ctl._point_frames
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        v = rng.uniform(-1.5, 1.5, robot.nv)
+        ctl.torque(q, v, robot.ee_position(q))
+        P, J = (x.copy() for x in ref.compute(q))  # PointSet reuses its buffers
+        np.testing.assert_allclose(ctl._P[rows], P, atol=1e-12)
+        np.testing.assert_allclose(ctl._Jp[rows], J, atol=1e-12)
+        np.testing.assert_allclose(ctl._Pd[rows], J @ v, atol=1e-12)
+        h = 1e-5
+        Jf = ref.compute(pin.integrate(robot.model, q, h * v))[1].copy()  # its buffer
+        Jb = ref.compute(pin.integrate(robot.model, q, -h * v))[1].copy()
+        np.testing.assert_allclose(ctl._B[rows], (Jf - Jb) @ v / (2 * h), atol=1e-6)
+        tool = _tool_acceleration(robot, q, v, np.zeros(robot.nv))
+        np.testing.assert_allclose(ctl._B[0], tool, atol=1e-12)
+
+
+def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
+    """Each pair row's bound, recomputed from its definition with numpy from Pinocchio's
+    kinematics (the oracle): on when near or closing within the braking time, then
+    g J a >= max(barrier, next tick, braking) - g Jdot v; off rows at OSQP's -infinity."""
+    from avoidance import PointSet
+
+    walls = [Wall((1, 0, 0), 0.3), Wall((0.6, -0.8, 0), -0.4), Wall((0, 1, 0), -0.9)]
+    pts = [Point("tool", radius=0.01), Point("link2", offset=(0.4, 0, 0))]
+    s = ReactiveSettings()
+    ctl = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0, settings=s)
+    ref = PointSet(planar, pts)
+    normals = np.array([w.normal for w in walls])
+    offsets = np.array([w.offset for w in walls])
+    a0, a1 = s.barrier_gains
+    b, k, dt = s.braking_deceleration, s.braking_gain, ctl.dt
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(40):
+        q, v = np.array([rng.uniform(-1.5, 0.5), rng.uniform(0.5, 2.5)]), rng.uniform(-2, 2, 2)
+        ctl.torque(q, v, planar.ee_position(q) + rng.uniform(-0.4, 0.4, 3))
+        P, J = (x.copy() for x in ref.compute(q))  # PointSet reuses its buffers
+        h = 1e-6
+        Jf = ref.compute(q + h * v)[1].copy()
+        drift = (Jf - ref.compute(q - h * v)[1]) @ v / (2 * h)
+        d = (P @ normals.T - offsets - ctl._radii[:, None]).ravel()
+        dd = (np.einsum("mij,j->mi", J, v) @ normals.T).ravel()
+        ddd = (drift @ normals.T).ravel()
+        gap = d - s.safety_distance
+        closing = np.minimum(dd, 0.0)
+        on = d + s.braking_time * closing - closing**2 / (2 * b) < s.activation_distance
+        root = np.sqrt(2 * b * np.maximum(gap, 1e-9))
+        needed = np.maximum.reduce([-(a0 * a1) * gap - (a0 + a1) * dd,
+                                    -2.0 / dt**2 * (gap + dt * dd),
+                                    -(dd * (b / root + k) + k * root)])  # fmt: skip
+        expected = np.where(on, needed - ddd, -1e30)
+        np.testing.assert_allclose(ctl._l[: ctl.n_pairs], expected, rtol=1e-7, atol=1e-4)
+        assert ctl.diagnostics["rows_on"] == int(on.sum())
+        assert ctl.diagnostics["min_distance"] == pytest.approx(d.min(), abs=1e-12)
+        seen.update(on.tolist())
+    assert seen == {True, False}  # both kinds of row were checked
+
+
+def test_the_kernels_as_plain_python_give_the_same_torques(planar, tmp_path):
+    """NUMBA_DISABLE_JIT=1 runs the kernels as Python: the same torques as compiled."""
+    import json
+    import subprocess
+    import sys
+
+    script = """
+import json, sys
+import numpy as np
+import robots
+from avoidance import Point, Wall
+from controllers import ReactiveAvoidance
+r = robots.load("planar_2link")
+ctl = ReactiveAvoidance(r, obstacles=[Wall((1, 0, 0), 0.5), Wall((0, 1, 0), -0.2)],
+                        points=[Point("tool"), Point("link2")], kp=95.0)
+rng = np.random.default_rng(2)
+out = []
+for _ in range(20):
+    q, v = rng.uniform(-1, 1, 2), rng.uniform(-2, 2, 2)
+    out.append(ctl.torque(q, v, r.ee_position(q) + rng.uniform(-0.3, 0.3, 3)).tolist())
+json.dump(out, sys.stdout)
+"""
+    runs = {}
+    for jit in ("0", "1"):
+        env = {**__import__("os").environ, "NUMBA_DISABLE_JIT": jit}
+        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                              text=True, check=True, timeout=300)  # fmt: skip
+        runs[jit] = np.array(json.loads(done.stdout))
+    np.testing.assert_allclose(runs["1"], runs["0"], rtol=1e-9, atol=1e-9)
+    assert np.ptp(runs["0"]) > 1.0  # the states differ, so do the torques
 
 
 def test_gradient_projection_moves_the_elbow_away_without_moving_the_tool(crs):
@@ -289,29 +404,6 @@ def test_a_joint_reference_is_tracked_in_free_space(planar):
     w = s.nullspace_weight
     expected = (a_star + w * a_null) / (1.0 + w + s.regularization)  # the QP's minimiser
     np.testing.assert_allclose(ctl.acceleration, expected, rtol=1e-6, atol=1e-6)
-
-
-def test_scalar_and_array_row_bounds_agree(planar, monkeypatch):
-    """Few pairs: Python floats; many: arrays. The same arithmetic, so the same QP."""
-    import controllers.reactive as reactive
-
-    walls = [Wall((1, 0, 0), 0.3), Wall((0.6, -0.8, 0), -0.4), Wall((0, 1, 0), -0.9)]
-    pts = [Point("tool", radius=0.01), Point("link2", offset=(0.4, 0, 0))]
-    scalar = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0)
-    monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 0)
-    array = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0)
-    rng = np.random.default_rng(5)
-    for _ in range(30):
-        q, v = np.array([rng.uniform(-1.5, 0.5), rng.uniform(0.5, 2.5)]), rng.uniform(-2, 2, 2)
-        x = planar.ee_position(q) + rng.uniform(-0.4, 0.4, 3)
-        monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 8)
-        t1 = scalar.torque(q, v, x)
-        l1 = scalar._l.copy()
-        monkeypatch.setattr(reactive, "_SCALAR_PAIRS", 0)
-        t2 = array.torque(q, v, x)
-        np.testing.assert_allclose(l1, array._l, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(t1, t2, rtol=1e-5, atol=1e-6)  # OSQP to its tolerance
-        assert scalar.diagnostics["rows_on"] == array.diagnostics["rows_on"]
 
 
 def test_without_torque_limits_the_bounds_stay_at_osqps_infinity(planar):
