@@ -6,7 +6,8 @@ link4, link6, with radii 0, 6, 6 cm) must stay clear of the wall; 1 ms steps, tw
 
 - armguard ``ReactiveAvoidance`` (acceleration level, one persistent OSQP workspace), its
   controller tick alone (no plant), replayed on its own recorded closed loop; and the same with
-  the fourth point (link5: 4 wall rows), as in benchmarks/tick.py.
+  the fourth point (link5: 4 wall rows), as in benchmarks/tick.py; and with a safety distance
+  above the margin pink's barriers keep (the same margin or more, at armguard's speed).
 - pink (``pin-pink``): ``solve_ik`` with a ``FrameTask`` (position only), a ``PostureTask`` and,
   for the barrier cases, one ``PositionBarrier`` per point on the wall's axis, then
   ``Configuration.integrate_inplace``: its step (velocity level, kinematic), with its fastest
@@ -40,10 +41,11 @@ from controllers import ReactiveAvoidance, ReactiveSettings
 WARMUP, BLOCK = 300, 250
 PINK_POINTS = ("panda_hand_tcp", "panda_link4", "panda_link6")
 POSTURE_COST = 1e-3
+SAFETY = 0.03  # m: a safety distance above the margin pink's barriers keep
 
 
-def _armguard(robot, points, wall, q0):
-    settings = ReactiveSettings(posture_gain=10.0)
+def _armguard(robot, points, wall, q0, safety: float = 0.0):
+    settings = ReactiveSettings(posture_gain=10.0, safety_distance=safety)
     return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=100.0, posture=q0,
                              settings=settings)  # fmt: skip
 
@@ -130,42 +132,48 @@ def main() -> None:
     points3 = [p for p in points4 if p.frame in PINK_POINTS]
     duration = 2 * path.duration
     # armguard: its closed loop (behaviour), then replays of it (timing)
-    rec3 = record(robot, _armguard(robot, points3, wall, q0), path, q0, duration)
-    rec4 = record(robot, _armguard(robot, points4, wall, q0), path, q0, duration)
-    steps = WARMUP + len(rec3)
+    ours = {  # name: (points, safety distance)
+        "armguard ReactiveAvoidance, 3 wall rows": (points3, 0.0),
+        "armguard ReactiveAvoidance, 4 wall rows": (points4, 0.0),
+        f"armguard ReactiveAvoidance, 3 wall rows, {SAFETY * 1e3:.0f} mm safety distance":
+            (points3, SAFETY),
+    }  # fmt: skip
+    recordings = {name: record(robot, _armguard(robot, pts, wall, q0, safety), path, q0,
+                               duration)
+                  for name, (pts, safety) in ours.items()}  # fmt: skip
+    steps = WARMUP + len(next(iter(recordings.values())))
     pink = {(b, solver): _Pink(robot, path, wall, q0, points3, barriers=b, solver=solver,
                                steps=steps)
             for b in (False, True) for solver in ("daqp", "osqp")}  # fmt: skip
     cases = {
-        "armguard ReactiveAvoidance, 3 wall rows": Replay(
-            _armguard(robot, points3, wall, q0), rec3, warmup=WARMUP),
-        "armguard ReactiveAvoidance, 4 wall rows": Replay(
-            _armguard(robot, points4, wall, q0), rec4, warmup=WARMUP),
+        **{name: Replay(_armguard(robot, pts, wall, q0, safety), recordings[name],
+                        warmup=WARMUP)
+           for name, (pts, safety) in ours.items()},
         **{f"pink, {'3 barriers' if b else 'no barrier'}, {solver}": case
            for (b, solver), case in pink.items()},
     }  # fmt: skip
+    rec3 = recordings["armguard ReactiveAvoidance, 3 wall rows"]  # pink's step count
     interleave(cases, BLOCK)
     us = 1e6
-    ours = median(cases["armguard ReactiveAvoidance, 3 wall rows"].times)
+    base = median(cases["armguard ReactiveAvoidance, 3 wall rows"].times)
     lines = ["| controller | step median (us) | p99 (us) | step / armguard's (3 rows) | "
              "min wall margin (mm) | tool RMS error (mm) | failed steps |",
              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for name, c in cases.items():
         if isinstance(c, Replay):
-            rec = rec3 if "3" in name else rec4
-            pts = points3
+            rec, pts = recordings[name], points3  # the margin of pink's three points
             qs, ts = [r[1] for r in rec], [r[0] for r in rec]
         else:
             pts, qs = points3, c.q[: len(rec3)]
             ts = [(k * 1e-3) % path.duration for k in range(len(qs))]
         margin, rms = _behaviour(robot, qs, ts, path, wall, pts)
-        ratio = median(c.times) / ours
+        ratio = median(c.times) / base
         lines.append(f"| {name} | **{median(c.times) * us:.0f}** | "
                      f"{percentile(c.times, 99) * us:.0f} | {ratio:.1f}x | {margin * 1e3:.2f} | "
                      f"{rms * 1e3:.2f} | {_failed(c)} |")  # fmt: skip
     # qpsolvers backends on armguard's own QP
     snap_ctl = _armguard(robot, points4, wall, q0)
-    snaps = _capture(snap_ctl, rec4)
+    snaps = _capture(snap_ctl, recordings["armguard ReactiveAvoidance, 4 wall rows"])
     backends = ["osqp", "proxqp", "daqp", "quadprog"]
     qp_lines = ["| backend | solve median (us) | / persistent OSQP | distance to the exact "
                 "solution (max) | worst row violation |", "|---|---|---|---|---|"]  # fmt: skip
@@ -202,7 +210,9 @@ def main() -> None:
         "armguard's step is its controller tick (torque from the state); pink's is `solve_ik` "
         "plus `integrate_inplace` (its forward kinematics). Behaviour: armguard in its "
         "closed loop on the Pinocchio plant with the Panda's torque limits; pink on its own "
-        "kinematic integration.",
+        "kinematic integration. The safety-distance case keeps every point at least "
+        f"{SAFETY * 1e3:.0f} mm from the wall, more than pink's barriers keep: the same margin "
+        "or more, at armguard's speed.",
         "",
         f"## qpsolvers backends on armguard's own QP ({len(snaps)} snapshots, 7 variables, "
         f"{snaps[0][2].shape[0]} rows)",

@@ -120,8 +120,9 @@ def main() -> None:
         *(f"- {label}: **{slope:.2f} us per row** (least squares over the medians; "
           f"{intercept:.1f} us at zero rows)" for label, (slope, intercept) in fits.items()),
         "",
-        "Up to 4 pairs the rows' bounds are computed with Python floats, beyond with arrays "
-        "(armguard's controller picks; both tested equal).",
+        "A row's own arithmetic (its distance terms, its bound, its column of the constraint "
+        "matrix) is compiled (controllers/reactive_kernels.py); what a row adds beyond it is "
+        "OSQP's work on a larger KKT system.",
         "",
         "## Tick against the number of joints (tool point, one wall)",
         "",

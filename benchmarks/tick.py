@@ -32,7 +32,6 @@ from controllers import LocalAvoidance, ReactiveAvoidance
 ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
 KP = 100.0
 WARMUP, BLOCK = 500, 250
-LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def _reactive(robot, points, wall):
@@ -44,19 +43,18 @@ def _local(robot, points, wall):
 
 
 def _pinocchio_only(robot, frames):
-    """The tick's Pinocchio calls alone (kinematics, frame terms, CRBA, NLE), per state."""
+    """The tick's Pinocchio calls alone (kinematics with the Jacobians and their time
+    derivative, frame placements, CRBA, NLE), per state, as ReactiveAvoidance makes them."""
     model, data = robot.model, robot.model.createData()
-    zero = np.zeros(robot.nv)
     ids = [model.getFrameId(f) for f in frames]
+    oMf = data.oMf
 
     def tick(q, v):
-        pin.forwardKinematics(model, data, q, v, zero)
-        pin.computeJointJacobians(model, data)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
         pin.updateFramePlacements(model, data)
         for fid in ids:
-            _ = data.oMf[fid].translation  # the access is part of the cost
-            pin.getFrameJacobian(model, data, fid, LWA)
-            pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+            _ = oMf[fid].translation  # the access is part of the cost
+        _ = data.J, data.dJ
         pin.crba(model, data, q)
         pin.nonLinearEffects(model, data, q, v)
 
@@ -130,8 +128,11 @@ def main() -> None:
         *lines,
         "",
         "Phases are the controller's own timers (medians of each phase, so they need not add "
-        "up to the tick's median). `qp_build`: cost, torque and joint rows; `torque`: "
-        "acceptance, tau = M a + h, diagnostics. 'With input checks': the same tick through "
+        "up to the tick's median). `kinematics`: the Pinocchio pass and every point's "
+        "Jacobian, velocity and acceleration from it; `distances`: the pair terms and row "
+        "bounds; `qp_build`: cost, torque and joint rows, the constraint matrix (these three "
+        "are compiled kernels, controllers/reactive_kernels.py); `torque`: acceptance, "
+        "tau = M a + h, diagnostics. 'With input checks': the same tick through "
         "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio calls "
         "without any of armguard's code.",
         "",

@@ -26,7 +26,7 @@ look-ahead), on the acceleration level, with hard rows:
 The tick is written for speed: frame ids resolved once (points with offsets become frames of a
 private copy of the model), one Pinocchio pass for every point's Jacobian and acceleration (the
 world joint Jacobian and its time derivative, :mod:`controllers.reactive_kernels`), the rest of
-the arithmetic in four compiled calls on preallocated buffers, fixed sparsity (dense upper P,
+the arithmetic in five compiled calls on preallocated buffers, fixed sparsity (dense upper P,
 dense A), OSQP's C solver driven directly (``update_data_vec`` / ``update_data_mat``, warm start
 from the previous tick). Should the QP fail or miss a hard row, the fallback runs in the same tick:
 ``"relaxed"`` (the distance rows softened by slack variables with a large weight, the rows in
@@ -340,6 +340,7 @@ class ReactiveAvoidance:
             w * s.posture_gain, s.influence_distance)
         fc[[kernels.J0, kernels.J1, kernels.INV_DT]] = (j0, j1, 1.0 / self.dt)
         self._fc = fc
+        self._pull = bool(s.posture_gain)  # a posture pull: its error is needed
         self._axis_w2 = self._axis_w * self._axis_w
         self._p_reg = np.where(self._iu == self._ju, diag, 0.0)  # w + eps on the diagonal
         self._Px_joint = (np.eye(n) * (1.0 + diag))[self._iu, self._ju]
@@ -454,7 +455,7 @@ class ReactiveAvoidance:
         t2 = time.perf_counter()
         # 3. the QP's data: cost, torque and joint rows, the constraint matrix
         model = self.model
-        posture_error = pin.difference(model, q, self.posture) if self._fc[2] else self._zero
+        posture_error = pin.difference(model, q, self.posture) if self._pull else self._zero
         if joint:
             error = pin.difference(model, q, q_ref)
             a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error

@@ -2,8 +2,9 @@ r"""The arithmetic of a :class:`~controllers.reactive.ReactiveAvoidance` tick, c
 
 A tick's own arithmetic works on vectors of 2 to 7 entries. As numpy calls it cost about half a
 microsecond each, whatever the size, and a tick made some sixty of them; compiled, the whole of
-it (points, distance rows, the QP's data, the torque) is four calls. Pinocchio still does the
-kinematics and dynamics and OSQP the QP: these kernels only combine what they return.
+it (points, distance rows and their bounds, the QP's data, the torque) is five calls. Pinocchio
+still does the kinematics and dynamics and OSQP the QP: these kernels only combine what they
+return.
 
 Conventions: Pinocchio's world joint Jacobian ``J6`` (``data.J``, (6, nv), rows linear then
 angular, at the world origin) and its time derivative ``dJ6`` (``data.dJ``); points at world

@@ -7,6 +7,7 @@ of letting a NaN or a shape error surface deep inside numpy or Pinocchio.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,8 @@ import numpy as np
 from robots.errors import InvalidParameter
 
 __all__ = ["as_scalar", "as_vector"]
+
+_SMALL = 32  # up to this many entries, a Python loop checks finiteness faster than numpy
 
 
 def _as_float_array(name: str, value: Any, valid: str) -> np.ndarray:
@@ -40,6 +43,14 @@ def as_vector(name: str, value: Any, size: int | tuple[int, ...]) -> np.ndarray:
     Raises:
         InvalidParameter: wrong type, wrong shape, or a NaN or infinite entry.
     """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+        # the common case, a float vector, checked in a microsecond: a control loop calls this
+        # every tick; anything else, and every error, takes the general path below
+        n = value.shape[0]
+        if ((n == size) if type(size) is int else (n in size)) and n <= _SMALL:
+            isfinite = math.isfinite
+            if all(isfinite(x) for x in value.tolist()):
+                return value.copy()
     sizes = (size,) if isinstance(size, int) else tuple(size)
     shapes = " or ".join(f"({n},)" for n in sizes)
     valid = f"a finite float vector of shape {shapes}"
@@ -64,6 +75,10 @@ def as_scalar(
     Raises:
         InvalidParameter: not a real number, not finite, or out of range.
     """
+    if isinstance(value, float) and math.isfinite(value) and value <= high and (
+        value > low if low_open else value >= low
+    ):  # the common case, checked without numpy; anything else takes the general path
+        return float(value)
     lo = "(" if low_open else "["
     valid = f"a finite real number in {lo}{low:g}, {high:g}]"
     array = _as_float_array(name, value, valid)

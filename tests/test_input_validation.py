@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import robots
 from robots import errors
@@ -75,6 +77,37 @@ def test_as_scalar():
     for bad in (np.nan, np.inf, "100", [1.0, 2.0], None):
         with pytest.raises(InvalidParameter):
             as_scalar("kp", bad)
+
+
+@settings(max_examples=300, deadline=None)
+@given(values=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=0,
+                       max_size=40),
+       size=st.integers(0, 40), as_list=st.booleans())  # fmt: skip
+def test_the_fast_float_path_agrees_with_the_general_checks(values, size, as_list):
+    """A float64 vector takes a fast path (up to 32 entries), lists and everything else the
+    general one: the same verdict either way (a finite copy of the right length, or
+    InvalidParameter naming the field), against numpy's isfinite."""
+    given_value = values if as_list else np.array(values, dtype=float)
+    ok = len(values) == size and bool(np.all(np.isfinite(values)))
+    if ok:
+        out = as_vector("q", given_value, size)
+        np.testing.assert_array_equal(out, values)
+        assert out.dtype == np.float64 and out is not given_value
+    else:
+        with pytest.raises(InvalidParameter, match="q="):
+            as_vector("q", given_value, size)
+
+
+@given(x=st.floats(allow_nan=True, allow_infinity=True), low=st.floats(-10, 10),
+       low_open=st.booleans())  # fmt: skip
+def test_the_fast_scalar_path_agrees_with_the_general_checks(x, low, low_open):
+    ok = np.isfinite(x) and (x > low if low_open else x >= low) and x <= 100.0
+    for value in (x, np.float64(x), np.array(x)):  # floats: the fast path; a 0-d array: not
+        if ok:
+            assert as_scalar("t", value, low=low, high=100.0, low_open=low_open) == x
+        else:
+            with pytest.raises(InvalidParameter, match="t="):
+                as_scalar("t", value, low=low, high=100.0, low_open=low_open)
 
 
 def test_force_frame_must_be_named():
