@@ -465,7 +465,7 @@ class ReactiveAvoidance:
         else:
             task_error = self._qp(q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, self._zero,
                                   min_distance, joint)  # fmt: skip
-        Pn, state, s = self.n_pairs, self._state, self.s
+        Pn, state = self.n_pairs, self._state
         qvec, Px = self._qvec, self._Px
         t3 = time.perf_counter()
         # 4. OSQP: the C solver directly; it warm starts from its previous solution itself
