@@ -332,6 +332,7 @@ class LocalAvoidance:
         h[: self.s.fine_steps] = self.s.fine_step
         self.h = h
         self.tau = np.cumsum(h)  # tau_1..tau_N
+        self._starts = np.concatenate([[0.0], self.tau[:-1]])  # each stage's start time
         self.knot_weight = self.s.tracking_weight * h / self.tau[-1]
         # ---- P: upper-triangular dense blocks, in this order
         iu, ju = np.triu_indices(n)
@@ -542,6 +543,7 @@ class LocalAvoidance:
         self._Pk = np.zeros((N + 1, m, 3))
         self._Jk = np.zeros((N + 1, m, 3, n))
         self._M0 = np.zeros((n, n))
+        self._lower = np.tril_indices(n, -1)  # CRBA fills the upper triangle: mirror it
         self._h0 = np.zeros(n)
         self._eye = np.eye(n)
         self._eye_task = np.eye(len(self.task_axes))
@@ -658,7 +660,7 @@ class LocalAvoidance:
             shift = t - self._t_prev
             if 0.0 < shift <= self.tau[-1]:
                 prev = self._x_prev[: N * n].reshape(N, n)
-                starts = np.concatenate([[0.0], self.tau[:-1]])
+                starts = self._starts
                 idx = np.searchsorted(starts, starts + shift, side="right") - 1
                 A[:] = prev[np.clip(idx, 0, N - 1)]
         xbar[: N * n] = A.ravel()
@@ -682,7 +684,8 @@ class LocalAvoidance:
         pts.update(data)
         self._Pk[0], self._Jk[0] = pts.positions, pts.jacobians
         M = pin.crba(model, data, q)
-        self._M0[:] = np.triu(M) + np.triu(M, 1).T
+        M[self._lower] = M.T[self._lower]
+        self._M0[:] = M
         self._h0[:] = pin.nonLinearEffects(model, data, q, v)
         self._torque_at[0] = self._h0
         for k in range(1, N + 1):
@@ -697,7 +700,8 @@ class LocalAvoidance:
                 vk = xbar[self.iv[k] : self.iv[k] + n]
                 ak = xbar[self.ia[k] : self.ia[k] + n]
                 dq_, dv_, da_ = pin.computeRNEADerivatives(model, data, qk, vk, ak)
-                M = np.triu(da_) + np.triu(da_, 1).T
+                M = da_
+                M[self._lower] = M.T[self._lower]
                 rows = self._torque_rows[k]
                 rows[:, :n], rows[:, n : 2 * n], rows[:, 2 * n :] = M, dv_, dq_
                 tau_bar = pin.rnea(model, data, qk, vk, ak)
