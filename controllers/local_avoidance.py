@@ -684,8 +684,8 @@ class LocalAvoidance:
         pts.update(data)
         self._Pk[0], self._Jk[0] = pts.positions, pts.jacobians
         M = pin.crba(model, data, q)
-        M[self._lower] = M.T[self._lower]
         self._M0[:] = M
+        self._M0[self._lower] = M.T[self._lower]  # M may be Pinocchio's own buffer
         self._h0[:] = pin.nonLinearEffects(model, data, q, v)
         self._torque_at[0] = self._h0
         for k in range(1, N + 1):
@@ -700,8 +700,8 @@ class LocalAvoidance:
                 vk = xbar[self.iv[k] : self.iv[k] + n]
                 ak = xbar[self.ia[k] : self.ia[k] + n]
                 dq_, dv_, da_ = pin.computeRNEADerivatives(model, data, qk, vk, ak)
-                M = da_
-                M[self._lower] = M.T[self._lower]
+                M = da_.copy()  # da_ may be Pinocchio's own buffer: never written
+                M[self._lower] = da_.T[self._lower]
                 rows = self._torque_rows[k]
                 rows[:, :n], rows[:, n : 2 * n], rows[:, 2 * n :] = M, dv_, dq_
                 tau_bar = pin.rnea(model, data, qk, vk, ak)

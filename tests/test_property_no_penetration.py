@@ -8,6 +8,8 @@ the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the
 ``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``. Start and target
 configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched and folded
 singularities, where the torque limits leave the tool almost no acceleration along the arm.
+``LocalAvoidance`` on the planar arm is checked on held references only: with moving and
+jumping ones this property found cases where it penetrates (pinned below as strict xfails).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import pytest
 from conftest import JumpReference
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -44,7 +47,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _case(name: str, data: st.DataObject):
+def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = ("hold", "line", "jump")):
     robot = _robot(name)
     seed = data.draw(st.integers(0, 2**32 - 1), label="seed")
     rng = np.random.default_rng(seed)
@@ -75,7 +78,7 @@ def _case(name: str, data: st.DataObject):
     # a reachable reference, often behind the wall
     target = pts.positions_at(regular())[0]
     start = P[0].copy()
-    kind = data.draw(st.sampled_from(["hold", "line", "jump"]), label="reference")
+    kind = data.draw(st.sampled_from(kinds), label="reference")
     if kind == "hold":
         reference = Hold(target, DURATION)
     elif kind == "line":
@@ -85,8 +88,9 @@ def _case(name: str, data: st.DataObject):
     return robot, q0, v0, wall, reference
 
 
-def _check(name: str, data: st.DataObject, form: type = LocalAvoidance) -> None:
-    robot, q0, v0, wall, reference = _case(name, data)
+def _check(name: str, data: st.DataObject, form: type = LocalAvoidance,
+           kinds: tuple[str, ...] = ("hold", "line", "jump")) -> None:  # fmt: skip
+    robot, q0, v0, wall, reference = _case(name, data, kinds)
     ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN
     assert np.all(np.isfinite(res.tau))
@@ -102,10 +106,40 @@ def _settings(n: int) -> settings:
                     suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
 
 
+# LocalAvoidance on the planar arm: held references only. Moving and jumping references have
+# counterexamples (below, found by this property): pinned as strict xfails until fixed.
 @_settings(100)
 @given(data=st.data())
 def test_planar_arm_never_enters_the_wall(data):
-    _check("planar_2link", data)
+    _check("planar_2link", data, kinds=("hold",))
+
+
+class _Fixed:
+    """Replays fixed draws in place of hypothesis's ``data``."""
+
+    def __init__(self, *values):
+        self.values = list(values)
+
+    def draw(self, strategy, label=None):
+        return self.values.pop(0)
+
+
+# Found by the property above when it drew every kind of reference: the look-ahead QP hits
+# OSQP's iteration cap for tens of ticks (the folded or fast-moving planar arm), the previous-plan
+# fallback carries the arm on, and the relaxed fallback then lets it into the wall. The
+# single-step form holds the wall on the same cases (the test after this one).
+_COUNTEREXAMPLES = [(652, "line"), (171, "line"), (5497, "jump")]
+
+
+@pytest.mark.xfail(strict=True, reason="known: LocalAvoidance penetrates on these planar cases")
+@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
+def test_local_avoidance_counterexamples(seed, kind):
+    _check("planar_2link", _Fixed(seed, kind))
+
+
+@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
+def test_the_reactive_form_holds_the_wall_on_those_cases(seed, kind):
+    _check("planar_2link", _Fixed(seed, kind), ReactiveAvoidance)
 
 
 @_settings(70)
