@@ -90,7 +90,6 @@ __all__ = ["FALLBACKS", "LocalAvoidance", "LocalSettings", "clearance_criterion"
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
 FALLBACKS = ("qp", "previous", "relaxed", "brake")
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _SOLVED = osqp.SolverStatus.OSQP_SOLVED
 _SLACK_SCALE = 1e-4  # m: the unit of the relaxed fallback's slack variables
 # statuses whose solution is checked against the rows: an inaccurate one (OSQP met its looser

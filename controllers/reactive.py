@@ -63,10 +63,8 @@ __all__ = ["REACTIVE_FALLBACKS", "ReactiveAvoidance", "ReactiveSettings"]
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
 REACTIVE_FALLBACKS = ("qp", "relaxed", "brake")
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _INF = 1e30  # OSQP's infinity
 _SOLVED = 1  # OSQP_SOLVED
-_SOLVED_INACCURATE = 2
 _CHECKED = (2, 7, 8)  # inaccurate, iteration or time limit: accepted if the rows hold
 
 
@@ -316,7 +314,7 @@ class ReactiveAvoidance:
         # the pairs' terms: distance Jacobian rows, distances, rates, acceleration terms
         self._gJ, self._d, self._dd, self._ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
         a0, a1 = s.barrier_gains
-        pc = np.zeros(10)
+        pc = np.zeros(kernels.PAIR_CONSTANTS)
         # barrier: d_dd >= -(c0 gap + c1 d_dot); next tick: d_dd >= -k2 (gap + dt d_dot)
         pc[[kernels.C0, kernels.C1, kernels.K2, kernels.DT, kernels.DS]] = (
             a0 * a1, a0 + a1, 2.0 / (self.dt * self.dt), self.dt, s.safety_distance)
@@ -334,7 +332,7 @@ class ReactiveAvoidance:
         w = s.nullspace_weight
         b0, b1 = s.joint_barrier_gains
         j0, j1 = b0 * b1, b0 + b1
-        fc = np.zeros(7)
+        fc = np.zeros(kernels.QP_CONSTANTS)
         fc[[kernels.W_DAMP, kernels.W_GRAD, kernels.W_POSTURE, kernels.INFLUENCE]] = (
             w * s.nullspace_damping, w * s.nullspace_gain / s.influence_distance**2,
             w * s.posture_gain, s.influence_distance)

@@ -29,8 +29,10 @@ _OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 # indices into the float constants of pair_bounds
 C0, C1, K2, DT, DS, BRAKE_B, BRAKE_K, BRAKE_T, ACTIVATION, HALF_INV_B = range(10)
+PAIR_CONSTANTS = HALF_INV_B + 1  # their number
 # indices into the float constants of qp_data
 W_DAMP, W_GRAD, W_POSTURE, INFLUENCE, J0, J1, INV_DT = range(7)
+QP_CONSTANTS = INV_DT + 1  # their number
 
 
 @njit(**_OPTIONS)

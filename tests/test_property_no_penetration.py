@@ -29,6 +29,7 @@ from controllers import LocalAvoidance, ReactiveAvoidance, simulate
 from controllers.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
+_KINDS = ("hold", "line", "jump")  # the references drawn: held, a straight move, a jump
 DURATION = 0.2  # s
 
 POINTS = {
@@ -47,7 +48,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = ("hold", "line", "jump")):
+def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = _KINDS):
     robot = _robot(name)
     seed = data.draw(st.integers(0, 2**32 - 1), label="seed")
     rng = np.random.default_rng(seed)
@@ -89,7 +90,7 @@ def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = ("hold", "lin
 
 
 def _check(name: str, data: st.DataObject, form: type = LocalAvoidance,
-           kinds: tuple[str, ...] = ("hold", "line", "jump")) -> None:  # fmt: skip
+           kinds: tuple[str, ...] = _KINDS) -> None:  # fmt: skip
     robot, q0, v0, wall, reference = _case(name, data, kinds)
     ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN

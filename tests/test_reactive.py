@@ -216,9 +216,10 @@ def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
     assert seen == {True, False}  # both kinds of row were checked
 
 
-def test_the_kernels_as_plain_python_give_the_same_torques(planar, tmp_path):
+def test_the_kernels_as_plain_python_give_the_same_torques():
     """NUMBA_DISABLE_JIT=1 runs the kernels as Python: the same torques as compiled."""
     import json
+    import os
     import subprocess
     import sys
 
@@ -240,7 +241,7 @@ json.dump(out, sys.stdout)
 """
     runs = {}
     for jit in ("0", "1"):
-        env = {**__import__("os").environ, "NUMBA_DISABLE_JIT": jit}
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
         done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                               text=True, check=True, timeout=300)  # fmt: skip
         runs[jit] = np.array(json.loads(done.stdout))
