@@ -40,8 +40,11 @@ validation: $(STAMP)
 	cd benchmarks && ../$(BIN)/python sweeps.py validation --count 1000 --method reactive $(RESUME) \
 	  && ../$(BIN)/python sweeps.py validation --count 500 --method local $(RESUME)
 
+PY_SOURCES := robots avoidance controllers tests benchmarks
+
 lint: $(STAMP)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check $(PY_SOURCES)
 
 test: lint
 	$(BIN)/python -m pytest -n 2

@@ -119,11 +119,17 @@ class Obstacle(ABC):
             ``(d, g, d_dot, d_ddot)`` of shapes (m,), (m, 3), (m,), (m,). This default loops
             over :meth:`distance_terms`; walls and spheres override it with array code.
         """
-        rows = [self.distance_terms(p[i], p_dot[i], p_ddot[i], t, float(radius[i]))
-                for i in range(len(p))]  # fmt: skip
+        rows = [
+            self.distance_terms(p[i], p_dot[i], p_ddot[i], t, float(radius[i]))
+            for i in range(len(p))
+        ]
         d, g, dd, ddd = zip(*rows, strict=True) if rows else ((), (), (), ())
-        return (np.array(d, dtype=float), np.array(g, dtype=float).reshape(-1, 3),
-                np.array(dd, dtype=float), np.array(ddd, dtype=float))  # fmt: skip
+        return (
+            np.array(d, dtype=float),
+            np.array(g, dtype=float).reshape(-1, 3),
+            np.array(dd, dtype=float),
+            np.array(ddd, dtype=float),
+        )
 
 
 class Wall(Obstacle):
@@ -237,8 +243,12 @@ class Wall(Obstacle):
         n = self.normal
         if self._offset_fn is None:
             return (p @ n - (self.offset + radius), self._normals(len(p)), p_dot @ n, p_ddot @ n)
-        return (p @ n - (self.offset_at(t) + radius), self._normals(len(p)),
-                p_dot @ n - self.rate_at(t), p_ddot @ n - self.acceleration_at(t))  # fmt: skip
+        return (
+            p @ n - (self.offset_at(t) + radius),
+            self._normals(len(p)),
+            p_dot @ n - self.rate_at(t),
+            p_ddot @ n - self.acceleration_at(t),
+        )
 
     def _normals(self, m: int) -> np.ndarray:
         cache = getattr(self, "_normal_rows", None)

@@ -47,9 +47,10 @@ class JointReference:
     def __init__(self, robot: Robot, path: Path, *, branch: str | None = None) -> None:
         if robot.analytic is None:
             raise InvalidParameter(
-                "robot", robot.name,
+                "robot",
+                robot.name,
                 "an arm with a closed-form IK (planar_2link, crs_3dof); use solve_ik/ik_along",
-            )  # fmt: skip
+            )
         self.robot = robot
         self.oracle = robot.analytic
         self.path = path
@@ -64,10 +65,13 @@ class JointReference:
         except UnreachableError as exc:
             when = f"at t = {t:.6g} s " if np.isfinite(t) else ""
             raise UnreachableError(
-                exc.point, exc.distance, exc.reach, exc.excess,
+                exc.point,
+                exc.distance,
+                exc.reach,
+                exc.excess,
                 what=f"the path leaves the workspace {when}(distance {exc.distance:.6g} m, "
                 f"reachable [{exc.reach[0]:.6g}, {exc.reach[1]:.6g}] m)",
-            ) from None  # fmt: skip
+            ) from None
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, q_dot, q_ddot) at time ``t`` (s): rad, rad/s, rad/s^2."""
@@ -134,8 +138,13 @@ def solve_ik(
                 break  # stalled
             q = pin.integrate(model, q, dq)
     reach = (0.0, float("inf"))
-    raise UnreachableError(target, float(np.linalg.norm(target)), reach, err,
-                           what=f"numerical IK stopped {err:.3g} m short of it")  # fmt: skip
+    raise UnreachableError(
+        target,
+        float(np.linalg.norm(target)),
+        reach,
+        err,
+        what=f"numerical IK stopped {err:.3g} m short of it",
+    )
 
 
 def ik_along(robot: Robot, targets: np.ndarray, q_start: np.ndarray) -> np.ndarray:

@@ -256,10 +256,11 @@ def _plan_clip(robot, path, walls, points, dt, hold, branch, q_start, margin, st
     tool = tool_point(robot)
     if any(p.frame != tool.frame or any(p.offset) for p in points):
         raise InvalidParameter(
-            "points", [p.label for p in points],
+            "points",
+            [p.label for p in points],
             "only the tool point for 'global-clip' (the thesis's technique); "
             "use method='global-optimize' to keep other points clear",
-        )  # fmt: skip
+        )
     radius = max(p.radius for p in points)
     reference = Clipped(thesis_reference(path, hold), walls, clearance=margin + radius)
     t = _grid(reference.duration, dt)
@@ -283,9 +284,11 @@ class _SequentialQP:
     def __init__(self, robot, path, walls, points, dt, hold, branch, q_start, margin, settings):
         if robot.nq != robot.nv:
             raise InvalidParameter(
-                "robot", robot.name, "an arm with nq == nv for 'global-optimize' (no continuous "
+                "robot",
+                robot.name,
+                "an arm with nq == nv for 'global-optimize' (no continuous "
                 "joints stored as cos/sin)",
-            )  # fmt: skip
+            )
         self.robot, self.path, self.walls, self.dt, self.hold = robot, path, walls, dt, hold
         self.margin, self.s = margin, settings
         self.points = PointSet(robot, points)
@@ -392,8 +395,14 @@ class _SequentialQP:
         }.items():
             A, a_perm = csc_with_map(ar, ac, np.ones(len(ar)), shape_a)
             P, p_perm = csc_with_map(prow, pcol, ones, (nx, nx))
-            self.qp[mode] = {"P": P, "A": A, "a_perm": a_perm, "p_perm": p_perm, "nx": nx,
-                             "solver": None}  # fmt: skip
+            self.qp[mode] = {
+                "P": P,
+                "A": A,
+                "a_perm": a_perm,
+                "p_perm": p_perm,
+                "nx": nx,
+                "solver": None,
+            }
 
     def _linearise(self, qbar: np.ndarray):
         """Tool and point kinematics at every knot and mid-interval of the current iterate."""
@@ -473,23 +482,38 @@ class _SequentialQP:
             P.data, A.data = Px, Ax
             qp["solver"] = osqp.OSQP()
             qp["solver"].setup(
-                P, c, A, l_vec, u_vec, verbose=False, eps_abs=self.s.eps, eps_rel=self.s.eps,
-                max_iter=20000, polishing=True, warm_starting=True, adaptive_rho=True,
-            )  # fmt: skip
+                P,
+                c,
+                A,
+                l_vec,
+                u_vec,
+                verbose=False,
+                eps_abs=self.s.eps,
+                eps_rel=self.s.eps,
+                max_iter=20000,
+                polishing=True,
+                warm_starting=True,
+                adaptive_rho=True,
+            )
         else:
             qp["solver"].update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
         qp["solver"].warm_start(x=x0)
         res = qp["solver"].solve(raise_error=False)
         raise_if_interrupted(res.info.status_val)  # Ctrl-C during the solve: OSQP caught it
         solved = res.info.status_val in (
-            osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE
-        )  # fmt: skip
+            osqp.SolverStatus.OSQP_SOLVED,
+            osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+        )
         x = None
         if solved and res.x is not None and np.all(np.isfinite(res.x)):
             x = np.array(res.x[: self.n_core])
-        info = {"mode": mode, "osqp_status": res.info.status,
-                "osqp_iterations": int(res.info.iter), "solve_time": float(res.info.solve_time)}
-        return x, info  # fmt: skip
+        info = {
+            "mode": mode,
+            "osqp_status": res.info.status,
+            "osqp_iterations": int(res.info.iter),
+            "solve_time": float(res.info.solve_time),
+        }
+        return x, info
 
     def run(self, started: float) -> Plan:
         """Run the sequential QP with a Levenberg-Marquardt proximal term.
@@ -547,16 +571,19 @@ class _SequentialQP:
             JtJ = np.einsum("kci,kcj->kij", tool_J, tool_J)  # (K+1, n, n)
             b = tool_p - np.einsum("kci,ki->kc", tool_J, qbar) - self.ref
             base_P = 2.0 * self.wp * JtJ + 2.0 * self.wpost * np.eye(n)[None]
-            base_c = (2.0 * self.wp * np.einsum("kci,kc->ki", tool_J, b)
-                      - 2.0 * self.wpost * self.posture)  # fmt: skip
+            base_c = (
+                2.0 * self.wp * np.einsum("kci,kc->ki", tool_J, b) - 2.0 * self.wpost * self.posture
+            )
             accepted = False
             for _attempt in range(8):
                 Pq = base_P + 2.0 * mu * np.eye(n)[None]
-                p_vals = np.concatenate([
-                    Pq[:, self.triu[0], self.triu[1]].ravel(),
-                    np.full(K * n, 2.0 * self.ww),
-                    np.full((K + 1) * n, 1e-12),
-                ])  # fmt: skip
+                p_vals = np.concatenate(
+                    [
+                        Pq[:, self.triu[0], self.triu[1]].ravel(),
+                        np.full(K * n, 2.0 * self.ww),
+                        np.full((K + 1) * n, 1e-12),
+                    ]
+                )
                 c = np.zeros(self.n_core)
                 c[: (K + 1) * n] = (base_c - 2.0 * mu * qbar).ravel()
                 x_new, info = self._solve("plain", p_vals, c, coef, l_vec, u_vec, x)
@@ -571,8 +598,16 @@ class _SequentialQP:
                 q_new, _ = self._split(x_new)
                 step = float(np.max(np.abs(q_new - qbar)))
                 ok = new_merit <= merit * (1.0 + 1e-12) or step <= s.step_tol
-                history.append(info | {"accepted": ok, "proximal": mu, "violation": new_worst,
-                                       "step": step, "merit": new_merit})  # fmt: skip
+                history.append(
+                    info
+                    | {
+                        "accepted": ok,
+                        "proximal": mu,
+                        "violation": new_worst,
+                        "step": step,
+                        "merit": new_merit,
+                    }
+                )
                 if ok:
                     x, qbar, last_step = x_new, q_new.copy(), step
                     merit, worst = new_merit, new_worst
@@ -587,8 +622,9 @@ class _SequentialQP:
                 status = "solved"
                 break
         traj = self._trajectory(x)
-        clearance = trajectory_clearance(robot, traj, self.walls, self.points.points,
-                                         s.check_factor)  # fmt: skip
+        clearance = trajectory_clearance(
+            robot, traj, self.walls, self.points.points, s.check_factor
+        )
         if clearance < 0.0:
             raise PlanningError("global-optimize", status, clearance, history)
         if status != "solved" and clearance >= self.margin - s.violation_tol:
@@ -599,9 +635,15 @@ class _SequentialQP:
         full = self._with_hold(traj)
         iterations = sum(1 for h in history if h.get("accepted"))
         return Plan(
-            full, "global-optimize", self.margin, time.perf_counter() - started, iterations,
-            clearance, status, history,
-        )  # fmt: skip
+            full,
+            "global-optimize",
+            self.margin,
+            time.perf_counter() - started,
+            iterations,
+            clearance,
+            status,
+            history,
+        )
 
     def _trajectory(self, x: np.ndarray) -> JointTrajectory:
         n, K, dt = self.n, self.K, self.dt

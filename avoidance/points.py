@@ -114,9 +114,7 @@ class PointSet:
         return out
 
 
-def wall_distances(
-    positions: np.ndarray, radii: np.ndarray, walls: Sequence[Wall]
-) -> np.ndarray:
+def wall_distances(positions: np.ndarray, radii: np.ndarray, walls: Sequence[Wall]) -> np.ndarray:
     """Signed distances (m) of every point to every wall, shape (m, w); negative inside."""
     if not walls:
         return np.zeros((len(positions), 0))

@@ -77,8 +77,11 @@ class JointTrajectory:
         if len(self.t) == 1:
             return self.t.copy(), self.q.copy()
         s = np.arange(factor) / factor * self.dt
-        q = (self.q[:-1, None, :] + self.v[:-1, None, :] * s[None, :, None]
-             + 0.5 * self.a[:-1, None, :] * (s * s)[None, :, None])  # fmt: skip
+        q = (
+            self.q[:-1, None, :]
+            + self.v[:-1, None, :] * s[None, :, None]
+            + 0.5 * self.a[:-1, None, :] * (s * s)[None, :, None]
+        )
         t = (self.t[:-1, None] + s[None, :]).ravel()
         return np.append(t, self.t[-1]), np.vstack([q.reshape(-1, q.shape[-1]), self.q[-1:]])
 

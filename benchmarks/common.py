@@ -13,8 +13,20 @@ from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
-PACKAGES = ("armguard", "pin", "osqp", "numpy", "scipy", "qpsolvers", "pin-pink", "daqp",
-            "proxsuite", "quadprog", "dask", "distributed")  # fmt: skip
+PACKAGES = (
+    "armguard",
+    "pin",
+    "osqp",
+    "numpy",
+    "scipy",
+    "qpsolvers",
+    "pin-pink",
+    "daqp",
+    "proxsuite",
+    "quadprog",
+    "dask",
+    "distributed",
+)
 
 
 def cpu_name() -> str:
@@ -34,11 +46,13 @@ def machine_header() -> str:
             versions.append(f"{name} {metadata.version(name)}")
         except metadata.PackageNotFoundError:
             continue
-    return "\n".join([
-        f"- date: {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
-        f"- machine: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}",
-        f"- packages: {', '.join(versions)}",
-    ])  # fmt: skip
+    return "\n".join(
+        [
+            f"- date: {_dt.datetime.now(_dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}",
+            f"- machine: {cpu_name()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+            f"- packages: {', '.join(versions)}",
+        ]
+    )
 
 
 def repeat(fn: Callable[[], object], n: int) -> list[float]:
@@ -73,11 +87,14 @@ def write(name: str, title: str, body: str) -> Path:
 CASE_POINTS = {
     "planar_2link": [("tool", 0.0)],
     "crs_3dof": [("tool", 0.0)],
-    "ur5": [("tool0", 0.0), ("wrist_1_link", 0.05), ("wrist_2_link", 0.05),
-            ("forearm_link", 0.05)],
-    "panda": [("panda_hand_tcp", 0.0), ("panda_link4", 0.06), ("panda_link5", 0.06),
-              ("panda_link6", 0.06)],
-}  # fmt: skip
+    "ur5": [("tool0", 0.0), ("wrist_1_link", 0.05), ("wrist_2_link", 0.05), ("forearm_link", 0.05)],
+    "panda": [
+        ("panda_hand_tcp", 0.0),
+        ("panda_link4", 0.06),
+        ("panda_link5", 0.06),
+        ("panda_link6", 0.06),
+    ],
+}
 
 
 def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
@@ -103,8 +120,14 @@ def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
     q0 = robot.q0.copy()
     p0 = robot.ee_position(q0)
     centre = p0 + np.array([radius, 0.0, 0.0])
-    path = Circle(centre, radius, 2.0 * np.pi / period, axes=((1, 0, 0), (0, 0, 1)),
-                  start_angle=np.pi, turns=2.0)  # fmt: skip
+    path = Circle(
+        centre,
+        radius,
+        2.0 * np.pi / period,
+        axes=((1, 0, 0), (0, 0, 1)),
+        start_angle=np.pi,
+        turns=2.0,
+    )
     wall = Wall((-1.0, 0.0, 0.0), -centre[0], name=f"wall x <= {centre[0]:.3f} m")
     return robot, points, wall, path, q0
 
@@ -115,10 +138,16 @@ def record(robot, controller, path, q0, duration: float | None = None):
     from controllers import simulate
 
     duration = path.duration if duration is None else duration
-    result = simulate(robot, lambda t, q, v: controller.torque(q, v, *path.sample(t), t=t),
-                      duration=duration, dt=1e-3, q0=q0)  # fmt: skip
-    return [(t, q, v, *path.sample(t)) for t, q, v in zip(result.t, result.q, result.v,
-                                                           strict=True)]  # fmt: skip
+    result = simulate(
+        robot,
+        lambda t, q, v: controller.torque(q, v, *path.sample(t), t=t),
+        duration=duration,
+        dt=1e-3,
+        q0=q0,
+    )
+    return [
+        (t, q, v, *path.sample(t)) for t, q, v in zip(result.t, result.q, result.v, strict=True)
+    ]
 
 
 def percentile(xs, p: float) -> float:
@@ -147,8 +176,9 @@ class Replay:
         phases: The controller's ``phase_times`` at each, if it has them.
     """
 
-    def __init__(self, controller, ticks, *, check: bool = False, warmup: int = 300,
-                 count: int | None = None):  # fmt: skip
+    def __init__(
+        self, controller, ticks, *, check: bool = False, warmup: int = 300, count: int | None = None
+    ):
         self.c, self.ticks, self.check, self.k = controller, ticks, check, 0
         self.warmup = warmup
         self.target = warmup + (len(ticks) if count is None else count)

@@ -30,15 +30,19 @@ def main() -> None:
         sim = []
         for _ in range(REPEATS):  # interleaved, so machine noise hits both alike
             for m in times:
-                times[m] += repeat(lambda m=m, s=sc: plan(robot, s.path, s.walls, method=m,
-                                                          hold=s.hold), 1)  # fmt: skip
+                times[m] += repeat(
+                    lambda m=m, s=sc: plan(robot, s.path, s.walls, method=m, hold=s.hold), 1
+                )
             planned = plan(robot, sc.path, sc.walls, method="global-optimize", hold=sc.hold)
-            tracker = TrajectoryTracker(ComputedTorque(robot, kp=sc.kp, kv=sc.kv),
-                                        planned.trajectory)  # fmt: skip
+            tracker = TrajectoryTracker(
+                ComputedTorque(robot, kp=sc.kp, kv=sc.kv), planned.trajectory
+            )
             sim += repeat(lambda t=tracker, s=sc: simulate(robot, t, duration=s.duration), 1)
         clip, opt = median(times["global-clip"]), median(times["global-optimize"])
-        rows.append(f"| {name} | {sc.duration:.3f} | {clip:.3f} | {opt:.3f} | {opt / clip:.2f} "
-                    f"| {median(sim):.3f} | {median(sim) / sc.duration:.3f} |")  # fmt: skip
+        rows.append(
+            f"| {name} | {sc.duration:.3f} | {clip:.3f} | {opt:.3f} | {opt / clip:.2f} "
+            f"| {median(sim):.3f} | {median(sim) / sc.duration:.3f} |"
+        )
     body = [
         f"Medians of {REPEATS} interleaved runs, planar arm, dt = 1 ms.",
         "",

@@ -30,14 +30,18 @@ def _mm(x: float) -> str:
 
 def main() -> None:
     rows = []
-    header = ("| scenario | method | max penetration (mm) | max deviation (mm) | RMS (mm) | "
-              "peak torque on the path (N m) | fallback ticks | tick median / p99 (ms) | "
-              "OSQP solve median (ms) |\n|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    header = (
+        "| scenario | method | max penetration (mm) | max deviation (mm) | RMS (mm) | "
+        "peak torque on the path (N m) | fallback ticks | tick median / p99 (ms) | "
+        "OSQP solve median (ms) |\n|---|---|---|---|---|---|---|---|---|"
+    )
     for name in THESIS + tuple(REDUNDANT):
         variants = [("local", {})]
         if name in THESIS:
-            variants += [("thesis-local", {"update_step": 0.01}),
-                         ("thesis-local", {"update_step": 0.001})]  # fmt: skip
+            variants += [
+                ("thesis-local", {"update_step": 0.01}),
+                ("thesis-local", {"update_step": 0.001}),
+            ]
         for method, kwargs in variants:
             m = run(name, method, **kwargs).metrics
             label = method if not kwargs else f"{method} {kwargs['update_step'] * 1e3:.0f} ms"
@@ -47,11 +51,15 @@ def main() -> None:
                 fails = str(m["solver_failures"])
             else:
                 tick = solve = fails = "-"
-            rows.append(f"| {name} | {label} | {_mm(m['max_penetration'])} | "
-                        f"{_mm(m['max_deviation'])} | {_mm(m['rms_tracking_error'])} | "
-                        f"{m['peak_torque_path']:.1f} | {fails} | {tick} | {solve} |")  # fmt: skip
-    gp = ["| scenario | point | min clearance without / with GP (mm) | task RMS without / "
-          "with (mm) |\n|---|---|---|---|"]  # fmt: skip
+            rows.append(
+                f"| {name} | {label} | {_mm(m['max_penetration'])} | "
+                f"{_mm(m['max_deviation'])} | {_mm(m['rms_tracking_error'])} | "
+                f"{m['peak_torque_path']:.1f} | {fails} | {tick} | {solve} |"
+            )
+    gp = [
+        "| scenario | point | min clearance without / with GP (mm) | task RMS without / "
+        "with (mm) |\n|---|---|---|---|"
+    ]
     for name, point in REDUNDANT.items():
         sc = scenarios.get(name)
         robot = robots.load(sc.robot)
@@ -62,10 +70,14 @@ def main() -> None:
             loop = r.t >= sc.hold
             c = point_clearances(robot, r.q[loop], sc.walls, sc.points)[:, point, 0]
             out.append((float(np.min(c)), r.metrics["rms_tracking_error"]))
-        gp.append(f"| {name} | {sc.points[point].label} | {_mm(out[0][0])} / {_mm(out[1][0])} | "
-                  f"{_mm(out[0][1])} / {_mm(out[1][1])} |")  # fmt: skip
-    body = (header + "\n" + "\n".join(rows) + "\n\nGradient projection on the redundant "
-            "scenarios (clearance of the point over the loop):\n\n" + "\n".join(gp) + "\n")
+        gp.append(
+            f"| {name} | {sc.points[point].label} | {_mm(out[0][0])} / {_mm(out[1][0])} | "
+            f"{_mm(out[0][1])} / {_mm(out[1][1])} |"
+        )
+    body = (
+        header + "\n" + "\n".join(rows) + "\n\nGradient projection on the redundant "
+        "scenarios (clearance of the point over the loop):\n\n" + "\n".join(gp) + "\n"
+    )
     write("local_scenarios", "Local avoidance on the thesis and redundant scenarios", body)
 
 

@@ -53,16 +53,20 @@ def main() -> None:
                 warm = _rss()
         end = _rss()
         elapsed = time.perf_counter() - started
-        rows.append(f"| {form.__name__} | {TICKS} | {warm / 2**20:.1f} | {end / 2**20:.1f} | "
-                    f"**{(end - warm) / 1e6:+.3f}** | {max(0.0, -worst) * 1e3:.3f} | {fallbacks} "
-                    f"| {elapsed:.0f} |")  # fmt: skip
+        rows.append(
+            f"| {form.__name__} | {TICKS} | {warm / 2**20:.1f} | {end / 2**20:.1f} | "
+            f"**{(end - warm) / 1e6:+.3f}** | {max(0.0, -worst) * 1e3:.3f} | {fallbacks} "
+            f"| {elapsed:.0f} |"
+        )
         print(rows[-1], flush=True)
-    body = "\n".join([
-        "| controller | ticks | RSS after 10,000 ticks (MiB) | RSS at the end (MiB) | "
-        "growth (MB) | worst penetration (mm) | fallback ticks | wall time (s) |",
-        "|---|---|---|---|---|---|---|---|",
-        *rows,
-    ])  # fmt: skip
+    body = "\n".join(
+        [
+            "| controller | ticks | RSS after 10,000 ticks (MiB) | RSS at the end (MiB) | "
+            "growth (MB) | worst penetration (mm) | fallback ticks | wall time (s) |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+        ]
+    )
     write("long_run", "100,000 ticks: memory and behaviour", body)
 
 

@@ -46,15 +46,15 @@ SAFETY = 0.03  # m: a safety distance above the margin pink's barriers keep
 
 def _armguard(robot, points, wall, q0, safety: float = 0.0):
     settings = ReactiveSettings(posture_gain=10.0, safety_distance=safety)
-    return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=100.0, posture=q0,
-                             settings=settings)  # fmt: skip
+    return ReactiveAvoidance(
+        robot, obstacles=[wall], points=points, kp=100.0, posture=q0, settings=settings
+    )
 
 
 class _Pink:
     """pink's differential IK loop on the same task: one step = solve_ik + integrate."""
 
-    def __init__(self, robot, path, wall, q0, points, *, barriers: bool, solver: str,
-                 steps: int):  # fmt: skip
+    def __init__(self, robot, path, wall, q0, points, *, barriers: bool, solver: str, steps: int):
         import pink
         from pink.barriers import PositionBarrier
         from pink.tasks import FrameTask, PostureTask
@@ -93,8 +93,14 @@ class _Pink:
             started = time.perf_counter()
             self.frame.set_target(self.pose)
             try:
-                v = pink.solve_ik(self.config, self.tasks, dt, solver=self.solver,
-                                  barriers=self.barriers, safety_break=False)  # fmt: skip
+                v = pink.solve_ik(
+                    self.config,
+                    self.tasks,
+                    dt,
+                    solver=self.solver,
+                    barriers=self.barriers,
+                    safety_break=False,
+                )
             except pink.exceptions.NoSolutionFound:
                 v = np.zeros(self.robot.nv)  # pink found no step: hold still, counted
                 self.failures += 1
@@ -135,30 +141,40 @@ def main() -> None:
     ours = {  # name: (points, safety distance)
         "armguard ReactiveAvoidance, 3 wall rows": (points3, 0.0),
         "armguard ReactiveAvoidance, 4 wall rows": (points4, 0.0),
-        f"armguard ReactiveAvoidance, 3 wall rows, {SAFETY * 1e3:.0f} mm safety distance":
-            (points3, SAFETY),
-    }  # fmt: skip
-    recordings = {name: record(robot, _armguard(robot, pts, wall, q0, safety), path, q0,
-                               duration)
-                  for name, (pts, safety) in ours.items()}  # fmt: skip
+        f"armguard ReactiveAvoidance, 3 wall rows, {SAFETY * 1e3:.0f} mm safety distance": (
+            points3,
+            SAFETY,
+        ),
+    }
+    recordings = {
+        name: record(robot, _armguard(robot, pts, wall, q0, safety), path, q0, duration)
+        for name, (pts, safety) in ours.items()
+    }
     steps = WARMUP + len(next(iter(recordings.values())))
-    pink = {(b, solver): _Pink(robot, path, wall, q0, points3, barriers=b, solver=solver,
-                               steps=steps)
-            for b in (False, True) for solver in ("daqp", "osqp")}  # fmt: skip
+    pink = {
+        (b, solver): _Pink(robot, path, wall, q0, points3, barriers=b, solver=solver, steps=steps)
+        for b in (False, True)
+        for solver in ("daqp", "osqp")
+    }
     cases = {
-        **{name: Replay(_armguard(robot, pts, wall, q0, safety), recordings[name],
-                        warmup=WARMUP)
-           for name, (pts, safety) in ours.items()},
-        **{f"pink, {'3 barriers' if b else 'no barrier'}, {solver}": case
-           for (b, solver), case in pink.items()},
-    }  # fmt: skip
+        **{
+            name: Replay(_armguard(robot, pts, wall, q0, safety), recordings[name], warmup=WARMUP)
+            for name, (pts, safety) in ours.items()
+        },
+        **{
+            f"pink, {'3 barriers' if b else 'no barrier'}, {solver}": case
+            for (b, solver), case in pink.items()
+        },
+    }
     rec3 = recordings["armguard ReactiveAvoidance, 3 wall rows"]  # pink's step count
     interleave(cases, BLOCK)
     us = 1e6
     base = median(cases["armguard ReactiveAvoidance, 3 wall rows"].times)
-    lines = ["| controller | step median (us) | p99 (us) | step / armguard's (3 rows) | "
-             "min wall margin (mm) | tool RMS error (mm) | failed steps |",
-             "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| controller | step median (us) | p99 (us) | step / armguard's (3 rows) | "
+        "min wall margin (mm) | tool RMS error (mm) | failed steps |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, c in cases.items():
         if isinstance(c, Replay):
             rec, pts = recordings[name], points3  # the margin of pink's three points
@@ -168,18 +184,24 @@ def main() -> None:
             ts = [(k * 1e-3) % path.duration for k in range(len(qs))]
         margin, rms = _behaviour(robot, qs, ts, path, wall, pts)
         ratio = median(c.times) / base
-        lines.append(f"| {name} | **{median(c.times) * us:.0f}** | "
-                     f"{percentile(c.times, 99) * us:.0f} | {ratio:.1f}x | {margin * 1e3:.2f} | "
-                     f"{rms * 1e3:.2f} | {_failed(c)} |")  # fmt: skip
+        lines.append(
+            f"| {name} | **{median(c.times) * us:.0f}** | "
+            f"{percentile(c.times, 99) * us:.0f} | {ratio:.1f}x | {margin * 1e3:.2f} | "
+            f"{rms * 1e3:.2f} | {_failed(c)} |"
+        )
     # qpsolvers backends on armguard's own QP
     snap_ctl = _armguard(robot, points4, wall, q0)
     snaps = _capture(snap_ctl, recordings["armguard ReactiveAvoidance, 4 wall rows"])
     backends = ["osqp", "proxqp", "daqp", "quadprog"]
-    qp_lines = ["| backend | solve median (us) | / persistent OSQP | distance to the exact "
-                "solution (max) | worst row violation |", "|---|---|---|---|---|"]  # fmt: skip
+    qp_lines = [
+        "| backend | solve median (us) | / persistent OSQP | distance to the exact "
+        "solution (max) | worst row violation |",
+        "|---|---|---|---|---|",
+    ]
     exact = [qpsolvers.solve_qp(*_ineq(s), solver="quadprog") for s in snaps]
-    check = [qpsolvers.solve_qp(*_ineq(s), solver="proxqp", eps_abs=1e-12, eps_rel=0)
-             for s in snaps]  # fmt: skip
+    check = [
+        qpsolvers.solve_qp(*_ineq(s), solver="proxqp", eps_abs=1e-12, eps_rel=0) for s in snaps
+    ]
     cross = max(float(np.max(np.abs(a - b))) for a, b in zip(exact, check, strict=True))
     persistent = _persistent_osqp(snaps, exact)
     times = {b: [] for b in backends}
@@ -195,33 +217,39 @@ def main() -> None:
                 dist[b] = max(dist[b], float(np.max(np.abs(x - x_exact))))
                 viol[b] = max(viol[b], _violation(s, x))
     p_time = median(persistent["times"])
-    qp_lines.append(f"| armguard's persistent OSQP workspace (update + warm-started solve, "
-                    f"C level) | **{p_time * us:.1f}** | 1.0x | {persistent['dist']:.1e} | "
-                    f"{persistent['viol']:.1e} |")  # fmt: skip
+    qp_lines.append(
+        f"| armguard's persistent OSQP workspace (update + warm-started solve, "
+        f"C level) | **{p_time * us:.1f}** | 1.0x | {persistent['dist']:.1e} | "
+        f"{persistent['viol']:.1e} |"
+    )
     for b in backends:
-        qp_lines.append(f"| qpsolvers {b}{' (re-created per call)' if b == 'osqp' else ''} | "
-                        f"{median(times[b]) * us:.1f} | {median(times[b]) / p_time:.1f}x | "
-                        f"{dist[b]:.1e} | {viol[b]:.1e} |")  # fmt: skip
-    body = "\n".join([
-        "## The same task, side by side (Panda, 1 ms steps)",
-        "",
-        *lines,
-        "",
-        "armguard's step is its controller tick (torque from the state); pink's is `solve_ik` "
-        "plus `integrate_inplace` (its forward kinematics). Behaviour: armguard in its "
-        "closed loop on the Pinocchio plant with the Panda's torque limits; pink on its own "
-        "kinematic integration. The safety-distance case keeps every point at least "
-        f"{SAFETY * 1e3:.0f} mm from the wall, more than pink's barriers keep: the same margin "
-        "or more, at armguard's speed.",
-        "",
-        f"## qpsolvers backends on armguard's own QP ({len(snaps)} snapshots, 7 variables, "
-        f"{snaps[0][2].shape[0]} rows)",
-        "",
-        *qp_lines,
-        "",
-        f"The exact solution: quadprog's (proxqp at eps 1e-12 agrees to {cross:.1e}). "
-        "Distances in rad/s^2, violations in the rows' units (m/s^2, N m).",
-    ])  # fmt: skip
+        qp_lines.append(
+            f"| qpsolvers {b}{' (re-created per call)' if b == 'osqp' else ''} | "
+            f"{median(times[b]) * us:.1f} | {median(times[b]) / p_time:.1f}x | "
+            f"{dist[b]:.1e} | {viol[b]:.1e} |"
+        )
+    body = "\n".join(
+        [
+            "## The same task, side by side (Panda, 1 ms steps)",
+            "",
+            *lines,
+            "",
+            "armguard's step is its controller tick (torque from the state); pink's is `solve_ik` "
+            "plus `integrate_inplace` (its forward kinematics). Behaviour: armguard in its "
+            "closed loop on the Pinocchio plant with the Panda's torque limits; pink on its own "
+            "kinematic integration. The safety-distance case keeps every point at least "
+            f"{SAFETY * 1e3:.0f} mm from the wall, more than pink's barriers keep: the same margin "
+            "or more, at armguard's speed.",
+            "",
+            f"## qpsolvers backends on armguard's own QP ({len(snaps)} snapshots, 7 variables, "
+            f"{snaps[0][2].shape[0]} rows)",
+            "",
+            *qp_lines,
+            "",
+            f"The exact solution: quadprog's (proxqp at eps 1e-12 agrees to {cross:.1e}). "
+            "Distances in rad/s^2, violations in the rows' units (m/s^2, N m).",
+        ]
+    )
     write("peers", "armguard and its peers on one task", body)
 
 
@@ -295,11 +323,23 @@ def _persistent_osqp(snaps, exact):
     Ai = sparse.csc_matrix(np.ones_like(A0))
     Ai.data = A0.T.ravel()
     solver = osqp.OSQP()
-    solver.setup(Pi, q0, Ai, np.maximum(l0, -1e30), np.minimum(u0, 1e30), verbose=False,
-                 eps_abs=1e-6, eps_rel=1e-6, polishing=False, warm_starting=True)  # fmt: skip
+    solver.setup(
+        Pi,
+        q0,
+        Ai,
+        np.maximum(l0, -1e30),
+        np.minimum(u0, 1e30),
+        verbose=False,
+        eps_abs=1e-6,
+        eps_rel=1e-6,
+        polishing=False,
+        warm_starting=True,
+    )
     ext = solver._solver
-    data = [(q, np.maximum(lo, -1e30), np.minimum(hi, 1e30), np.triu(P).T[upper], A.T.ravel())
-            for P, q, A, lo, hi in snaps]  # fmt: skip
+    data = [
+        (q, np.maximum(lo, -1e30), np.minimum(hi, 1e30), np.triu(P).T[upper], A.T.ravel())
+        for P, q, A, lo, hi in snaps
+    ]
     times, dist, viol = [], 0.0, 0.0
     for _ in range(3):
         for (q, lo, hi, Px, Ax), s, x_exact in zip(data, snaps, exact, strict=True):

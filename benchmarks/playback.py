@@ -68,22 +68,26 @@ def main() -> None:
                 loads.append(time.perf_counter() - started)
             if arm in ("planar_2link", "crs_3dof"):
                 snapshot(page, FIGURES / f"playback_{label}.png", at=_first_binding(pb))
-            rows.append(f"| {arm} | {label} | {pb.duration:.2f} | {len(pb.frame_ticks)} | "
-                        f"{len(robot.visual_model.geometryObjects)} | "
-                        f"{page.stat().st_size / 1e6:.2f} | {median(build) * 1e3:.0f} | "
-                        f"{median(loads):.1f} |")  # fmt: skip
+            rows.append(
+                f"| {arm} | {label} | {pb.duration:.2f} | {len(pb.frame_ticks)} | "
+                f"{len(robot.visual_model.geometryObjects)} | "
+                f"{page.stat().st_size / 1e6:.2f} | {median(build) * 1e3:.0f} | "
+                f"{median(loads):.1f} |"
+            )
             print(rows[-1], flush=True)
-    body = "\n".join([
-        "| arm | recording | animation (s) | keyframes (30 fps) | visual nodes | "
-        "playback.html (MB) | build, median of 5 (ms) | Chromium open to rendered, "
-        "median of 3 (s) |",
-        "|---|---|---|---|---|---|---|---|",
-        *rows,
-        "",
-        "The page inlines meshcat's viewer (0.85 MB of JavaScript) and the robot's meshes; the "
-        "animation itself is small (position and rotation per visual node per keyframe). "
-        "Chromium's time includes its start (one fresh headless browser per load).",
-    ])  # fmt: skip
+    body = "\n".join(
+        [
+            "| arm | recording | animation (s) | keyframes (30 fps) | visual nodes | "
+            "playback.html (MB) | build, median of 5 (ms) | Chromium open to rendered, "
+            "median of 3 (s) |",
+            "|---|---|---|---|---|---|---|---|",
+            *rows,
+            "",
+            "The page inlines meshcat's viewer (0.85 MB of JavaScript) and the robot's meshes; the "
+            "animation itself is small (position and rotation per visual node per keyframe). "
+            "Chromium's time includes its start (one fresh headless browser per load).",
+        ]
+    )
     write("playback", "meshcat playback: page size, build and load time per arm", body)
 
 

@@ -28,8 +28,9 @@ from controllers import ReactiveAvoidance, scenarios
 WARMUP, BLOCK = 300, 200
 
 
-def _walls(first: Wall, count: int, positions: np.ndarray, radii: np.ndarray,
-           rng: np.random.Generator) -> list[Wall]:  # fmt: skip
+def _walls(
+    first: Wall, count: int, positions: np.ndarray, radii: np.ndarray, rng: np.random.Generator
+) -> list[Wall]:
     """``first`` and ``count - 1`` random walls that every checked point clears by 5-30 cm over
     the whole recorded motion (``positions``: (ticks, points, 3)), so the rows switch on and
     off and the problem stays feasible."""
@@ -57,8 +58,9 @@ def main() -> None:
     us = 1e6
     rng = np.random.default_rng(7)
     robot, points4, wall, path, q0 = wall_case("panda")
-    ticks = record(robot, ReactiveAvoidance(robot, obstacles=[wall], points=points4, kp=100.0),
-                   path, q0)  # fmt: skip
+    ticks = record(
+        robot, ReactiveAvoidance(robot, obstacles=[wall], points=points4, kp=100.0), path, q0
+    )
     pts = PointSet(robot, points4)
     positions = np.array([pts.positions_at(q) for _, q, *_ in ticks])
     many = _walls(wall, 64, positions, pts.radii, rng)
@@ -69,8 +71,10 @@ def main() -> None:
     for w in (1, 2, 4, 8, 16):
         cases[("4 points", w)] = _case(robot, points4, many[:w], ticks)
     interleave(cases, BLOCK)
-    rows_lines = ["| points | walls | rows | rows on (mean) | fallback ticks | tick median (us) |",
-                  "|---|---|---|---|---|---|"]  # fmt: skip
+    rows_lines = [
+        "| points | walls | rows | rows on (mean) | fallback ticks | tick median (us) |",
+        "|---|---|---|---|---|---|",
+    ]
     fits = {}
     for label in ("1 point", "4 points"):
         xs, ys = [], []
@@ -80,8 +84,9 @@ def main() -> None:
             med = median(c.times) * us
             fallbacks = c.c.failures["relaxed"] + c.c.failures["brake"]
             rows = c.c.n_pairs
-            rows_lines.append(f"| {label} | {w} | {rows} | {np.mean(c.rows_on):.1f} | {fallbacks} "
-                              f"| {med:.1f} |")  # fmt: skip
+            rows_lines.append(
+                f"| {label} | {w} | {rows} | {np.mean(c.rows_on):.1f} | {fallbacks} | {med:.1f} |"
+            )
             xs.append(rows)
             ys.append(med)
         fits[label] = _slope(xs, ys)
@@ -99,39 +104,49 @@ def main() -> None:
     sc = scenarios.get("fig4_7")
     planar = wall_case("planar_2link")[0]
     circle = sc.path
-    plan_lines = ["| loops | samples (1 ms) | global-clip (s, median of 3) | "
-                  "global-optimize (s, median of 3) | optimize / clip |",
-                  "|---|---|---|---|---|"]  # fmt: skip
+    plan_lines = [
+        "| loops | samples (1 ms) | global-clip (s, median of 3) | "
+        "global-optimize (s, median of 3) | optimize / clip |",
+        "|---|---|---|---|---|",
+    ]
     for turns in (0.5, 1.0, 2.0, 4.0):
         path = Circle(circle.center, circle.radius, circle.omega, turns=turns)
         samples = round(path.duration / 1e-3) + 1
         times = {}
         for method in ("global-clip", "global-optimize"):
-            times[method] = median(repeat(lambda m=method, p=path: plan(
-                planar, p, sc.walls, method=m, dt=1e-3), 3))  # fmt: skip
-        plan_lines.append(f"| {turns:g} | {samples} | {times['global-clip']:.3f} | "
-                          f"{times['global-optimize']:.3f} | "
-                          f"{times['global-optimize'] / times['global-clip']:.1f} |")  # fmt: skip
-    body = "\n".join([
-        "## Tick against the number of (point, obstacle) rows (ReactiveAvoidance, Panda)",
-        "",
-        *rows_lines,
-        "",
-        *(f"- {label}: **{slope:.2f} us per row** (least squares over the medians; "
-          f"{intercept:.1f} us at zero rows)" for label, (slope, intercept) in fits.items()),
-        "",
-        "A row's own arithmetic (its distance terms, its bound, its column of the constraint "
-        "matrix) is compiled (controllers/reactive_kernels.py); what a row adds beyond it is "
-        "OSQP's work on a larger KKT system.",
-        "",
-        "## Tick against the number of joints (tool point, one wall)",
-        "",
-        *joint_lines,
-        "",
-        "## The global planner against its horizon (planar arm, Fig 4.7's circle and wall)",
-        "",
-        *plan_lines,
-    ])  # fmt: skip
+            times[method] = median(
+                repeat(lambda m=method, p=path: plan(planar, p, sc.walls, method=m, dt=1e-3), 3)
+            )
+        plan_lines.append(
+            f"| {turns:g} | {samples} | {times['global-clip']:.3f} | "
+            f"{times['global-optimize']:.3f} | "
+            f"{times['global-optimize'] / times['global-clip']:.1f} |"
+        )
+    body = "\n".join(
+        [
+            "## Tick against the number of (point, obstacle) rows (ReactiveAvoidance, Panda)",
+            "",
+            *rows_lines,
+            "",
+            *(
+                f"- {label}: **{slope:.2f} us per row** (least squares over the medians; "
+                f"{intercept:.1f} us at zero rows)"
+                for label, (slope, intercept) in fits.items()
+            ),
+            "",
+            "A row's own arithmetic (its distance terms, its bound, its column of the constraint "
+            "matrix) is compiled (controllers/reactive_kernels.py); what a row adds beyond it is "
+            "OSQP's work on a larger KKT system.",
+            "",
+            "## Tick against the number of joints (tool point, one wall)",
+            "",
+            *joint_lines,
+            "",
+            "## The global planner against its horizon (planar arm, Fig 4.7's circle and wall)",
+            "",
+            *plan_lines,
+        ]
+    )
     write("scaling", "How the tick and the planner grow", body)
 
 

@@ -34,27 +34,46 @@ from controllers.sweeps import TIMING_COLUMNS, sweep
 OUT = Path(__file__).resolve().parent.parent / "out" / "bench-sweeps"
 ARMS = ("fig4_7", "fig4_12")
 #: SPEC 8: update step (s) -> (max error, penetration) (m) of the verification.
-SPEC_STEP_SIZE = {0.001: (3.0e-3, 2.4e-3), 0.002: (5.9e-3, 3.9e-3), 0.005: (14.6e-3, 8.2e-3),
-                  0.01: (28.7e-3, 14.7e-3), 0.02: (58.0e-3, 27.1e-3)}  # fmt: skip
+SPEC_STEP_SIZE = {
+    0.001: (3.0e-3, 2.4e-3),
+    0.002: (5.9e-3, 3.9e-3),
+    0.005: (14.6e-3, 8.2e-3),
+    0.01: (28.7e-3, 14.7e-3),
+    0.02: (58.0e-3, 27.1e-3),
+}
 
 
 def step_size() -> None:
     started = time.perf_counter()
-    rows = sweep("fig4_7", method="thesis-local", grid={"update_step": list(SPEC_STEP_SIZE)},
-                 out=OUT / "step-size", overwrite=True, frame=False)  # fmt: skip
+    rows = sweep(
+        "fig4_7",
+        method="thesis-local",
+        grid={"update_step": list(SPEC_STEP_SIZE)},
+        out=OUT / "step-size",
+        overwrite=True,
+        frame=False,
+    )
     took = time.perf_counter() - started
     shutil.copy(OUT / "step-size" / "sweep.png", RESULTS / "sweep_step_size.png")
-    lines = ["| update step | max error, SPEC 8 (mm) | max error, armguard (mm) | penetration, "
-             "SPEC 8 (mm) | penetration, armguard (mm) |", "|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| update step | max error, SPEC 8 (mm) | max error, armguard (mm) | penetration, "
+        "SPEC 8 (mm) | penetration, armguard (mm) |",
+        "|---|---|---|---|---|",
+    ]
     for r in rows:
         spec = SPEC_STEP_SIZE[r["update_step"]]
-        lines.append(f"| {r['update_step'] * 1e3:g} ms | {spec[0] * 1e3:.1f} | "
-                     f"{r['max_deviation'] * 1e3:.1f} | {spec[1] * 1e3:.1f} | "
-                     f"{r['max_penetration'] * 1e3:.1f} |")  # fmt: skip
-    body = ("`armguard sweep fig4_7 --method thesis-local --grid "
-            "update_step=0.001,0.002,0.005,0.01,0.02` (the thesis law, Kp 95, the planar "
-            f"circle), on a local Dask cluster: {took:.1f} s for the {len(rows)} variants.\n\n"
-            + "\n".join(lines) + "\n\n![step-size sweep](sweep_step_size.png)\n")  # fmt: skip
+        lines.append(
+            f"| {r['update_step'] * 1e3:g} ms | {spec[0] * 1e3:.1f} | "
+            f"{r['max_deviation'] * 1e3:.1f} | {spec[1] * 1e3:.1f} | "
+            f"{r['max_penetration'] * 1e3:.1f} |"
+        )
+    body = (
+        "`armguard sweep fig4_7 --method thesis-local --grid "
+        "update_step=0.001,0.002,0.005,0.01,0.02` (the thesis law, Kp 95, the planar "
+        f"circle), on a local Dask cluster: {took:.1f} s for the {len(rows)} variants.\n\n"
+        + "\n".join(lines)
+        + "\n\n![step-size sweep](sweep_step_size.png)\n"
+    )
     write("sweep_step_size", "SPEC 8's step-size sweep, reproduced by `armguard sweep`", body)
 
 
@@ -72,9 +91,18 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
     (RESULTS / "sweeps").mkdir(exist_ok=True)
     for name in ARMS:
         folder = OUT / f"{name}-{method}"
-        rows = sweep(name, method=method, random=count, seed=2026, out=folder, resume=resume,
-                     overwrite=not resume, workers=workers, progress=True,
-                     frame=False)  # fmt: skip
+        rows = sweep(
+            name,
+            method=method,
+            random=count,
+            seed=2026,
+            out=folder,
+            resume=resume,
+            overwrite=not resume,
+            workers=workers,
+            progress=True,
+            frame=False,
+        )
         took = sum(r["wall_time"] or 0.0 for r in rows)  # whatever a resume skipped
         shutil.copy(folder / "results.csv", RESULTS / "sweeps" / f"{name}-{method}.csv")
         shutil.copy(folder / "sweep.png", RESULTS / "sweeps" / f"{name}-{method}.png")
@@ -94,9 +122,11 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
             f"{_dist([r['rms_tracking_error'] for r in ok], 1e3)} | "
             f"{_dist([r['peak_torque'] for r in ok], 1.0, 0)} | "
             f"{sum(f > 0 for f in fallbacks)} / {sum(fallbacks)} | "
-            f"{statistics.median(r['median_tick_time'] for r in ok) * 1e6:.0f} | {took:.0f} |")
-        keys = [k for k in pen if k.startswith(("wall_", "centre_", "q0_"))
-                and k not in TIMING_COLUMNS]  # fmt: skip
+            f"{statistics.median(r['median_tick_time'] for r in ok) * 1e6:.0f} | {took:.0f} |"
+        )
+        keys = [
+            k for k in pen if k.startswith(("wall_", "centre_", "q0_")) and k not in TIMING_COLUMNS
+        ]
         worst = ", ".join(f"{k} = {pen[k]:.4f}" for k in keys)
         if pen["max_penetration"] > 0.0:
             parts.append(f"- {name}, worst penetration, variant {pen['variant']}: {worst}")
@@ -107,25 +137,35 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
             parts.append(f"- {name}, worst deviation, variant {dev['variant']}: {worst}")
         for r in failed[:5]:
             parts.append(f"- {name}, variant {r['variant']} failed: {r['error']}")
-    head = ("| scenario | variants | ok | failed | worst penetration (mm) | variants > 0.1 mm | "
-            "smallest clearance (mm) | max deviation median / p95 / max (mm) | RMS median / p95 "
-            "/ max (mm) | peak torque median / p95 / max (N m) | variants with fallbacks / "
-            "fallback ticks | median tick (us) | CPU time of the variants (s) |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
-    body = (f"`armguard sweep NAME --method {method} --random {count} --seed 2026` on each "
-            f"thesis arm's local scenario, on a local Dask cluster (one worker per core). A "
-            "layout: the path centre anywhere in a box of a quarter of the reach (kept when the "
-            "whole path is reachable with a 10 % margin), the wall's normal turned by up to "
-            "30 deg (and tilted by up to 15 deg on the CRS arm), the wall cutting 5-50 % of "
-            "the path's extent, the start configuration the scenario's plus up to 0.25 rad a "
-            "joint. Deviation is from the wall-clipped reference, over the path.\n\n"
-            + head + "\n" + "\n".join(tables) + "\n\nThe worst cases (rerun one with "
-            "`controllers.sweeps.run_variant(scenarios.get(NAME), row)`):\n\n"
-            + "\n".join(parts)
-            + f"\n\nThe tables: results/sweeps/NAME-{method}.csv; the distributions of "
-            "clearance and deviation:\n\n" + "\n".join(figures) + "\n")  # fmt: skip
-    write(f"sweep_validation_{method}", f"Random validation of the {method!r} controller on "
-          "both thesis arms", body)  # fmt: skip
+    head = (
+        "| scenario | variants | ok | failed | worst penetration (mm) | variants > 0.1 mm | "
+        "smallest clearance (mm) | max deviation median / p95 / max (mm) | RMS median / p95 "
+        "/ max (mm) | peak torque median / p95 / max (N m) | variants with fallbacks / "
+        "fallback ticks | median tick (us) | CPU time of the variants (s) |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )
+    body = (
+        f"`armguard sweep NAME --method {method} --random {count} --seed 2026` on each "
+        f"thesis arm's local scenario, on a local Dask cluster (one worker per core). A "
+        "layout: the path centre anywhere in a box of a quarter of the reach (kept when the "
+        "whole path is reachable with a 10 % margin), the wall's normal turned by up to "
+        "30 deg (and tilted by up to 15 deg on the CRS arm), the wall cutting 5-50 % of "
+        "the path's extent, the start configuration the scenario's plus up to 0.25 rad a "
+        "joint. Deviation is from the wall-clipped reference, over the path.\n\n"
+        + head
+        + "\n"
+        + "\n".join(tables)
+        + "\n\nThe worst cases (rerun one with "
+        "`controllers.sweeps.run_variant(scenarios.get(NAME), row)`):\n\n"
+        + "\n".join(parts)
+        + f"\n\nThe tables: results/sweeps/NAME-{method}.csv; the distributions of "
+        "clearance and deviation:\n\n" + "\n".join(figures) + "\n"
+    )
+    write(
+        f"sweep_validation_{method}",
+        f"Random validation of the {method!r} controller on both thesis arms",
+        body,
+    )
 
 
 def scaling(rounds: int = 3) -> None:
@@ -139,10 +179,13 @@ def scaling(rounds: int = 3) -> None:
     warm = {k: _cluster_process(k) for k in (1, 2)}  # clusters that stay up, elsewhere
     for k, (_, address) in warm.items():  # their workers warmed by a first sweep
         sweep("fig4_7", scheduler=address, **{**kwargs, "random": k})
-    cases = {"serial (no Dask)": dict(workers=0),
-             "1 worker, cold cluster": dict(workers=1), "2 workers, cold cluster": dict(workers=2),
-             "1 worker, warm cluster": dict(scheduler=warm[1][1]),
-             "2 workers, warm cluster": dict(scheduler=warm[2][1])}  # fmt: skip
+    cases = {
+        "serial (no Dask)": dict(workers=0),
+        "1 worker, cold cluster": dict(workers=1),
+        "2 workers, cold cluster": dict(workers=2),
+        "1 worker, warm cluster": dict(scheduler=warm[1][1]),
+        "2 workers, warm cluster": dict(scheduler=warm[2][1]),
+    }
     times: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(rounds):
         for label, how in cases.items():
@@ -163,46 +206,56 @@ def scaling(rounds: int = 3) -> None:
     startup = []
     for _ in range(rounds):
         t0 = time.perf_counter()
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0", silence_logs=50)  # fmt: skip
+        cluster = LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",
+            silence_logs=50,
+        )
         Client(cluster).close()
         cluster.close()
         startup.append(time.perf_counter() - t0)
     med = {k: statistics.median(v) for k, v in times.items()}
     rate = {k: n / v for k, v in med.items()}
     serial = "serial (no Dask)"
-    lines = ["| execution | wall time, median of 3 (s) | variants/s | vs serial |",
-             "|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| execution | wall time, median of 3 (s) | variants/s | vs serial |",
+        "|---|---|---|---|",
+    ]
     for k in times:
         lines.append(f"| {k} | {med[k]:.2f} | {rate[k]:.2f} | {rate[k] / rate[serial]:.2f}x |")
     eff_cold = rate["2 workers, cold cluster"] / (2 * rate["1 worker, cold cluster"])
     eff_warm = rate["2 workers, warm cluster"] / (2 * rate["1 worker, warm cluster"])
     over_cold = (med["1 worker, cold cluster"] - med[serial]) / n
     over_warm = (med["1 worker, warm cluster"] - med[serial]) / n
-    body = (f"{n} variants (fig4_7 in the reactive form, 12 random layouts x kp 80, 95; "
-            f"{med[serial] / n:.2f} s each serially), each execution {rounds} times, "
-            "interleaved. A cold cluster is the default `sweep(..., workers=K)`: it starts a "
-            "local cluster, its workers import Pinocchio and load the robot on their first "
-            "variant, and it stops at the end; a warm one is a cluster already up and used "
-            "once, in another process, reached with `scheduler=` (a cluster you keep for many "
-            "sweeps).\n\n"
-            + "\n".join(lines) + "\n\n"
-            f"- scaling efficiency, 2 workers against 1: {eff_cold:.2f} cold, {eff_warm:.2f} "
-            "warm (2 cores, one of them also running the scheduler and this script)\n"
-            f"- Dask's overhead per variant against the plain loop (1 worker minus serial, "
-            f"over {n}): {over_cold * 1e3:.0f} ms cold, {over_warm * 1e3:.0f} ms warm\n"
-            f"- a local cluster of 2 workers, started and stopped: "
-            f"{statistics.median(startup):.2f} s; a no-op task's round trip on it: "
-            f"{statistics.median(noop) * 1e3:.2f} ms (medians of {rounds})\n")  # fmt: skip
+    body = (
+        f"{n} variants (fig4_7 in the reactive form, 12 random layouts x kp 80, 95; "
+        f"{med[serial] / n:.2f} s each serially), each execution {rounds} times, "
+        "interleaved. A cold cluster is the default `sweep(..., workers=K)`: it starts a "
+        "local cluster, its workers import Pinocchio and load the robot on their first "
+        "variant, and it stops at the end; a warm one is a cluster already up and used "
+        "once, in another process, reached with `scheduler=` (a cluster you keep for many "
+        "sweeps).\n\n" + "\n".join(lines) + "\n\n"
+        f"- scaling efficiency, 2 workers against 1: {eff_cold:.2f} cold, {eff_warm:.2f} "
+        "warm (2 cores, one of them also running the scheduler and this script)\n"
+        f"- Dask's overhead per variant against the plain loop (1 worker minus serial, "
+        f"over {n}): {over_cold * 1e3:.0f} ms cold, {over_warm * 1e3:.0f} ms warm\n"
+        f"- a local cluster of 2 workers, started and stopped: "
+        f"{statistics.median(startup):.2f} s; a no-op task's round trip on it: "
+        f"{statistics.median(noop) * 1e3:.2f} ms (medians of {rounds})\n"
+    )
     write("sweep_scaling", "Sweeps: serial against Dask workers", body)
 
 
 def _cluster_process(workers: int) -> tuple[subprocess.Popen, str]:
     """A local Dask cluster in its own process (its scheduler off this one's GIL)."""
-    code = ("import time; from dask.distributed import LocalCluster; "
-            f"c = LocalCluster(n_workers={workers}, threads_per_worker=1, host='127.0.0.1', "
-            "dashboard_address='127.0.0.1:0', silence_logs=50); "
-            "print(c.scheduler_address, flush=True); time.sleep(1e6)")  # fmt: skip
+    code = (
+        "import time; from dask.distributed import LocalCluster; "
+        f"c = LocalCluster(n_workers={workers}, threads_per_worker=1, host='127.0.0.1', "
+        "dashboard_address='127.0.0.1:0', silence_logs=50); "
+        "print(c.scheduler_address, flush=True); time.sleep(1e6)"
+    )
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     return proc, proc.stdout.readline().strip()
 

@@ -72,8 +72,9 @@ def main() -> None:
     for arm, (robot, points, wall, ticks) in cases.items():
         n = len(ticks)
         for key, check in (("reactive", False), ("reactive+check", True)):
-            replays[(arm, key)] = Replay(_reactive(robot, points, wall), ticks, check=check,
-                                         warmup=WARMUP, count=2 * n)  # fmt: skip
+            replays[(arm, key)] = Replay(
+                _reactive(robot, points, wall), ticks, check=check, warmup=WARMUP, count=2 * n
+            )
         replays[(arm, "local")] = Replay(_local(robot, points, wall), ticks, warmup=100)
     pin_times = {arm: [] for arm in ARMS}
     pin_ticks = {}
@@ -94,9 +95,12 @@ def main() -> None:
         r += 1
     us = 1e6
     phase_names = ReactiveAvoidance.PHASES
-    head = ("| arm | nv | rows | " + " | ".join(phase_names)
-            + " | OSQP's own solve | tick median | tick p99 | with input checks | "
-              "Pinocchio alone | ticks |")  # fmt: skip
+    head = (
+        "| arm | nv | rows | "
+        + " | ".join(phase_names)
+        + " | OSQP's own solve | tick median | tick p99 | with input checks | "
+        "Pinocchio alone | ticks |"
+    )
     lines = [head, "|" + "---|" * (len(phase_names) + 9)]
     for arm in ARMS:
         rep, chk = replays[(arm, "reactive")], replays[(arm, "reactive+check")]
@@ -108,10 +112,12 @@ def main() -> None:
             + f" | {median(rep.osqp) * us:.1f} | **{median(rep.times) * us:.1f}** | "
             f"{percentile(rep.times, 99) * us:.1f} | {median(chk.times) * us:.1f} | "
             f"{median(pin_times[arm]) * us:.1f} | {len(rep.times)} |"
-        )  # fmt: skip
-    local_lines = ["| arm | QP variables x rows | tick median (us) | tick p99 (us) | "
-                   "OSQP's own solve median (us) | ratio to the reactive tick | ticks |",
-                   "|---|---|---|---|---|---|---|"]  # fmt: skip
+        )
+    local_lines = [
+        "| arm | QP variables x rows | tick median (us) | tick p99 (us) | "
+        "OSQP's own solve median (us) | ratio to the reactive tick | ticks |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for arm in ARMS:
         rep = replays[(arm, "local")]
         c = rep.c
@@ -121,25 +127,28 @@ def main() -> None:
             f"| {arm} | {size} | {median(rep.times) * us:.0f} | "
             f"{percentile(rep.times, 99) * us:.0f} | {median(rep.osqp) * us:.0f} | "
             f"{ratio:.1f}x | {len(rep.times)} |"
-        )  # fmt: skip
-    body = "\n".join([
-        "## ReactiveAvoidance (single step), microseconds per tick, medians",
-        "",
-        *lines,
-        "",
-        "Phases are the controller's own timers (medians of each phase, so they need not add "
-        "up to the tick's median). `kinematics`: the Pinocchio pass and every point's "
-        "Jacobian, velocity and acceleration from it; `distances`: the pair terms and row "
-        "bounds; `qp_build`: cost, torque and joint rows, the constraint matrix (these three "
-        "are compiled kernels, controllers/reactive_kernels.py); `torque`: acceptance, "
-        "tau = M a + h, diagnostics. 'With input checks': the same tick through "
-        "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio calls "
-        "without any of armguard's code.",
-        "",
-        "## LocalAvoidance (16 knots, 6 ms apart), the look-ahead form",
-        "",
-        *local_lines,
-    ])  # fmt: skip
+        )
+    body = "\n".join(
+        [
+            "## ReactiveAvoidance (single step), microseconds per tick, medians",
+            "",
+            *lines,
+            "",
+            "Phases are the controller's own timers (medians of each phase, so they need not add "
+            "up to the tick's median). `kinematics`: the Pinocchio pass and every point's "
+            "Jacobian, velocity and acceleration from it; `distances`: the pair terms and row "
+            "bounds; `qp_build`: cost, torque and joint rows, the constraint matrix (these three "
+            "are compiled kernels, controllers/reactive_kernels.py); `torque`: acceptance, "
+            "tau = M a + h, diagnostics. 'With input checks': the same tick through "
+            "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio "
+            "calls "
+            "without any of armguard's code.",
+            "",
+            "## LocalAvoidance (16 knots, 6 ms apart), the look-ahead form",
+            "",
+            *local_lines,
+        ]
+    )
     write("tick", "The cost of a control tick", body)
 
 

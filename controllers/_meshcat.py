@@ -15,5 +15,14 @@ with warnings.catch_warnings():
     from meshcat.servers.tree import SceneTree, find_node, walk
     from meshcat.servers.zmqserver import VIEWER_ROOT, ZMQWebSocketBridge, create_command
 
-__all__ = ["VIEWER_ROOT", "Animation", "SceneTree", "ZMQWebSocketBridge", "create_command",
-           "find_node", "meshcat", "mg", "walk"]  # fmt: skip
+__all__ = [
+    "VIEWER_ROOT",
+    "Animation",
+    "SceneTree",
+    "ZMQWebSocketBridge",
+    "create_command",
+    "find_node",
+    "meshcat",
+    "mg",
+    "walk",
+]

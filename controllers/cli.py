@@ -94,42 +94,76 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="out", help="output folder (out/)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
-    run.add_argument("--html", action="store_true",
-                     help="write playback.html: the run in meshcat, one file that plays offline")
-    run.add_argument("--meshcat", action="store_true",
-                     help="play the run in a live meshcat viewer until Ctrl-C")
-    run.add_argument("--host", help="address the live viewer listens on (default 127.0.0.1, "
-                     "loopback only; 0.0.0.0 exposes it to the network)")
+    run.add_argument(
+        "--html",
+        action="store_true",
+        help="write playback.html: the run in meshcat, one file that plays offline",
+    )
+    run.add_argument(
+        "--meshcat", action="store_true", help="play the run in a live meshcat viewer until Ctrl-C"
+    )
+    run.add_argument(
+        "--host",
+        help="address the live viewer listens on (default 127.0.0.1, "
+        "loopback only; 0.0.0.0 exposes it to the network)",
+    )
     run.add_argument("--port", type=int, help="HTTP port of the live viewer (default 7000+)")
     run.add_argument("--loop", action="store_true", help="repeat the live animation forever")
-    run.add_argument("--serve-for", type=float, metavar="S",
-                     help="stop the live viewer after S seconds (default: at Ctrl-C)")
-    run.add_argument("--fps", type=float, default=30.0,
-                     help="playback keyframes per simulated second (30)")
+    run.add_argument(
+        "--serve-for",
+        type=float,
+        metavar="S",
+        help="stop the live viewer after S seconds (default: at Ctrl-C)",
+    )
+    run.add_argument(
+        "--fps", type=float, default=30.0, help="playback keyframes per simulated second (30)"
+    )
     cmp = sub.add_parser("compare", help="the thesis's pipelines and armguard's side by side")
     cmp.add_argument("name", help="scenario name (armguard list)")
     cmp.add_argument("--out", default="out", help="output folder (out/)")
-    cmp.add_argument("--sweep", choices=("auto", "yes", "no"), default="auto",
-                     help="the thesis law's step-size sweep (auto: for the planar circle)")
+    cmp.add_argument(
+        "--sweep",
+        choices=("auto", "yes", "no"),
+        default="auto",
+        help="the thesis law's step-size sweep (auto: for the planar circle)",
+    )
     swp = sub.add_parser("sweep", help="many variants of a scenario, in parallel on Dask")
     swp.add_argument("name", help="scenario name (armguard list)")
-    swp.add_argument("--grid", action="append", default=[], metavar="PARAM=V1,V2",
-                     help="a swept parameter and its values (repeat for a product)")
-    swp.add_argument("--random", type=int, default=0, metavar="N",
-                     help="N seeded random layouts (wall, path centre, start state)")
+    swp.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="PARAM=V1,V2",
+        help="a swept parameter and its values (repeat for a product)",
+    )
+    swp.add_argument(
+        "--random",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N seeded random layouts (wall, path centre, start state)",
+    )
     swp.add_argument("--seed", type=int, default=0, help="seed of the random layouts (0)")
     swp.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
-    swp.add_argument("--workers", type=int, metavar="K",
-                     help="local worker processes (default one per core; 0: serial, no Dask)")
-    swp.add_argument("--scheduler", metavar="ADDRESS",
-                     help="an existing Dask scheduler, tcp://host:port, instead of a local one")
+    swp.add_argument(
+        "--workers",
+        type=int,
+        metavar="K",
+        help="local worker processes (default one per core; 0: serial, no Dask)",
+    )
+    swp.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="an existing Dask scheduler, tcp://host:port, instead of a local one",
+    )
     swp.add_argument("--out", default="out", help="output folder (out/): out/NAME/sweep/")
     swp.add_argument("--resume", action="store_true", help="skip the variants already done")
     swp.add_argument("--overwrite", action="store_true", help="discard earlier results")
     swp.add_argument("--no-progress", action="store_true", help="no progress bar")
     swp.add_argument("--no-plot", action="store_true", help="do not write sweep.png")
-    swp.add_argument("--parameters", action="store_true",
-                     help="list the parameters a grid may set, and exit")
+    swp.add_argument(
+        "--parameters", action="store_true", help="list the parameters a grid may set, and exit"
+    )
     return parser
 
 
@@ -177,8 +211,9 @@ class _Progress:
                 return
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, unit="tick", file=sys.stderr, leave=False,
-                            desc="simulating")  # fmt: skip
+            self.bar = tqdm(
+                total=total, unit="tick", file=sys.stderr, leave=False, desc="simulating"
+            )
         self.bar.n = done
         self.bar.refresh()
         if done >= total:
@@ -205,8 +240,10 @@ def _check(args: argparse.Namespace) -> int:
             print(f"    tool {_fmt(p)} m{inches}; gravity torque G {_fmt(robot.gravity(q))} N m")
             print(f"    M diagonal {_fmt(np.diag(robot.mass_matrix(q)))} kg m^2")
         rng = np.random.default_rng(args.seed)
-        states = [(np.asarray(q, float), np.zeros(oracle.n), np.zeros(oracle.n))
-                  for q in _THESIS_CONFIGURATIONS[name].values()]  # fmt: skip
+        states = [
+            (np.asarray(q, float), np.zeros(oracle.n), np.zeros(oracle.n))
+            for q in _THESIS_CONFIGURATIONS[name].values()
+        ]
         states += random_states(args.states, oracle.n, rng)
         rows = crosscheck(robot, oracle, states)
         print(f"\n| quantity | max abs error over {rows[0].states} states | within {args.tol:g} |")
@@ -234,8 +271,10 @@ def _list() -> int:
         kv = "2 sqrt(Kp)" if sc.kv is None else f"{sc.kv:g}"
         obstacles = ", ".join(w.name for w in sc.walls)
         gains = f"Kp {sc.kp:g} Kv {kv}"
-        print(f"{name:{width}s}  {sc.robot:12s}  {sc.method:15s}  {gains:20s}  "
-              f"{sc.duration:6.2f} s  {obstacles}")  # fmt: skip
+        print(
+            f"{name:{width}s}  {sc.robot:12s}  {sc.method:15s}  {gains:20s}  "
+            f"{sc.duration:6.2f} s  {obstacles}"
+        )
     return 0
 
 
@@ -254,8 +293,12 @@ _SUMMARY = (
 
 
 def _run(args: argparse.Namespace) -> int:
-    live_only = {"--host": args.host, "--port": args.port, "--serve-for": args.serve_for,
-                 "--loop": args.loop or None}  # fmt: skip
+    live_only = {
+        "--host": args.host,
+        "--port": args.port,
+        "--serve-for": args.serve_for,
+        "--loop": args.loop or None,
+    }
     for flag, value in live_only.items():
         if value is not None and not args.meshcat:
             raise robots.InvalidParameter(flag, value, "a live viewer option: add --meshcat")
@@ -265,8 +308,15 @@ def _run(args: argparse.Namespace) -> int:
         raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
     sc = scenarios.get(args.name)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
-    result = run(sc, args.method, kp=args.kp, kv=args.kv, dt=args.dt, progress=progress,
-                 on_interrupt="return")  # Ctrl-C: the partial result is saved below
+    result = run(
+        sc,
+        args.method,
+        kp=args.kp,
+        kv=args.kv,
+        dt=args.dt,
+        progress=progress,
+        on_interrupt="return",
+    )  # Ctrl-C: the partial result is saved below
     folder = Path(args.out) / sc.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "metrics.json").write_text(
@@ -284,8 +334,11 @@ def _run(args: argparse.Namespace) -> int:
         if progress.bar is not None:
             progress.bar.close()
         at = result.metadata["interrupted_at"]
-        print(f"\ninterrupted at t = {at:.3f} s: the partial result ({len(result.t)} ticks) is "
-              f"in {folder / 'trajectory.npz'} and {folder / 'metrics.json'}", flush=True)
+        print(
+            f"\ninterrupted at t = {at:.3f} s: the partial result ({len(result.t)} ticks) is "
+            f"in {folder / 'trajectory.npz'} and {folder / 'metrics.json'}",
+            flush=True,
+        )
         return 130
     if not args.no_plot:
         written += save_figures(robots.load(sc.robot), sc, result, folder)
@@ -300,6 +353,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _serve(playback: Playback, args: argparse.Namespace) -> None:
     """The live viewer: serve until Ctrl-C, SIGTERM or ``--serve-for``; always stopped."""
+
     def interrupt(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
@@ -323,8 +377,9 @@ def _serve(playback: Playback, args: argparse.Namespace) -> None:
 def _compare(args: argparse.Namespace) -> int:
     sc = scenarios.get(args.name)
     sweep = {"auto": None, "yes": True, "no": False}[args.sweep]
-    rows, results = compare(sc, sweep=sweep,
-                            progress=lambda label: print(f"running {label} ...", file=sys.stderr))
+    rows, results = compare(
+        sc, sweep=sweep, progress=lambda label: print(f"running {label} ...", file=sys.stderr)
+    )
     written = write_comparison(sc, rows, results, Path(args.out) / sc.name)
     print(markdown_table(sc, rows))
     print("wrote " + ", ".join(str(p) for p in written))
@@ -343,15 +398,30 @@ def _sweep(args: argparse.Namespace) -> int:
     if not grid and not args.random:
         raise robots.InvalidParameter("--grid", None, "at least one --grid or --random N > 0")
     folder = Path(args.out) / sc.name / "sweep"
-    where = ("serially" if args.workers == 0 else f"on {args.scheduler}" if args.scheduler
-             else f"on {args.workers or cores()} local Dask workers")  # fmt: skip
+    where = (
+        "serially"
+        if args.workers == 0
+        else f"on {args.scheduler}"
+        if args.scheduler
+        else f"on {args.workers or cores()} local Dask workers"
+    )
     sys.stderr.write(f"armguard sweep {sc.name}: {where}, streaming to {folder}\n")
     try:
-        rows = sweep(sc, grid=grid, random=args.random, seed=args.seed, method=args.method,
-                     workers=args.workers, scheduler=args.scheduler, out=folder,
-                     resume=args.resume, overwrite=args.overwrite,
-                     progress=not args.no_progress and sys.stderr.isatty(),
-                     figures=not args.no_plot, frame=False)  # fmt: skip
+        rows = sweep(
+            sc,
+            grid=grid,
+            random=args.random,
+            seed=args.seed,
+            method=args.method,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            out=folder,
+            resume=args.resume,
+            overwrite=args.overwrite,
+            progress=not args.no_progress and sys.stderr.isatty(),
+            figures=not args.no_plot,
+            frame=False,
+        )
     except SweepInterrupted as exc:
         print(f"\n{exc}", flush=True)
         return 130

@@ -50,12 +50,16 @@ def _row(label: str, method: str, result: SimulationResult) -> dict[str, Any]:
     else:
         compute, what = m["simulation_time"] / ticks, "per tick (whole loop)"
     return {
-        "pipeline": label, "method": method,
-        "max_penetration_m": m["max_penetration"], "max_deviation_m": m["max_deviation"],
-        "rms_error_m": m["rms_tracking_error"], "peak_torque_path_Nm": m["peak_torque_path"],
-        "compute_time_s": float(compute), "compute_what": what,
+        "pipeline": label,
+        "method": method,
+        "max_penetration_m": m["max_penetration"],
+        "max_deviation_m": m["max_deviation"],
+        "rms_error_m": m["rms_tracking_error"],
+        "peak_torque_path_Nm": m["peak_torque_path"],
+        "compute_time_s": float(compute),
+        "compute_what": what,
         "solver_failures": m.get("solver_failures", 0),
-    }  # fmt: skip
+    }
 
 
 def compare(
@@ -121,9 +125,13 @@ def write_comparison(
 
 def markdown_table(sc: Scenario, rows: Sequence[dict[str, Any]]) -> str:
     """The comparison as a markdown table (mm, N m, ms)."""
-    lines = [f"# {sc.name}: {sc.description}", "",
-             "| pipeline | max penetration (mm) | max deviation (mm) | RMS (mm) | peak torque on "
-             "the path (N m) | compute (ms) |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        f"# {sc.name}: {sc.description}",
+        "",
+        "| pipeline | max penetration (mm) | max deviation (mm) | RMS (mm) | peak torque on "
+        "the path (N m) | compute (ms) |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
         if "skipped" in r:
             lines.append(f"| {r['pipeline']} | - | - | - | - | not run: {r['skipped']} |")

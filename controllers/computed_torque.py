@@ -100,7 +100,6 @@ class ComputedTorque:
         return tau
 
 
-
 class TrajectoryTracker:
     """A simulation policy: computed torque tracking a planned joint trajectory.
 

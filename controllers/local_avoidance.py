@@ -215,12 +215,26 @@ class LocalSettings:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < 1:
                 raise InvalidParameter(name, value, "an integer >= 1")
-        positive = ("rho", "plan_torque_fraction", "braking_time", "max_task_error",
-                    "max_joint_error", "horizon_step", "fine_step", "tracking_weight",
-                    "influence_distance",
-                    "task_damping", "brake_gain", "acceleration_scale", "slack_weight", "eps_abs",
-                    "eps_rel", "check_tolerance", "torque_tolerance",
-                    "activation_distance")  # fmt: skip
+        positive = (
+            "rho",
+            "plan_torque_fraction",
+            "braking_time",
+            "max_task_error",
+            "max_joint_error",
+            "horizon_step",
+            "fine_step",
+            "tracking_weight",
+            "influence_distance",
+            "task_damping",
+            "brake_gain",
+            "acceleration_scale",
+            "slack_weight",
+            "eps_abs",
+            "eps_rel",
+            "check_tolerance",
+            "torque_tolerance",
+            "activation_distance",
+        )
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in ("horizon", "max_iter", "polish", "fine_steps", "adaptive_rho_interval"):
@@ -287,16 +301,31 @@ class LocalAvoidance:
     ) -> None:
         self.model = robot.model
         self.data = robot.model.createData()
-        common_arguments(self, robot, settings if settings is not None else LocalSettings(),
-                         LocalSettings, obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt,
-                         reference=reference, task_axes=task_axes, torque_limit=torque_limit,
-                         joint_kp=joint_kp, joint_kv=joint_kv, strict=strict)  # fmt: skip
+        common_arguments(
+            self,
+            robot,
+            settings if settings is not None else LocalSettings(),
+            LocalSettings,
+            obstacles=obstacles,
+            points=points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=task_axes,
+            torque_limit=torque_limit,
+            joint_kp=joint_kp,
+            joint_kv=joint_kv,
+            strict=strict,
+        )
         # the tool (task point) first, then the checked points: one PointSet, frames resolved once
         self._pts = PointSet(robot, [tool_point(robot), *self.points])
         self._radii = self._pts.radii[1:].copy()
         tool = tool_point(robot)
-        self._tool_radius = max([p.radius for p in self.points
-                                 if p.frame == tool.frame and not any(p.offset)], default=0.0)
+        self._tool_radius = max(
+            [p.radius for p in self.points if p.frame == tool.frame and not any(p.offset)],
+            default=0.0,
+        )
         self._layout()
         self._gains_in_time()
         self._setup_solvers()
@@ -424,8 +453,11 @@ class LocalAvoidance:
         groups["torque"] = (start, r)
         self._n_var = len(vals) - self._n_const
         # constant identity rows: the joint barrier on a_0, then positions and velocities
-        for name, firsts in (("joint_barrier", [self.ia[0]]), ("joint_position", self.iq[1:]),
-                             ("joint_velocity", self.iv[1:])):  # fmt: skip
+        for name, firsts in (
+            ("joint_barrier", [self.ia[0]]),
+            ("joint_position", self.iq[1:]),
+            ("joint_velocity", self.iv[1:]),
+        ):
             start = r
             for first in firsts:
                 for i in range(n):
@@ -458,6 +490,7 @@ class LocalAvoidance:
 
     def _gains_in_time(self) -> None:
         """The PD error decay ``[e, e_dot](tau) = Phi(tau) [e0, e_dot0]`` at every knot."""
+
         def decay(kp: np.ndarray, kv: np.ndarray) -> np.ndarray:
             out = np.zeros((len(self.tau), len(kp), 2, 2))
             for i, (p, d) in enumerate(zip(kp, kv, strict=True)):
@@ -483,8 +516,9 @@ class LocalAvoidance:
         self._a_scale = D[self._A_cols]
         n_p = len(self._P_rows)
         P, self._p_perm = csc_with_map(self._P_rows, self._P_cols, np.ones(n_p), (self.nx, self.nx))
-        A, self._a_perm = csc_with_map(self._A_rows, self._A_cols, np.ones(len(self._A_rows)),
-                                       (self.n_rows, self.nx))  # fmt: skip
+        A, self._a_perm = csc_with_map(
+            self._A_rows, self._A_cols, np.ones(len(self._A_rows)), (self.n_rows, self.nx)
+        )
         self._A = A
         # relaxed fallback: a_0 and one slack per soft row; the torque rows of stage 0 hard
         ns = len(self._soft_rows)
@@ -494,8 +528,9 @@ class LocalAvoidance:
         r_rows = [pr, n + np.arange(ns)]
         r_cols = [pc, n + np.arange(ns)]
         self._r_iu = (pr, pc)
-        Pr, self._pr_perm = csc_with_map(np.concatenate(r_rows), np.concatenate(r_cols),
-                                         np.ones(len(pr) + ns), (nr, nr))  # fmt: skip
+        Pr, self._pr_perm = csc_with_map(
+            np.concatenate(r_rows), np.concatenate(r_cols), np.ones(len(pr) + ns), (nr, nr)
+        )
         # rows: the soft rows (their a_0 entries, then their slack), then the torque rows
         soft_a = np.isin(self._A_rows, self._soft_rows) & (self._A_cols < n)
         self._r_soft_entries = np.flatnonzero(soft_a)
@@ -508,8 +543,7 @@ class LocalAvoidance:
         self._r_row_scale = scale[self._soft_rows]
         self._r_entry_scale = scale[self._A_rows[soft_a]]
         local_row = {int(r): k for k, r in enumerate(self._soft_rows)}
-        ar = [np.array([local_row[int(r)] for r in self._A_rows[soft_a]], dtype=int),
-              np.arange(ns)]
+        ar = [np.array([local_row[int(r)] for r in self._A_rows[soft_a]], dtype=int), np.arange(ns)]
         ac = [self._A_cols[soft_a], n + np.arange(ns)]
         lo = self.groups["torque"][0]
         tq = (self._A_rows >= lo) & (self._A_rows < lo + n)
@@ -517,13 +551,22 @@ class LocalAvoidance:
         ar.append(ns + self._A_rows[tq] - lo)
         ac.append(self._A_cols[tq])
         n_entries = sum(len(x) for x in ar)
-        Ar, self._ar_perm = csc_with_map(np.concatenate(ar), np.concatenate(ac),
-                                         np.ones(n_entries), (ns + n, nr))  # fmt: skip
+        Ar, self._ar_perm = csc_with_map(
+            np.concatenate(ar), np.concatenate(ac), np.ones(n_entries), (ns + n, nr)
+        )
         s = self.s
-        opts = dict(verbose=False, eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter,
-                    polishing=s.polish, warm_starting=True, adaptive_rho=True, rho=s.rho,
-                    adaptive_rho_interval=s.adaptive_rho_interval,
-                    check_termination=10)  # fmt: skip
+        opts = dict(
+            verbose=False,
+            eps_abs=s.eps_abs,
+            eps_rel=s.eps_rel,
+            max_iter=s.max_iter,
+            polishing=s.polish,
+            warm_starting=True,
+            adaptive_rho=True,
+            rho=s.rho,
+            adaptive_rho_interval=s.adaptive_rho_interval,
+            check_termination=10,
+        )
         inf = np.full(self.n_rows, np.inf)
         self._solver = osqp.OSQP()
         self._solver.setup(P, np.zeros(self.nx), A, -inf, inf, **opts)
@@ -532,10 +575,17 @@ class LocalAvoidance:
         # construction (free slacks, only torque rows hard), so OSQP's infeasibility test is
         # made all but impossible: deep inside a wall the slacks are huge, and the default
         # tolerances then mistake slow progress for a certificate of infeasibility
-        opts.update(polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000,
-                    eps_prim_inf=1e-12, eps_dual_inf=1e-12)  # fmt: skip
-        self._relaxed.setup(Pr, np.zeros(nr), Ar, -np.full(ns + n, np.inf),
-                            np.full(ns + n, np.inf), **opts)  # fmt: skip
+        opts.update(
+            polishing=False,
+            eps_abs=1e-7,
+            eps_rel=1e-7,
+            max_iter=2000,
+            eps_prim_inf=1e-12,
+            eps_dual_inf=1e-12,
+        )
+        self._relaxed.setup(
+            Pr, np.zeros(nr), Ar, -np.full(ns + n, np.inf), np.full(ns + n, np.inf), **opts
+        )
         # per-tick buffers
         N, n = s.horizon, self.n
         m = len(self._pts)
@@ -640,12 +690,15 @@ class LocalAvoidance:
         self.failures[info["fallback"]] += 1
         p_tool = self._Pk[0, 0]
         ref_now = self._ref_now
-        info.update({
-            "min_distance": float(d_now.min()) if d_now.size else np.inf,
-            "task_error": float(np.linalg.norm((p_tool - ref_now) * self._axis_w))
-            if ref_now is not None else 0.0,
-            "tick_time": time.perf_counter() - started,
-        })  # fmt: skip
+        info.update(
+            {
+                "min_distance": float(d_now.min()) if d_now.size else np.inf,
+                "task_error": float(np.linalg.norm((p_tool - ref_now) * self._axis_w))
+                if ref_now is not None
+                else 0.0,
+                "tick_time": time.perf_counter() - started,
+            }
+        )
         self.diagnostics = info
         return tau
 
@@ -741,7 +794,7 @@ class LocalAvoidance:
             ed0 = v_ref - v
             a_star = a_ref + self.joint_kv * ed0 + self.joint_kp * e0
             PAA[0] += 2.0 * s.acceleration_weight * eye
-            c[: n] -= 2.0 * s.acceleration_weight * a_star
+            c[:n] -= 2.0 * s.acceleration_weight * a_star
             self._task0 = (eye, np.ones(n), a_star)
             phi = self._phi_joint
             for k in range(1, N + 1):
@@ -767,7 +820,7 @@ class LocalAvoidance:
             WJ = w[:, None] * J0
             self._task0 = (J0, w, x_star - self._bias[0])
             PAA[0] += 2.0 * s.acceleration_weight * (J0.T @ WJ)
-            c[: n] += 2.0 * s.acceleration_weight * (WJ.T @ (self._bias[0] - x_star))
+            c[:n] += 2.0 * s.acceleration_weight * (WJ.T @ (self._bias[0] - x_star))
             if s.horizon == 1:  # reactive: the knot follows the PD command x_star exactly
                 tau = self.tau[:, None]
                 knots = Pk[0, 0] + v_tool * tau + 0.5 * x_star * tau * tau
@@ -801,7 +854,7 @@ class LocalAvoidance:
             PAA[k] += B + 2.0 * rho * s.regularization * eye
             goal = s.nullspace_gain * grad_h[k]
             if k == 0:
-                c[: n] += B @ (s.nullspace_damping * v - goal)
+                c[:n] += B @ (s.nullspace_damping * v - goal)
             else:
                 kd = s.nullspace_damping
                 PAV[k - 1] += kd * B
@@ -959,10 +1012,12 @@ class LocalAvoidance:
         b0, b1 = s.joint_barrier_gains
         with np.errstate(invalid="ignore"):
             brake = -(b0 + b1) * v
-            lower[lo:hi] = np.where(np.isfinite(self.q_min), brake - b0 * b1 * (q - self.q_min),
-                                    -np.inf)  # fmt: skip
-            upper[lo:hi] = np.where(np.isfinite(self.q_max), brake + b0 * b1 * (self.q_max - q),
-                                    np.inf)  # fmt: skip
+            lower[lo:hi] = np.where(
+                np.isfinite(self.q_min), brake - b0 * b1 * (q - self.q_min), -np.inf
+            )
+            upper[lo:hi] = np.where(
+                np.isfinite(self.q_max), brake + b0 * b1 * (self.q_max - q), np.inf
+            )
         # joint position and velocity bounds at the knots
         lo, hi = g["joint_position"]
         lower[lo:hi] = np.tile(self.q_min - q, N)
@@ -986,16 +1041,26 @@ class LocalAvoidance:
     def _solve_chain(self, xbar: np.ndarray) -> tuple[np.ndarray | None, dict[str, Any]]:
         Pv = self._p_values()
         Ax = self._Ax_full
-        info: dict[str, Any] = {"conflicts": [], "rows_on": self._rows_on,
-                                "pair_state": self._pair_state(False)}  # fmt: skip
+        info: dict[str, Any] = {
+            "conflicts": [],
+            "rows_on": self._rows_on,
+            "pair_state": self._pair_state(False),
+        }
         # 1. the QP
         status, iters, solve_time, x = self._solve_main(Pv, Ax, xbar)
         violation, bad = self._check(x) if x is not None else (np.inf, [])
         if x is not None and violation <= 1.0:
-            info.update(status=0, fallback="qp", osqp_status=status, iterations=iters,
-                        solve_time=solve_time, violation=violation,
-                        rows_binding=self._binding(), pair_state=self._pair_state(True),
-                        inaccurate=int(status != "solved"))  # fmt: skip
+            info.update(
+                status=0,
+                fallback="qp",
+                osqp_status=status,
+                iterations=iters,
+                solve_time=solve_time,
+                violation=violation,
+                rows_binding=self._binding(),
+                pair_state=self._pair_state(True),
+                inaccurate=int(status != "solved"),
+            )
             return x, info
         if x is not None:
             status = f"{status}, but rows missed: {', '.join(self.row_name(r) for r in bad[:3])}"
@@ -1005,9 +1070,17 @@ class LocalAvoidance:
         if self._x_prev is not None:
             miss, _ = self._check(xbar)
             if miss <= 1.0:
-                info.update(status=1, fallback="previous", osqp_status=status, inaccurate=1,
-                            iterations=iters, solve_time=solve_time, violation=miss,
-                            rows_binding=0, primary_status=status)  # fmt: skip
+                info.update(
+                    status=1,
+                    fallback="previous",
+                    osqp_status=status,
+                    inaccurate=1,
+                    iterations=iters,
+                    solve_time=solve_time,
+                    violation=miss,
+                    rows_binding=0,
+                    primary_status=status,
+                )
                 return xbar, info
         # 3. relaxed: the one-stage QP with soft distance rows
         status2, iters2, time2, a0, slack = self._solve_relaxed()
@@ -1015,25 +1088,43 @@ class LocalAvoidance:
             x = np.zeros(self.nx)
             x[: self.n] = a0
             used = np.abs(slack) > self.s.check_tolerance  # slacks in m (rad)
-            info.update(status=2, fallback="relaxed", osqp_status=status2, inaccurate=1,
-                        iterations=iters + iters2, solve_time=solve_time + time2,
-                        violation=self._check(x)[0], rows_binding=0,
-                        conflicts=[self.row_name(int(r)) for r in self._soft_rows[used]],
-                        primary_status=status)  # fmt: skip
+            info.update(
+                status=2,
+                fallback="relaxed",
+                osqp_status=status2,
+                inaccurate=1,
+                iterations=iters + iters2,
+                solve_time=solve_time + time2,
+                violation=self._check(x)[0],
+                rows_binding=0,
+                conflicts=[self.row_name(int(r)) for r in self._soft_rows[used]],
+                primary_status=status,
+            )
             return x, info
-        info.update(status=3, fallback="brake", osqp_status=status2, inaccurate=1,
-                    iterations=iters + iters2,
-                    solve_time=solve_time + time2, violation=np.inf, rows_binding=0,
-                    primary_status=status)  # fmt: skip
+        info.update(
+            status=3,
+            fallback="brake",
+            osqp_status=status2,
+            inaccurate=1,
+            iterations=iters + iters2,
+            solve_time=solve_time + time2,
+            violation=np.inf,
+            rows_binding=0,
+            primary_status=status,
+        )
         return None, info
 
     def _solve_main(self, Pv, Ax, xbar):
         solver = self._solver
         D = self._D
         try:
-            solver.update(q=self._c * D, l=self._l, u=self._u,
-                          Px=(Pv * self._p_scale)[self._p_perm],
-                          Ax=(Ax * self._a_scale)[self._a_perm])  # fmt: skip
+            solver.update(
+                q=self._c * D,
+                l=self._l,
+                u=self._u,
+                Px=(Pv * self._p_scale)[self._p_perm],
+                Ax=(Ax * self._a_scale)[self._a_perm],
+            )
             solver.warm_start(x=xbar / D)
             res = solver.solve(raise_error=False)
         except Exception as exc:  # a solver fault must not escape the control loop
@@ -1056,8 +1147,13 @@ class LocalAvoidance:
         ss = _SLACK_SCALE  # slacks solved in units of 0.1 mm, for the conditioning
         Pv = np.concatenate([H[iu, ju] * sc * sc, np.full(ns, 2.0 * self.s.slack_weight * ss * ss)])
         Ax = self._Ax_full
-        Av = np.concatenate([Ax[self._r_soft_entries] * (sc * self._r_entry_scale), np.full(ns, ss),
-                             Ax[self._r_torque_entries] * sc])  # fmt: skip
+        Av = np.concatenate(
+            [
+                Ax[self._r_soft_entries] * (sc * self._r_entry_scale),
+                np.full(ns, ss),
+                Ax[self._r_torque_entries] * sc,
+            ]
+        )
         lo = self.groups["torque"][0]
         tq = slice(lo, lo + n)
         rs = self._r_row_scale
@@ -1065,8 +1161,13 @@ class LocalAvoidance:
         upper = np.concatenate([self._u[self._soft_rows] * rs, self._u[tq]])
         solver = self._relaxed
         try:
-            solver.update(q=np.concatenate([c * sc, np.zeros(ns)]), l=lower, u=upper,
-                          Px=Pv[self._pr_perm], Ax=Av[self._ar_perm])  # fmt: skip
+            solver.update(
+                q=np.concatenate([c * sc, np.zeros(ns)]),
+                l=lower,
+                u=upper,
+                Px=Pv[self._pr_perm],
+                Ax=Av[self._ar_perm],
+            )
             res = solver.solve(raise_error=False)
         except Exception as exc:
             return f"solver error: {exc}", 0, 0.0, None, None
@@ -1079,8 +1180,13 @@ class LocalAvoidance:
         x = np.zeros(self.nx)
         x[:n] = a0
         if self._check(x, soft=True)[0] > 1.0:
-            return "relaxed solution misses the torque rows", int(info.iter), \
-                float(info.run_time), None, None
+            return (
+                "relaxed solution misses the torque rows",
+                int(info.iter),
+                float(info.run_time),
+                None,
+                None,
+            )
         return info.status, int(info.iter), float(info.run_time), a0, np.array(y[n:]) * ss
 
     def _check(self, x: np.ndarray, soft: bool = False) -> tuple[float, list[int]]:
@@ -1117,8 +1223,12 @@ class LocalAvoidance:
             y = self._y
             tol = 1e-8 * (1.0 + np.abs(y).max())
             binding = np.zeros(Pn, dtype=bool)
-            for name, stages in (("knot_distance", N), ("terminal", 1), ("barrier", 1),
-                                 ("next_tick", 1)):  # fmt: skip
+            for name, stages in (
+                ("knot_distance", N),
+                ("terminal", 1),
+                ("barrier", 1),
+                ("next_tick", 1),
+            ):
                 lo, hi = g[name]
                 binding |= (np.abs(y[lo:hi]) > tol).reshape(stages, Pn).any(axis=0)
             state[binding] = 2
@@ -1213,9 +1323,10 @@ def common_arguments(
     n = ctl.n = robot.nv
     ctl.joint_kp = _joint_gain("joint_kp", joint_kp, ctl.kp, n)
     ctl.joint_kv = (
-        2.0 * np.sqrt(ctl.joint_kp) if joint_kv is None and joint_kp is not None
+        2.0 * np.sqrt(ctl.joint_kp)
+        if joint_kv is None and joint_kp is not None
         else _joint_gain("joint_kv", joint_kv, ctl.kv, n)
-    )  # fmt: skip
+    )
     axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
     if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
         raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")

@@ -42,8 +42,9 @@ def point_clearances(
     pts = PointSet(robot, points)
     out = np.zeros((len(q), len(pts), len(walls)))
     for k, qk in enumerate(q):
-        out[k] = obstacle_distances(pts.positions_at(qk), pts.radii, walls,
-                                    0.0 if t is None else float(t[k]))  # fmt: skip
+        out[k] = obstacle_distances(
+            pts.positions_at(qk), pts.radii, walls, 0.0 if t is None else float(t[k])
+        )
     return out
 
 

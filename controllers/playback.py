@@ -108,8 +108,9 @@ class Playback:
         if robot is None:
             name = self.scenario.robot if self.scenario else result.metadata.get("robot")
             if not name:
-                raise InvalidParameter("robot", None, "a Robot, or a result whose metadata "
-                                       "names its robot")  # fmt: skip
+                raise InvalidParameter(
+                    "robot", None, "a Robot, or a result whose metadata names its robot"
+                )
             robot = load(name)
         if robot.nq != result.q.shape[1]:
             want = f"the robot of the result (nq = {result.q.shape[1]})"
@@ -135,8 +136,7 @@ class Playback:
     def _repr_html_(self) -> str:
         """In a notebook: the playback inline (the page in an iframe, no server)."""
         page = self.html().replace("&", "&amp;").replace('"', "&quot;")
-        return (f'<iframe srcdoc="{page}" style="width: 100%; height: 480px; border: none">'
-                "</iframe>")
+        return f'<iframe srcdoc="{page}" style="width: 100%; height: 480px; border: none"></iframe>'
 
     def save_html(self, path: str | FilePath) -> FilePath:
         """Write :meth:`html` to ``path`` (e.g. ``out/fig4_7/playback.html``); returns it."""
@@ -277,8 +277,9 @@ class Playback:
             path = f"{ROOT}/obstacles/{_node_name(ob.name, i)}"
             node = vis[path]
             if isinstance(ob, Wall):
-                material = mg.MeshLambertMaterial(color=COLORS["wall"], opacity=0.3,
-                                                  transparent=True)  # fmt: skip
+                material = mg.MeshLambertMaterial(
+                    color=COLORS["wall"], opacity=0.3, transparent=True
+                )
                 R = _wall_axes(ob.normal, self._plane_normal)
                 node.set_object(mg.Box([depth, size, across]), material)
 
@@ -290,8 +291,9 @@ class Playback:
                     T[:3, 3] = foot - 0.5 * depth * n
                     return T
             elif isinstance(ob, Sphere):
-                material = mg.MeshLambertMaterial(color=COLORS["sphere"], opacity=0.45,
-                                                  transparent=True)  # fmt: skip
+                material = mg.MeshLambertMaterial(
+                    color=COLORS["sphere"], opacity=0.45, transparent=True
+                )
                 node.set_object(mg.Sphere(ob.radius), material)
 
                 def placement(t: float, ob: Sphere = ob) -> np.ndarray:
@@ -329,13 +331,15 @@ class Playback:
         for i, p in enumerate(self.points):
             base = f"{ROOT}/points/{i}"
             r = max(p.radius, radius)
-            vis[base].set_object(mg.Sphere(r),
-                                 mg.MeshLambertMaterial(color=COLORS["point"], **on_top))
+            vis[base].set_object(
+                mg.Sphere(r), mg.MeshLambertMaterial(color=COLORS["point"], **on_top)
+            )
             for halo, scale in (("rows_on", 1.8), ("binding", 2.4)):
                 vis[f"{base}/{halo}"].set_object(
                     mg.Sphere(scale * r),
-                    mg.MeshLambertMaterial(color=COLORS[halo], opacity=0.55, transparent=True,
-                                           **on_top),
+                    mg.MeshLambertMaterial(
+                        color=COLORS[halo], opacity=0.55, transparent=True, **on_top
+                    ),
                 )
                 vis[f"{base}/{halo}"].set_property("visible", False)
             nodes.append(base)
@@ -375,13 +379,17 @@ class Playback:
             return f'<span class="swatch" style="background:#{COLORS[key]:06x}"></span>'
 
         meta = self.result.metadata
-        lines = [f"<b>{self._title()}</b>",
-                 f"{swatch('reference')}reference &nbsp; {swatch('executed')}executed path",
-                 f"{swatch('wall')}obstacle &nbsp; {swatch('point')}checked point"]  # fmt: skip
+        lines = [
+            f"<b>{self._title()}</b>",
+            f"{swatch('reference')}reference &nbsp; {swatch('executed')}executed path",
+            f"{swatch('wall')}obstacle &nbsp; {swatch('point')}checked point",
+        ]
         if self._states is not None:
             lines.append(f"{swatch('rows_on')}its rows on &nbsp; {swatch('binding')}binding")
-        lines.append(f"{self.duration:.2f} s, robot {self.robot.name}"
-                     + (f", dt {meta['dt'] * 1e3:g} ms" if "dt" in meta else ""))  # fmt: skip
+        lines.append(
+            f"{self.duration:.2f} s, robot {self.robot.name}"
+            + (f", dt {meta['dt'] * 1e3:g} ms" if "dt" in meta else "")
+        )
         lines.append("Open Controls &gt; Animations to pause, seek or replay")
         return "<br>".join(lines)
 

@@ -79,12 +79,16 @@ def draw_obstacles(
     A moving obstacle is drawn also where it was at t = 0, dashed.
     """
     for ob in scenario.walls:
-        _obstacle_artists(ax, ob, axes, t, scale,
-                          {"color": color, "lw": 2.0, "label": ob.name})  # fmt: skip
+        _obstacle_artists(ax, ob, axes, t, scale, {"color": color, "lw": 2.0, "label": ob.name})
         if getattr(ob, "moving", False):
-            _obstacle_artists(ax, ob, axes, 0.0, scale,
-                              {"color": color, "lw": 1.0, "ls": "--",
-                               "label": f"{ob.name} at t = 0"})  # fmt: skip
+            _obstacle_artists(
+                ax,
+                ob,
+                axes,
+                0.0,
+                scale,
+                {"color": color, "lw": 1.0, "ls": "--", "label": f"{ob.name} at t = 0"},
+            )
 
 
 def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, style: dict):
@@ -111,8 +115,7 @@ def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, sty
 
 def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) -> FilePath:
     scale, unit, views = _views(scenario)
-    fig, axes = plt.subplots(1, len(views), figsize=(6 * len(views), 5.5), dpi=_DPI,
-                             squeeze=False)  # fmt: skip
+    fig, axes = plt.subplots(1, len(views), figsize=(6 * len(views), 5.5), dpi=_DPI, squeeze=False)
     t0, t1 = scenario.loop
     ref = scenario.reference()
     clipped = scenario.clipped_reference()
@@ -122,12 +125,22 @@ def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) ->
     ee = result.ee * scale
     for ax, (i, j, title) in zip(axes[0], views, strict=True):
         ax.plot(ref_pts[:, i], ref_pts[:, j], "--", color="0.55", lw=1.2, label="reference path")
-        ax.plot(clip_pts[:, i], clip_pts[:, j], ":", color="tab:green", lw=1.5,
-                label="avoidance (clipped) path")  # fmt: skip
+        ax.plot(
+            clip_pts[:, i],
+            clip_pts[:, j],
+            ":",
+            color="tab:green",
+            lw=1.5,
+            label="avoidance (clipped) path",
+        )
         ax.plot(ee[:, i], ee[:, j], color="tab:blue", lw=1.4, label="executed tool path")
         ax.plot(*ee[0, [i, j]], "o", color="tab:red", label="start point")
-        ax.plot(*(np.asarray(scenario.path.start) * scale)[[i, j]], "s", color="k",
-                label="end point (path start)")  # fmt: skip
+        ax.plot(
+            *(np.asarray(scenario.path.start) * scale)[[i, j]],
+            "s",
+            color="k",
+            label="end point (path start)",
+        )
         data = np.vstack([ref_pts[:, [i, j]], ee[:, [i, j]]])
         lo, hi = data.min(axis=0), data.max(axis=0)
         centre, half = 0.5 * (lo + hi), 0.6 * max(float(np.max(hi - lo)), 1e-3)
@@ -226,14 +239,14 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
     ok = [r for r in rows if r.get("status") == "ok"]
     if not ok:
         return None
-    numeric = [k for k in swept
-               if all(isinstance(r.get(k), int | float) and not isinstance(r.get(k), bool)
-                      for r in ok)][:4]  # fmt: skip
-    metrics = (("max_penetration", "max penetration (mm)"),
-               ("max_deviation", "max deviation (mm)"))  # fmt: skip
+    numeric = [
+        k
+        for k in swept
+        if all(isinstance(r.get(k), int | float) and not isinstance(r.get(k), bool) for r in ok)
+    ][:4]
+    metrics = (("max_penetration", "max penetration (mm)"), ("max_deviation", "max deviation (mm)"))
     if numeric:
-        fig, axes = plt.subplots(2, len(numeric), figsize=(4.2 * len(numeric), 6.4),
-                                 squeeze=False)  # fmt: skip
+        fig, axes = plt.subplots(2, len(numeric), figsize=(4.2 * len(numeric), 6.4), squeeze=False)
         for j, key in enumerate(numeric):
             x = np.array([r[key] for r in ok], dtype=float)
             for i, (metric, label) in enumerate(metrics):
@@ -241,8 +254,9 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
                 y = np.array([r[metric] for r in ok], dtype=float) * 1e3
                 ax.plot(x, y, "o", alpha=0.6, ms=4)
                 values = np.unique(x)
-                ax.plot(values, [np.median(y[x == v]) for v in values], "-", color="C3",
-                        label="median")  # fmt: skip
+                ax.plot(
+                    values, [np.median(y[x == v]) for v in values], "-", color="C3", label="median"
+                )
                 if values.size > 2 and values.min() > 0 and values.max() / values.min() >= 20:
                     ax.set_xscale("log")
                 unit = UNITS.get(key, "rad" if key.startswith("q0_") else "")
@@ -253,8 +267,9 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
                     ax.legend(fontsize=8)
     else:
         fig, axes = plt.subplots(1, 2, figsize=(9.0, 3.6), squeeze=False)
-        for ax, (metric, label) in zip(axes[0], (("min_clearance", "min clearance (mm)"),
-                                                 metrics[1]), strict=True):  # fmt: skip
+        for ax, (metric, label) in zip(
+            axes[0], (("min_clearance", "min clearance (mm)"), metrics[1]), strict=True
+        ):
             ax.hist(np.array([r[metric] for r in ok], dtype=float) * 1e3, bins=40)
             ax.set_xlabel(label)
             ax.set_ylabel("variants")

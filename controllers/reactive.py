@@ -127,15 +127,23 @@ class ReactiveSettings:
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in ("barrier_gains", "joint_barrier_gains"):
-                if (isinstance(value, (str, bytes)) or np.shape(value) != (2,)
-                        or not all(np.isfinite(value)) or min(value) <= 0):  # fmt: skip
+                if (
+                    isinstance(value, (str, bytes))
+                    or np.shape(value) != (2,)
+                    or not all(np.isfinite(value))
+                    or min(value) <= 0
+                ):
                     raise InvalidParameter(f.name, value, "two positive gains (1/s)")
                 object.__setattr__(self, f.name, (float(value[0]), float(value[1])))
             elif f.name in ("max_iter", "check_termination"):
                 if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                     raise InvalidParameter(f.name, value, "an integer >= 1")
-            elif f.name in ("posture_gain", "safety_distance", "nullspace_gain",
-                            "nullspace_damping"):  # fmt: skip
+            elif f.name in (
+                "posture_gain",
+                "safety_distance",
+                "nullspace_gain",
+                "nullspace_damping",
+            ):
                 object.__setattr__(self, f.name, as_scalar(f.name, value, low=0.0))
             else:
                 object.__setattr__(self, f.name, as_scalar(f.name, value, low=0.0, low_open=True))
@@ -192,11 +200,23 @@ class ReactiveAvoidance:
         settings: ReactiveSettings | None = None,
         strict: bool = False,
     ) -> None:
-        common_arguments(self, robot, settings if settings is not None else ReactiveSettings(),
-                         ReactiveSettings, obstacles=obstacles, points=points, kp=kp, kv=kv,
-                         dt=dt, reference=reference, task_axes=task_axes,
-                         torque_limit=torque_limit, joint_kp=joint_kp, joint_kv=joint_kv,
-                         strict=strict)  # fmt: skip
+        common_arguments(
+            self,
+            robot,
+            settings if settings is not None else ReactiveSettings(),
+            ReactiveSettings,
+            obstacles=obstacles,
+            points=points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=task_axes,
+            torque_limit=torque_limit,
+            joint_kp=joint_kp,
+            joint_kv=joint_kv,
+            strict=strict,
+        )
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
         self._posture_given = self.posture
         self._frames()
@@ -208,8 +228,10 @@ class ReactiveAvoidance:
         self.ticks = 0
 
     def __repr__(self) -> str:
-        return (f"ReactiveAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
-                f"points={[p.label for p in self.points]}, kp={self.kp.tolist()})")  # fmt: skip
+        return (
+            f"ReactiveAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
+            f"points={[p.label for p in self.points]}, kp={self.kp.tolist()})"
+        )
 
     # ------------------------------------------------------------------ construction
     def _frames(self) -> None:
@@ -227,8 +249,12 @@ class ReactiveAvoidance:
                 else:
                     f = model.frames[parent]
                     placement = f.placement * pin.SE3(np.eye(3), np.array(p.offset))
-                    frame = pin.Frame(f"armguard_point_{len(ids)}", f.parentJoint, placement,
-                                      pin.FrameType.OP_FRAME)  # fmt: skip
+                    frame = pin.Frame(
+                        f"armguard_point_{len(ids)}",
+                        f.parentJoint,
+                        placement,
+                        pin.FrameType.OP_FRAME,
+                    )
                     ids[key] = model.addFrame(frame)
             return ids[key]
 
@@ -238,8 +264,9 @@ class ReactiveAvoidance:
         point_frames = [frame_of(p) for p in self.points]
         self.model, self.data = model, model.createData()
         self._frame_ids = list(dict.fromkeys([tool, *point_frames]))  # unique, tool first
-        self._point_frames = np.array([self._frame_ids.index(f) for f in point_frames],
-                                      dtype=np.int64)  # fmt: skip
+        self._point_frames = np.array(
+            [self._frame_ids.index(f) for f in point_frames], dtype=np.int64
+        )
         self._radii = np.array([p.radius for p in self.points], dtype=float)
         k, n = len(self._frame_ids), self.n
         # support[k, c]: joint column c moves frame k (its parent joint's supporting chain)
@@ -274,10 +301,22 @@ class ReactiveAvoidance:
         self._lu = np.array([np.full(self.n_rows, -_INF), np.full(self.n_rows, _INF)])
         self._l, self._u = self._lu[0], self._lu[1]  # OSQP's l and u, rows of one array
         self._solver = osqp.OSQP()
-        self._solver.setup(P0, np.zeros(n), A0, self._l, self._u, verbose=False, eps_abs=s.eps,
-                           eps_rel=s.eps, max_iter=s.max_iter, rho=s.rho, polishing=False,
-                           warm_starting=True, adaptive_rho_interval=25,
-                           check_termination=s.check_termination)  # fmt: skip
+        self._solver.setup(
+            P0,
+            np.zeros(n),
+            A0,
+            self._l,
+            self._u,
+            verbose=False,
+            eps_abs=s.eps,
+            eps_rel=s.eps,
+            max_iter=s.max_iter,
+            rho=s.rho,
+            polishing=False,
+            warm_starting=True,
+            adaptive_rho_interval=25,
+            check_termination=s.check_termination,
+        )
         self._ext = self._solver._solver
         # the relaxed fallback: (a, s_pair, s_joint): pair rows g J a + s_pair >= b with
         # s_pair >= 0, joint rows a + s_joint within theirs; only the torque rows stay hard,
@@ -292,20 +331,30 @@ class ReactiveAvoidance:
         A0c = A0.tocoo()
         r_pair, r_joint = np.arange(Pn), Pn + n + np.arange(n)
         rows1 = np.concatenate([A0c.row, r_pair, r_joint, self.n_rows + np.arange(Pn)])
-        cols1 = np.concatenate([A0c.col, n + np.arange(Pn), n + Pn + np.arange(n),
-                                n + np.arange(Pn)])  # fmt: skip
-        A1 = sparse.csc_matrix((np.ones(len(rows1)), (rows1, cols1)),
-                               shape=(self.n_rows + Pn, nz))  # fmt: skip
+        cols1 = np.concatenate(
+            [A0c.col, n + np.arange(Pn), n + Pn + np.arange(n), n + np.arange(Pn)]
+        )
+        A1 = sparse.csc_matrix((np.ones(len(rows1)), (rows1, cols1)), shape=(self.n_rows + Pn, nz))
         A1.sort_indices()
         self._A1_dense = A1.toarray()
         self._A1_rows = A1.indices.copy()
         self._A1_cols = np.repeat(np.arange(A1.shape[1]), np.diff(A1.indptr))
         self._relaxed = osqp.OSQP()
-        self._relaxed.setup(P1, np.zeros(nz), A1, np.full(A1.shape[0], -_INF),
-                            np.full(A1.shape[0], _INF), verbose=False, eps_abs=s.eps,
-                            eps_rel=s.eps, max_iter=4 * s.max_iter, rho=s.rho,
-                            polishing=True, eps_prim_inf=1e-12,
-                            eps_dual_inf=1e-12)  # feasible by construction  # fmt: skip
+        self._relaxed.setup(
+            P1,
+            np.zeros(nz),
+            A1,
+            np.full(A1.shape[0], -_INF),
+            np.full(A1.shape[0], _INF),
+            verbose=False,
+            eps_abs=s.eps,
+            eps_rel=s.eps,
+            max_iter=4 * s.max_iter,
+            rho=s.rho,
+            polishing=True,
+            eps_prim_inf=1e-12,
+            eps_dual_inf=1e-12,
+        )  # feasible by construction
         from controllers import reactive_kernels as kernels  # numba: imported when first used
 
         self._kernels = kernels
@@ -317,10 +366,27 @@ class ReactiveAvoidance:
         pc = np.zeros(kernels.PAIR_CONSTANTS)
         # barrier: d_dd >= -(c0 gap + c1 d_dot); next tick: d_dd >= -k2 (gap + dt d_dot)
         pc[[kernels.C0, kernels.C1, kernels.K2, kernels.DT, kernels.DS]] = (
-            a0 * a1, a0 + a1, 2.0 / (self.dt * self.dt), self.dt, s.safety_distance)
-        pc[[kernels.BRAKE_B, kernels.BRAKE_K, kernels.BRAKE_T, kernels.ACTIVATION,
-            kernels.HALF_INV_B]] = (s.braking_deceleration, s.braking_gain, s.braking_time,
-                                    s.activation_distance, 0.5 / s.braking_deceleration)
+            a0 * a1,
+            a0 + a1,
+            2.0 / (self.dt * self.dt),
+            self.dt,
+            s.safety_distance,
+        )
+        pc[
+            [
+                kernels.BRAKE_B,
+                kernels.BRAKE_K,
+                kernels.BRAKE_T,
+                kernels.ACTIVATION,
+                kernels.HALF_INV_B,
+            ]
+        ] = (
+            s.braking_deceleration,
+            s.braking_gain,
+            s.braking_time,
+            s.activation_distance,
+            0.5 / s.braking_deceleration,
+        )
         self._pc = pc
         bound = np.minimum(self.torque_limit, _INF)  # no limit: OSQP's infinity
         self._torque_rows = np.array([-bound, bound])  # (lower, upper) of the torque rows
@@ -334,8 +400,11 @@ class ReactiveAvoidance:
         j0, j1 = b0 * b1, b0 + b1
         fc = np.zeros(kernels.QP_CONSTANTS)
         fc[[kernels.W_DAMP, kernels.W_GRAD, kernels.W_POSTURE, kernels.INFLUENCE]] = (
-            w * s.nullspace_damping, w * s.nullspace_gain / s.influence_distance**2,
-            w * s.posture_gain, s.influence_distance)
+            w * s.nullspace_damping,
+            w * s.nullspace_gain / s.influence_distance**2,
+            w * s.posture_gain,
+            s.influence_distance,
+        )
         fc[[kernels.J0, kernels.J1, kernels.INV_DT]] = (j0, j1, 1.0 / self.dt)
         self._fc = fc
         self._pull = bool(s.posture_gain)  # a posture pull: its error is needed
@@ -355,12 +424,18 @@ class ReactiveAvoidance:
         else:
             self._walls = None
         with np.errstate(invalid="ignore"):
-            self._joint_offsets = np.concatenate([
-                np.maximum(j0 * self.q_min, -_INF), np.maximum(-self.v_max / self.dt, -_INF),
-                np.minimum(j0 * self.q_max, _INF), np.minimum(self.v_max / self.dt, _INF)])
+            self._joint_offsets = np.concatenate(
+                [
+                    np.maximum(j0 * self.q_min, -_INF),
+                    np.maximum(-self.v_max / self.dt, -_INF),
+                    np.minimum(j0 * self.q_max, _INF),
+                    np.minimum(self.v_max / self.dt, _INF),
+                ]
+            )
         # every limit finite: no bound can pass OSQP's infinity, so no clamping per tick
-        self._clamp = not all(np.all(np.isfinite(x)) for x in
-                              (self.torque_limit, self.q_min, self.q_max, self.v_max))  # fmt: skip
+        self._clamp = not all(
+            np.all(np.isfinite(x)) for x in (self.torque_limit, self.q_min, self.q_max, self.v_max)
+        )
         self._compile()
 
     def _compile(self) -> None:
@@ -373,9 +448,17 @@ class ReactiveAvoidance:
         M, h = self._kinematics(q, zero)
         self._pairs(0.0)
         self._qp(q, zero, M, h, zero3, zero3, zero3, zero, zero, 0.0, False)
-        self._kernels.finish(M, zero, h, np.zeros(self.n_rows),
-                             self.n_pairs, self._dual_floor, self._torque_rows, self._state,
-                             np.zeros(self.n))  # fmt: skip
+        self._kernels.finish(
+            M,
+            zero,
+            h,
+            np.zeros(self.n_rows),
+            self.n_pairs,
+            self._dual_floor,
+            self._torque_rows,
+            self._state,
+            np.zeros(self.n),
+        )
         self._l[: self.n_pairs] = -_INF
         self._state[:] = 0
 
@@ -457,12 +540,24 @@ class ReactiveAvoidance:
         if joint:
             error = pin.difference(model, q, q_ref)
             a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error
-            self._qp(q, v, M, h, self._zero3, self._zero3, self._zero3, posture_error, a_star,
-                     min_distance, joint)  # fmt: skip
+            self._qp(
+                q,
+                v,
+                M,
+                h,
+                self._zero3,
+                self._zero3,
+                self._zero3,
+                posture_error,
+                a_star,
+                min_distance,
+                joint,
+            )
             task_error = math.hypot(*error.tolist())
         else:
-            task_error = self._qp(q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, self._zero,
-                                  min_distance, joint)  # fmt: skip
+            task_error = self._qp(
+                q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, self._zero, min_distance, joint
+            )
         Pn, state = self.n_pairs, self._state
         qvec, Px = self._qvec, self._Px
         t3 = time.perf_counter()
@@ -496,19 +591,28 @@ class ReactiveAvoidance:
             ok = False
         if ok:
             tau = np.empty(n)
-            rows_binding = self._kernels.finish(M, a, h, solution.y, Pn, self._dual_floor,
-                                                self._torque_rows, state, tau)  # fmt: skip
+            rows_binding = self._kernels.finish(
+                M, a, h, solution.y, Pn, self._dual_floor, self._torque_rows, state, tau
+            )
             info_out: dict[str, Any] = {
-                "status": 0, "fallback": "qp", "osqp_status": _STATUS.get(status, "solved"),
-                "iterations": iters, "solve_time": solve_time, "violation": violation,
-                "rows_binding": rows_binding, "inaccurate": int(status != _SOLVED),
+                "status": 0,
+                "fallback": "qp",
+                "osqp_status": _STATUS.get(status, "solved"),
+                "iterations": iters,
+                "solve_time": solve_time,
+                "violation": violation,
+                "rows_binding": rows_binding,
+                "inaccurate": int(status != _SOLVED),
                 "conflicts": [],
-            }  # fmt: skip
+            }
             self.acceleration = a
         else:
             violation = self._violation(a) if a is not None else np.inf
-            why = failed or (f"{_status_name(status)}, rows missed by {violation:.3g}"
-                             if a is not None else _status_name(status))  # fmt: skip
+            why = failed or (
+                f"{_status_name(status)}, rows missed by {violation:.3g}"
+                if a is not None
+                else _status_name(status)
+            )
             if self.strict:
                 raise SolverFailure(why, iters, self._missed(a))
             ext.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after a fault
@@ -545,8 +649,7 @@ class ReactiveAvoidance:
         pin.updateFramePlacements(model, data)
         for k, fid in enumerate(self._frame_ids):
             P[k] = oMf[fid].translation
-        self._kernels.frame_terms(data.J, data.dJ, v, P, self._support, self._Jp, self._B,
-                                  self._Pd)  # fmt: skip
+        self._kernels.frame_terms(data.J, data.dJ, v, P, self._support, self._Jp, self._B, self._Pd)
         return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
 
     def _pairs(self, t: float) -> tuple[int, float]:
@@ -559,31 +662,72 @@ class ReactiveAvoidance:
         k = self._kernels
         d, dd, ddd, gJ = self._d, self._dd, self._ddd, self._gJ
         if self._walls is not None:  # static walls
-            k.wall_pairs(self._Jp, self._B, self._P, self._Pd, self._point_frames, self._walls,
-                         self._wall_offsets, gJ, d, dd, ddd)  # fmt: skip
+            k.wall_pairs(
+                self._Jp,
+                self._B,
+                self._P,
+                self._Pd,
+                self._point_frames,
+                self._walls,
+                self._wall_offsets,
+                gJ,
+                d,
+                dd,
+                ddd,
+            )
         else:
             rows = self._point_frames
             m, o, n = len(rows), len(self.obstacles), self.n
             G = np.empty((m, o, 3))
             P, Pd, B = self._P[rows], self._Pd[rows], self._B[rows]
             for j, ob in enumerate(self.obstacles):
-                d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(P, Pd, B, t,
-                                                                               self._radii)
+                d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(
+                    P, Pd, B, t, self._radii
+                )
             gJ[:] = np.matmul(G, self._Jp[rows]).reshape(m * o, n)
         return k.pair_bounds(d, dd, ddd, self._pc, self._l, self._state)
 
-    def _qp(self, q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, a_star, min_distance,
-            joint) -> float:  # fmt: skip
+    def _qp(
+        self, q, v, M, h, x_ref, xd_ref, xdd_ref, posture_error, a_star, min_distance, joint
+    ) -> float:
         """The QP's data in place; returns the task error (m).
 
         See :func:`~controllers.reactive_kernels.qp_data`.
         """
         return self._kernels.qp_data(
-            self._Jp, self._B, self._P, M, h, v, q, x_ref, xd_ref, xdd_ref, self.kp, self.kv,
-            self._axis_w2, self._d, self._gJ, min_distance, posture_error, a_star, self._fc,
-            joint, self._position_limits, self._clamp, self._lu, self._qvec, self._Px,
-            self._Acols, self._iu, self._ju, self._p_reg, self._Px_joint, self._joint_offsets,
-            self._torque_rows)  # fmt: skip
+            self._Jp,
+            self._B,
+            self._P,
+            M,
+            h,
+            v,
+            q,
+            x_ref,
+            xd_ref,
+            xdd_ref,
+            self.kp,
+            self.kv,
+            self._axis_w2,
+            self._d,
+            self._gJ,
+            min_distance,
+            posture_error,
+            a_star,
+            self._fc,
+            joint,
+            self._position_limits,
+            self._clamp,
+            self._lu,
+            self._qvec,
+            self._Px,
+            self._Acols,
+            self._iu,
+            self._ju,
+            self._p_reg,
+            self._Px_joint,
+            self._joint_offsets,
+            self._torque_rows,
+        )
 
     # ------------------------------------------------------------------ checks and fallbacks
     def _residuals(self, a: np.ndarray) -> np.ndarray:
@@ -646,22 +790,44 @@ class ReactiveAvoidance:
             used = np.flatnonzero(slack > max(s.check_tolerance, 1e-3 * slack.max()))
             used = np.where(used < Pn, used, used + n)  # joint slacks: rows after the torque
             return M @ a + h, {
-                "status": 1, "fallback": "relaxed", "osqp_status": res.info.status,
-                "iterations": res.info.iter, "solve_time": res.info.solve_time,
-                "violation": float(slack.max()), "rows_binding": 0,
-                "inaccurate": 1, "conflicts": [self.row_name(int(r)) for r in used],
-            }  # fmt: skip
+                "status": 1,
+                "fallback": "relaxed",
+                "osqp_status": res.info.status,
+                "iterations": res.info.iter,
+                "solve_time": res.info.solve_time,
+                "violation": float(slack.max()),
+                "rows_binding": 0,
+                "inaccurate": 1,
+                "conflicts": [self.row_name(int(r)) for r in used],
+            }
         tau = h - M @ (s.brake_gain * v)
-        return tau, {"status": 2, "fallback": "brake", "osqp_status": "failed", "iterations": 0,
-                     "solve_time": 0.0, "violation": np.inf, "rows_binding": 0,
-                     "inaccurate": 1, "conflicts": []}  # fmt: skip
+        return tau, {
+            "status": 2,
+            "fallback": "brake",
+            "osqp_status": "failed",
+            "iterations": 0,
+            "solve_time": 0.0,
+            "violation": np.inf,
+            "rows_binding": 0,
+            "inaccurate": 1,
+            "conflicts": [],
+        }
 
 
-_STATUS = {1: "solved", 2: "solved inaccurate", 3: "primal infeasible",
-           4: "primal infeasible inaccurate", 5: "dual infeasible",
-           6: "dual infeasible inaccurate", 7: "maximum iterations reached",
-           8: "run time limit reached", 9: "problem non convex", 10: "interrupted by user",
-           11: "unsolved", -1: "solver error"}  # fmt: skip
+_STATUS = {
+    1: "solved",
+    2: "solved inaccurate",
+    3: "primal infeasible",
+    4: "primal infeasible inaccurate",
+    5: "dual infeasible",
+    6: "dual infeasible inaccurate",
+    7: "maximum iterations reached",
+    8: "run time limit reached",
+    9: "problem non convex",
+    10: "interrupted by user",
+    11: "unsolved",
+    -1: "solver error",
+}
 
 
 def _status_name(value: int) -> str:

@@ -138,9 +138,40 @@ def pair_bounds(d, dd, ddd, pc, lower, state):
 
 
 @njit(**_OPTIONS)
-def qp_data(Jp, B, P, M, h, v, q, x_ref, xd_ref, xdd_ref, kp, kv, axis_w2, d, gJ, min_distance,
-            posture_error, a_star, fc, joint, position_limits, clamp, lu, qvec, Px, A,
-            p_rows, p_cols, p_reg, Px_joint, joint_offsets, torque_rows):  # fmt: skip
+def qp_data(
+    Jp,
+    B,
+    P,
+    M,
+    h,
+    v,
+    q,
+    x_ref,
+    xd_ref,
+    xdd_ref,
+    kp,
+    kv,
+    axis_w2,
+    d,
+    gJ,
+    min_distance,
+    posture_error,
+    a_star,
+    fc,
+    joint,
+    position_limits,
+    clamp,
+    lu,
+    qvec,
+    Px,
+    A,
+    p_rows,
+    p_cols,
+    p_reg,
+    Px_joint,
+    joint_offsets,
+    torque_rows,
+):
     """The QP's data of a tick, in place; returns the task error (m).
 
     The cost's ``Px`` (P's upper triangle, CSC order, entries ``(p_rows, p_cols)``) and
@@ -199,8 +230,9 @@ def qp_data(Jp, B, P, M, h, v, q, x_ref, xd_ref, xdd_ref, kp, kv, axis_w2, d, gJ
         # joint rows: the tighter of the position barrier and the velocity limit
         base = -j1 * v[c] - (j0 * q[c] if position_limits else 0.0)
         lu[0, pairs + n + c] = max(base + joint_offsets[c], joint_offsets[n + c] - v[c] * inv_dt)
-        lu[1, pairs + n + c] = min(base + joint_offsets[2 * n + c],
-                                   joint_offsets[3 * n + c] - v[c] * inv_dt)  # fmt: skip
+        lu[1, pairs + n + c] = min(
+            base + joint_offsets[2 * n + c], joint_offsets[3 * n + c] - v[c] * inv_dt
+        )
         for r in range(pairs):
             A[c, r] = gJ[r, c]
         for r in range(n):

@@ -74,8 +74,9 @@ class ApproachThenTrack:
         approach: End of the joint-space phase (s).
     """
 
-    def __init__(self, controller: LocalAvoidance | ReactiveAvoidance, q_start: np.ndarray,
-                 approach: float) -> None:  # fmt: skip
+    def __init__(
+        self, controller: LocalAvoidance | ReactiveAvoidance, q_start: np.ndarray, approach: float
+    ) -> None:
         self.controller = controller
         self.q_start = np.asarray(q_start, dtype=float)
         self.approach = float(approach)
@@ -148,56 +149,122 @@ def run(
             raise InvalidParameter("method", method, "'local' for a scenario with spheres")
         controller = ComputedTorque(robot, kp=kp, kv=kv)
         planned = plan(
-            robot, sc.path, walls_only, method=method, points=sc.points, dt=dt, hold=sc.hold,
-            branch=sc.branch, margin=margin, settings=settings,
-        )  # fmt: skip
+            robot,
+            sc.path,
+            walls_only,
+            method=method,
+            points=sc.points,
+            dt=dt,
+            hold=sc.hold,
+            branch=sc.branch,
+            margin=margin,
+            settings=settings,
+        )
         policy: Any = TrajectoryTracker(controller, planned.trajectory)
-        extra = {"planning_time": planned.planning_time,
-                 "planned_min_clearance": planned.min_clearance}  # fmt: skip
-        meta.update({"kp": controller.kp.tolist(), "kv": controller.kv.tolist(),
-                     "margin": planned.margin, "plan_status": planned.status,
-                     "plan_iterations": planned.iterations})  # fmt: skip
+        extra = {
+            "planning_time": planned.planning_time,
+            "planned_min_clearance": planned.min_clearance,
+        }
+        meta.update(
+            {
+                "kp": controller.kp.tolist(),
+                "kv": controller.kv.tolist(),
+                "margin": planned.margin,
+                "plan_status": planned.status,
+                "plan_iterations": planned.iterations,
+            }
+        )
     elif method == "thesis-local":
         if len(walls_only) != len(sc.walls):
             raise InvalidParameter("method", method, "'local' for a scenario with spheres")
         step = sc.update_step if update_step is None else update_step
-        policy = ThesisLocal(robot, obstacles=walls_only, kp=kp, kv=kv, reference=reference,
-                             step=step, branch=sc.branch)  # fmt: skip
-        meta.update({"kp": policy.controller.kp.tolist(), "kv": policy.controller.kv.tolist(),
-                     "update_step": policy.step})  # fmt: skip
+        policy = ThesisLocal(
+            robot,
+            obstacles=walls_only,
+            kp=kp,
+            kv=kv,
+            reference=reference,
+            step=step,
+            branch=sc.branch,
+        )
+        meta.update(
+            {
+                "kp": policy.controller.kp.tolist(),
+                "kv": policy.controller.kv.tolist(),
+                "update_step": policy.step,
+            }
+        )
     elif method == "reactive":
         controller = ReactiveAvoidance(
-            robot, obstacles=sc.walls, points=sc.points, kp=kp, kv=kv, dt=dt,
-            reference=reference, task_axes=sc.task_axes, settings=reactive_settings,
-        )  # fmt: skip
+            robot,
+            obstacles=sc.walls,
+            points=sc.points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=sc.task_axes,
+            settings=reactive_settings,
+        )
         policy = ApproachThenTrack(controller, start_configuration(robot, sc), 0.5 * sc.hold)
-        meta.update({"kp": controller.kp.tolist(), "kv": controller.kv.tolist(),
-                     "torque_limit": [float(x) for x in controller.torque_limit]})  # fmt: skip
+        meta.update(
+            {
+                "kp": controller.kp.tolist(),
+                "kv": controller.kv.tolist(),
+                "torque_limit": [float(x) for x in controller.torque_limit],
+            }
+        )
     else:
         controller = LocalAvoidance(
-            robot, obstacles=sc.walls, points=sc.points, kp=kp, kv=kv, dt=dt,
-            reference=reference, task_axes=sc.task_axes,
+            robot,
+            obstacles=sc.walls,
+            points=sc.points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=sc.task_axes,
             settings=local_settings if local_settings is not None else sc.settings,
-        )  # fmt: skip
+        )
         q_start = start_configuration(robot, sc)
         policy = ApproachThenTrack(controller, q_start, 0.5 * sc.hold)
-        meta.update({"kp": controller.kp.tolist(), "kv": controller.kv.tolist(),
-                     "horizon": controller.s.horizon, "horizon_step": controller.s.horizon_step,
-                     "torque_limit": [float(x) for x in controller.torque_limit]})  # fmt: skip
+        meta.update(
+            {
+                "kp": controller.kp.tolist(),
+                "kv": controller.kv.tolist(),
+                "horizon": controller.s.horizon,
+                "horizon_step": controller.s.horizon_step,
+                "torque_limit": [float(x) for x in controller.torque_limit],
+            }
+        )
     started = time.perf_counter()
     result = simulate(
-        robot, policy, duration=sc.duration, dt=dt, q0=sc.q0, integrator=integrator,
-        saturate=saturate, reference=reference, progress=progress, on_interrupt=on_interrupt,
-    )  # fmt: skip
+        robot,
+        policy,
+        duration=sc.duration,
+        dt=dt,
+        q0=sc.q0,
+        integrator=integrator,
+        saturate=saturate,
+        reference=reference,
+        progress=progress,
+        on_interrupt=on_interrupt,
+    )
     extra["simulation_time"] = time.perf_counter() - started
     result.metrics = compute_metrics(
-        robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop,
+        robot,
+        result,
+        sc.walls,
+        sc.points,
+        sc.clipped_reference(),
+        sc.loop,
         task_axes=sc.task_axes if method in ("local", "reactive") else None,
-    )  # fmt: skip
+    )
     result.metrics.update(extra)
     if method in ("local", "reactive"):
-        result.metrics.update(_solver_figures(result, FALLBACKS if method == "local"
-                                              else REACTIVE_FALLBACKS))  # fmt: skip
+        result.metrics.update(
+            _solver_figures(result, FALLBACKS if method == "local" else REACTIVE_FALLBACKS)
+        )
     result.metadata.update(meta)
     return result
 

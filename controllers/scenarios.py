@@ -132,61 +132,129 @@ PLANAR_DIAMOND = Polygon(
     [(0.8, 0.0, 0.0), (0.5, 0.3, 0.0), (0.2, 0.0, 0.0), (0.5, -0.3, 0.0)], 0.12 * np.sqrt(2.0)
 )
 
-register(Scenario(
-    "fig4_5", "planar_2link", PLANAR_CIRCLE, (THESIS_WALL,), kp=100.0, kv=20.0,
-    method="global-clip", figure="4.5",
-    description="planar arm, circle r = 0.25 m at 8 rad/s, wall x >= 0.3 m, global, Kp 100",
-))  # fmt: skip
-register(Scenario(
-    "fig4_6", "planar_2link", PLANAR_DIAMOND, (THESIS_WALL,), kp=100.0, kv=20.0,
-    method="global-clip", figure="4.6",
-    description="planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, global, Kp 100",
-))  # fmt: skip
-register(Scenario(
-    "fig4_7", "planar_2link", PLANAR_CIRCLE, (THESIS_WALL,), kp=95.0, kv=19.5,
-    method="local", figure="4.7", tags=("thesis",),
-    description="planar arm, circle r = 0.25 m at 8 rad/s, wall x >= 0.3 m, local, Kp 95",
-))  # fmt: skip
-register(Scenario(
-    "fig4_8", "planar_2link", PLANAR_DIAMOND, (THESIS_WALL,), kp=35.0, kv=11.83,
-    method="local", figure="4.8", tags=("thesis",),
-    description="planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, local, Kp 35",
-))  # fmt: skip
+register(
+    Scenario(
+        "fig4_5",
+        "planar_2link",
+        PLANAR_CIRCLE,
+        (THESIS_WALL,),
+        kp=100.0,
+        kv=20.0,
+        method="global-clip",
+        figure="4.5",
+        description="planar arm, circle r = 0.25 m at 8 rad/s, wall x >= 0.3 m, global, Kp 100",
+    )
+)
+register(
+    Scenario(
+        "fig4_6",
+        "planar_2link",
+        PLANAR_DIAMOND,
+        (THESIS_WALL,),
+        kp=100.0,
+        kv=20.0,
+        method="global-clip",
+        figure="4.6",
+        description=(
+            "planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, global, Kp 100"
+        ),
+    )
+)
+register(
+    Scenario(
+        "fig4_7",
+        "planar_2link",
+        PLANAR_CIRCLE,
+        (THESIS_WALL,),
+        kp=95.0,
+        kv=19.5,
+        method="local",
+        figure="4.7",
+        tags=("thesis",),
+        description="planar arm, circle r = 0.25 m at 8 rad/s, wall x >= 0.3 m, local, Kp 95",
+    )
+)
+register(
+    Scenario(
+        "fig4_8",
+        "planar_2link",
+        PLANAR_DIAMOND,
+        (THESIS_WALL,),
+        kp=35.0,
+        kv=11.83,
+        method="local",
+        figure="4.8",
+        tags=("thesis",),
+        description=(
+            "planar arm, diamond (side 0.4243 m), 0.1697 m/s, wall x >= 0.3 m, local, Kp 35"
+        ),
+    )
+)
 #: Fig 4.12: centre (7, 0, 5) in in the floor frame, radius 2.5 in, z = 5 in plane, 6 rad/s.
 CRS_CIRCLE = Circle((7.0 * INCH, 0.0, 5.0 * INCH), 2.5 * INCH, 6.0)
 CRS_WALL = Wall((1.0, 0.0, 0.0), 5.0 * INCH, name="virtual wall x = 5 in")
-register(Scenario(
-    "fig4_12", "crs_3dof", CRS_CIRCLE, (CRS_WALL,), kp=45.0, kv=13.42,
-    method="local", figure="4.12", plot_unit="in", branch="elbow_up", tags=("thesis",),
-    description="CRS arm, circle r = 2.5 in in z = 5 in at 6 rad/s, wall x >= 5 in, local, Kp 45",
-))  # fmt: skip
+register(
+    Scenario(
+        "fig4_12",
+        "crs_3dof",
+        CRS_CIRCLE,
+        (CRS_WALL,),
+        kp=45.0,
+        kv=13.42,
+        method="local",
+        figure="4.12",
+        plot_unit="in",
+        branch="elbow_up",
+        tags=("thesis",),
+        description=(
+            "CRS arm, circle r = 2.5 in in z = 5 in at 6 rad/s, wall x >= 5 in, local, Kp 45"
+        ),
+    )
+)
 
 # ----------------------------------------------------------------------------- beyond the thesis
 #: The CRS arm with a 2-D task: the tool's (y, z) follow a vertical circle in the plane x = 7 in
 #: that the wall x >= 6.5 in runs next to; x is free, so the arm has one redundant DOF, and
 #: gradient projection spends it on pushing the tool and the elbow off the wall.
-CRS_YZ_CIRCLE = Circle((7.0 * INCH, 0.0, 6.0 * INCH), 2.0 * INCH, 3.0,
-                       axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))  # fmt: skip
-register(Scenario(
-    "crs_redundant", "crs_3dof", CRS_YZ_CIRCLE,
-    (Wall((1.0, 0.0, 0.0), 6.5 * INCH, name="wall x = 6.5 in"),), kp=45.0, kv=13.42,
-    method="local", plot_unit="in", branch="elbow_up", task_axes=(1, 2),
-    points=(Point("tool"), Point("elbow")), tags=("redundant",),
-    description="CRS arm, 2-D task (tool y, z) on a vertical circle next to a wall, gradient "
-                "projection on the free x",
-))  # fmt: skip
+CRS_YZ_CIRCLE = Circle(
+    (7.0 * INCH, 0.0, 6.0 * INCH), 2.0 * INCH, 3.0, axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+)
+register(
+    Scenario(
+        "crs_redundant",
+        "crs_3dof",
+        CRS_YZ_CIRCLE,
+        (Wall((1.0, 0.0, 0.0), 6.5 * INCH, name="wall x = 6.5 in"),),
+        kp=45.0,
+        kv=13.42,
+        method="local",
+        plot_unit="in",
+        branch="elbow_up",
+        task_axes=(1, 2),
+        points=(Point("tool"), Point("elbow")),
+        tags=("redundant",),
+        description="CRS arm, 2-D task (tool y, z) on a vertical circle next to a wall, gradient "
+        "projection on the free x",
+    )
+)
 #: The Panda (7 DOF) with its tool on a vertical circle in front of it and a wall behind its
 #: elbow: the elbow and the wrist are checked; gradient projection moves them off the wall in
 #: the arm's self-motion while the tool tracks.
-register(Scenario(
-    "panda_wall", "panda", Circle((0.35, 0.0, 0.45), 0.1, 3.0,
-                                  axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))),
-    (Wall((1.0, 0.0, 0.0), -0.2, name="wall x = -0.2 m behind the arm"),), kp=100.0,
-    method="local", hold=1.0, tags=("redundant",),
-    points=(Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")),
-    description="Panda, tool on a vertical circle, wall behind the elbow, elbow and wrist "
-                "checked",
-))  # fmt: skip
+register(
+    Scenario(
+        "panda_wall",
+        "panda",
+        Circle((0.35, 0.0, 0.45), 0.1, 3.0, axes=((0.0, 1.0, 0.0), (0.0, 0.0, 1.0))),
+        (Wall((1.0, 0.0, 0.0), -0.2, name="wall x = -0.2 m behind the arm"),),
+        kp=100.0,
+        method="local",
+        hold=1.0,
+        tags=("redundant",),
+        points=(Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")),
+        description="Panda, tool on a vertical circle, wall behind the elbow, elbow and wrist "
+        "checked",
+    )
+)
 
 
 def _advancing_offset(t: float) -> float:
@@ -209,21 +277,44 @@ def _advancing_rate(t: float) -> float:
 #: The thesis's conclusion as a number: a wall that advances from x = 0.25 m to 0.35 m during the
 #: Fig 4.7 loop. The global plan, made for the wall where it is at t = 0, runs into it; the local
 #: QP, which sees the wall move (its velocity and acceleration are in the barrier rows), does not.
-MOVING_WALL = Wall((1.0, 0.0, 0.0), _advancing_offset, rate=_advancing_rate,
-                   name="wall advancing from x = 0.25 to 0.35 m")  # fmt: skip
-register(Scenario(
-    "moving_wall", "planar_2link", PLANAR_CIRCLE, (MOVING_WALL,), kp=95.0, kv=19.5,
-    method="local", tags=("moving",),
-    description="planar arm, Fig 4.7 circle, the wall advances from x = 0.25 to 0.35 m during "
-                "the loop",
-))  # fmt: skip
+MOVING_WALL = Wall(
+    (1.0, 0.0, 0.0),
+    _advancing_offset,
+    rate=_advancing_rate,
+    name="wall advancing from x = 0.25 to 0.35 m",
+)
+register(
+    Scenario(
+        "moving_wall",
+        "planar_2link",
+        PLANAR_CIRCLE,
+        (MOVING_WALL,),
+        kp=95.0,
+        kv=19.5,
+        method="local",
+        tags=("moving",),
+        description="planar arm, Fig 4.7 circle, the wall advances from x = 0.25 to 0.35 m during "
+        "the loop",
+    )
+)
 #: A ball on the Fig 4.7 circle, the whole arm checked: the tool and both links (as capsules:
 #: their end points and middles with a radius).
-register(Scenario(
-    "sphere_obstacle", "planar_2link", PLANAR_CIRCLE,
-    (Sphere((0.5, 0.25, 0.0), 0.05, name="ball r = 5 cm on the circle"),), kp=95.0, kv=19.5,
-    method="local", tags=("sphere",),
-    points=(Point("tool", radius=0.01), Point("link2", radius=0.02),
-            Point("link2", (0.5, 0.0, 0.0), 0.02), Point("link1", (0.5, 0.0, 0.0), 0.02)),
-    description="planar arm, Fig 4.7 circle with a ball on it, tool and links checked",
-))  # fmt: skip
+register(
+    Scenario(
+        "sphere_obstacle",
+        "planar_2link",
+        PLANAR_CIRCLE,
+        (Sphere((0.5, 0.25, 0.0), 0.05, name="ball r = 5 cm on the circle"),),
+        kp=95.0,
+        kv=19.5,
+        method="local",
+        tags=("sphere",),
+        points=(
+            Point("tool", radius=0.01),
+            Point("link2", radius=0.02),
+            Point("link2", (0.5, 0.0, 0.0), 0.02),
+            Point("link1", (0.5, 0.0, 0.0), 0.02),
+        ),
+        description="planar arm, Fig 4.7 circle with a ball on it, tool and links checked",
+    )
+)

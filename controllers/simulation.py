@@ -205,8 +205,13 @@ def simulate(
             diagnostics[name] = np.array(values[:done], dtype=float)
         except (TypeError, ValueError):  # ragged or non-numeric: not recorded
             continue
-    meta: dict[str, Any] = {"robot": robot.name, "dt": dt, "integrator": integrator,
-                            "substeps": substeps, "saturate": bool(saturate)}  # fmt: skip
+    meta: dict[str, Any] = {
+        "robot": robot.name,
+        "dt": dt,
+        "integrator": integrator,
+        "substeps": substeps,
+        "saturate": bool(saturate),
+    }
     if interrupted:
         meta.update(interrupted=True, interrupted_at=float(T[-1]) if done else 0.0)
     return SimulationResult(T, Q, V, TAU, EE, REF, diagnostics, meta)

@@ -19,17 +19,24 @@ __all__ = ["CHROMIUM_FLAGS", "WEBGL_FLAGS", "BrowserMissing", "chromium_executab
 
 #: Headless Chromium without traffic off the machine (no background services, no DNS).
 CHROMIUM_FLAGS = (
-    "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
     "--host-resolver-rules=MAP * ~NOTFOUND , EXCLUDE 127.0.0.1, EXCLUDE localhost",
     "--disable-features=NetworkTimeServiceQuerying,AutofillServerCommunication,"
     "OptimizationHints,Translate,MediaRouter",
-)  # fmt: skip
+)
 #: WebGL on the CPU, with no GPU (``--use-gl=swiftshader`` alone gives no WebGL).
 WEBGL_FLAGS = ("--enable-unsafe-swiftshader", "--use-angle=swiftshader")
 
-INSTALL = ("install Debian's Chromium (`apt-get install chromium`) and playwright "
-           "(`pip install playwright`; no browser download needed)")  # fmt: skip
+INSTALL = (
+    "install Debian's Chromium (`apt-get install chromium`) and playwright "
+    "(`pip install playwright`; no browser download needed)"
+)
 
 
 class BrowserMissing(ArmguardError):
@@ -83,14 +90,16 @@ def snapshot(
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=executable, headless=True,
-                                     args=[*CHROMIUM_FLAGS, *WEBGL_FLAGS])  # fmt: skip
+        browser = pw.chromium.launch(
+            executable_path=executable, headless=True, args=[*CHROMIUM_FLAGS, *WEBGL_FLAGS]
+        )
         try:
             view = browser.new_page(viewport={"width": size[0], "height": size[1]})
             view.goto(url, timeout=timeout * 1e3)
-            view.wait_for_function("() => typeof viewer !== 'undefined'"
-                                   " && viewer.animator.duration > 0",
-                                   timeout=timeout * 1e3)  # fmt: skip
+            view.wait_for_function(
+                "() => typeof viewer !== 'undefined' && viewer.animator.duration > 0",
+                timeout=timeout * 1e3,
+            )
             _seek(view, 0.0 if at is None else float(at))
             view.screenshot(path=str(png))
         finally:

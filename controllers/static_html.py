@@ -90,8 +90,9 @@ class SceneRecorder:
         )
         script = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
         box = f'<div id="armguard-legend">{overlay}</div>' if overlay else ""
-        return _PAGE.format(title=html_escape.escape(title), mainminjs=script,
-                            commands=commands, overlay=box)  # fmt: skip
+        return _PAGE.format(
+            title=html_escape.escape(title), mainminjs=script, commands=commands, overlay=box
+        )
 
     def write_html(self, path: str | Path, **kwargs: Any) -> Path:
         """Write :meth:`html` to ``path``; returns the path."""

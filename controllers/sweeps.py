@@ -51,13 +51,28 @@ __all__ = [
 ]
 
 #: The metrics every row carries (None where the method has no such figure).
-METRIC_COLUMNS = ("max_penetration", "min_clearance", "max_deviation", "rms_tracking_error",
-                  "peak_torque", "peak_torque_path", "solver_failures", "median_tick_time",
-                  "p99_tick_time", "simulation_time")  # fmt: skip
+METRIC_COLUMNS = (
+    "max_penetration",
+    "min_clearance",
+    "max_deviation",
+    "rms_tracking_error",
+    "peak_torque",
+    "peak_torque_path",
+    "solver_failures",
+    "median_tick_time",
+    "p99_tick_time",
+    "simulation_time",
+)
 #: Columns that are measured times (s), and so differ from run to run.
 TIMING_COLUMNS = ("median_tick_time", "p99_tick_time", "simulation_time", "wall_time")
-_FILES = ("sweep.json", "results.jsonl", "results.csv", "results.parquet", "results.md",
-          "sweep.png")  # fmt: skip
+_FILES = (
+    "sweep.json",
+    "results.jsonl",
+    "results.csv",
+    "results.parquet",
+    "results.md",
+    "sweep.png",
+)
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -70,9 +85,12 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 def expand(
-    scenario: Scenario, grid: Mapping[str, Sequence[Any]] | None = None, random: int = 0,
-    seed: int = 0, method: str | None = None,
-) -> list[dict[str, Any]]:  # fmt: skip
+    scenario: Scenario,
+    grid: Mapping[str, Sequence[Any]] | None = None,
+    random: int = 0,
+    seed: int = 0,
+    method: str | None = None,
+) -> list[dict[str, Any]]:
     """The variants of a sweep, numbered, each a dict of parameters.
 
     Every random layout (or the scenario's own, when ``random`` is 0) with every grid point,
@@ -116,15 +134,20 @@ def run_variant(scenario: Scenario, variant: Mapping[str, Any]) -> dict[str, Any
     return _row(variant, metrics, error, time.perf_counter() - started)
 
 
-def _row(variant: Mapping[str, Any], metrics: Mapping[str, Any], error: BaseException | None,
-         wall_time: float | None) -> dict[str, Any]:  # fmt: skip
+def _row(
+    variant: Mapping[str, Any],
+    metrics: Mapping[str, Any],
+    error: BaseException | None,
+    wall_time: float | None,
+) -> dict[str, Any]:
     row: dict[str, Any] = dict(variant)
     row["status"] = "ok" if error is None else "error"
     row["error"] = "" if error is None else f"{type(error).__name__}: {error}"
     for key in METRIC_COLUMNS:
         value = metrics.get(key)
-        row[key] = None if value is None else (int(value) if key == "solver_failures"
-                                               else float(value))  # fmt: skip
+        row[key] = (
+            None if value is None else (int(value) if key == "solver_failures" else float(value))
+        )
     row["wall_time"] = wall_time
     return row
 
@@ -177,8 +200,9 @@ def sweep(
     sc = get(scenario) if isinstance(scenario, str) else scenario
     if not isinstance(sc, Scenario):
         raise InvalidParameter("scenario", scenario, "a Scenario or a registered name")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 0):  # fmt: skip
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 0
+    ):
         raise InvalidParameter("workers", workers, "0 (serial), a number of processes, or None")
     if scheduler is not None and workers is not None:
         raise InvalidParameter("workers", workers, "None with scheduler= (the cluster has its own)")
@@ -187,9 +211,15 @@ def sweep(
     if resume and out is None:
         raise InvalidParameter("resume", resume, "False without out= (nothing to resume from)")
     variants = expand(sc, grid, random, seed, method)
-    definition = {"scenario": sc.name, "robot": sc.robot, "grid": _jsonable(grid or {}),
-                  "random": int(random), "seed": int(seed), "method": method,
-                  "variants": len(variants)}  # fmt: skip
+    definition = {
+        "scenario": sc.name,
+        "robot": sc.robot,
+        "grid": _jsonable(grid or {}),
+        "random": int(random),
+        "seed": int(seed),
+        "method": method,
+        "variants": len(variants),
+    }
     folder = None if out is None else Path(out)
     done: dict[int, dict[str, Any]] = {}
     if folder is not None:
@@ -228,8 +258,10 @@ def _ordered(done: Mapping[int, dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _jsonable(grid: Mapping[str, Any]) -> dict[str, list]:
-    return {str(k): [x.item() if isinstance(x, np.generic) else x for x in v]
-            for k, v in grid_values(grid).items()}  # fmt: skip
+    return {
+        str(k): [x.item() if isinstance(x, np.generic) else x for x in v]
+        for k, v in grid_values(grid).items()
+    }
 
 
 def _prepare(folder: Path, definition: dict, resume: bool, overwrite: bool) -> dict:
@@ -237,15 +269,20 @@ def _prepare(folder: Path, definition: dict, resume: bool, overwrite: bool) -> d
     folder.mkdir(parents=True, exist_ok=True)
     spec, results = folder / "sweep.json", folder / "results.jsonl"
     if results.exists() and not (resume or overwrite):
-        raise InvalidParameter("out", str(folder), "a folder without results, or resume=True "
-                               "(--resume) to continue them, or overwrite=True "
-                               "(--overwrite)")  # fmt: skip
+        raise InvalidParameter(
+            "out",
+            str(folder),
+            "a folder without results, or resume=True "
+            "(--resume) to continue them, or overwrite=True "
+            "(--overwrite)",
+        )
     done: dict[int, dict[str, Any]] = {}
     if resume and results.exists():
         old = json.loads(spec.read_text()) if spec.exists() else None
         if old != definition:
-            raise InvalidParameter("resume", True, f"the same sweep as {spec} ({old}); this one "
-                                   f"is {definition}")  # fmt: skip
+            raise InvalidParameter(
+                "resume", True, f"the same sweep as {spec} ({old}); this one is {definition}"
+            )
         for line in results.read_text(encoding="utf-8").splitlines():
             try:
                 row = json.loads(line)
@@ -261,8 +298,7 @@ def _prepare(folder: Path, definition: dict, resume: bool, overwrite: bool) -> d
     return done
 
 
-def _execute(sc: Scenario, todo: list[dict[str, Any]], workers: int | None,
-             scheduler: str | None):  # fmt: skip
+def _execute(sc: Scenario, todo: list[dict[str, Any]], workers: int | None, scheduler: str | None):
     """Yield the rows of ``todo`` as they finish."""
     if not todo:
         return
@@ -277,9 +313,13 @@ def _execute(sc: Scenario, todo: list[dict[str, Any]], workers: int | None,
         # loopback only (scheduler, workers, its HTTP port on a free port); the workers' own
         # log lines (a heartbeat racing the shutdown) are not the user's business: a variant's
         # failure is its row's error, a lost worker its future's
-        cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1,
-                               processes=True, dashboard_address="127.0.0.1:0",
-                               silence_logs=logging.CRITICAL)  # fmt: skip
+        cluster = LocalCluster(
+            n_workers=workers or cores(),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.CRITICAL,
+        )
         client = Client(cluster)
     else:
         client = Client(scheduler)
@@ -329,8 +369,9 @@ def _as_table(rows: list[dict[str, Any]], frame: bool | None) -> Any:
         import pandas as pd
     except ImportError:
         if frame:
-            raise InvalidParameter("frame", frame, "False or None when pandas is not "
-                                   "installed") from None  # fmt: skip
+            raise InvalidParameter(
+                "frame", frame, "False or None when pandas is not installed"
+            ) from None
         return rows
     return pd.DataFrame(rows)
 
@@ -343,8 +384,9 @@ def _columns(rows: list[dict[str, Any]]) -> list[str]:
     return list(seen)
 
 
-def write_tables(folder: Path, rows: list[dict[str, Any]], definition: dict, *,
-                 figures: bool = True) -> list[Path]:  # fmt: skip
+def write_tables(
+    folder: Path, rows: list[dict[str, Any]], definition: dict, *, figures: bool = True
+) -> list[Path]:
     """``results.csv``, ``results.parquet`` (with pyarrow), ``results.md``, ``sweep.png``."""
     import csv
 
@@ -385,15 +427,19 @@ def _fmt(value: Any, scale: float = 1.0, digits: int = 6) -> str:
     return str(value)
 
 
-def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
-                     max_rows: int = 64) -> str:  # fmt: skip
+def markdown_summary(
+    rows: list[dict[str, Any]], definition: Mapping[str, Any], max_rows: int = 64
+) -> str:
     """The sweep as markdown: what ran, the worst cases, and the table (or its worst rows)."""
     ok = [r for r in rows if r.get("status") == "ok"]
     failed = [r for r in rows if r.get("status") != "ok"]
     grid = definition.get("grid") or {}
     lines = [f"# Sweep of {definition.get('scenario')} ({definition.get('robot')})", ""]
-    what = [f"{len(rows)} of {definition.get('variants')} variants done", f"{len(ok)} ok",
-            f"{len(failed)} failed"]  # fmt: skip
+    what = [
+        f"{len(rows)} of {definition.get('variants')} variants done",
+        f"{len(ok)} ok",
+        f"{len(failed)} failed",
+    ]
     if definition.get("random"):
         what.append(f"{definition['random']} random layouts, seed {definition['seed']}")
     if grid:
@@ -402,6 +448,7 @@ def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
         what.append(f"method {definition['method']}")
     lines += ["; ".join(what) + ".", ""]
     if ok:
+
         def worst(key: str, sign: float = 1.0) -> dict[str, Any]:
             return max(ok, key=lambda r: sign * (r[key] if r.get(key) is not None else -np.inf))
 
@@ -419,7 +466,7 @@ def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
             f"{sum(r['max_penetration'] > 1e-4 for r in ok)}",
             f"- solver fallback ticks, all variants: "
             f"{sum(r.get('solver_failures') or 0 for r in ok)}",
-        ]  # fmt: skip
+        ]
         ticks = [r["median_tick_time"] for r in ok if r.get("median_tick_time") is not None]
         if ticks:
             lines.append(f"- median controller tick: {np.median(ticks) * 1e6:.0f} us")
@@ -428,22 +475,48 @@ def markdown_summary(rows: list[dict[str, Any]], definition: Mapping[str, Any],
         lines += ["Failed variants:", ""]
         lines += [f"- variant {r['variant']}: {r.get('error')}" for r in failed[:20]]
         lines.append("")
-    params = [k for k in _columns(rows)
-              if k not in ("variant", "seed", "status", "error", *METRIC_COLUMNS,
-                           *TIMING_COLUMNS)]  # fmt: skip
-    shown = rows if len(rows) <= max_rows else sorted(
-        ok, key=lambda r: -(r.get("max_penetration") or 0.0) - 1e-3 * (r.get("max_deviation")
-                                                                        or 0.0))[:10]  # fmt: skip
+    params = [
+        k
+        for k in _columns(rows)
+        if k not in ("variant", "seed", "status", "error", *METRIC_COLUMNS, *TIMING_COLUMNS)
+    ]
+    shown = (
+        rows
+        if len(rows) <= max_rows
+        else sorted(
+            ok,
+            key=lambda r: (
+                -(r.get("max_penetration") or 0.0) - 1e-3 * (r.get("max_deviation") or 0.0)
+            ),
+        )[:10]
+    )
     if len(rows) > max_rows:
         lines += ["The 10 worst variants (penetration, then deviation):", ""]
-    head = ["variant", *params, "status", "penetration (mm)", "clearance (mm)",
-            "max dev (mm)", "RMS (mm)", "peak torque (N m)", "fallbacks", "tick (us)"]  # fmt: skip
+    head = [
+        "variant",
+        *params,
+        "status",
+        "penetration (mm)",
+        "clearance (mm)",
+        "max dev (mm)",
+        "RMS (mm)",
+        "peak torque (N m)",
+        "fallbacks",
+        "tick (us)",
+    ]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in shown:
-        cells = [str(r["variant"]), *(_fmt(r.get(k)) for k in params), str(r.get("status")),
-                 _fmt(r.get("max_penetration"), 1e3, 3), _fmt(r.get("min_clearance"), 1e3, 3),
-                 _fmt(r.get("max_deviation"), 1e3, 3), _fmt(r.get("rms_tracking_error"), 1e3, 3),
-                 _fmt(r.get("peak_torque"), 1.0, 4), _fmt(r.get("solver_failures")),
-                 _fmt(r.get("median_tick_time"), 1e6, 3)]  # fmt: skip
+        cells = [
+            str(r["variant"]),
+            *(_fmt(r.get(k)) for k in params),
+            str(r.get("status")),
+            _fmt(r.get("max_penetration"), 1e3, 3),
+            _fmt(r.get("min_clearance"), 1e3, 3),
+            _fmt(r.get("max_deviation"), 1e3, 3),
+            _fmt(r.get("rms_tracking_error"), 1e3, 3),
+            _fmt(r.get("peak_torque"), 1.0, 4),
+            _fmt(r.get("solver_failures")),
+            _fmt(r.get("median_tick_time"), 1e6, 3),
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

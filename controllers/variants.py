@@ -67,22 +67,50 @@ __all__ = [
 #: Parameters passed to :func:`controllers.run` as they are.
 RUN_PARAMETERS = ("method", "kp", "kv", "dt", "integrator", "saturate", "margin", "update_step")
 #: Parameters that change the scenario (``q0_<i>`` for joint i, 1-based, besides these).
-SCENARIO_PARAMETERS = ("hold", "wall_offset", "wall_nx", "wall_ny", "wall_nz", "wall_angle",
-                       "centre_x", "centre_y", "centre_z")  # fmt: skip
+SCENARIO_PARAMETERS = (
+    "hold",
+    "wall_offset",
+    "wall_nx",
+    "wall_ny",
+    "wall_nz",
+    "wall_angle",
+    "centre_x",
+    "centre_y",
+    "centre_z",
+)
 #: The random layouts' ranges: centre box (fraction of the reach), reach margin (fraction),
 #: wall turn and tilt (rad), wall cut (fraction of the path's extent), start spread (rad),
 #: start clearance (m), draws before giving up.
 RANDOM_LIMITS = {
-    "centre_box": 0.25, "reach_margin": 0.1, "wall_turn": math.radians(30.0),
-    "wall_tilt": math.radians(15.0), "cut": (0.05, 0.5), "start_spread": 0.25,
-    "start_clearance": 0.01, "draws": 1000,
-}  # fmt: skip
+    "centre_box": 0.25,
+    "reach_margin": 0.1,
+    "wall_turn": math.radians(30.0),
+    "wall_tilt": math.radians(15.0),
+    "cut": (0.05, 0.5),
+    "start_spread": 0.25,
+    "start_clearance": 0.01,
+    "draws": 1000,
+}
 #: SI units of the numeric parameters (for tables and figures).
-UNITS = {"kp": "1/s^2", "kv": "1/s", "dt": "s", "margin": "m", "update_step": "s", "hold": "s",
-         "wall_offset": "m", "wall_angle": "rad", "centre_x": "m", "centre_y": "m",
-         "centre_z": "m", "safety_distance": "m", "activation_distance": "m",
-         "influence_distance": "m", "horizon_step": "s", "braking_time": "s",
-         "braking_deceleration": "m/s^2"}  # fmt: skip
+UNITS = {
+    "kp": "1/s^2",
+    "kv": "1/s",
+    "dt": "s",
+    "margin": "m",
+    "update_step": "s",
+    "hold": "s",
+    "wall_offset": "m",
+    "wall_angle": "rad",
+    "centre_x": "m",
+    "centre_y": "m",
+    "centre_z": "m",
+    "safety_distance": "m",
+    "activation_distance": "m",
+    "influence_distance": "m",
+    "horizon_step": "s",
+    "braking_time": "s",
+    "braking_deceleration": "m/s^2",
+}
 _SETTINGS = {"local": LocalSettings, "reactive": ReactiveSettings}
 _TUNING = tuple(sorted({f.name for cls in _SETTINGS.values() for f in dataclasses.fields(cls)}))
 
@@ -96,8 +124,12 @@ def _joint(name: str) -> int | None:
 def parameter_names(scenario: Scenario, robot: Robot | None = None) -> list[str]:
     """Every parameter a variant of ``scenario`` may set."""
     robot = robot or load(scenario.robot)
-    return [*RUN_PARAMETERS, *SCENARIO_PARAMETERS,
-            *(f"q0_{i + 1}" for i in range(robot.nq)), *_TUNING]  # fmt: skip
+    return [
+        *RUN_PARAMETERS,
+        *SCENARIO_PARAMETERS,
+        *(f"q0_{i + 1}" for i in range(robot.nq)),
+        *_TUNING,
+    ]
 
 
 def _check_names(names: Sequence[str], scenario: Scenario, field: str) -> Robot | None:
@@ -115,8 +147,7 @@ def _check_names(names: Sequence[str], scenario: Scenario, field: str) -> Robot 
             robot = robot or load(scenario.robot)
             if _joint(name) <= robot.nq:
                 continue
-        raise InvalidParameter(field, name, "one of " + ", ".join(parameter_names(scenario,
-                                                                                  robot)))
+        raise InvalidParameter(field, name, "one of " + ", ".join(parameter_names(scenario, robot)))
     return robot
 
 
@@ -137,8 +168,9 @@ def grid_values(grid: Mapping[str, Any]) -> dict[str, list]:
     return out
 
 
-def grid_variants(grid: Mapping[str, Sequence[Any]], scenario: Scenario | None = None
-                  ) -> list[dict[str, Any]]:  # fmt: skip
+def grid_variants(
+    grid: Mapping[str, Sequence[Any]], scenario: Scenario | None = None
+) -> list[dict[str, Any]]:
     """Every combination of ``grid``'s values, the last parameter varying fastest.
 
     Args:
@@ -152,12 +184,12 @@ def grid_variants(grid: Mapping[str, Sequence[Any]], scenario: Scenario | None =
     names = list(values)
     if scenario is not None:
         _check_names(names, scenario, "grid")
-    return [dict(zip(names, combo, strict=True))
-            for combo in itertools.product(*values.values())]  # fmt: skip
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*values.values())]
 
 
-def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
-                  ) -> tuple[Scenario, dict[str, Any]]:  # fmt: skip
+def apply_variant(
+    scenario: Scenario, variant: Mapping[str, Any]
+) -> tuple[Scenario, dict[str, Any]]:
     """The scenario a variant runs and the keyword arguments of :func:`controllers.run`.
 
     Keys that are not parameters (a sweep's bookkeeping columns ``variant``, ``seed``) are
@@ -168,8 +200,9 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
             obstacle is not a static wall, ``wall_angle`` with ``wall_n*``, a tuning field the
             method has no setting for, or a bad value (named by the check that refuses it).
     """
-    params = {k: v for k, v in variant.items()
-              if k not in ("variant", "seed") and not k.startswith("_")}  # fmt: skip
+    params = {
+        k: v for k, v in variant.items() if k not in ("variant", "seed") and not k.startswith("_")
+    }
     robot = _check_names(list(params), scenario, "variant")
     kwargs = {k: params[k] for k in RUN_PARAMETERS if k in params}
     if "saturate" in kwargs:
@@ -197,13 +230,17 @@ def apply_variant(scenario: Scenario, variant: Mapping[str, Any]
         method = kwargs.get("method") or scenario.method
         cls = _SETTINGS.get(method)
         if cls is None:
-            raise InvalidParameter("method", method, "'local' or 'reactive' for the tuning "
-                                   f"fields {sorted(tuning)}")  # fmt: skip
+            raise InvalidParameter(
+                "method", method, f"'local' or 'reactive' for the tuning fields {sorted(tuning)}"
+            )
         known = {f.name: f for f in dataclasses.fields(cls)}
         for name in tuning:
             if name not in known:
-                raise InvalidParameter("variant", name, f"a field of {cls.__name__} for method "
-                                       f"{method!r}: " + ", ".join(known))  # fmt: skip
+                raise InvalidParameter(
+                    "variant",
+                    name,
+                    f"a field of {cls.__name__} for method {method!r}: " + ", ".join(known),
+                )
         typed = {k: _typed(k, v, known[k]) for k, v in tuning.items()}
         if method == "local":
             kwargs["local_settings"] = dataclasses.replace(scenario.settings or cls(), **typed)
@@ -235,8 +272,7 @@ def _typed(name: str, value: Any, f: dataclasses.Field) -> Any:
 
 
 def _moved_wall(scenario: Scenario, params: Mapping[str, Any]) -> tuple:
-    wall = _first_wall(scenario, "variant",
-                       sorted(k for k in params if k.startswith("wall_")))  # fmt: skip
+    wall = _first_wall(scenario, "variant", sorted(k for k in params if k.startswith("wall_")))
     walls = list(scenario.walls)
     normal = wall.normal.copy()
     given = [k for k in ("wall_nx", "wall_ny", "wall_nz") if k in params]
@@ -249,10 +285,12 @@ def _moved_wall(scenario: Scenario, params: Mapping[str, Any]) -> tuple:
         normal = _turned(normal, _number("wall_angle", params["wall_angle"]))
     length = float(np.linalg.norm(normal))
     if given and abs(length - 1.0) > 1e-9:
-        raise InvalidParameter("wall_n", normal.tolist(), "a unit normal (wall_nx, wall_ny, "
-                               "wall_nz)")  # fmt: skip
-    offset = _number("wall_offset", params["wall_offset"]) if "wall_offset" in params \
-        else wall.offset  # fmt: skip
+        raise InvalidParameter(
+            "wall_n", normal.tolist(), "a unit normal (wall_nx, wall_ny, wall_nz)"
+        )
+    offset = (
+        _number("wall_offset", params["wall_offset"]) if "wall_offset" in params else wall.offset
+    )
     walls[0] = Wall(normal, offset, name=f"{wall.name} (variant)")
     return tuple(walls)
 
@@ -280,8 +318,9 @@ def _reach(robot: Robot) -> tuple[np.ndarray, float, float, bool]:
     return np.array([0.0, 0.0, a.l1]), abs(a.l2 - a.l3), a.l2 + a.l3, False
 
 
-def random_variants(scenario: Scenario, count: int, seed: int = 0, *, start: int = 0
-                    ) -> list[dict[str, Any]]:  # fmt: skip
+def random_variants(
+    scenario: Scenario, count: int, seed: int = 0, *, start: int = 0
+) -> list[dict[str, Any]]:
     """``count`` random layouts of ``scenario`` (see the module docstring), seeded.
 
     Args:
@@ -304,12 +343,17 @@ def random_variants(scenario: Scenario, count: int, seed: int = 0, *, start: int
         raise InvalidParameter("seed", seed, "an integer >= 0")
     robot = load(scenario.robot)
     if robot.analytic is None:
-        raise InvalidParameter("random", count, "random layouts of a thesis arm's scenario "
-                               "(planar_2link, crs_3dof: closed-form reachability)")  # fmt: skip
+        raise InvalidParameter(
+            "random",
+            count,
+            "random layouts of a thesis arm's scenario "
+            "(planar_2link, crs_3dof: closed-form reachability)",
+        )
     _first_wall(scenario, "random", count)
     layout = _Layout(robot, scenario)
-    return [layout.draw(np.random.default_rng([int(seed), int(i)]))
-            for i in range(start, start + count)]  # fmt: skip
+    return [
+        layout.draw(np.random.default_rng([int(seed), int(i)])) for i in range(start, start + count)
+    ]
 
 
 class _Layout:
@@ -357,8 +401,11 @@ class _Layout:
                 side = np.cross([0.0, 0.0, 1.0], n)
                 if np.linalg.norm(side) > 1e-9:  # Rodrigues about the horizontal axis z x n
                     k = side / np.linalg.norm(side)
-                    n = (n * math.cos(tilt) + np.cross(k, n) * math.sin(tilt)
-                         + k * (k @ n) * (1.0 - math.cos(tilt)))  # fmt: skip
+                    n = (
+                        n * math.cos(tilt)
+                        + np.cross(k, n) * math.sin(tilt)
+                        + k * (k @ n) * (1.0 - math.cos(tilt))
+                    )
             n /= np.linalg.norm(n)
             along = samples @ n
             cut = rng.uniform(*lim["cut"])
@@ -368,15 +415,21 @@ class _Layout:
                 continue
             centre = self.centre + shift
             out: dict[str, Any] = {
-                "wall_offset": offset, "wall_nx": float(n[0]), "wall_ny": float(n[1]),
-                "wall_nz": float(n[2]), "centre_x": float(centre[0]),
-                "centre_y": float(centre[1]), "centre_z": float(centre[2]),
-            }  # fmt: skip
+                "wall_offset": offset,
+                "wall_nx": float(n[0]),
+                "wall_ny": float(n[1]),
+                "wall_nz": float(n[2]),
+                "centre_x": float(centre[0]),
+                "centre_y": float(centre[1]),
+                "centre_z": float(centre[2]),
+            }
             out.update({f"q0_{i + 1}": float(x) for i, x in enumerate(q0)})
             return out
-        raise InvalidParameter("random", self.scenario.name,
-                               f"a scenario with valid random layouts (none in {lim['draws']} "
-                               "draws)")  # fmt: skip
+        raise InvalidParameter(
+            "random",
+            self.scenario.name,
+            f"a scenario with valid random layouts (none in {lim['draws']} draws)",
+        )
 
     def _clear(self, q0: np.ndarray, wall: Wall) -> bool:
         walls = (wall, *self.scenario.walls[1:])

@@ -59,19 +59,29 @@ class ViewerServer:
         process: The server's ``subprocess.Popen``.
     """
 
-    def __init__(self, *, host: str = LOOPBACK, port: int | None = None,
-                 timeout: float = 30.0) -> None:  # fmt: skip
+    def __init__(
+        self, *, host: str = LOOPBACK, port: int | None = None, timeout: float = 30.0
+    ) -> None:
         if not isinstance(host, str) or not re.fullmatch(r"[0-9A-Za-z.:\-]+", host):
             raise InvalidParameter("host", host, "an interface address such as '127.0.0.1'")
         if port is not None and (not isinstance(port, int) or not 0 < port < 65536):
             raise InvalidParameter("port", port, "an integer port in 1..65535")
         self.host = host
-        args = [sys.executable, "-u", "-m", "controllers.viewer_server", "--host", host,
-                "--parent", str(os.getpid())]  # fmt: skip
+        args = [
+            sys.executable,
+            "-u",
+            "-m",
+            "controllers.viewer_server",
+            "--host",
+            host,
+            "--parent",
+            str(os.getpid()),
+        ]
         if port is not None:
             args += ["--port", str(port)]
-        self.process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                        start_new_session=True)  # fmt: skip
+        self.process = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+        )
         self._closed = False
         atexit.register(self.close)
         try:
@@ -149,8 +159,12 @@ class ViewerServer:
     def __enter__(self) -> ViewerServer:
         return self
 
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 tb: TracebackType | None) -> None:  # fmt: skip
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        value: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
     def __repr__(self) -> str:
@@ -175,6 +189,7 @@ def _serve(host: str, port: int | None, parent: int | None) -> None:
     print(f"zmq_url={bridge.zmq_url}")
     print(f"web_url={bridge.web_url}")
     if parent is not None:
+
         def check_parent() -> None:
             if os.getppid() != parent:  # re-parented: the owner is gone
                 tornado.ioloop.IOLoop.current().stop()

@@ -360,13 +360,19 @@ class CrsThreeDof:
         sigma_dot = l2 * c2 * v2 + l3 * c23 * w23
         return np.array(
             [
-                [-c1 * v1 * rho - s1 * rho_dot, s1 * v1 * sigma - c1 * sigma_dot,
-                 l3 * (s1 * v1 * s23 - c1 * c23 * w23)],
-                [-s1 * v1 * rho + c1 * rho_dot, -c1 * v1 * sigma - s1 * sigma_dot,
-                 -l3 * (c1 * v1 * s23 + s1 * c23 * w23)],
+                [
+                    -c1 * v1 * rho - s1 * rho_dot,
+                    s1 * v1 * sigma - c1 * sigma_dot,
+                    l3 * (s1 * v1 * s23 - c1 * c23 * w23),
+                ],
+                [
+                    -s1 * v1 * rho + c1 * rho_dot,
+                    -c1 * v1 * sigma - s1 * sigma_dot,
+                    -l3 * (c1 * v1 * s23 + s1 * c23 * w23),
+                ],
                 [0.0, -rho_dot, l3 * s23 * w23],
             ]
-        )  # fmt: skip
+        )
 
     def force_to_torque(self, q: Any, f: Any, *, frame: str = "world") -> np.ndarray:
         """Joint torques (N m) that balance a force ``f`` (N), shape (3,), at the tool.

@@ -49,10 +49,13 @@ def random_states(
 ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """``n`` seeded states ``(q, v, a)``: q in [-pi, pi], v and a in [-speed, speed]."""
     return [
-        (rng.uniform(-np.pi, np.pi, nq), rng.uniform(-speed, speed, nq),
-         rng.uniform(-speed, speed, nq))
+        (
+            rng.uniform(-np.pi, np.pi, nq),
+            rng.uniform(-speed, speed, nq),
+            rng.uniform(-speed, speed, nq),
+        )
         for _ in range(n)
-    ]  # fmt: skip
+    ]
 
 
 def crosscheck(
@@ -80,8 +83,11 @@ def crosscheck(
         count += 1
         note("fk", robot.ee_position(q), oracle.fk(q))
         note("jacobian", robot.ee_jacobian(q), oracle.jacobian(q))
-        note("tool_jacobian", robot.frame_jacobian(q, robot.ee_frame, "local")[:3],
-             oracle.tool_jacobian(q))  # fmt: skip
+        note(
+            "tool_jacobian",
+            robot.frame_jacobian(q, robot.ee_frame, "local")[:3],
+            oracle.tool_jacobian(q),
+        )
         note("mass_matrix", robot.mass_matrix(q), oracle.mass_matrix(q))
         note("coriolis", robot.nonlinear_effects(q, v) - robot.gravity(q), oracle.coriolis(q, v))
         note("gravity", robot.gravity(q), oracle.gravity(q))

@@ -92,13 +92,18 @@ _CATALOGUE: dict[str, RobotEntry] = {
         _erd("ur5_gripper", "tool0", "UR5 with a gripper visual"),
         _erd("ur10", "tool0", "Universal Robots UR10, 6 DOF"),
         _erd("ur10_limited", "tool0", "UR10 with joint limits of +-pi"),
-        _erd("panda", "panda_hand_tcp", "Franka Emika Panda, 7 DOF, fingers locked",
-             _PANDA_FINGERS),
+        _erd(
+            "panda", "panda_hand_tcp", "Franka Emika Panda, 7 DOF, fingers locked", _PANDA_FINGERS
+        ),
         _erd("xarm7", "link_eef", "UFACTORY xArm7, 7 DOF"),
         _erd("kinova", "j2s6s200_link_6", "Kinova Jaco2 j2s6s200, 6 DOF (continuous joints)"),
         _erd("z1", "link06", "Unitree Z1, 6 DOF, gripper locked", ("jointGripper",)),
-        _erd("talos_arm", "arm_left_7_link", "TALOS left arm, 7 DOF, gripper locked",
-             ("gripper_left_joint",)),
+        _erd(
+            "talos_arm",
+            "arm_left_7_link",
+            "TALOS left arm, 7 DOF, gripper locked",
+            ("gripper_left_joint",),
+        ),
         _erd("bravo7_no_ee", "end_effector_ball", "Blueprint Lab Bravo 7, 6 DOF"),
         _erd("double_pendulum", "link2", "double pendulum, 2 DOF"),
         _erd("double_pendulum_continuous", "link2", "double pendulum, continuous joints"),
@@ -106,7 +111,7 @@ _CATALOGUE: dict[str, RobotEntry] = {
         _erd("asr_twodof", "Tip", "ASR planar 2-DOF arm"),
         _erd("finger_edu", "finger_tip_link", "TriFinger EDU finger, 3 DOF"),
     )
-}  # fmt: skip
+}
 
 
 def available() -> list[str]:

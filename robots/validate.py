@@ -75,8 +75,11 @@ def as_scalar(
     Raises:
         InvalidParameter: not a real number, not finite, or out of range.
     """
-    if isinstance(value, float) and math.isfinite(value) and value <= high and (
-        value > low if low_open else value >= low
+    if (
+        isinstance(value, float)
+        and math.isfinite(value)
+        and value <= high
+        and (value > low if low_open else value >= low)
     ):  # the common case, checked without numpy; anything else takes the general path
         return float(value)
     lo = "(" if low_open else "["

@@ -78,8 +78,9 @@ def launch(pw: object, *, webgl: bool = True) -> object:
     Playwright gives every launch a fresh temporary profile.
     """
     flags = [*CHROMIUM_FLAGS, *(WEBGL_FLAGS if webgl else NO_WEBGL)]
-    return pw.chromium.launch(executable_path=chromium_path(), headless=True, timeout=120_000,
-                              args=flags)  # fmt: skip
+    return pw.chromium.launch(
+        executable_path=chromium_path(), headless=True, timeout=120_000, args=flags
+    )
 
 
 class Page:
@@ -92,8 +93,12 @@ class Page:
         self.page.on("request", lambda r: self.requests.append(r.url))
         self.page.on("pageerror", lambda e: self.errors.append(str(e)))
         # refuse anything but the allowed schemes, so a stray fetch fails loudly
-        self.page.route("**/*", lambda route: route.continue_()
-                        if route.request.url.startswith(allowed) else route.abort())  # fmt: skip
+        self.page.route(
+            "**/*",
+            lambda route: (
+                route.continue_() if route.request.url.startswith(allowed) else route.abort()
+            ),
+        )
         self.page.goto(url, timeout=120_000)
         self.page.add_script_tag(content=HELPERS)
 

@@ -45,10 +45,13 @@ def random_states(n: int, dof: int, seed: int, speed: float = 4.0):
     """``n`` seeded (q, v, a) triples: q in [-pi, pi], v and a in [-speed, speed]."""
     rng = np.random.default_rng(seed)
     return [
-        (rng.uniform(-np.pi, np.pi, dof), rng.uniform(-speed, speed, dof),
-         rng.uniform(-speed, speed, dof))
+        (
+            rng.uniform(-np.pi, np.pi, dof),
+            rng.uniform(-speed, speed, dof),
+            rng.uniform(-speed, speed, dof),
+        )
         for _ in range(n)
-    ]  # fmt: skip
+    ]
 
 
 def interruptible() -> None:

@@ -72,19 +72,39 @@ CASES = [
     ("missing URDF", lambda tmp: robots.load(tmp / "nope.urdf"), ModelError, "nope.urdf"),
     ("URDF not XML", lambda tmp: robots.load(_urdf(tmp, "not xml <<")), ModelError, "bad.urdf"),
     ("URDF without joints", lambda tmp: robots.load(_urdf(tmp, NO_JOINTS)), ModelError, "joint"),
-    ("unknown tool frame", lambda tmp: robots.load("planar_2link", ee_frame="hand"),
-     UnknownFrame, "hand"),
+    (
+        "unknown tool frame",
+        lambda tmp: robots.load("planar_2link", ee_frame="hand"),
+        UnknownFrame,
+        "hand",
+    ),
     ("q with NaN", lambda tmp: _planar().ee_position([NAN, 0.0]), InvalidParameter, "q"),
     ("q with inf", lambda tmp: _planar().gravity([INF, 0.0]), InvalidParameter, "q"),
-    ("q of the wrong shape", lambda tmp: _planar().mass_matrix([0.0, 0.0, 0.0]),
-     InvalidParameter, "q"),
+    (
+        "q of the wrong shape",
+        lambda tmp: _planar().mass_matrix([0.0, 0.0, 0.0]),
+        InvalidParameter,
+        "q",
+    ),
     ("q as a string", lambda tmp: _planar().ee_position("0 0"), InvalidParameter, "q"),
-    ("v with NaN", lambda tmp: _planar().nonlinear_effects([0, 0], [NAN, 0]),
-     InvalidParameter, "v"),
-    ("unreachable IK target", lambda tmp: robots.analytic.planar_2link.ik([3.0, 0.0]),
-     UnreachableError, "reach"),
-    ("singular IK target", lambda tmp: robots.analytic.crs_3dof.ik([0.0, 0.0, 0.3]),
-     SingularTargetError, "undetermined"),
+    (
+        "v with NaN",
+        lambda tmp: _planar().nonlinear_effects([0, 0], [NAN, 0]),
+        InvalidParameter,
+        "v",
+    ),
+    (
+        "unreachable IK target",
+        lambda tmp: robots.analytic.planar_2link.ik([3.0, 0.0]),
+        UnreachableError,
+        "reach",
+    ),
+    (
+        "singular IK target",
+        lambda tmp: robots.analytic.crs_3dof.ik([0.0, 0.0, 0.3]),
+        SingularTargetError,
+        "undetermined",
+    ),
     # obstacles and points
     ("zero wall normal", lambda tmp: Wall((0, 0, 0), 0.3), InvalidParameter, "normal"),
     ("NaN wall offset", lambda tmp: Wall((1, 0, 0), NAN), InvalidParameter, "offset"),
@@ -92,10 +112,13 @@ CASES = [
     ("negative sphere radius", lambda tmp: Sphere((0, 0, 0), -0.1), InvalidParameter, "radius"),
     ("zero sphere radius", lambda tmp: Sphere((0, 0, 0), 0.0), InvalidParameter, "radius"),
     ("inf sphere centre", lambda tmp: Sphere((INF, 0, 0), 0.1), InvalidParameter, "center"),
-    ("negative point radius", lambda tmp: Point("tool", radius=-1.0), InvalidParameter,
-     "radius"),
-    ("point on an unknown frame", lambda tmp: _local(points=[Point("elbow_of_the_moon")]),
-     UnknownFrame, "elbow_of_the_moon"),
+    ("negative point radius", lambda tmp: Point("tool", radius=-1.0), InvalidParameter, "radius"),
+    (
+        "point on an unknown frame",
+        lambda tmp: _local(points=[Point("elbow_of_the_moon")]),
+        UnknownFrame,
+        "elbow_of_the_moon",
+    ),
     # controllers: construction
     ("string gain", lambda tmp: _local(kp="95"), InvalidParameter, "kp"),
     ("negative gain", lambda tmp: _reactive(kp=-1.0), InvalidParameter, "kp"),
@@ -103,52 +126,121 @@ CASES = [
     ("NaN gain", lambda tmp: _reactive(kv=NAN), InvalidParameter, "kv"),
     ("dt <= 0", lambda tmp: _local(dt=0.0), InvalidParameter, "dt"),
     ("dt beyond 0.1 s", lambda tmp: _reactive(dt=0.5), InvalidParameter, "dt"),
-    ("torque limit of the wrong shape", lambda tmp: _local(torque_limit=[1.0, 2.0, 3.0]),
-     InvalidParameter, "torque_limit"),
-    ("negative torque limit", lambda tmp: _reactive(torque_limit=-5.0), InvalidParameter,
-     "torque_limit"),
-    ("an obstacle that is not one", lambda tmp: _reactive(obstacles=[(1, 0, 0)]),
-     InvalidParameter, "obstacles[0]"),
-    ("task axes out of range", lambda tmp: _local(task_axes=(0, 3)), InvalidParameter,
-     "task_axes"),
+    (
+        "torque limit of the wrong shape",
+        lambda tmp: _local(torque_limit=[1.0, 2.0, 3.0]),
+        InvalidParameter,
+        "torque_limit",
+    ),
+    (
+        "negative torque limit",
+        lambda tmp: _reactive(torque_limit=-5.0),
+        InvalidParameter,
+        "torque_limit",
+    ),
+    (
+        "an obstacle that is not one",
+        lambda tmp: _reactive(obstacles=[(1, 0, 0)]),
+        InvalidParameter,
+        "obstacles[0]",
+    ),
+    ("task axes out of range", lambda tmp: _local(task_axes=(0, 3)), InvalidParameter, "task_axes"),
     ("bad settings type", lambda tmp: _reactive(settings="fast"), InvalidParameter, "settings"),
-    ("NaN in the settings", lambda tmp: ReactiveSettings(barrier_gains=(NAN, 1.0)),
-     InvalidParameter, "barrier_gains"),
-    ("computed torque string gain", lambda tmp: ComputedTorque(_planar(), kp="x"),
-     InvalidParameter, "kp"),
+    (
+        "NaN in the settings",
+        lambda tmp: ReactiveSettings(barrier_gains=(NAN, 1.0)),
+        InvalidParameter,
+        "barrier_gains",
+    ),
+    (
+        "computed torque string gain",
+        lambda tmp: ComputedTorque(_planar(), kp="x"),
+        InvalidParameter,
+        "kp",
+    ),
     # controllers: the tick
-    ("NaN q in a tick", lambda tmp: _local().torque([NAN, 1.0], [0, 0], [1, 0, 0]),
-     InvalidParameter, "q"),
-    ("inf v in a tick", lambda tmp: _reactive().torque([0.1, 1.0], [INF, 0], [1, 0, 0]),
-     InvalidParameter, "v"),
-    ("NaN reference", lambda tmp: _reactive().torque([0.1, 1.0], [0, 0], [NAN, 0, 0]),
-     InvalidParameter, "x_ref"),
-    ("reference of the wrong shape", lambda tmp: _local().torque([0.1, 1.0], [0, 0], [1, 0]),
-     InvalidParameter, "x_ref"),
-    ("no reference at all", lambda tmp: _reactive().torque([0.1, 1.0], [0, 0]),
-     InvalidParameter, "x_ref"),
-    ("NaN time", lambda tmp: _local().torque([0.1, 1.0], [0, 0], [1, 0, 0], t=NAN),
-     InvalidParameter, "t"),
+    (
+        "NaN q in a tick",
+        lambda tmp: _local().torque([NAN, 1.0], [0, 0], [1, 0, 0]),
+        InvalidParameter,
+        "q",
+    ),
+    (
+        "inf v in a tick",
+        lambda tmp: _reactive().torque([0.1, 1.0], [INF, 0], [1, 0, 0]),
+        InvalidParameter,
+        "v",
+    ),
+    (
+        "NaN reference",
+        lambda tmp: _reactive().torque([0.1, 1.0], [0, 0], [NAN, 0, 0]),
+        InvalidParameter,
+        "x_ref",
+    ),
+    (
+        "reference of the wrong shape",
+        lambda tmp: _local().torque([0.1, 1.0], [0, 0], [1, 0]),
+        InvalidParameter,
+        "x_ref",
+    ),
+    (
+        "no reference at all",
+        lambda tmp: _reactive().torque([0.1, 1.0], [0, 0]),
+        InvalidParameter,
+        "x_ref",
+    ),
+    (
+        "NaN time",
+        lambda tmp: _local().torque([0.1, 1.0], [0, 0], [1, 0, 0], t=NAN),
+        InvalidParameter,
+        "t",
+    ),
     # simulation and runs
-    ("zero duration", lambda tmp: simulate(_planar(), lambda t, q, v: np.zeros(2),
-                                           duration=0.0), InvalidParameter, "duration"),
-    ("negative dt", lambda tmp: simulate(_planar(), lambda t, q, v: np.zeros(2), duration=1.0,
-                                         dt=-1e-3), InvalidParameter, "dt"),
-    ("unknown integrator", lambda tmp: simulate(_planar(), lambda t, q, v: np.zeros(2),
-                                                duration=0.1, integrator="leapfrog"),
-     InvalidParameter, "integrator"),
-    ("a policy returning NaN", lambda tmp: simulate(_planar(), lambda t, q, v: np.full(2, NAN),
-                                                    duration=0.1), ArmguardError, "torque"),
+    (
+        "zero duration",
+        lambda tmp: simulate(_planar(), lambda t, q, v: np.zeros(2), duration=0.0),
+        InvalidParameter,
+        "duration",
+    ),
+    (
+        "negative dt",
+        lambda tmp: simulate(_planar(), lambda t, q, v: np.zeros(2), duration=1.0, dt=-1e-3),
+        InvalidParameter,
+        "dt",
+    ),
+    (
+        "unknown integrator",
+        lambda tmp: simulate(
+            _planar(), lambda t, q, v: np.zeros(2), duration=0.1, integrator="leapfrog"
+        ),
+        InvalidParameter,
+        "integrator",
+    ),
+    (
+        "a policy returning NaN",
+        lambda tmp: simulate(_planar(), lambda t, q, v: np.full(2, NAN), duration=0.1),
+        ArmguardError,
+        "torque",
+    ),
     ("unknown scenario", lambda tmp: run("fig9_9"), UnknownRobot, "fig9_9"),
     ("unknown method", lambda tmp: run("fig4_5", "magic"), InvalidParameter, "method"),
-    ("global method with a sphere", lambda tmp: run("sphere_obstacle", "global-clip"),
-     InvalidParameter, "method"),
-    ("bad playback rate", lambda tmp: Playback(simulate(_planar(), lambda t, q, v: np.zeros(2),
-                                                        duration=0.05), robot=_planar(),
-                                               fps=0), InvalidParameter, "fps"),
+    (
+        "global method with a sphere",
+        lambda tmp: run("sphere_obstacle", "global-clip"),
+        InvalidParameter,
+        "method",
+    ),
+    (
+        "bad playback rate",
+        lambda tmp: Playback(
+            simulate(_planar(), lambda t, q, v: np.zeros(2), duration=0.05), robot=_planar(), fps=0
+        ),
+        InvalidParameter,
+        "fps",
+    ),
     ("bad path radius", lambda tmp: Circle((0, 0, 0), -0.1, 1.0), InvalidParameter, "radius"),
     ("bad hold duration", lambda tmp: Hold((0, 0, 0), -1.0), InvalidParameter, "duration"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize(("label", "call", "error", "word"), CASES, ids=[c[0] for c in CASES])
@@ -168,8 +260,7 @@ def test_the_battery_has_at_least_40_cases():
 def test_an_int_gain_works_where_a_float_does():
     a, b = _reactive(kp=95), _reactive(kp=95.0)
     x = [1.2, 0.4, 0.0]
-    np.testing.assert_array_equal(a.torque([0.1, 1.0], [0, 0], x), b.torque([0.1, 1.0], [0, 0],
-                                                                            x))  # fmt: skip
+    np.testing.assert_array_equal(a.torque([0.1, 1.0], [0, 0], x), b.torque([0.1, 1.0], [0, 0], x))
 
 
 CLI_CASES = [
@@ -190,9 +281,12 @@ CLI_CASES = [
 @pytest.mark.parametrize("args", CLI_CASES, ids=[" ".join(a) for a in CLI_CASES])
 def test_bad_command_lines_are_one_line_and_exit_code_2(tmp_path, args):
     exe = Path(sys.executable).with_name("armguard")
-    proc = subprocess.run([str(exe), *args, *(["--out", str(tmp_path)] if args[0] in
-                                              ("run", "compare") else [])],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    proc = subprocess.run(
+        [str(exe), *args, *(["--out", str(tmp_path)] if args[0] in ("run", "compare") else [])],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("armguard: error:"), proc.stderr

@@ -117,14 +117,19 @@ def test_run_writes_real_figures(tmp_path):
     run = _armguard("run", "fig4_12", "--out", str(tmp_path))
     assert run.returncode == 0, run.stderr
     folder = tmp_path / "fig4_12"
-    sizes = {"path.png": (550, 1200), "clearance.png": (450, 800), "joints.png": (600, 800),
-             "solver.png": (500, 800)}  # fmt: skip
+    sizes = {
+        "path.png": (550, 1200),
+        "clearance.png": (450, 800),
+        "joints.png": (600, 800),
+        "solver.png": (500, 800),
+    }
     for name, (h, w) in sizes.items():
         image = matplotlib.image.imread(folder / name)
         assert image.shape[:2] == (h, w), name
         assert image[..., :3].std() > 0.05, f"{name} is blank"
-    run = _armguard("run", "fig4_12", "--method", "thesis-local", "--no-plot", "--out",
-                    str(tmp_path / "quiet"))  # fmt: skip
+    run = _armguard(
+        "run", "fig4_12", "--method", "thesis-local", "--no-plot", "--out", str(tmp_path / "quiet")
+    )
     assert run.returncode == 0, run.stderr
     assert not list((tmp_path / "quiet" / "fig4_12").glob("*.png"))
 
@@ -141,8 +146,12 @@ def test_compare_writes_the_table_equal_to_the_api(tmp_path):
     assert "armguard local QP" in run.stdout and "thesis global" in run.stdout
     folder = tmp_path / "fig4_12"
     rows = json.loads((folder / "compare.json").read_text())["rows"]
-    assert [r["method"] for r in rows] == ["global-clip", "thesis-local", "global-optimize",
-                                           "local"]  # fmt: skip
+    assert [r["method"] for r in rows] == [
+        "global-clip",
+        "thesis-local",
+        "global-optimize",
+        "local",
+    ]
     local = controllers.run("fig4_12", "local").metrics
     assert rows[3]["max_deviation_m"] == pytest.approx(local["max_deviation"], rel=1e-9)
     assert rows[3]["max_penetration_m"] <= 0.05e-3 < rows[1]["max_penetration_m"]

@@ -16,9 +16,12 @@ def _step_response(robot, kp, kv, e0, dt=1e-4, duration=1.5):
     q_ref = np.full(robot.nv, 0.3)
     zero = np.zeros(robot.nv)
     result = simulate(
-        robot, lambda t, q, v: ctrl.torque(q, v, q_ref, zero, zero), duration=duration, dt=dt,
+        robot,
+        lambda t, q, v: ctrl.torque(q, v, q_ref, zero, zero),
+        duration=duration,
+        dt=dt,
         q0=q_ref - e0,
-    )  # fmt: skip
+    )
     return result.t, q_ref - result.q  # e(t), shape (N, nv)
 
 

@@ -60,9 +60,10 @@ def test_point_jacobians_and_distance_jacobians_by_finite_differences(name):
         np.testing.assert_allclose(jac.reshape(-1, robot.nv), fd, atol=1e-7)
         # The distance Jacobian is n^T J_p; compare with d(distance)/dq numerically.
         d_fd = jacobian_fd(
-            lambda x: wall_distances(pts.positions_at(x), pts.radii, walls).ravel(), q,
+            lambda x: wall_distances(pts.positions_at(x), pts.radii, walls).ravel(),
+            q,
             model=robot.model,
-        )  # fmt: skip
+        )
         d_jac = np.einsum("wc,mcn->mwn", normals, jac).reshape(-1, robot.nv)
         np.testing.assert_allclose(d_jac, d_fd, atol=1e-7)
         np.testing.assert_allclose(pts.positions_at(q), pos, atol=1e-14)

@@ -80,9 +80,13 @@ def test_as_scalar():
 
 
 @settings(max_examples=300, deadline=None)
-@given(values=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=0,
-                       max_size=40),
-       size=st.integers(0, 40), as_list=st.booleans())  # fmt: skip
+@given(
+    values=st.lists(
+        st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=0, max_size=40
+    ),
+    size=st.integers(0, 40),
+    as_list=st.booleans(),
+)
 def test_the_fast_float_path_agrees_with_the_general_checks(values, size, as_list):
     """A float64 vector takes a fast path (up to 32 entries), lists and everything else the
     general one: the same verdict either way (a finite copy of the right length, or
@@ -98,8 +102,9 @@ def test_the_fast_float_path_agrees_with_the_general_checks(values, size, as_lis
             as_vector("q", given_value, size)
 
 
-@given(x=st.floats(allow_nan=True, allow_infinity=True), low=st.floats(-10, 10),
-       low_open=st.booleans())  # fmt: skip
+@given(
+    x=st.floats(allow_nan=True, allow_infinity=True), low=st.floats(-10, 10), low_open=st.booleans()
+)
 def test_the_fast_scalar_path_agrees_with_the_general_checks(x, low, low_open):
     ok = np.isfinite(x) and (x > low if low_open else x >= low) and x <= 100.0
     for value in (x, np.float64(x), np.array(x)):  # floats: the fast path; a 0-d array: not

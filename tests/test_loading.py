@@ -52,8 +52,9 @@ def test_pinocchio_identities(name):
         v, a = rng.uniform(-2, 2, robot.nv), rng.uniform(-2, 2, robot.nv)
         nle = robot.nonlinear_effects(q, v)
         np.testing.assert_allclose(nle, robot.inverse_dynamics(q, v, zero), atol=1e-9)
-        np.testing.assert_allclose(robot.gravity(q), robot.inverse_dynamics(q, zero, zero),
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            robot.gravity(q), robot.inverse_dynamics(q, zero, zero), atol=1e-9
+        )
         M = robot.mass_matrix(q)
         np.testing.assert_allclose(M, M.T, atol=0)
         assert np.all(np.linalg.eigvalsh(M) > 0)

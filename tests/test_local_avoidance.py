@@ -50,8 +50,13 @@ CHECKED = {
 def test_clearance_gradient_by_finite_differences(name):
     robot = robots.load(name)
     obstacles = [Wall((1.0, 0.2, 0.1), 0.05), Sphere((0.3, 0.2, 0.3), 0.1)]
-    ctl = LocalAvoidance(robot, obstacles=obstacles, points=CHECKED[name], kp=50.0,
-                         settings=LocalSettings(influence_distance=2.0, horizon=2))  # fmt: skip
+    ctl = LocalAvoidance(
+        robot,
+        obstacles=obstacles,
+        points=CHECKED[name],
+        kp=50.0,
+        settings=LocalSettings(influence_distance=2.0, horizon=2),
+    )
     rng = np.random.default_rng(4)
     for _ in range(5):
         q = robot.random_configuration(rng)
@@ -82,9 +87,13 @@ def test_reactive_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
     """
     robot, q = _planar_at()
     v = speed * np.array([0.4, -0.7])
-    ctl = LocalAvoidance(robot, obstacles=[], kp=95.0, kv=19.5,
-                         settings=LocalSettings(horizon=1, regularization=1e-9, eps_abs=1e-9,
-                                                eps_rel=1e-9))  # fmt: skip
+    ctl = LocalAvoidance(
+        robot,
+        obstacles=[],
+        kp=95.0,
+        kv=19.5,
+        settings=LocalSettings(horizon=1, regularization=1e-9, eps_abs=1e-9, eps_rel=1e-9),
+    )
     x_ref, xd_ref, xdd_ref = np.array([0.72, 0.03, 0.0]), np.array([0.1, 0.2, 0.0]), np.zeros(3)
     tau = ctl.torque(q, v, x_ref, xd_ref, xdd_ref)
     a = _accel(ctl)
@@ -95,8 +104,9 @@ def test_reactive_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
     achieved = J @ a + robot.ee_bias_acceleration(q, v)
     np.testing.assert_allclose(achieved[:2], x_star[:2], rtol=rtol, atol=rtol)
     # the default regularisation (1e-5) biases it by a few per cent, towards smaller accelerations
-    biased = LocalAvoidance(robot, obstacles=[], kp=95.0, kv=19.5,
-                            settings=LocalSettings(horizon=1))  # fmt: skip
+    biased = LocalAvoidance(
+        robot, obstacles=[], kp=95.0, kv=19.5, settings=LocalSettings(horizon=1)
+    )
     biased.torque(q, v, x_ref, xd_ref, xdd_ref)
     shrunk = J @ _accel(biased) + robot.ee_bias_acceleration(q, v)
     assert np.linalg.norm(shrunk - x_star) < 0.05 * np.linalg.norm(x_star)
@@ -117,8 +127,13 @@ def test_active_wall_row_pushes_out():
     x, xd = robot.ee_position(q), J @ v
     accels = {}
     for label, obstacles in (("free", []), ("guarded", [wall])):
-        ctl = LocalAvoidance(robot, obstacles=obstacles, points=[Point("link2")], kp=95.0,
-                             settings=LocalSettings(horizon=1))  # fmt: skip
+        ctl = LocalAvoidance(
+            robot,
+            obstacles=obstacles,
+            points=[Point("link2")],
+            kp=95.0,
+            settings=LocalSettings(horizon=1),
+        )
         ctl.torque(q, v, x, xd)  # the task: carry on at the current tool velocity
         a = _accel(ctl)
         data = robot.model.createData()
@@ -150,8 +165,14 @@ def test_nullspace_term_acts_in_the_null_space_only():
     for horizon in (1, 10):
         out = []
         for weight in (0.0, 1e-2):
-            ctl = LocalAvoidance(robot, obstacles=[wall], points=pts, kp=100.0, torque_limit=1e6,
-                                 settings=LocalSettings(horizon=horizon, nullspace_weight=weight))
+            ctl = LocalAvoidance(
+                robot,
+                obstacles=[wall],
+                points=pts,
+                kp=100.0,
+                torque_limit=1e6,
+                settings=LocalSettings(horizon=horizon, nullspace_weight=weight),
+            )
             ctl.torque(q, v, target)
             assert ctl.diagnostics["fallback"] == "qp"
             out.append(_accel(ctl))
@@ -168,9 +189,14 @@ def test_nullspace_term_vanishes_without_redundancy():
     robot, q = _planar_at((0.35, 0.2, 0.0))
     out = []
     for weight in (0.0, 1e-2):
-        ctl = LocalAvoidance(robot, obstacles=[WALL], points=[Point("tool"), Point("link2")],
-                             kp=95.0, task_axes=(0, 1),
-                             settings=LocalSettings(nullspace_weight=weight))  # fmt: skip
+        ctl = LocalAvoidance(
+            robot,
+            obstacles=[WALL],
+            points=[Point("tool"), Point("link2")],
+            kp=95.0,
+            task_axes=(0, 1),
+            settings=LocalSettings(nullspace_weight=weight),
+        )
         ctl.torque(q, np.zeros(2), np.array([0.4, 0.2, 0.0]))
         out.append(_accel(ctl))
     assert np.linalg.norm(out[1] - out[0]) < 1e-3 * (1.0 + np.linalg.norm(out[0]))
@@ -216,15 +242,19 @@ def test_fallback_when_osqp_stops_after_one_iteration():
     # the relaxed command still respects the wall over the next tick
     a = _accel(ctl)
     J = robot.ee_jacobian(q)[:3]
-    x_next = robot.ee_position(q)[0] + (J @ v)[0] * 1e-3 + 0.5e-6 * (
-        J @ a + robot.ee_bias_acceleration(q, v))[0]
+    x_next = (
+        robot.ee_position(q)[0]
+        + (J @ v)[0] * 1e-3
+        + 0.5e-6 * (J @ a + robot.ee_bias_acceleration(q, v))[0]
+    )
     assert x_next >= 0.3 - 1e-7
 
 
 def test_strict_mode_raises_solver_failure():
     robot, q, v = _near_wall_state()
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, strict=True,
-                         settings=LocalSettings(max_iter=1))  # fmt: skip
+    ctl = LocalAvoidance(
+        robot, obstacles=[WALL], kp=95.0, strict=True, settings=LocalSettings(max_iter=1)
+    )
     with pytest.raises(SolverFailure, match="maximum iterations") as info:
         ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     assert isinstance(info.value, ArmguardError) and info.value.iterations == 1
@@ -271,10 +301,17 @@ def test_start_inside_the_wall_reports_the_row_and_recovers():
 
 # ----------------------------------------------------------------------------- bad input
 BAD_SETTINGS = [
-    dict(horizon=0), dict(horizon=2.5), dict(horizon_step=0.0), dict(eps_abs=-1.0),
-    dict(barrier_gains=(1.0, -1.0)), dict(barrier_gains=(1.0,)), dict(safety_distance=np.nan),
-    dict(max_iter=0), dict(fine_steps=20), dict(influence_distance=0.0),
-]  # fmt: skip
+    dict(horizon=0),
+    dict(horizon=2.5),
+    dict(horizon_step=0.0),
+    dict(eps_abs=-1.0),
+    dict(barrier_gains=(1.0, -1.0)),
+    dict(barrier_gains=(1.0,)),
+    dict(safety_distance=np.nan),
+    dict(max_iter=0),
+    dict(fine_steps=20),
+    dict(influence_distance=0.0),
+]
 
 
 @pytest.mark.parametrize("kwargs", BAD_SETTINGS)
@@ -286,16 +323,20 @@ def test_bad_settings(kwargs):
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        (dict(kp=-1.0), "kp"), (dict(kp="95"), "kp"), (dict(kp=np.inf), "kp"),
-        (dict(kp=95.0, kv=(1, 2)), "kv"), (dict(kp=95.0, dt=0.0), "dt"),
-        (dict(kp=95.0, dt=1.0), "dt"), (dict(kp=95.0, task_axes=(0, 3)), "task_axes"),
+        (dict(kp=-1.0), "kp"),
+        (dict(kp="95"), "kp"),
+        (dict(kp=np.inf), "kp"),
+        (dict(kp=95.0, kv=(1, 2)), "kv"),
+        (dict(kp=95.0, dt=0.0), "dt"),
+        (dict(kp=95.0, dt=1.0), "dt"),
+        (dict(kp=95.0, task_axes=(0, 3)), "task_axes"),
         (dict(kp=95.0, torque_limit=-5.0), "torque_limit"),
         (dict(kp=95.0, torque_limit=(1.0, 2.0, 3.0)), "torque_limit"),
         (dict(kp=95.0, obstacles=["wall"]), "obstacles"),
         (dict(kp=95.0, reference="circle"), "reference"),
         (dict(kp=95.0, settings={"horizon": 3}), "settings"),
     ],
-)  # fmt: skip
+)
 def test_bad_constructor_arguments(kwargs, field):
     robot = robots.load("planar_2link")
     kwargs = {"obstacles": [WALL], **kwargs}
@@ -325,9 +366,13 @@ def test_bad_tick_inputs():
 
 def test_row_names_are_readable():
     robot = robots.load("crs_3dof")
-    ctl = LocalAvoidance(robot, obstacles=[Wall((1, 0, 0), 0.127, name="front")],
-                         points=[Point("tool"), Point("elbow")], kp=45.0,
-                         settings=LocalSettings(horizon=3))  # fmt: skip
+    ctl = LocalAvoidance(
+        robot,
+        obstacles=[Wall((1, 0, 0), 0.127, name="front")],
+        points=[Point("tool"), Point("elbow")],
+        kp=45.0,
+        settings=LocalSettings(horizon=3),
+    )
     names = [ctl.row_name(r) for r in range(ctl.n_rows)]
     assert "knot_distance[knot 2, elbow, front]" in names
     assert "barrier[tool, front]" in names and "next_tick[elbow, front]" in names

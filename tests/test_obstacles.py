@@ -33,7 +33,8 @@ OBSTACLES = {
     "static sphere": Sphere((0.5, 0.2, 0.1), 0.15),
     "moving sphere": Sphere(lambda t: np.array([0.5 + 0.1 * t, 0.2 * np.cos(t), 0.1]), 0.1),
     "moving sphere with velocity": Sphere(
-        lambda t: np.array([0.1 * t**2, 0.0, 0.3]), 0.05,
+        lambda t: np.array([0.1 * t**2, 0.0, 0.3]),
+        0.05,
         velocity=lambda t: np.array([0.2 * t, 0.0, 0.0]),
     ),
 }
@@ -74,8 +75,9 @@ def test_distance_field_agrees_with_distance(name):
     for k, t in enumerate(times):
         np.testing.assert_allclose(d[k], ob.distance(P[k], 0.0, t), atol=1e-14)
         for i in range(5):
-            np.testing.assert_allclose(g[k, i], ob.distance_terms(P[k, i], P[k, i], P[k, i],
-                                                                  t)[1], atol=1e-14)  # fmt: skip
+            np.testing.assert_allclose(
+                g[k, i], ob.distance_terms(P[k, i], P[k, i], P[k, i], t)[1], atol=1e-14
+            )
 
 
 def test_moving_wall_rate_from_differences_matches_given_rate():
@@ -150,9 +152,10 @@ def test_sphere_distance_jacobians_by_finite_differences(name):
         _d, g = sphere.distance_field(P[None], np.zeros(1))
         rows = np.einsum("mc,mcn->mn", g[0], J)
         fd = jacobian_fd(
-            lambda x: obstacle_distances(pts.positions_at(x), pts.radii, [sphere])[:, 0], q,
+            lambda x: obstacle_distances(pts.positions_at(x), pts.radii, [sphere])[:, 0],
+            q,
             model=robot.model,
-        )  # fmt: skip
+        )
         np.testing.assert_allclose(rows, fd, atol=1e-7)
 
 

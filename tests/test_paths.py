@@ -28,8 +28,7 @@ def test_circle_matches_spec_and_its_derivatives():
     np.testing.assert_allclose(p, [0.5, 0.25, 0.0], atol=1e-12)
     np.testing.assert_allclose(v, [-2.0, 0.0, 0.0], atol=1e-12)  # 2 m/s, counter-clockwise
     _check_derivatives(c, np.linspace(0.01, c.duration - 0.01, 23))
-    tilted = Circle((0, 0, 1), 0.1, 3.0, axes=((0, 1, 0), (0, 0, 1)), start_angle=0.4,
-                    direction=-1)  # fmt: skip
+    tilted = Circle((0, 0, 1), 0.1, 3.0, axes=((0, 1, 0), (0, 0, 1)), start_angle=0.4, direction=-1)
     _check_derivatives(tilted, np.linspace(0.05, 2.0, 17))
     assert np.allclose(tilted.sample(0.3)[0][0], 0.0)  # stays in its plane x = 0
 

@@ -39,8 +39,10 @@ def test_plans_clear_the_wall_at_every_tick_and_between_ticks(planar, circle_pla
     walls = scenarios.get("fig4_5").walls
     fine = brute_force_clearance(planar, p.trajectory, walls)
     assert fine >= 0.0
-    ticks = min(float(wall_distances(planar.ee_position(q)[None], np.zeros(1), walls).min())
-                for q in p.trajectory.q)  # fmt: skip
+    ticks = min(
+        float(wall_distances(planar.ee_position(q)[None], np.zeros(1), walls).min())
+        for q in p.trajectory.q
+    )
     assert ticks >= p.margin - 1e-6
     assert p.min_clearance == pytest.approx(fine, abs=1e-9)  # the refined check finds the same
     # the hold phase: the path start, at rest
@@ -65,8 +67,11 @@ def test_optimize_is_no_farther_from_the_clipped_path_than_needed(planar, circle
     sc = scenarios.get("fig4_5")
     ref = sc.clipped_reference()
     tr = circle_plans["global-optimize"].trajectory
-    err = [np.linalg.norm(planar.ee_position(q) - ref.position(t))
-           for t, q in zip(tr.t, tr.q, strict=True) if t >= sc.hold]  # fmt: skip
+    err = [
+        np.linalg.norm(planar.ee_position(q) - ref.position(t))
+        for t, q in zip(tr.t, tr.q, strict=True)
+        if t >= sc.hold
+    ]
     assert max(err) < 1.1e-3
 
 
@@ -88,8 +93,9 @@ def test_whole_arm_points_planar_elbow(planar):
     n = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)
     elbow = Point("link2", radius=0.02)
     free = plan(planar, sc.path, [], method="global-optimize", hold=0.2)
-    lowest = min(float(n @ PointSet(planar, [elbow]).positions_at(q)[0]) - 0.02
-                 for q in free.trajectory.q)  # fmt: skip
+    lowest = min(
+        float(n @ PointSet(planar, [elbow]).positions_at(q)[0]) - 0.02 for q in free.trajectory.q
+    )
     wall = Wall(n, lowest + 0.03)
     points = [Point("tool"), elbow]
     with pytest.raises(InvalidParameter, match="global-optimize"):
@@ -112,11 +118,14 @@ def test_redundant_panda_keeps_its_elbow_clear_without_losing_the_task():
     free = plan(panda, path, [], method="global-optimize", q_start=q0, hold=0.0)
     moved = max(pts.positions_at(q)[0, 0] for q in free.trajectory.q) - x_elbow
     assert moved > 0.03  # unconstrained, the elbow swings forward by more than 1 cm
-    guarded = plan(panda, path, [wall], method="global-optimize", points=[elbow],
-                   q_start=q0, hold=0.0)  # fmt: skip
+    guarded = plan(
+        panda, path, [wall], method="global-optimize", points=[elbow], q_start=q0, hold=0.0
+    )
     assert brute_force_clearance(panda, guarded.trajectory, [wall], [elbow]) >= -1e-7
-    err = [np.linalg.norm(panda.ee_position(q) - path.position(t))
-           for t, q in zip(guarded.trajectory.t, guarded.trajectory.q, strict=True)]  # fmt: skip
+    err = [
+        np.linalg.norm(panda.ee_position(q) - path.position(t))
+        for t, q in zip(guarded.trajectory.t, guarded.trajectory.q, strict=True)
+    ]
     assert max(err) < 1e-3  # the null space absorbs the wall: the task is kept
 
 

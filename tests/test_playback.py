@@ -73,9 +73,13 @@ def playbacks(planar_local, crs_local):
     return {
         "planar_2link": Playback(planar_local[1], scenario=planar_local[0]),
         "crs_3dof": Playback(crs_local[1], scenario=crs_local[0]),
-        "panda": Playback(_swing(panda), robot=panda, obstacles=[wall],
-                          points=[Point("panda_hand_tcp"), Point("panda_link4", radius=0.06)]),
-    }  # fmt: skip
+        "panda": Playback(
+            _swing(panda),
+            robot=panda,
+            obstacles=[wall],
+            points=[Point("panda_hand_tcp"), Point("panda_link4", radius=0.06)],
+        ),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -216,9 +220,13 @@ def test_points_follow_their_frames(playbacks):
 
 @pytest.mark.parametrize(
     ("robot", "fps", "field"),
-    [("planar_2link", 0, "fps"), ("planar_2link", float("nan"), "fps"),
-     ("planar_2link", "fast", "fps"), ("crs_3dof", 30.0, "robot")],
-)  # fmt: skip
+    [
+        ("planar_2link", 0, "fps"),
+        ("planar_2link", float("nan"), "fps"),
+        ("planar_2link", "fast", "fps"),
+        ("crs_3dof", 30.0, "robot"),
+    ],
+)
 def test_bad_playback_options_name_the_field(planar, robot, fps, field):
     result = _swing(planar, 0.2)  # a planar arm's recording
     with pytest.raises(InvalidParameter) as err:
@@ -280,8 +288,10 @@ def test_html_plays_offline_in_chromium(browser, playbacks, html_files, arm):
         page.js("() => __ag.seek(0)")
         with_robot = page.screenshot()
         assert with_robot.std() > 10.0  # not a blank page
-        page.js("() => { __ag.node(['meshcat', 'armguard', 'robot']).object.visible = false;"
-                " viewer.set_dirty(); }")  # fmt: skip
+        page.js(
+            "() => { __ag.node(['meshcat', 'armguard', 'robot']).object.visible = false;"
+            " viewer.set_dirty(); }"
+        )
         without = page.screenshot()
         changed = np.any(np.abs(with_robot - without) > 30, axis=2).sum()
         assert changed > 2000, changed
@@ -299,8 +309,10 @@ def test_point_halos_switch_in_the_page(browser, playbacks, html_files):
             k = int(np.flatnonzero(state == want)[0])
             # a quarter frame late: the page's key times are float32, a boolean key is a step
             page.js("t => __ag.seek(t)", float(pb.frame_times[k]) + 0.25 / pb.fps)
-            shown = [page.js("p => __ag.visible(p)", ["meshcat", ROOT, "points", "0", halo])
-                     for halo in ("rows_on", "binding")]  # fmt: skip
+            shown = [
+                page.js("p => __ag.visible(p)", ["meshcat", ROOT, "points", "0", halo])
+                for halo in ("rows_on", "binding")
+            ]
             assert shown == [want == 1, want == 2], (want, shown)
     finally:
         page.close()
@@ -399,8 +411,10 @@ def test_live_viewer_exposed_only_when_asked():
 
 def test_the_server_dies_with_its_owner():
     """A process killed by a signal leaves no viewer server holding the port."""
-    code = ("from controllers.viewer_server import ViewerServer; import time; "
-            "s = ViewerServer(); print(s.process.pid, s.port, flush=True); time.sleep(60)")
+    code = (
+        "from controllers.viewer_server import ViewerServer; import time; "
+        "s = ViewerServer(); print(s.process.pid, s.port, flush=True); time.sleep(60)"
+    )
     owner = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     pid, port = map(int, owner.stdout.readline().split())
     assert _reachable("127.0.0.1", port)
@@ -424,13 +438,20 @@ def _alive(pid: int) -> bool:
 def _armguard(*args: str, **kwargs) -> subprocess.Popen:
     exe = Path(sys.executable).with_name("armguard")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "controllers.cli"]
-    return subprocess.Popen([*cmd, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, preexec_fn=interruptible, **kwargs)  # fmt: skip
+    return subprocess.Popen(
+        [*cmd, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=interruptible,
+        **kwargs,
+    )
 
 
 def test_cli_meshcat_serves_until_ctrl_c_then_frees_the_port(tmp_path):
-    proc = _armguard("run", "fig4_5", "--method", "global-clip", "--no-plot", "--meshcat",
-                     "--out", str(tmp_path))  # fmt: skip
+    proc = _armguard(
+        "run", "fig4_5", "--method", "global-clip", "--no-plot", "--meshcat", "--out", str(tmp_path)
+    )
     url = None
     try:
         deadline = time.monotonic() + 240.0
@@ -474,8 +495,9 @@ def _viewer_servers(parent: int) -> list[int]:
 
 
 def test_cli_html_writes_the_playback(tmp_path):
-    proc = _armguard("run", "fig4_5", "--method", "global-clip", "--no-plot", "--html",
-                     "--out", str(tmp_path))  # fmt: skip
+    proc = _armguard(
+        "run", "fig4_5", "--method", "global-clip", "--no-plot", "--html", "--out", str(tmp_path)
+    )
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     page = tmp_path / "fig4_5" / "playback.html"
@@ -485,12 +507,19 @@ def test_cli_html_writes_the_playback(tmp_path):
 
 @pytest.mark.parametrize(
     "args",
-    [("--loop",), ("--serve-for", "3"), ("--host", "0.0.0.0"), ("--port", "7100"),
-     ("--meshcat", "--serve-for", "-1"), ("--html", "--fps", "0")],
-)  # fmt: skip
+    [
+        ("--loop",),
+        ("--serve-for", "3"),
+        ("--host", "0.0.0.0"),
+        ("--port", "7100"),
+        ("--meshcat", "--serve-for", "-1"),
+        ("--html", "--fps", "0"),
+    ],
+)
 def test_cli_viewer_option_errors_are_one_line(tmp_path, args):
-    proc = _armguard("run", "fig4_5", "--method", "global-clip", "--no-plot",
-                     "--out", str(tmp_path), *args)  # fmt: skip
+    proc = _armguard(
+        "run", "fig4_5", "--method", "global-clip", "--no-plot", "--out", str(tmp_path), *args
+    )
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 2
     assert len(err.strip().splitlines()) == 1 and err.startswith("armguard: error:"), err

@@ -89,8 +89,9 @@ def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = _KINDS):
     return robot, q0, v0, wall, reference
 
 
-def _check(name: str, data: st.DataObject, form: type = LocalAvoidance,
-           kinds: tuple[str, ...] = _KINDS) -> None:  # fmt: skip
+def _check(
+    name: str, data: st.DataObject, form: type = LocalAvoidance, kinds: tuple[str, ...] = _KINDS
+) -> None:
     robot, q0, v0, wall, reference = _case(name, data, kinds)
     ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN
@@ -103,8 +104,13 @@ def _check(name: str, data: st.DataObject, form: type = LocalAvoidance,
 
 
 def _settings(n: int) -> settings:
-    return settings(max_examples=n, derandomize=True, deadline=None, database=None,
-                    suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+    return settings(
+        max_examples=n,
+        derandomize=True,
+        deadline=None,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
 
 
 # LocalAvoidance on the planar arm: held references only. Moving and jumping references have

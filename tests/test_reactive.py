@@ -33,8 +33,15 @@ def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
     """No row on: J a + Jdot v is the Cartesian PD command on the task axes (to 1e-6)."""
     far = Wall((1, 0, 0), -5.0)
     exact = ReactiveSettings(nullspace_weight=1e-10, regularization=1e-12)
-    ctl = ReactiveAvoidance(planar, obstacles=[far], kp=95.0, kv=19.5, task_axes=(0, 1),
-                            torque_limit=1e6, settings=exact)  # fmt: skip
+    ctl = ReactiveAvoidance(
+        planar,
+        obstacles=[far],
+        kp=95.0,
+        kv=19.5,
+        task_axes=(0, 1),
+        torque_limit=1e6,
+        settings=exact,
+    )
     rng = np.random.default_rng(3)
     for _ in range(20):
         q = np.array([rng.uniform(-1, 1), rng.uniform(0.5, 2.5)])
@@ -49,8 +56,9 @@ def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
         acc = _tool_acceleration(planar, q, v, a)
         np.testing.assert_allclose(acc[:2], command[:2], rtol=1e-5, atol=1e-5)
         # and the torque is the inverse dynamics of that acceleration
-        np.testing.assert_allclose(tau, pin.rnea(planar.model, planar.model.createData(), q, v, a),
-                                   atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(
+            tau, pin.rnea(planar.model, planar.model.createData(), q, v, a), atol=1e-9
+        )
         assert ctl.diagnostics["rows_on"] == 0
 
 
@@ -102,11 +110,14 @@ def test_the_static_wall_path_equals_the_general_one(planar):
         np.testing.assert_array_equal(a.diagnostics["pair_state"], b.diagnostics["pair_state"])
 
 
-@pytest.mark.parametrize("obstacle", [
-    Wall((0.6, 0.8, 0), lambda t: 0.2 + 0.1 * t),
-    Sphere((0.8, 0.3, 0.0), 0.1),
-    Sphere(lambda t: (0.8, 0.3 + 0.2 * t, 0.0), 0.1),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        Wall((0.6, 0.8, 0), lambda t: 0.2 + 0.1 * t),
+        Sphere((0.8, 0.3, 0.0), 0.1),
+        Sphere(lambda t: (0.8, 0.3 + 0.2 * t, 0.0), 0.1),
+    ],
+)
 def test_batched_distance_terms_equal_the_single_ones(obstacle):
     rng = np.random.default_rng(1)
     P, Pd, Pdd = rng.normal(size=(3, 6, 3))
@@ -136,11 +147,17 @@ def test_points_with_offsets_are_frames_of_a_private_model(planar):
 _ARM_POINTS = {
     "planar_2link": [Point("tool"), Point("link2", offset=(0.3, 0.0, 0.0)), Point("link1")],
     "crs_3dof": [Point("tool"), Point("elbow", offset=(0.05, -0.02, 0.1))],
-    "ur5": [Point("tool0"), Point("forearm_link", offset=(0.1, 0.0, 0.05)),
-            Point("upper_arm_link")],
-    "panda": [Point("panda_hand_tcp"), Point("panda_link4", offset=(0.0, 0.05, 0.0)),
-              Point("panda_link6")],
-}  # fmt: skip
+    "ur5": [
+        Point("tool0"),
+        Point("forearm_link", offset=(0.1, 0.0, 0.05)),
+        Point("upper_arm_link"),
+    ],
+    "panda": [
+        Point("panda_hand_tcp"),
+        Point("panda_link4", offset=(0.0, 0.05, 0.0)),
+        Point("panda_link6"),
+    ],
+}
 
 
 @pytest.mark.parametrize("name", sorted(_ARM_POINTS))
@@ -205,9 +222,13 @@ def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
         closing = np.minimum(dd, 0.0)
         on = d + s.braking_time * closing - closing**2 / (2 * b) < s.activation_distance
         root = np.sqrt(2 * b * np.maximum(gap, 1e-9))
-        needed = np.maximum.reduce([-(a0 * a1) * gap - (a0 + a1) * dd,
-                                    -2.0 / dt**2 * (gap + dt * dd),
-                                    -(dd * (b / root + k) + k * root)])  # fmt: skip
+        needed = np.maximum.reduce(
+            [
+                -(a0 * a1) * gap - (a0 + a1) * dd,
+                -2.0 / dt**2 * (gap + dt * dd),
+                -(dd * (b / root + k) + k * root),
+            ]
+        )
         expected = np.where(on, needed - ddd, -1e30)
         np.testing.assert_allclose(ctl._l[: ctl.n_pairs], expected, rtol=1e-7, atol=1e-4)
         assert ctl.diagnostics["rows_on"] == int(on.sum())
@@ -242,8 +263,14 @@ json.dump(out, sys.stdout)
     runs = {}
     for jit in ("0", "1"):
         env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
-        done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
-                              text=True, check=True, timeout=300)  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, "-c", script],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=300,
+        )
         runs[jit] = np.array(json.loads(done.stdout))
     np.testing.assert_allclose(runs["1"], runs["0"], rtol=1e-9, atol=1e-9)
     assert np.ptp(runs["0"]) > 1.0  # the states differ, so do the torques
@@ -257,8 +284,13 @@ def test_gradient_projection_moves_the_elbow_away_without_moving_the_tool(crs):
     wall = Wall((0, 0, -1), -p_elbow[2] - 0.05, name="ceiling")  # 5 cm over the elbow
     assert wall.distance(crs.ee_position(q)) > 0.05
     pts = [Point("tool"), Point("elbow")]
-    base = {"obstacles": [wall], "points": pts, "kp": 45.0, "task_axes": (1, 2),
-            "torque_limit": 1e6}  # fmt: skip
+    base = {
+        "obstacles": [wall],
+        "points": pts,
+        "kp": 45.0,
+        "task_axes": (1, 2),
+        "torque_limit": 1e6,
+    }
     with_gp = ReactiveAvoidance(crs, **base)
     without = ReactiveAvoidance(crs, **base, settings=ReactiveSettings(nullspace_gain=0.0))
     v = np.zeros(3)
@@ -304,6 +336,7 @@ def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     settings = ReactiveSettings(max_iter=1) if fault == "max_iter" else None
     ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings)
     if fault == "raise":
+
         def broken(ext):
             raise RuntimeError("injected")
 
@@ -336,8 +369,9 @@ def test_the_brake_is_damped_gravity_compensation(planar):
     q, v = np.array([-1.1, 2.3]), np.array([0.4, -0.3])
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     expected = planar.nonlinear_effects(q, v) - planar.mass_matrix(q) @ (20.0 * v)
-    np.testing.assert_allclose(tau, np.clip(expected, -planar.effort_limit,
-                                            planar.effort_limit), atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        tau, np.clip(expected, -planar.effort_limit, planar.effort_limit), atol=1e-9
+    )
     assert ctl.diagnostics["fallback"] == "brake"
     assert ctl.failures["brake"] == 1
 
@@ -355,8 +389,9 @@ def test_a_moving_sphere_is_kept_clear(planar):
     pts = [Point("tool", radius=0.02), Point("link2", offset=(0.5, 0, 0), radius=0.02)]
     q0 = np.array([-0.2, 1.2])
     target = planar.ee_position(q0)
-    ctl = ReactiveAvoidance(planar, obstacles=[ball], points=pts, kp=100.0,
-                            reference=Hold(target, 1.0))  # fmt: skip
+    ctl = ReactiveAvoidance(
+        planar, obstacles=[ball], points=pts, kp=100.0, reference=Hold(target, 1.0)
+    )
     res = simulate(planar, ctl, duration=1.0, q0=q0)
     clear = point_clearances(planar, res.q, [ball], pts, res.t)
     assert clear.min() >= -0.05e-3
@@ -364,10 +399,16 @@ def test_a_moving_sphere_is_kept_clear(planar):
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"kp": "fast"}, "kp"), ({"kp": -1.0}, "kp"), ({"dt": 0.0}, "dt"),
-     ({"obstacles": ["wall"]}, "obstacles[0]"), ({"settings": {"eps": 1}}, "settings"),
-     ({"torque_limit": [1.0]}, "torque_limit"), ({"task_axes": (0, 0)}, "task_axes")],
-)  # fmt: skip
+    [
+        ({"kp": "fast"}, "kp"),
+        ({"kp": -1.0}, "kp"),
+        ({"dt": 0.0}, "dt"),
+        ({"obstacles": ["wall"]}, "obstacles[0]"),
+        ({"settings": {"eps": 1}}, "settings"),
+        ({"torque_limit": [1.0]}, "torque_limit"),
+        ({"task_axes": (0, 0)}, "task_axes"),
+    ],
+)
 def test_bad_arguments_name_the_field(planar, kwargs, field):
     args = {"obstacles": [], "kp": 10.0, **kwargs}
     with pytest.raises(InvalidParameter) as err:
@@ -377,9 +418,13 @@ def test_bad_arguments_name_the_field(planar, kwargs, field):
 
 @pytest.mark.parametrize(
     ("kwargs", "field"),
-    [({"eps": 0.0}, "eps"), ({"max_iter": 0}, "max_iter"), ({"barrier_gains": (1.0,)},
-     "barrier_gains"), ({"braking_deceleration": float("nan")}, "braking_deceleration")],
-)  # fmt: skip
+    [
+        ({"eps": 0.0}, "eps"),
+        ({"max_iter": 0}, "max_iter"),
+        ({"barrier_gains": (1.0,)}, "barrier_gains"),
+        ({"braking_deceleration": float("nan")}, "braking_deceleration"),
+    ],
+)
 def test_bad_settings_name_the_field(kwargs, field):
     with pytest.raises(InvalidParameter) as err:
         ReactiveSettings(**kwargs)

@@ -108,8 +108,13 @@ def test_torque_limits_too_low_for_gravity(planar, form):
     """2 N m cannot hold 1 kg links out straight: the arm sags, every tick reports it."""
     q0 = np.array([0.0, 0.3])
     target = planar.ee_position(q0)
-    ctl = form(planar, obstacles=[Wall((1, 0, 0), -5.0)], kp=50.0, torque_limit=2.0,
-               reference=Hold(target, 0.6))  # fmt: skip
+    ctl = form(
+        planar,
+        obstacles=[Wall((1, 0, 0), -5.0)],
+        kp=50.0,
+        torque_limit=2.0,
+        reference=Hold(target, 0.6),
+    )
     res, statuses, _ = _loop(planar, ctl, q0, 0.6)
     assert np.all(np.abs(res.tau) <= 2.0 + 1e-9)
     assert np.all(np.isfinite(res.q))
@@ -133,8 +138,9 @@ def test_a_reference_jumping_through_the_wall_in_one_tick(planar, form):
 # ---------------------------------------------------------------------------------- Ctrl-C
 def test_simulate_returns_the_ticks_before_an_interrupt(planar):
     def make():
-        return ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0,
-                                 reference=Hold([1.0, 0.5, 0.0], 1.0))  # fmt: skip
+        return ReactiveAvoidance(
+            planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, reference=Hold([1.0, 0.5, 0.0], 1.0)
+        )
 
     full = simulate(planar, make(), duration=0.2, q0=[-0.5, 1.5])
     ctl = make()
@@ -157,10 +163,13 @@ def test_simulate_returns_the_ticks_before_an_interrupt(planar):
 
 def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
     exe = Path(sys.executable).with_name("armguard")
-    proc = subprocess.Popen([str(exe), "run", "fig4_8", "--no-plot", "--no-progress",
-                             "--out", str(tmp_path)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            preexec_fn=interruptible)  # fmt: skip
+    proc = subprocess.Popen(
+        [str(exe), "run", "fig4_8", "--no-plot", "--no-progress", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=interruptible,
+    )
     time.sleep(8.0)  # imports, IK, then well into the 12 s simulation (about 25 s of work)
     assert proc.poll() is None, "the run ended before the interrupt"
     proc.send_signal(signal.SIGINT)
@@ -174,8 +183,7 @@ def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
     assert np.all(np.isfinite(result.q))
     metrics = json.loads((tmp_path / "fig4_8" / "metrics.json").read_text())
     assert metrics["metadata"]["interrupted"] is True
-    assert metrics["metrics"]["max_penetration"] == pytest.approx(
-        result.metrics["max_penetration"])
+    assert metrics["metrics"]["max_penetration"] == pytest.approx(result.metrics["max_penetration"])
 
 
 # ---------------------------------------------------------------------------------- determinism
@@ -204,8 +212,9 @@ def _rss() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
-@pytest.mark.parametrize(("form", "measure"), [(ReactiveAvoidance, "tracemalloc"),
-                                               (LocalAvoidance, "rss")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("form", "measure"), [(ReactiveAvoidance, "tracemalloc"), (LocalAvoidance, "rss")]
+)
 def test_memory_stays_flat_over_10000_ticks(form, measure):
     """After a warm-up, 10,000 more ticks (the reference circling past a wall) leave less than
     1 MB more memory: tracemalloc's count for the reactive form; the resident set size for the

@@ -21,8 +21,10 @@ from controllers.scenarios import get
 PENETRATION = 0.05e-3  # m
 #: SPEC 6.3 / the issue: the thesis-style law at 10 ms (deviation, penetration), in m
 THESIS_10MS = {
-    "fig4_7": (28.7e-3, 14.7e-3), "fig4_8": (3.1e-3, 1.3e-3), "fig4_12": (5.6e-3, 2.5e-3),
-}  # fmt: skip
+    "fig4_7": (28.7e-3, 14.7e-3),
+    "fig4_8": (3.1e-3, 1.3e-3),
+    "fig4_12": (5.6e-3, 2.5e-3),
+}
 
 
 @functools.cache
@@ -91,8 +93,9 @@ def test_every_local_scenario_starts_cleanly(name):
     assert np.linalg.norm((r.ee[k] - sc.path.start)[axes]) < 1e-2
 
 
-@pytest.mark.parametrize(("name", "point", "gain_mm"), [("crs_redundant", 1, 20.0),
-                                                        ("panda_wall", 1, 20.0)])
+@pytest.mark.parametrize(
+    ("name", "point", "gain_mm"), [("crs_redundant", 1, 20.0), ("panda_wall", 1, 20.0)]
+)
 def test_gradient_projection_gains_clearance_at_unchanged_task_error(name, point, gain_mm):
     sc = get(name)
     robot = robots.load(sc.robot)

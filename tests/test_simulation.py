@@ -26,8 +26,7 @@ def test_rk4_conserves_energy_of_the_unactuated_arm(name):
     res = simulate(robot, lambda t, q, v: zero, duration=1.0, dt=1e-3, q0=q0)
     e = np.array([_energy(robot, q, v) for q, v in zip(res.q, res.v, strict=True)])
     assert np.ptp(e) < 1e-6 * max(1.0, abs(e[0]))
-    euler = simulate(robot, lambda t, q, v: zero, duration=1.0, dt=1e-3, q0=q0,
-                     integrator="euler")  # fmt: skip
+    euler = simulate(robot, lambda t, q, v: zero, duration=1.0, dt=1e-3, q0=q0, integrator="euler")
     e2 = np.array([_energy(robot, q, v) for q, v in zip(euler.q, euler.v, strict=True)])
     assert np.ptp(e2) > 10 * np.ptp(e)  # first order: visibly worse, and bounded (symplectic)
     assert np.ptp(e2) < 1e-1 * max(1.0, abs(e2[0]))
@@ -71,9 +70,14 @@ def test_save_and_load_round_trip(tmp_path):
 def test_bad_arguments_and_divergence():
     robot = robots.load("planar_2link")
     zero = lambda t, q, v: np.zeros(2)  # noqa: E731
-    for kwargs in ({"duration": 0}, {"duration": 1, "dt": 0}, {"duration": 1, "dt": 1.0},
-                   {"duration": 1, "integrator": "rk45"}, {"duration": 1, "substeps": 0},
-                   {"duration": 1, "q0": [np.nan, 0]}):  # fmt: skip
+    for kwargs in (
+        {"duration": 0},
+        {"duration": 1, "dt": 0},
+        {"duration": 1, "dt": 1.0},
+        {"duration": 1, "integrator": "rk45"},
+        {"duration": 1, "substeps": 0},
+        {"duration": 1, "q0": [np.nan, 0]},
+    ):
         with pytest.raises(InvalidParameter):
             simulate(robot, zero, **kwargs)
     with pytest.raises(SimulationDiverged, match="torque"):

@@ -28,8 +28,9 @@ def test_planar_fk(vectors, planar):
         for p in (planar_2link.fk(q), planar.ee_position(q)):
             np.testing.assert_allclose(p[:2], case["p"], atol=TOL)
         np.testing.assert_allclose(planar_2link.transform(q), case["T03"], atol=TOL)
-        np.testing.assert_allclose(planar.frame_placement(q, "tool").homogeneous, case["T03"],
-                                   atol=TOL)  # fmt: skip
+        np.testing.assert_allclose(
+            planar.frame_placement(q, "tool").homogeneous, case["T03"], atol=TOL
+        )
         np.testing.assert_allclose(planar_2link.elbow(q)[:2], case["elbow"], atol=TOL)
 
 
@@ -41,8 +42,9 @@ def test_crs_fk(vectors, crs):
             np.testing.assert_allclose(p - SHOULDER, case["p_m"], atol=TOL)
             np.testing.assert_allclose(p / inch, case["p_fig_in"], atol=TOL / inch)
         np.testing.assert_allclose(crs_3dof.transform(q), _world_transform(case["T04"]), atol=TOL)
-        np.testing.assert_allclose(crs.frame_placement(q, "tool").homogeneous,
-                                   _world_transform(case["T04"]), atol=TOL)  # fmt: skip
+        np.testing.assert_allclose(
+            crs.frame_placement(q, "tool").homogeneous, _world_transform(case["T04"]), atol=TOL
+        )
         np.testing.assert_allclose(crs_3dof.elbow(q) - SHOULDER, case["elbow_m"], atol=TOL)
 
 
@@ -69,8 +71,12 @@ def test_planar_ik(vectors, planar):
 
 
 def test_crs_ik(vectors, crs):
-    names = {"elbow_up": "front_plus", "elbow_down": "front_minus",
-             "back_b+": "back_plus", "back_b-": "back_minus"}  # fmt: skip
+    names = {
+        "elbow_up": "front_plus",
+        "elbow_down": "front_minus",
+        "back_b+": "back_plus",
+        "back_b-": "back_minus",
+    }
     checked = 0
     for case in vectors["articulated"]["ik"]:
         if "elbow_up" not in case:
@@ -147,12 +153,22 @@ def _planar_tau_as_printed(q, v, a, length=1.0, m1=1.0, m2=1.0, g=9.81):
     a1, a2 = a
     c2, s2 = np.cos(q2), np.sin(q2)
     c1, c12 = np.cos(q1), np.cos(q1 + q2)
-    tau1 = ((m1 / 3 + 4 * m2 / 3 + m2 * c2) * l**2 * a1 + (m2 / 3 + m2 * c2 / 2) * l**2 * a2
-            - m2 * s2 * l**2 * v1 * v2 - 0.5 * m2 * s2 * l**2 * v2**2
-            + 0.5 * m1 * g * l * c1 + 0.5 * m2 * g * l * c12 + m2 * g * l * c12)
-    tau2 = ((m2 / 3 + m2 * c2 / 2) * l**2 * a1 + m2 * l**2 / 3 * a2
-            + 0.5 * m2 * s2 * l**2 * v1**2 + 0.5 * m2 * g * l * c12)
-    return np.array([tau1, tau2])  # fmt: skip
+    tau1 = (
+        (m1 / 3 + 4 * m2 / 3 + m2 * c2) * l**2 * a1
+        + (m2 / 3 + m2 * c2 / 2) * l**2 * a2
+        - m2 * s2 * l**2 * v1 * v2
+        - 0.5 * m2 * s2 * l**2 * v2**2
+        + 0.5 * m1 * g * l * c1
+        + 0.5 * m2 * g * l * c12
+        + m2 * g * l * c12
+    )
+    tau2 = (
+        (m2 / 3 + m2 * c2 / 2) * l**2 * a1
+        + m2 * l**2 / 3 * a2
+        + 0.5 * m2 * s2 * l**2 * v1**2
+        + 0.5 * m2 * g * l * c12
+    )
+    return np.array([tau1, tau2])
 
 
 def test_thesis_planar_torque_typo_is_documented(vectors, planar):

@@ -92,15 +92,26 @@ def test_start_state_and_tuning_variants():
 
 
 def test_a_variant_runs_what_the_same_scenario_built_by_hand_runs():
-    row = sweep(FIG4_7, grid={"wall_offset": [0.35], "centre_x": [0.55], "kp": [90.0]},
-                method="reactive", workers=0, frame=False)[0]  # fmt: skip
+    row = sweep(
+        FIG4_7,
+        grid={"wall_offset": [0.35], "centre_x": [0.55], "kp": [90.0]},
+        method="reactive",
+        workers=0,
+        frame=False,
+    )[0]
     by_hand = dataclasses.replace(
-        FIG4_7, walls=(Wall((1.0, 0.0, 0.0), 0.35),),
+        FIG4_7,
+        walls=(Wall((1.0, 0.0, 0.0), 0.35),),
         path=Circle((0.55, 0.0, 0.0), 0.25, 8.0),
-    )  # fmt: skip
+    )
     m = run(by_hand, "reactive", kp=90.0).metrics
-    for key in ("max_penetration", "min_clearance", "max_deviation", "rms_tracking_error",
-                "peak_torque"):  # fmt: skip
+    for key in (
+        "max_penetration",
+        "min_clearance",
+        "max_deviation",
+        "rms_tracking_error",
+        "peak_torque",
+    ):
         assert row[key] == pytest.approx(m[key], abs=1e-9), key
 
 
@@ -153,8 +164,9 @@ def test_random_layouts_need_a_thesis_arm_and_a_wall():
 
 # ----------------------------------------------------------------------------- execution
 def test_two_dask_workers_give_the_serial_table_bit_for_bit_and_record_failures():
-    kwargs = dict(grid={"kp": [80.0, 95.0, 110.0, -1.0]}, random=2, seed=5, method="reactive",
-                  frame=False)  # fmt: skip
+    kwargs = dict(
+        grid={"kp": [80.0, 95.0, 110.0, -1.0]}, random=2, seed=5, method="reactive", frame=False
+    )
     serial = sweep(FIG4_7, workers=0, **kwargs)
     parallel = sweep(FIG4_7, workers=2, **kwargs)
     assert len(serial) == 8
@@ -172,16 +184,20 @@ def test_a_sweep_runs_unchanged_on_an_existing_cluster_by_its_address():
     from dask.distributed import LocalCluster
 
     kwargs = dict(grid={"kp": [80.0, 95.0]}, method="reactive", frame=False)
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                      dashboard_address="127.0.0.1:0", silence_logs=50) as cluster:  # fmt: skip
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address="127.0.0.1:0",
+        silence_logs=50,
+    ) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         remote = sweep(FIG4_7, scheduler=cluster.scheduler_address, **kwargs)
         assert len(cluster.scheduler.workers) == 1  # the sweep left the cluster up
     assert untimed(remote) == untimed(sweep(FIG4_7, workers=0, **kwargs))
 
 
-def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_path,
-                                                                          monkeypatch):  # fmt: skip
+def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_path, monkeypatch):
     import controllers.sweeps as sweeps
 
     grid = {"kp": [70.0, 80.0, 90.0, 100.0, 110.0]}
@@ -205,8 +221,9 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_p
         sweep(FIG4_7, out=tmp_path, resume=True, **{**common, "grid": {"kp": [1.0]}})
     ran = []
     real = sweeps.run_variant
-    monkeypatch.setattr(sweeps, "run_variant",
-                        lambda sc, v: ran.append(v["variant"]) or real(sc, v))  # fmt: skip
+    monkeypatch.setattr(
+        sweeps, "run_variant", lambda sc, v: ran.append(v["variant"]) or real(sc, v)
+    )
     rows = sweep(FIG4_7, out=tmp_path, resume=True, **common)
     assert ran == [2, 3, 4]
     assert [r["variant"] for r in rows] == [0, 1, 2, 3, 4]
@@ -219,16 +236,37 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_p
 
 def test_the_markdown_summary_names_the_worst_variant():
     rows = [
-        {"variant": 0, "kp": 1.0, "status": "ok", "error": "", "max_penetration": 0.0,
-         "min_clearance": 0.01, "max_deviation": 0.02, "rms_tracking_error": 0.01,
-         "peak_torque": 3.0, "solver_failures": 0, "median_tick_time": 5e-5},
-        {"variant": 1, "kp": 2.0, "status": "ok", "error": "", "max_penetration": 0.003,
-         "min_clearance": -0.003, "max_deviation": 0.01, "rms_tracking_error": 0.005,
-         "peak_torque": 4.0, "solver_failures": 2, "median_tick_time": 6e-5},
+        {
+            "variant": 0,
+            "kp": 1.0,
+            "status": "ok",
+            "error": "",
+            "max_penetration": 0.0,
+            "min_clearance": 0.01,
+            "max_deviation": 0.02,
+            "rms_tracking_error": 0.01,
+            "peak_torque": 3.0,
+            "solver_failures": 0,
+            "median_tick_time": 5e-5,
+        },
+        {
+            "variant": 1,
+            "kp": 2.0,
+            "status": "ok",
+            "error": "",
+            "max_penetration": 0.003,
+            "min_clearance": -0.003,
+            "max_deviation": 0.01,
+            "rms_tracking_error": 0.005,
+            "peak_torque": 4.0,
+            "solver_failures": 2,
+            "median_tick_time": 6e-5,
+        },
         {"variant": 2, "kp": -1.0, "status": "error", "error": "InvalidParameter: kp"},
-    ]  # fmt: skip
-    text = markdown_summary(rows, {"scenario": "x", "robot": "y", "variants": 3,
-                                   "grid": {"kp": [1, 2, -1]}})  # fmt: skip
+    ]
+    text = markdown_summary(
+        rows, {"scenario": "x", "robot": "y", "variants": 3, "grid": {"kp": [1, 2, -1]}}
+    )
     assert "worst penetration: 3.000 mm (variant 1)" in text
     assert "worst deviation from the clipped reference: 20.00 mm (variant 0)" in text
     assert "1 failed" in text and "variant 2: InvalidParameter: kp" in text
@@ -256,15 +294,31 @@ def test_a_dataframe_when_pandas_is_installed():
 # ----------------------------------------------------------------------------- the command
 def test_parse_grid_types_the_values():
     assert parse_grid(["kp=35,95.5", "method=local,reactive", "saturate=true,False"]) == {
-        "kp": [35, 95.5], "method": ["local", "reactive"], "saturate": [True, False]}
+        "kp": [35, 95.5],
+        "method": ["local", "reactive"],
+        "saturate": [True, False],
+    }
     for bad in (["kp"], ["kp="], ["=1"], ["kp=1", "kp=2"]):
         with pytest.raises(InvalidParameter, match="--grid"):
             parse_grid(bad)
 
 
 def test_armguard_sweep_writes_every_table_and_the_figure(tmp_path, capsys):
-    code = main(["sweep", "fig4_7", "--method", "reactive", "--grid", "kp=80,95", "--workers",
-                 "0", "--out", str(tmp_path), "--no-progress"])  # fmt: skip
+    code = main(
+        [
+            "sweep",
+            "fig4_7",
+            "--method",
+            "reactive",
+            "--grid",
+            "kp=80,95",
+            "--workers",
+            "0",
+            "--out",
+            str(tmp_path),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     folder = tmp_path / "fig4_7" / "sweep"
     out = capsys.readouterr().out
@@ -276,21 +330,52 @@ def test_armguard_sweep_writes_every_table_and_the_figure(tmp_path, capsys):
     table = pd.read_parquet(folder / "results.parquet")
     saved = [json.loads(x) for x in (folder / "results.jsonl").read_text().splitlines()]
     assert table["max_deviation"].tolist() == [r["max_deviation"] for r in saved]
-    assert main(["sweep", "fig4_7", "--grid", "kp=80", "--workers", "0", "--out",
-                 str(tmp_path), "--no-progress"]) == 2  # results there: --resume or --overwrite
+    assert (
+        main(
+            [
+                "sweep",
+                "fig4_7",
+                "--grid",
+                "kp=80",
+                "--workers",
+                "0",
+                "--out",
+                str(tmp_path),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )  # results there: --resume or --overwrite
     assert "--overwrite" in capsys.readouterr().err
     assert main(["sweep", "fig4_7", "--grid", "kq=1", "--out", str(tmp_path)]) == 2
     assert main(["sweep", "fig4_7", "--out", str(tmp_path)]) == 2  # nothing to sweep
 
 
 def test_armguard_sweep_ctrl_c_then_resume(tmp_path):
-    args = [*ARMGUARD, "sweep", "fig4_7", "--method", "reactive", "--grid",
-            "kp=60,70,80,90,100,110", "--workers", "0", "--out", str(tmp_path), "--no-progress",
-            "--no-plot"]  # fmt: skip
+    args = [
+        *ARMGUARD,
+        "sweep",
+        "fig4_7",
+        "--method",
+        "reactive",
+        "--grid",
+        "kp=60,70,80,90,100,110",
+        "--workers",
+        "0",
+        "--out",
+        str(tmp_path),
+        "--no-progress",
+        "--no-plot",
+    ]
     results = tmp_path / "fig4_7" / "sweep" / "results.jsonl"
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
-                            preexec_fn=interruptible)  # fmt: skip
+    proc = subprocess.Popen(
+        args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        preexec_fn=interruptible,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if results.exists() and results.read_text().count("\n") >= 1:
