@@ -43,7 +43,7 @@ from avoidance.interrupts import raise_if_interrupted
 from avoidance.joint_reference import JointReference, default_branch, ik_along, solve_ik
 from avoidance.paths import Clipped, Path, thesis_reference
 from avoidance.points import PointSet, wall_distances
-from avoidance.sparse import csc_with_map
+from avoidance.qp.sparse import csc_with_map
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import ArmguardError, InvalidParameter
 from robots.robot import Robot

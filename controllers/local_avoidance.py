@@ -80,7 +80,7 @@ from avoidance.geometry import Obstacle, Point, tool_point
 from avoidance.interrupts import raise_if_interrupted
 from avoidance.paths import Path
 from avoidance.points import PointSet
-from avoidance.sparse import csc_with_map
+from avoidance.qp.sparse import csc_with_map
 from robots.errors import InvalidParameter, SolverFailure
 from robots.robot import Robot
 from robots.validate import as_scalar, as_vector

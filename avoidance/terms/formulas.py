@@ -1,0 +1,94 @@
+r"""The scalar formulas of the avoidance rows, written once, compiled by numba.
+
+Each is a numba ufunc: called on numpy arrays it broadcasts (the horizon form's pieces), called
+on floats inside a compiled kernel it inlines (the single-step form's fused kernel). The lower
+bounds are on ``g J a``, the distance's acceleration term in the joint accelerations ``a``
+(m/s^2), given the pair's distance ``d`` (m), its rate ``d_dot`` (m/s) and ``d_ddot0``, the
+distance's acceleration at ``a = 0`` (m/s^2); ``gap = d - d_s``.
+
+- :func:`barrier_bound`: the second-order barrier
+  :math:`\ddot d + c_1 \dot d + c_0\,gap \ge 0` with ``c0 = a0 a1``, ``c1 = a0 + a1``;
+- :func:`next_tick_bound`: the distance after one tick ``dt`` (second-order Taylor) at least
+  ``d_s``: :math:`gap + \dot d\,dt + \ddot d\,dt^2/2 \ge 0`;
+- :func:`braking_bound`: the approach no faster than a stop at deceleration ``b`` allows,
+  :math:`\dot d \ge -\sqrt{2 b\,gap}`, held as a barrier of gain ``k``;
+- :func:`joint_barrier_lower`, :func:`joint_barrier_upper`: the second-order barrier on a joint
+  position limit;
+- :func:`clearance_weight`: the derivative of the gradient-projection criterion
+  :math:`H = -\tfrac12 \sum ((d_{inf} - d)^+ / d_{inf})^2` in a pair's distance (1/m);
+- :func:`approach_distance`: the distance a pair may reach before its rows can act: ``d`` less
+  what it closes in ``look_ahead`` s and, with ``half_inverse_b = 1 / (2 b)``, its stopping
+  distance at ``b``; a pair's rows are on when this is below the activation distance.
+
+With ``NUMBA_DISABLE_JIT=1`` they are plain numpy ufuncs (``numpy.vectorize``) with the same
+values.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import float64, vectorize
+
+__all__ = [
+    "approach_distance",
+    "barrier_bound",
+    "braking_bound",
+    "clearance_weight",
+    "joint_barrier_lower",
+    "joint_barrier_upper",
+    "next_tick_bound",
+]
+
+_OPTIONS = {"nopython": True, "cache": True}
+_F3 = [float64(float64, float64, float64)]
+_F4 = [float64(float64, float64, float64, float64)]
+_F5 = [float64(float64, float64, float64, float64, float64)]
+
+#: The smallest gap (m) under the braking bound's root: the bound stays finite at the wall.
+BRAKING_FLOOR = 1e-9
+
+
+@vectorize(_F5, **_OPTIONS)
+def barrier_bound(gap, d_dot, d_ddot0, c0, c1):
+    """Lower bound (m/s^2) of the second-order barrier ``d_dd + c1 d_dot + c0 gap >= 0``."""
+    return -d_ddot0 - (c0 * gap + c1 * d_dot)
+
+
+@vectorize(_F4, **_OPTIONS)
+def next_tick_bound(gap, d_dot, d_ddot0, dt):
+    """Lower bound (m/s^2) keeping ``gap + d_dot dt + d_dd dt^2 / 2 >= 0`` after one tick."""
+    return -d_ddot0 - (gap + d_dot * dt) * (2.0 / (dt * dt))
+
+
+@vectorize(_F5, **_OPTIONS)
+def braking_bound(gap, d_dot, d_ddot0, b, k):
+    """Lower bound (m/s^2) of ``d_dot >= -sqrt(2 b gap)`` held as a barrier of gain ``k``."""
+    root = math.sqrt(2.0 * b * (gap if gap > BRAKING_FLOOR else BRAKING_FLOOR))
+    return -d_ddot0 - (d_dot * (b / root + k) + k * root)
+
+
+@vectorize(_F5, **_OPTIONS)
+def joint_barrier_lower(q, v, q_min, b0, b1):
+    """Lower bound (rad/s^2) on a joint's acceleration from its barrier at ``q_min``."""
+    return -(b0 + b1) * v - b0 * b1 * (q - q_min)
+
+
+@vectorize(_F5, **_OPTIONS)
+def joint_barrier_upper(q, v, q_max, b0, b1):
+    """Upper bound (rad/s^2) on a joint's acceleration from its barrier at ``q_max``."""
+    return -(b0 + b1) * v + b0 * b1 * (q_max - q)
+
+
+@vectorize([float64(float64, float64)], **_OPTIONS)
+def clearance_weight(d, influence):
+    """``dH/dd`` of the clearance criterion (1/m): ``(influence - d)+ / influence^2``."""
+    near = influence - d
+    return near / (influence * influence) if near > 0.0 else 0.0
+
+
+@vectorize(_F4, **_OPTIONS)
+def approach_distance(d, d_dot, look_ahead, half_inverse_b):
+    """``d`` less the distance closed in ``look_ahead`` s and the stopping distance (m)."""
+    closing = d_dot if d_dot < 0.0 else 0.0
+    return d + look_ahead * closing - closing * closing * half_inverse_b

@@ -1,0 +1,154 @@
+"""What both on-line controllers share: their setup, the inputs of a tick, its report.
+
+:class:`OnlineController` is the base of :class:`~controllers.LocalAvoidance` and
+:class:`~controllers.ReactiveAvoidance`: it keeps the checked :class:`~.setup.Setup` as
+attributes (``robot``, ``obstacles``, ``points``, ``kp``, ``kv``, ``dt``, ``reference``,
+``task_axes``, ``torque_limit``, ``q_min``, ``q_max``, ``v_max``, ``strict``...), checks a
+tick's inputs (:meth:`OnlineController.inputs`), counts the levels of the fallback ladder
+(``failures``, ``ticks``) and builds the tick's :class:`~.report.TickReport` when
+``diagnostics`` is read (a tick stores its figures; the report is made on demand, so a loop that
+never reads it never pays for it).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from avoidance.paths import Path
+from avoidance.qp.assembly import Assembly
+from controllers.online.report import FALLBACKS, LEVEL, TickReport
+from controllers.online.setup import Setup
+from robots.errors import InvalidParameter
+from robots.validate import as_scalar, as_vector
+
+__all__ = ["OnlineController"]
+
+
+class OnlineController:
+    """The base of the on-line forms (see the module docstring).
+
+    Attributes:
+        setup: The checked arguments.
+        s: The settings.
+        assembly: The QP (set by the form).
+        failures: Ticks per fallback level.
+        ticks: Ticks so far.
+    """
+
+    assembly: Assembly
+
+    def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
+        if not isinstance(settings, settings_type):
+            raise InvalidParameter("settings", settings, f"a controllers.{settings_type.__name__}")
+        self.setup, self.s = setup, settings
+        self.robot = setup.robot
+        self.obstacles, self.points = list(setup.obstacles), list(setup.points)
+        self.kp, self.kv, self.dt, self.reference = setup.kp, setup.kv, setup.dt, setup.reference
+        self.task_axes, self._axis_w = setup.task_axes, setup.axis_weights
+        self.joint_kp, self.joint_kv = setup.joint_kp, setup.joint_kv
+        self.torque_limit, self.q_min, self.q_max = setup.torque_limit, setup.q_min, setup.q_max
+        self.v_max, self.strict = setup.v_max, setup.strict
+        self.n = setup.robot.nv
+        self.n_pairs = len(self.points) * len(self.obstacles)
+        self.failures = dict.fromkeys(FALLBACKS, 0)
+        self.ticks = 0
+        self._tick: tuple | None = None
+        self._report: TickReport | None = None
+        self._zero, self._zero3 = np.zeros(self.n), np.zeros(3)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The simulation policy form: ``torque(q, v, t=t)`` along the ``reference``."""
+        return self.torque(q, v, t=t)
+
+    def torque(self, q: Any, v: Any, *args: Any, **kwargs: Any) -> np.ndarray:
+        """Joint torques (N m) for the measured state: the form's own."""
+        raise NotImplementedError
+
+    @property
+    def n_rows(self) -> int:
+        """Rows of the QP."""
+        return self.assembly.n_rows
+
+    @property
+    def nx(self) -> int:
+        """Variables of the QP."""
+        return self.assembly.nx
+
+    @property
+    def diagnostics(self) -> TickReport | dict:
+        """The last tick's :class:`~.report.TickReport` (``{}`` before the first tick)."""
+        if self._report is None:
+            if self._tick is None:
+                return {}
+            *head, pair_state = self._tick
+            self._report = TickReport(*head, pair_state.copy())
+        return self._report
+
+    def row_name(self, row: int) -> str:
+        """A readable name of QP row ``row`` (e.g. ``"barrier[tool, wall x = 0.3 m]"``)."""
+        return self.assembly.row_name(row)
+
+    def _count(self, level: str) -> int:
+        """Count a tick at ``level``; returns the level's number."""
+        self.failures[level] += 1
+        self.ticks += 1
+        return LEVEL[level]
+
+    def _store(self, *figures: Any) -> None:
+        """Keep this tick's figures, in :class:`~.report.TickReport` order."""
+        self._tick = figures
+        self._report = None
+
+    def inputs(
+        self,
+        q: Any,
+        v: Any,
+        x_ref: Any,
+        xd_ref: Any,
+        xdd_ref: Any,
+        t: Any,
+        q_ref: Any,
+        v_ref: Any,
+        a_ref: Any,
+        *,
+        check: bool,
+        sample: bool,
+    ) -> tuple:
+        """A tick's inputs checked (``check``) and completed.
+
+        Returns ``(q, v, t, joint, (x_ref, xd_ref, xdd_ref), (q_ref, v_ref, a_ref))``: missing
+        velocities and accelerations of a reference are 0; without ``x_ref`` the reference
+        path is sampled at ``t`` when ``sample``, else left None (the form samples it).
+
+        Raises:
+            InvalidParameter: a bad input, or no reference at all.
+        """
+        r = self.robot
+        if check:
+            q, v = r.check_configuration(q), r.check_velocity(v)
+            t = as_scalar("t", t)
+        if q_ref is not None:
+            q_ref = r.check_configuration(q_ref, "q_ref")
+            v_ref = self._zero if v_ref is None else r.check_velocity(v_ref, "v_ref")
+            a_ref = self._zero if a_ref is None else r.check_velocity(a_ref, "a_ref")
+            return q, v, t, True, (None, None, None), (q_ref, v_ref, a_ref)
+        if x_ref is None:
+            if self.reference is None:
+                raise InvalidParameter(
+                    "x_ref", None, "a (3,) tool reference, or reference= at init"
+                )
+            cart = _sample(self.reference, t) if sample else (None, None, None)
+            return q, v, t, False, cart, (None, None, None)
+        if check:
+            x_ref = as_vector("x_ref", x_ref, 3)
+            xd_ref = None if xd_ref is None else as_vector("xd_ref", xd_ref, 3)
+            xdd_ref = None if xdd_ref is None else as_vector("xdd_ref", xdd_ref, 3)
+        xd_ref = self._zero3 if xd_ref is None else xd_ref
+        xdd_ref = self._zero3 if xdd_ref is None else xdd_ref
+        return q, v, t, False, (x_ref, xd_ref, xdd_ref), (None, None, None)
+
+
+def _sample(reference: Path, t: float) -> tuple:
+    return reference.sample(t)

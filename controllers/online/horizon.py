@@ -1,0 +1,273 @@
+"""The look-ahead form's horizon: its knots, its variables, and the state of a tick along it.
+
+:class:`Horizon` fixes the knot times (``h`` apart, the first ``fine_steps`` finer), the
+variable blocks of the horizon QP (accelerations ``a0 .. a(N-1)``, joint displacements
+``dq1 .. dqN``, velocities ``v1 .. vN``, each in its unit), the PD error decay at the knots, and
+computes, every tick, the :class:`HorizonState` the pieces fill from: the linearisation point
+(the previous plan shifted by one tick and re-integrated from the measured state), the
+kinematics and dynamics at the measured state and at every knot of the plan, the pairs now and
+along the horizon, and what the task tracks.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.geometry import tool_point
+from avoidance.points import PointSet
+from avoidance.qp.variables import Variables
+from avoidance.terms.nullspace import clearance_gradient
+from avoidance.terms.pairs import knot_pairs, pair_terms
+from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
+from controllers.online.settings import LocalSettings
+from controllers.online.setup import Setup
+
+__all__ = ["Horizon", "HorizonState"]
+
+
+class HorizonState:
+    """What the horizon QP's pieces read, for one tick (see each piece for its attributes)."""
+
+    __slots__ = (
+        "M",
+        "a_applied",
+        "clearance_gradients",
+        "h",
+        "knot_pairs",
+        "nullspace_jacobians",
+        "pairs",
+        "plan",
+        "posture_error",
+        "q",
+        "t",
+        "task",
+        "torque_offset",
+        "torque_rows",
+        "v",
+    )
+
+    def __init__(self, **values: Any) -> None:
+        self.posture_error = None
+        for name, value in values.items():
+            setattr(self, name, value)
+
+
+class Horizon:
+    """The knots of the look-ahead QP and the state of a tick along them.
+
+    Args:
+        setup: The controller's arguments.
+        s: Its settings.
+    """
+
+    def __init__(self, setup: Setup, s: LocalSettings) -> None:
+        self.setup, self.s = setup, s
+        robot = setup.robot
+        self.model, self.data = robot.model, robot.model.createData()
+        n, N = robot.nv, s.horizon
+        self.n, self.N = n, N
+        h = np.full(N, s.horizon_step)
+        h[: s.fine_steps] = s.fine_step
+        self.h, self.tau = h, np.cumsum(h)  # interval lengths and knot times tau_1 .. tau_N
+        self._starts = np.concatenate([[0.0], self.tau[:-1]])  # each stage's start time
+        self.knot_weight = s.tracking_weight * h / self.tau[-1]
+        self.stage_weight = h / s.horizon_step  # weights per unit time
+        self.variables = v = Variables()
+        a_scale = s.acceleration_scale
+        self.a = [v.add(f"a{k}", n, a_scale) for k in range(N)]
+        self.dq = [v.add(f"dq{k}", n, a_scale * s.horizon_step**2) for k in range(1, N + 1)]
+        self.vel = [v.add(f"v{k}", n, a_scale * s.horizon_step) for k in range(1, N + 1)]
+        # the tool (task point) first, then the checked points: one PointSet, frames resolved once
+        self.pts = PointSet(robot, [tool_point(robot), *setup.points])
+        self.radii = self.pts.radii[1:].copy()
+        tool = tool_point(robot)
+        self.tool_radius = max(
+            [p.radius for p in setup.points if p.frame == tool.frame and not any(p.offset)],
+            default=0.0,
+        )
+        self._decay_task = pd_decay(setup.kp, setup.kv, self.tau)
+        self._decay_joint = pd_decay(setup.joint_kp, setup.joint_kv, self.tau)
+        m = len(self.pts)
+        self.P = np.zeros((N + 1, m, 3))  # the points now and at the knots (m)
+        self.J = np.zeros((N + 1, m, 3, n))
+        self._lower = np.tril_indices(n, -1)  # CRBA fills the upper triangle: mirror it
+
+    # ------------------------------------------------------------------ the tick's state
+    def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> HorizonState:
+        """The state of the tick at ``(q, v, t)`` after the ``memory`` of the previous one."""
+        plan = self.linearisation(v, t, memory)
+        M, h, bias, torque_rows, torque_offset = self.kinematics(q, v, plan)
+        pairs = self._pairs(v, t, bias)
+        displacements = plan[self.dq[0].start : self.dq[-1].slice.stop].reshape(self.N, self.n)
+        kp = knot_pairs(
+            self.P[1:, 1:],
+            self.J[1:, 1:],
+            self.radii,
+            self.setup.obstacles,
+            t + self.tau,
+            displacements,
+            safety=self.s.safety_distance,
+            activation=self.s.activation_distance,
+            near_now=pairs.near,
+        )
+        task = self.task(q, v, t, bias[0], displacements, joint, cart, jref)
+        rows = list(self.setup.task_axes)
+        return HorizonState(
+            q=q,
+            v=v,
+            t=t,
+            plan=plan,
+            a_applied=memory.a_applied,
+            M=M,
+            h=h,
+            pairs=pairs,
+            knot_pairs=kp,
+            task=task,
+            clearance_gradients=self._gradients(pairs, kp),
+            nullspace_jacobians=self.J[: self.N, 0][:, rows],
+            torque_rows=torque_rows,
+            torque_offset=torque_offset,
+        )
+
+    def linearisation(self, v: np.ndarray, t: float, memory: Any) -> np.ndarray:
+        """The previous plan shifted to ``t``, re-integrated from the velocity ``v``: (nx,)."""
+        n, N = self.n, self.N
+        x = np.zeros(self.variables.size)
+        A = np.zeros((N, n))
+        if memory.plan is not None and memory.t is not None:
+            shift = t - memory.t
+            if 0.0 < shift <= self.tau[-1]:
+                prev = memory.plan[: N * n].reshape(N, n)
+                idx = np.searchsorted(self._starts, self._starts + shift, side="right") - 1
+                A[:] = prev[np.clip(idx, 0, N - 1)]
+        x[: N * n] = A.ravel()
+        dq, vk = np.zeros(n), v.copy()
+        for k in range(N):
+            hk = self.h[k]
+            dq = dq + hk * vk + 0.5 * hk * hk * A[k]
+            vk = vk + hk * A[k]
+            x[self.dq[k].slice] = dq
+            x[self.vel[k].slice] = vk
+        return x
+
+    def kinematics(self, q: np.ndarray, v: np.ndarray, plan: np.ndarray) -> tuple:
+        """Points and Jacobians now and at every knot, and the dynamics.
+
+        Returns ``(M, h, bias, torque_rows, torque_offset)``: the mass matrix and nonlinear
+        effects now, the points' accelerations at zero joint acceleration now, and the torque
+        rows of the planned stages linearised about the plan.
+        """
+        model, data, pts, n, N = self.model, self.data, self.pts, self.n, self.N
+        pin.forwardKinematics(model, data, q, v, np.zeros(n))
+        bias = pts.bias_accelerations(data)
+        self._points_at(0, q)
+        M = pin.crba(model, data, q).copy()  # M may be Pinocchio's own buffer: copied
+        M[self._lower] = M.T[self._lower]
+        h = pin.nonLinearEffects(model, data, q, v).copy()
+        rows = np.zeros((max(N - 1, 0), n, 3 * n))  # [dtau/da | dtau/dv | dtau/dq] per stage
+        offset = np.zeros((max(N - 1, 0), n))
+        for k in range(1, N + 1):
+            dq = plan[self.dq[k - 1].slice]
+            qk = pin.integrate(model, q, dq)
+            self._points_at(k, qk)
+            if k < N:
+                vk, ak = plan[self.vel[k - 1].slice], plan[self.a[k].slice]
+                dq_, dv_, da_ = pin.computeRNEADerivatives(model, data, qk, vk, ak)
+                Mk = da_.copy()  # da_ may be Pinocchio's own buffer: never written
+                Mk[self._lower] = da_.T[self._lower]
+                rows[k - 1, :, :n], rows[k - 1, :, n : 2 * n], rows[k - 1, :, 2 * n :] = (
+                    Mk,
+                    dv_,
+                    dq_,
+                )
+                tau_bar = pin.rnea(model, data, qk, vk, ak)
+                offset[k - 1] = tau_bar - Mk @ ak - dv_ @ vk - dq_ @ dq
+        return M, h, bias, rows, offset
+
+    def _points_at(self, k: int, q: np.ndarray) -> None:
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        self.pts.update(self.data)
+        self.P[k], self.J[k] = self.pts.positions, self.pts.jacobians
+
+    def _pairs(self, v: np.ndarray, t: float, bias: np.ndarray):
+        s = self.s
+        return pair_terms(
+            self.P[0, 1:],
+            self.J[0, 1:],
+            bias[1:],
+            v,
+            self.radii,
+            self.setup.obstacles,
+            t,
+            activation=s.activation_distance,
+            look_ahead=self.tau[-1] + s.braking_time,
+        )
+
+    def _gradients(self, pairs, kp) -> np.ndarray:
+        """``grad_q H`` at every stage: now, then at knots 1 .. N-1, (N, nv)."""
+        infl = self.s.influence_distance
+        out = np.zeros((self.N, self.n))
+        if pairs.d.size:
+            out[0] = clearance_gradient(pairs.d, pairs.rows, infl)
+            out[1:] = clearance_gradient(kp.d[: self.N - 1], kp.rows[: self.N - 1], infl)
+        return out
+
+    # ------------------------------------------------------------------ the task
+    def task(self, q, v, t, bias, displacements, joint: bool, cart: tuple, jref: tuple):
+        """What the task terms track this tick (:class:`~avoidance.terms.tasks.TaskTargets`)."""
+        s, setup = self.s, self.setup
+        if joint:
+            q_ref, v_ref, a_ref = jref
+            e0 = capped(pin.difference(self.model, q, q_ref), s.max_joint_error)
+            return joint_targets(
+                e0,
+                v_ref - v,
+                v_ref,
+                a_ref,
+                setup.joint_kp,
+                setup.joint_kv,
+                self.tau,
+                self._decay_joint,
+            )
+        J0, tool = self.J[0, 0], self.P[0, 0]
+        v_tool = J0 @ v
+        (p0, v0, acc0), knots, speeds = self._samples(t, cart)
+        raw = p0 - tool
+        e0 = capped(raw, s.max_task_error)
+        knots = knots - (raw - e0)  # a far reference is dragged to within the cap
+        x_star = acc0 + setup.kv * (v0 - v_tool) + setup.kp * e0
+        if s.horizon == 1:  # reactive: the knot follows the PD command x_star exactly
+            tau = self.tau[:, None]
+            knots = tool + v_tool * tau + 0.5 * x_star * tau * tau
+            speeds = v_tool + x_star * tau
+        clearance = s.safety_distance + self.tool_radius
+        goals, speeds = goals_clear_of(knots, speeds, setup.obstacles, t + self.tau, clearance)
+        return cartesian_targets(
+            tool,
+            J0,
+            bias,
+            setup.axis_weights,
+            x_star,
+            self.P[1:, 0],
+            self.J[1:, 0],
+            displacements,
+            goals,
+            speeds,
+            p0,
+        )
+
+    def _samples(self, t: float, cart: tuple) -> tuple:
+        """Tool reference now ``(p, v, a)``, and its positions and velocities at the knots."""
+        x_ref, xd_ref, xdd_ref = cart
+        if x_ref is None:
+            ref = self.setup.reference
+            now = ref.sample(t)
+            rows = [ref.sample(t + tk) for tk in self.tau]
+            return now, np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        tau = self.tau[:, None]
+        knots = x_ref + xd_ref * tau + 0.5 * xdd_ref * tau * tau
+        return (x_ref, xd_ref, xdd_ref), knots, xd_ref + xdd_ref * tau

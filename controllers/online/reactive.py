@@ -1,0 +1,529 @@
+r"""The single-step (reactive) avoidance QP: the fast form, for loops at 1 kHz and more.
+
+:class:`ReactiveAvoidance` solves, every control tick, one small QP on the joint accelerations
+``a`` (nv variables) with one persistent OSQP workspace, and returns ``tau = M a + h`` (equal to
+Pinocchio's RNEA at ``(q, v, a)``; tested). It is the form pink and mink have (one step, no
+look-ahead), on the acceleration level, with hard rows. Its pieces (:meth:`pieces`, from
+:mod:`avoidance.terms`, the same classes as the look-ahead form's):
+
+- cost: the task ``1/2 |S (J a + Jdot v - x*)|^2``, the Cartesian PD acceleration on the task
+  axes ``S`` (or a joint PD law when a joint reference is given); the null-space term
+  ``w/2 |a - a_n|^2`` with ``a_n = k_g grad_q H - k_d v (+ k_p (q_posture - q))``, gradient
+  projection on the clearance criterion with a weight far below the task's, so that it acts in
+  the task's null space (and an optional posture pull, the "posture task" of pink and mink); a
+  tiny regularisation;
+- one row per (point, obstacle) pair, on when the pair is near or closing in: the tightest of
+  the second-order barrier, the next-tick distance and the braking row (the same row vector
+  ``g J``, so one row with the largest lower bound); torque limits; one row per joint with the
+  tightest of the position barrier and the next tick's velocity limit.
+
+The tick is written for speed: frame ids resolved once (:class:`~.frames.PointFrames`), one
+Pinocchio pass for every point's Jacobian and acceleration, the arithmetic in compiled calls
+(:mod:`controllers.online.kernels`) writing the assembly's buffers in place, fixed sparsity,
+OSQP's C solver updated in place and warm-started from the previous tick. A *solved* answer is
+trusted to OSQP's tolerance, any other is checked row by row; should it fail, the ladder goes on
+in the same tick: ``"relaxed"`` (:mod:`avoidance.qp.relaxed`: distance and joint rows softened,
+the rows in conflict reported) and then ``"brake"``.
+
+For a look-ahead that brakes in time for what comes (and tracks far better near walls), use
+:class:`~controllers.LocalAvoidance`; this class trades that for a tick of tens of microseconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.geometry import Obstacle, Point, Wall
+from avoidance.paths import Path
+from avoidance.qp import Assembly, OsqpWorkspace, RelaxedProblem, Soft, Tightest, Variables
+from avoidance.qp.assembly import BINDING
+from avoidance.qp.workspace import OSQP_INFINITY, SOLVED, SOLVED_INACCURATE, WorkspaceFactory
+from avoidance.terms import (
+    AccelerationTask,
+    BrakingApproach,
+    DistanceBarrier,
+    GradientProjection,
+    JointBarrier,
+    NextTickDistance,
+    NextTickVelocity,
+    PairNames,
+    Regularization,
+    TorqueLimits,
+)
+from controllers.online.base import OnlineController
+from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
+from controllers.online.frames import PointFrames
+from controllers.online.settings import ReactiveSettings
+from controllers.online.setup import Setup
+from robots.robot import Robot
+
+__all__ = ["ReactiveAvoidance"]
+
+_CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
+
+
+class ReactiveAvoidance(OnlineController):
+    """Single-step acceleration-level avoidance QP on OSQP (see the module docstring).
+
+    Args:
+        robot: The arm.
+        obstacles: Walls and spheres (any :class:`~avoidance.geometry.Obstacle`).
+        points: Robot points kept clear (default: the tool point).
+        kp: Cartesian position gain (1/s^2), scalar or per axis (3,).
+        kv: Velocity gain (1/s); default ``2 sqrt(kp)``.
+        dt: Control period (s): the next-tick rows use it.
+        reference: A tool path (``reference.sample(t)``), used when ``torque`` is called
+            without ``x_ref`` (and by ``__call__``).
+        task_axes: World axes of the tool tracked (default all three).
+        torque_limit: Torque limits (N m), scalar or (nv,); default the model's effort limits.
+        joint_kp: Gain of a joint reference (``q_ref``) (1/s^2), default the task's mean.
+        joint_kv: Its damping (1/s).
+        posture: Configuration of the posture pull (default the first q seen).
+        settings: :class:`ReactiveSettings`.
+        strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
+        workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+
+    Attributes:
+        diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
+        acceleration: The joint acceleration (rad/s^2) of the last torque, (nv,).
+        phase_times: Wall time (s) of the last tick's phases, in :attr:`PHASES` order.
+        assembly: The QP (:class:`~avoidance.qp.Assembly`), its buffers filled by the kernels.
+    """
+
+    #: The phases timed in :attr:`phase_times`.
+    PHASES = ("kinematics", "distances", "qp_build", "osqp_update", "osqp_solve", "torque")
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        obstacles: Sequence[Obstacle],
+        points: Sequence[Point] | None = None,
+        kp: Any,
+        kv: Any = None,
+        dt: float = 1e-3,
+        reference: Path | None = None,
+        task_axes: Sequence[int] | None = None,
+        torque_limit: Any = None,
+        joint_kp: Any = None,
+        joint_kv: Any = None,
+        posture: Any = None,
+        settings: ReactiveSettings | None = None,
+        strict: bool = False,
+        workspace: WorkspaceFactory = OsqpWorkspace,
+    ) -> None:
+        setup = Setup.check(
+            robot,
+            obstacles=obstacles,
+            points=points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=task_axes,
+            torque_limit=torque_limit,
+            joint_kp=joint_kp,
+            joint_kv=joint_kv,
+            strict=strict,
+        )
+        settings = ReactiveSettings() if settings is None else settings
+        super().__init__(setup, settings, ReactiveSettings)
+        self.posture = None if posture is None else robot.check_configuration(posture, "posture")
+        self._posture_given = self.posture
+        self.frames = PointFrames(robot, self.points)
+        self.model, self.data = self.frames.model, self.frames.data
+        self.variables = Variables()
+        self.a = self.variables.add("a0", self.n)
+        self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
+        from controllers.online import kernels  # numba: imported when first used
+
+        self._kernels = kernels
+        self._buffers()
+        s = self.s
+        self.workspace = workspace(
+            self.assembly.P,
+            self.assembly.A,
+            role="main",
+            clip_bounds=False,
+            eps_abs=s.eps,
+            eps_rel=s.eps,
+            max_iter=s.max_iter,
+            rho=s.rho,
+            polishing=False,
+            warm_starting=True,
+            adaptive_rho_interval=25,
+            check_termination=s.check_termination,
+        )
+        self.relaxed = RelaxedProblem(
+            self.assembly,
+            self.a,
+            workspace=workspace,
+            slack_unit=1.0,
+            usable=(SOLVED, *_CHECKED),
+            conflict_tolerance=s.violation_tolerance,
+            eps_abs=s.eps,
+            eps_rel=s.eps,
+            max_iter=4 * s.max_iter,
+            rho=s.rho,
+            polishing=True,
+            eps_prim_inf=1e-12,
+            eps_dual_inf=1e-12,
+        )
+        self.phase_times = np.zeros(len(self.PHASES))
+        self.acceleration = np.zeros(self.n)
+        self._compile()
+
+    def pieces(self) -> tuple[list, list]:
+        """The cost terms and row families of the single-step QP, in row order."""
+        s, a, dt, joints = self.s, self.a, self.dt, self.robot.joint_names
+        pairs = PairNames.of(self.points, self.obstacles)
+        tol, w = s.violation_tolerance, s.acceleration_slack_weight
+        near = {"safety": s.safety_distance}
+        flat = self.robot.model.nq == self.n  # position limits apply
+        null = {
+            "gain": s.nullspace_gain,
+            "damping": s.nullspace_damping,
+            "projected": False,
+            "posture_gain": s.posture_gain,
+            "relaxed": True,
+        }
+        costs = [
+            AccelerationTask(a, 0.5),
+            GradientProjection([(a, None)], 0.5 * s.nullspace_weight, **null),
+            Regularization([a], 0.5 * s.regularization),
+        ]
+        rows = [
+            Tightest(
+                "distance",
+                DistanceBarrier(pairs, a, s.barrier_gains, **near),
+                NextTickDistance(pairs, a, dt, **near),
+                BrakingApproach(pairs, a, s.braking_deceleration, s.braking_gain, **near),
+                soft=Soft(1.0, 0.5 * w),
+                tolerance=tol,
+            ),
+            TorqueLimits(a, self.torque_limit, joints, tolerance=tol),
+            Tightest(
+                "joint_limits",
+                JointBarrier(
+                    a, joints, self.q_min, self.q_max, s.joint_barrier_gains, limited=flat
+                ),
+                NextTickVelocity(a, joints, self.v_max, dt),
+                soft=Soft(1.0, 0.5e3 * w),
+                tolerance=tol,
+            ),
+        ]
+        return costs, rows
+
+    def _buffers(self) -> None:
+        """The kernels' constants and views of the assembly's buffers, fixed once."""
+        s, n, k, asm = self.s, self.n, self._kernels, self.assembly
+        Pn = self.n_pairs
+        width = Pn + n + 1  # per column of A: the pair rows, the torque rows, its joint row
+        expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
+        if not np.array_equal(asm.A.indices, expected):  # the kernels' layout of A.data
+            raise AssertionError("the single-step QP's rows are not in the kernels' order")
+        self._A = asm.A.data.reshape(n, width)
+        asm.lower[:Pn], asm.upper[:Pn] = -OSQP_INFINITY, OSQP_INFINITY  # pair rows: no upper
+        self._p_rows = asm.P.indices.astype(np.int64)
+        self._p_cols = np.repeat(np.arange(n), np.diff(asm.P.indptr)).astype(np.int64)
+        diag = (self._p_rows == self._p_cols).astype(float)
+        self._p_reg = (s.nullspace_weight + s.regularization) * diag  # the constant diagonal
+        self._Px_joint = (1.0 + s.nullspace_weight + s.regularization) * diag
+        self._state = np.zeros(Pn, dtype=np.int8)
+        self._gJ, self._d, self._dd, self._ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
+        a0, a1 = s.barrier_gains
+        b = s.braking_deceleration
+        self._pc = np.zeros(1, dtype=k.PAIR_CONSTANTS)
+        for name, value in (
+            ("c0", a0 * a1),
+            ("c1", a0 + a1),
+            ("dt", self.dt),
+            ("safety", s.safety_distance),
+            ("brake_b", b),
+            ("brake_k", s.braking_gain),
+            ("look_ahead", s.activation_time),
+            ("activation", s.activation_distance),
+            ("half_inverse_b", 0.5 / b),
+        ):
+            self._pc[name] = value
+        w = s.nullspace_weight
+        self._qc = np.zeros(1, dtype=k.QP_CONSTANTS)
+        for name, value in (
+            ("w_damp", w * s.nullspace_damping),
+            ("w_grad", w * s.nullspace_gain),
+            ("w_posture", w * s.posture_gain),
+            ("influence", s.influence_distance),
+            ("b0", s.joint_barrier_gains[0]),
+            ("b1", s.joint_barrier_gains[1]),
+            ("inv_dt", 1.0 / self.dt),
+            ("binding", BINDING),
+        ):
+            self._qc[name] = value
+        bound = np.minimum(self.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
+        self._torque_bounds = np.array([-bound, bound])
+        self._limits = np.array([self.q_min, self.q_max, self.v_max])
+        self._flat = bool(self.model.nq == n)
+        self._axis_w2 = self._axis_w * self._axis_w
+        self._pull = bool(s.posture_gain)  # a posture pull: its error is needed
+        if Pn and all(isinstance(ob, Wall) and not ob.moving for ob in self.obstacles):
+            self._walls = np.array([ob.normal for ob in self.obstacles])  # static walls
+            offsets = np.array([ob.offset for ob in self.obstacles])
+            self._wall_offsets = offsets[None, :] + self.frames.radii[:, None]
+        else:
+            self._walls = None
+
+    def _compile(self) -> None:
+        """Run every kernel once, so that no tick pays for numba's compilation.
+
+        At the neutral configuration, at rest: numba compiles the kernels, or loads them from
+        its cache, now. The buffers this writes are all rewritten by every tick.
+        """
+        q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
+        M, h = self._kinematics(q, zero)
+        self._pairs(0.0)
+        self._qp(q, zero, M, h, False, (zero3, zero3, zero3), (None, None, None), np.inf)
+        self._qp(q, zero, M, h, True, (None, None, None), (q, zero, zero), np.inf)
+        self._kernels.finish(
+            M,
+            zero,
+            h,
+            np.zeros(self.n_rows),
+            self.n_pairs,
+            self._qc,
+            self._torque_bounds,
+            self._state,
+            np.zeros(self.n),
+        )
+        self.assembly.lower[: self.n_pairs] = -OSQP_INFINITY
+        self._state[:] = 0
+
+    def __repr__(self) -> str:
+        return (
+            f"ReactiveAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
+            f"points={[p.label for p in self.points]}, kp={self.kp.tolist()})"
+        )
+
+    def reset(self) -> None:
+        """Forget the warm start and the posture seen (a new motion)."""
+        self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
+        self.posture = self._posture_given
+        self.ticks = 0
+
+    # ------------------------------------------------------------------ the tick
+    def torque(
+        self,
+        q: Any,
+        v: Any,
+        x_ref: Any = None,
+        xd_ref: Any = None,
+        xdd_ref: Any = None,
+        *,
+        t: float = 0.0,
+        q_ref: Any = None,
+        v_ref: Any = None,
+        a_ref: Any = None,
+        check: bool = True,
+    ) -> np.ndarray:
+        """Joint torques (N m), shape (nv,), for the state ``(q, v)`` at time ``t`` (s).
+
+        Args:
+            q: Configuration (rad), (nq,).
+            v: Joint velocity (rad/s), (nv,).
+            x_ref: Tool position reference (m), (3,); default ``reference.sample(t)``.
+            xd_ref: Its velocity (m/s), (3,); default 0.
+            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
+            t: Time (s), for the reference and moving obstacles.
+            q_ref: A joint reference instead of the tool's (rad), (nq,).
+            v_ref: Its velocity (rad/s), (nv,); default 0.
+            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
+            check: Validate the inputs (a loop with its own clean arrays may pass False).
+
+        Raises:
+            InvalidParameter: bad input, or no reference at all.
+            SolverFailure: in ``strict`` mode, when the QP fails.
+        """
+        started = perf_counter()
+        q, v, t, joint, cart, jref = self.inputs(
+            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=True
+        )
+        if self.posture is None:
+            self.posture = np.array(q, dtype=float)
+        M, h = self._kinematics(q, v)
+        t1 = perf_counter()
+        rows_on, nearest = self._pairs(t)
+        t2 = perf_counter()
+        task_error = self._qp(q, v, M, h, joint, cart, jref, nearest)
+        t3 = perf_counter()
+        asm = self.assembly
+        self.workspace.update(asm.linear, asm.lower, asm.upper, asm.P.data, asm.A.data)
+        t4 = perf_counter()
+        result = self.workspace.solve()
+        t5 = perf_counter()
+        ok, worst, bad = accept(result, asm, usable=_CHECKED, trusted=(SOLVED,))
+        if ok:
+            tau = np.empty(self.n)
+            binding = self._kernels.finish(
+                M,
+                result.x,
+                h,
+                result.y,
+                self.n_pairs,
+                self._qc,
+                self._torque_bounds,
+                self._state,
+                tau,
+            )
+            self.acceleration = result.x
+            trusted = result.status == SOLVED
+            violation = result.primal_residual / self.s.violation_tolerance if trusted else worst
+            outcome, primary = (
+                Outcome(
+                    "qp", result.x, result, violation, (), result.iterations, result.solve_time
+                ),
+                "",
+            )
+        else:
+            tau, outcome, primary = self._fall_back(result, worst, bad, M, h, v)
+            binding = 0
+        t6 = perf_counter()
+        times = self.phase_times
+        times[0], times[1], times[2] = t1 - started, t2 - t1, t3 - t2
+        times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
+        level = self._count(outcome.level)
+        inaccurate = int(level != 0 or result.status != SOLVED)
+        self._store(
+            level,
+            outcome.level,
+            outcome.result.name,
+            primary,
+            outcome.iterations,
+            outcome.solve_time,
+            result.update_time,
+            t6 - started,
+            outcome.violation,
+            inaccurate,
+            rows_on,
+            binding,
+            nearest,
+            task_error,
+            outcome.conflicts,
+            self._state,
+        )
+        return tau
+
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every frame's terms from one Pinocchio pass; returns ``(M, h)``.
+
+        Of CRBA's ``M`` only the upper triangle is read.
+        """
+        self.frames.update(q, v, self._kernels)
+        model, data = self.model, self.data
+        return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
+
+    def _pairs(self, t: float) -> tuple[int, float]:
+        """Every pair's terms and row bound; returns (rows on, nearest in m).
+
+        See :func:`~controllers.online.kernels.pair_bounds`.
+        """
+        if not self.n_pairs:
+            return 0, np.inf
+        k, fr = self._kernels, self.frames
+        d, dd, ddd, gJ = self._d, self._dd, self._ddd, self._gJ
+        if self._walls is not None:  # static walls
+            k.wall_pairs(
+                fr.Jp,
+                fr.B,
+                fr.P,
+                fr.Pd,
+                fr.point_frames,
+                self._walls,
+                self._wall_offsets,
+                gJ,
+                d,
+                dd,
+                ddd,
+            )
+        else:
+            rows = fr.point_frames
+            m, o = len(rows), len(self.obstacles)
+            G = np.empty((m, o, 3))
+            P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
+            for j, ob in enumerate(self.obstacles):
+                terms = ob.distance_terms_many(P, Pd, B, t, fr.radii)
+                d[j::o], G[:, j], dd[j::o], ddd[j::o] = terms
+            gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
+        return k.pair_bounds(d, dd, ddd, self._pc, self.assembly.lower, self._state)
+
+    def _qp(self, q, v, M, h, joint: bool, cart: tuple, jref: tuple, nearest: float) -> float:
+        """The QP's data in place: cost, torque and joint rows, the matrix; the task error."""
+        k, fr, asm = self._kernels, self.frames, self.assembly
+        Px, qvec = asm.P.data, asm.linear
+        if joint:
+            q_ref, v_ref, a_ref = jref
+            error = pin.difference(self.model, q, q_ref)
+            a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error
+            k.joint_task_cost(a_star, self._Px_joint, Px, qvec)
+            task_error = float(np.sqrt(error @ error))
+        else:
+            x_ref, xd_ref, xdd_ref = cart
+            task_error = k.task_cost(
+                fr.Jp,
+                fr.B,
+                fr.P,
+                v,
+                x_ref,
+                xd_ref,
+                xdd_ref,
+                self.kp,
+                self.kv,
+                self._axis_w2,
+                self._p_rows,
+                self._p_cols,
+                self._p_reg,
+                Px,
+                qvec,
+            )
+        posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
+        k.null_space_cost(v, self._d, self._gJ, nearest, posture_error, self._qc, qvec)
+        k.row_data(
+            M,
+            h,
+            v,
+            q,
+            self._gJ,
+            self._qc,
+            self._limits,
+            self._torque_bounds,
+            self._flat,
+            asm.lower,
+            asm.upper,
+            self._A,
+        )
+        return task_error
+
+    def _fall_back(self, result, worst: float, bad: list, M, h, v) -> tuple:
+        """The relaxed QP, then the brake; returns ``(tau, outcome, why the QP was not used)``."""
+        why = result.name
+        if result.finite and result.status != -1:
+            why = f"{result.name}, rows missed by {worst:.3g} tolerances"
+        if self.strict:
+            raise failure(why, result, self.assembly, bad)
+        self.workspace.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after it
+        M = np.triu(M) + np.triu(M, 1).T  # Pinocchio's CRBA: the upper triangle
+        self.assembly.relaxed_from_data()
+        step = relaxed_step(self.relaxed, self.assembly)
+        step = step._replace(
+            iterations=result.iterations + step.result.iterations,
+            solve_time=result.solve_time + step.result.solve_time,
+        )
+        if step.x is not None:
+            tau = M @ step.x + h
+        else:
+            tau = brake_torque(M, h, v, self.s.brake_gain, np.full(self.n, np.inf))
+        self.acceleration = np.linalg.solve(M, tau - h)
+        return np.clip(tau, -self.torque_limit, self.torque_limit), step, why

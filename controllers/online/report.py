@@ -1,0 +1,90 @@
+"""The fallback ladder's levels and the typed report of one tick, for both on-line forms.
+
+Both forms try, in the same tick and in this order, the levels of :data:`FALLBACKS`: the QP
+(``"qp"``), the previous tick's plan shifted by one tick (``"previous"``; the look-ahead form
+only: the single-step form has no plan), the relaxed QP (``"relaxed"``) and the brake
+(``"brake"``). A level's number is its index in :data:`FALLBACKS`, the same in both forms.
+
+Every tick leaves a :class:`TickReport`: ``controller.diagnostics``. It is a frozen record and a
+read-only mapping (``report["fallback"]``, ``report.get("conflicts")``); ``as_dict()`` gives a
+plain dict for recording.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FALLBACKS", "LEVEL", "REACTIVE_FALLBACKS", "TickReport"]
+
+#: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
+FALLBACKS = ("qp", "previous", "relaxed", "brake")
+#: The number of each level.
+LEVEL = {name: i for i, name in enumerate(FALLBACKS)}
+#: The levels the single-step form uses (it has no plan to fall back on).
+REACTIVE_FALLBACKS = ("qp", "relaxed", "brake")
+
+
+@dataclass(frozen=True, slots=True)
+class TickReport(Mapping):
+    """What one tick did.
+
+    Attributes:
+        status: The level used, an index into :data:`FALLBACKS`.
+        fallback: Its name.
+        osqp_status: The status of the last solve (OSQP's words, or the solver's error).
+        primary_status: Why the QP itself was not used ("" on a ``"qp"`` tick).
+        iterations: OSQP iterations of the tick's solves.
+        solve_time: OSQP's own solve time of the tick's solves (s).
+        update_time: OSQP's own update time before them (s): the KKT refactorisation.
+        tick_time: The whole call (s).
+        violation: The worst hard-row miss of the torque applied (the form's units: in
+            tolerances for the look-ahead form, in the rows' units for the single-step form;
+            inf on a brake tick).
+        inaccurate: 1 if the answer is not a fully solved QP.
+        rows_on: Distance rows switched on.
+        rows_binding: Those at their bound (a non-zero multiplier; 0 on a fallback tick).
+        min_distance: The nearest pair now (m).
+        task_error: The tool's distance to its reference now (m; rad for a joint task).
+        conflicts: The rows the relaxed fallback softened, by name.
+        pair_state: One int8 per (point, obstacle) pair, point-major: 0 free, 1 its rows are
+            on, 2 one of them binding (what the playback colours the points by).
+    """
+
+    status: int
+    fallback: str
+    osqp_status: str
+    primary_status: str
+    iterations: int
+    solve_time: float
+    update_time: float
+    tick_time: float
+    violation: float
+    inaccurate: int
+    rows_on: int
+    rows_binding: int
+    min_distance: float
+    task_error: float
+    conflicts: tuple[str, ...]
+    pair_state: np.ndarray
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in _NAMES:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_NAMES)
+
+    def __len__(self) -> int:
+        return len(_NAMES)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as a plain dict."""
+        return {name: getattr(self, name) for name in _NAMES}
+
+
+_NAMES = tuple(f.name for f in fields(TickReport))

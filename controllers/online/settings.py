@@ -1,0 +1,189 @@
+"""The tuning of the two on-line forms: flat frozen dataclasses, one field validator.
+
+Both classes declare every field with :func:`robots.settings.setting` (what it holds and its
+unit) and are checked by :func:`robots.settings.check_settings`. Where the two forms share a
+name, it means the same quantity: ``safety_distance``, ``activation_distance``,
+``barrier_gains``, ``joint_barrier_gains``, ``influence_distance``, ``nullspace_gain``,
+``nullspace_damping``, ``brake_gain``, ``max_iter``, ``rho``.
+
+Renamed in 0.2 (the old names still work, in the constructor and as attributes): the single-step
+form's ``braking_time`` is :attr:`ReactiveSettings.activation_time` (the look-ahead time of its
+row activation; the look-ahead form's ``braking_time`` is its terminal rows' ``T_b``),
+``slack_weight`` is :attr:`ReactiveSettings.acceleration_slack_weight` (per (m/s^2)^2; the
+look-ahead form's is per m^2) and ``check_tolerance`` is
+:attr:`ReactiveSettings.violation_tolerance` (in the rows' own units; the look-ahead form's is
+in metres over one tick).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from robots.errors import InvalidParameter
+from robots.settings import aliases, check_settings, setting
+
+__all__ = ["LocalSettings", "ReactiveSettings"]
+
+
+@dataclass(frozen=True)
+class LocalSettings:
+    """Tuning of :class:`~controllers.LocalAvoidance` (defaults used for every thesis scenario).
+
+    Attributes:
+        horizon: Number of knots ``N`` (1: the reactive one-tick QP).
+        horizon_step: Spacing ``h`` of the knots (s).
+        fine_steps: The first ``fine_steps`` knot intervals are ``fine_step`` long instead
+            (finer resolution where the plan is applied, coarser look-ahead after).
+        fine_step: Their length (s).
+        tracking_weight: Weight of the knot tool-position tracking (1/m^2, per unit horizon time).
+        velocity_weight: Weight of the knot tool-velocity tracking relative to the position's
+            (s^2): a velocity error of 1 m/s costs as much as a position error of
+            ``sqrt(velocity_weight)`` m. It damps the plan, which otherwise would race to a far
+            target at the velocity limits.
+        acceleration_weight: Weight of the first-stage tool-acceleration PD term ((m/s^2)^-2).
+        nullspace_weight: Weight of the gradient-projection term ((rad/s^2)^-2).
+        nullspace_gain: ``k_H`` (rad/s^2 per unit of grad H, which is 1/m * m/rad).
+        nullspace_damping: ``k_d`` (1/s), the self-motion damping.
+        influence_distance: ``d_inf`` of the clearance criterion (m).
+        regularization: Weight of ``|a_k|^2`` ((rad/s^2)^-2).
+        smoothing_weight: Weight of ``|a_0 - a_0(previous tick)|^2`` ((rad/s^2)^-2): it keeps the
+            applied acceleration from chattering between ticks.
+        max_task_error: The tool error the task acts on is saturated at this norm (m): a
+            reference farther away (or jumping through a wall) is shifted, along the whole
+            horizon, to this distance from the tool, so it pulls no harder than one this far.
+        max_joint_error: The same for the joint-space task (rad).
+        task_damping: Damping ``lambda`` of the task pseudo-inverse (m), for ``N``.
+        barrier_gains: ``(alpha_0, alpha_1)`` of the wall barrier (1/s).
+        joint_barrier_gains: The same for the joint position limits (1/s).
+        safety_distance: ``d_s`` (m): the distance every point keeps from every obstacle.
+        activation_distance: A (point, obstacle) row is switched on when the predicted distance is
+            below this (m); farther rows keep an infinite bound.
+        braking_time: ``T_b`` (s) of the terminal rows: at the end of the horizon every point
+            must be able to stop before its obstacles at a constant deceleration lasting
+            ``T_b``, i.e. ``d_N + (T_b / 2) d_dot_N >= d_s`` (a point racing at a wall is seen
+            before the horizon reaches it).
+        plan_torque_fraction: The stages after the first plan with this fraction of the torque
+            limits (the first, applied, has all of it): the reserve absorbs what the linearised
+            plan mispredicts, so that a planned braking can be carried out.
+        brake_gain: ``k_b`` of the ``"brake"`` fallback (1/s).
+        acceleration_scale: Variable scaling of the QP (rad/s^2): accelerations are solved in
+            units of it, velocities of it times ``h``, displacements of it times ``h^2``.
+        slack_weight: Cost of the relaxed fallback's slacks (per m^2: its soft rows are
+            expressed as distances, or rad^2 for the joint barrier).
+        eps_abs: OSQP's absolute tolerance (OSQP's default, 1e-3, lets rows be missed by 1e-4
+            and more).
+        eps_rel: OSQP's relative tolerance.
+        max_iter: OSQP iteration limit per solve.
+        rho: OSQP's initial ADMM step.
+        adaptive_rho_interval: OSQP adapts rho every this many iterations (a fixed interval, so
+            runs are reproducible: OSQP's default adapts on measured time).
+        polish: OSQP solution polishing.
+        check_tolerance: A solution is rejected when applying its first acceleration for one
+            tick would miss a distance or joint-position row by more than this (m or rad).
+        torque_tolerance: ... or a torque limit by more than this fraction of ``1 + limit``;
+            the torque is then clipped to the limits exactly.
+    """
+
+    horizon: int = setting(16, "count")
+    horizon_step: float = setting(6e-3, "positive", "s")
+    fine_steps: int = setting(0, "count", low=0)
+    fine_step: float = setting(2e-3, "positive", "s")
+    tracking_weight: float = setting(1e6, "positive", "1/m^2")
+    velocity_weight: float = setting(3e-3, "nonnegative", "s^2")
+    acceleration_weight: float = setting(1e-4, "nonnegative", "(m/s^2)^-2")
+    nullspace_weight: float = setting(1e-2, "nonnegative", "(rad/s^2)^-2")
+    nullspace_gain: float = setting(20.0, "nonnegative", "rad/s^2")
+    nullspace_damping: float = setting(10.0, "nonnegative", "1/s")
+    influence_distance: float = setting(0.1, "positive", "m")
+    regularization: float = setting(1e-5, "nonnegative", "(rad/s^2)^-2")
+    smoothing_weight: float = setting(1e-4, "nonnegative", "(rad/s^2)^-2")
+    max_task_error: float = setting(0.05, "positive", "m")
+    max_joint_error: float = setting(3.2, "positive", "rad")
+    task_damping: float = setting(1e-3, "positive", "m")
+    barrier_gains: tuple[float, float] = setting((400.0, 400.0), "gains", "1/s")
+    joint_barrier_gains: tuple[float, float] = setting((40.0, 40.0), "gains", "1/s")
+    safety_distance: float = setting(0.0, "nonnegative", "m")
+    activation_distance: float = setting(0.15, "positive", "m")
+    braking_time: float = setting(0.1, "positive", "s")
+    plan_torque_fraction: float = setting(0.8, "positive")
+    brake_gain: float = setting(20.0, "positive", "1/s")
+    acceleration_scale: float = setting(100.0, "positive", "rad/s^2")
+    slack_weight: float = setting(1e8, "positive", "1/m^2")
+    eps_abs: float = setting(1e-5, "positive")
+    eps_rel: float = setting(1e-5, "positive")
+    max_iter: int = setting(4000, "count")
+    rho: float = setting(0.1, "positive")
+    adaptive_rho_interval: int = setting(100, "count")
+    polish: bool = setting(True, "flag")
+    check_tolerance: float = setting(1e-5, "positive", "m")
+    torque_tolerance: float = setting(1e-4, "positive")
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+        if self.fine_steps > self.horizon:
+            raise InvalidParameter("fine_steps", self.fine_steps, "an integer in [0, horizon]")
+
+
+@aliases(
+    braking_time="activation_time",
+    slack_weight="acceleration_slack_weight",
+    check_tolerance="violation_tolerance",
+)
+@dataclass(frozen=True)
+class ReactiveSettings:
+    """Tuning of :class:`~controllers.ReactiveAvoidance`.
+
+    Attributes:
+        nullspace_weight: Weight of the null-space term against the task's 1 (dimensionless).
+        nullspace_gain: ``k_g``, gain on the clearance gradient (1/s^2 per unit of ``H``).
+        nullspace_damping: ``k_d`` (1/s).
+        posture_gain: ``k_p`` of the posture pull (1/s^2); 0: none. The posture is the first
+            configuration the controller sees unless ``posture=`` is given.
+        influence_distance: ``d_inf`` of the clearance criterion (m).
+        regularization: ``epsilon`` (dimensionless).
+        barrier_gains: ``(a0, a1)`` of the second-order distance barrier (1/s).
+        joint_barrier_gains: The same for the joint position limits (1/s).
+        safety_distance: ``d_s`` (m): the rows keep every pair at least this far.
+        activation_distance: A pair's row is on when it is nearer than this (m) ...
+        activation_time: ... or would be within this time (s) at its approach speed, plus its
+            stopping distance at ``braking_deceleration`` (was ``braking_time``).
+        braking_deceleration: ``b`` (m/s^2): a pair approaches no faster than it can stop at
+            this deceleration (``d_dot >= -sqrt(2 b (d - d_s))``, held as a barrier of gain
+            ``braking_gain``); keep it below what the torque limits allow.
+        braking_gain: ``k`` (1/s) of that barrier.
+        brake_gain: Damping of the last fallback (1/s).
+        acceleration_slack_weight: Weight of the relaxed fallback's distance slacks (per
+            (m/s^2)^2: its soft rows are in m/s^2); its joint slacks weigh 1000 times more: the
+            distance rows give way first (was ``slack_weight``).
+        eps: OSQP's absolute and relative tolerances.
+        max_iter: OSQP's iteration cap.
+        rho: OSQP's initial step.
+        check_termination: OSQP checks convergence every this many iterations.
+        violation_tolerance: A solution other than *solved* that misses a hard row by more than
+            this (in the row's units, m/s^2 or N m: 1e-3 m/s^2 moves a point 5e-10 m in a 1 ms
+            tick) counts as failed (was ``check_tolerance``).
+    """
+
+    nullspace_weight: float = setting(1e-4, "positive")
+    nullspace_gain: float = setting(20.0, "nonnegative", "1/s^2")
+    nullspace_damping: float = setting(10.0, "nonnegative", "1/s")
+    posture_gain: float = setting(0.0, "nonnegative", "1/s^2")
+    influence_distance: float = setting(0.1, "positive", "m")
+    regularization: float = setting(1e-8, "positive")
+    barrier_gains: tuple[float, float] = setting((400.0, 400.0), "gains", "1/s")
+    joint_barrier_gains: tuple[float, float] = setting((40.0, 40.0), "gains", "1/s")
+    safety_distance: float = setting(0.0, "nonnegative", "m")
+    activation_distance: float = setting(0.15, "positive", "m")
+    activation_time: float = setting(0.1, "positive", "s")
+    braking_deceleration: float = setting(5.0, "positive", "m/s^2")
+    braking_gain: float = setting(50.0, "positive", "1/s")
+    brake_gain: float = setting(20.0, "positive", "1/s")
+    acceleration_slack_weight: float = setting(1e6, "positive", "(m/s^2)^-2")
+    eps: float = setting(1e-6, "positive")
+    max_iter: int = setting(400, "count")
+    rho: float = setting(0.1, "positive")
+    check_termination: int = setting(25, "count")
+    violation_tolerance: float = setting(1e-3, "positive")
+
+    def __post_init__(self) -> None:
+        check_settings(self)

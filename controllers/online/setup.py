@@ -1,0 +1,166 @@
+"""What both on-line controllers are built from: the arguments they share, checked once.
+
+:class:`Setup` holds the robot, the obstacles and checked points, the task (gains, axes, the
+reference path), the control period and the limits the rows enforce (:func:`arm_limits`), as one
+frozen value; :meth:`Setup.check` turns the constructor's arguments into it or raises
+:class:`~robots.errors.InvalidParameter` naming the first bad one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from avoidance.geometry import Obstacle, Point, tool_point
+from avoidance.paths import Path
+from robots.errors import InvalidParameter
+from robots.robot import Robot
+from robots.validate import as_scalar
+
+__all__ = ["Setup", "arm_limits"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """The shared arguments of the on-line controllers (see :meth:`check`).
+
+    Attributes:
+        robot: The arm; its model is the controller's model.
+        obstacles: Walls and spheres, possibly moving.
+        points: The robot points kept clear (default the tool point).
+        kp: Cartesian position gain (1/s^2), (3,).
+        kv: Cartesian velocity gain (1/s), (3,).
+        dt: Control period (s).
+        reference: The tool reference path, or None.
+        task_axes: World axes of the tool the task tracks.
+        axis_weights: 1 on the task axes, 0 elsewhere, (3,).
+        joint_kp: Joint-space task gain (1/s^2), (nv,).
+        joint_kv: Joint-space task damping (1/s), (nv,).
+        torque_limit: (N m), (nv,), ``inf`` where there is none.
+        q_min: Joint position limits (rad), (nv,), ``inf`` where there is none.
+        q_max: Likewise.
+        v_max: Joint velocity limits (rad/s), (nv,).
+        strict: Raise instead of falling back.
+    """
+
+    robot: Robot
+    obstacles: tuple[Obstacle, ...]
+    points: tuple[Point, ...]
+    kp: np.ndarray
+    kv: np.ndarray
+    dt: float
+    reference: Path | None
+    task_axes: tuple[int, ...]
+    axis_weights: np.ndarray
+    joint_kp: np.ndarray
+    joint_kv: np.ndarray
+    torque_limit: np.ndarray
+    q_min: np.ndarray
+    q_max: np.ndarray
+    v_max: np.ndarray
+    strict: bool
+
+    @classmethod
+    def check(
+        cls,
+        robot: Robot,
+        *,
+        obstacles: Sequence[Obstacle],
+        points: Sequence[Point] | None,
+        kp: Any,
+        kv: Any,
+        dt: Any,
+        reference: Path | None,
+        task_axes: Sequence[int] | None,
+        torque_limit: Any,
+        joint_kp: Any,
+        joint_kv: Any,
+        strict: bool,
+    ) -> Setup:
+        """Check the arguments (see :class:`~controllers.LocalAvoidance` for their meaning).
+
+        Raises:
+            InvalidParameter: the first bad argument, named.
+        """
+        obstacles = tuple(obstacles)
+        for i, ob in enumerate(obstacles):
+            if not isinstance(ob, Obstacle):
+                raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance.Wall or Sphere")
+        if reference is not None and not isinstance(reference, Path):
+            raise InvalidParameter("reference", reference, "an avoidance.Path or None")
+        dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+        kp = _gain("kp", kp, 3, _CARTESIAN)
+        kv = 2.0 * np.sqrt(kp) if kv is None else _gain("kv", kv, 3, _CARTESIAN)
+        n = robot.nv
+        valid = f"a positive finite scalar or a ({n},) vector"
+        if joint_kp is None:
+            jkp = np.full(n, float(kp.mean()))
+        else:
+            jkp = _gain("joint_kp", joint_kp, n, valid)
+        if joint_kv is None:
+            jkv = 2.0 * np.sqrt(jkp) if joint_kp is not None else np.full(n, float(kv.mean()))
+        else:
+            jkv = _gain("joint_kv", joint_kv, n, valid)
+        axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
+        if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
+            raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
+        weights = np.zeros(3)
+        weights[list(axes)] = 1.0
+        pts = tuple(points) if points is not None else (tool_point(robot),)
+        limits = arm_limits(robot, torque_limit)
+        gains = (kp, kv, dt, reference, axes, weights, jkp, jkv)
+        return cls(robot, obstacles, pts, *gains, *limits, bool(strict))
+
+
+_CARTESIAN = "a positive finite scalar or a (3,) vector (Cartesian axes)"
+
+
+def _gain(name: str, value: Any, size: int, valid: str) -> np.ndarray:
+    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if array is None or array.ndim > 1 or (array.ndim == 1 and array.shape != (size,)):
+        raise InvalidParameter(name, value, valid)
+    vec = np.broadcast_to(array, (size,)).astype(float)
+    if not np.all(np.isfinite(vec)) or np.any(vec <= 0.0):
+        raise InvalidParameter(name, value, valid)
+    return vec.copy()
+
+
+def arm_limits(
+    robot: Robot, torque_limit: Any = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The limits the controllers enforce: torque (N m), joint position (rad), velocity (rad/s).
+
+    Args:
+        robot: The arm; its URDF limits are the defaults (non-positive or absent: none).
+        torque_limit: Override of the torque limits, a positive scalar or (nv,).
+
+    Returns:
+        ``(torque_limit, q_min, q_max, v_max)``, each (nv,), ``inf`` where there is no limit
+        (and no position limits for a model whose nq differs from nv).
+    """
+    n = robot.nv
+    if torque_limit is None:
+        lim = np.array(robot.effort_limit, dtype=float)
+        lim[~np.isfinite(lim) | (lim <= 0.0)] = np.inf
+    else:
+        text = isinstance(torque_limit, (str, bytes))
+        lim = None if text else np.asarray(torque_limit, dtype=float)
+        if lim is None or lim.ndim > 1 or (lim.ndim == 1 and lim.shape != (n,)):
+            raise InvalidParameter(
+                "torque_limit", torque_limit, f"a positive scalar or ({n},) vector (N m)"
+            )
+        lim = np.broadcast_to(lim, (n,)).astype(float)
+        if np.any(np.isnan(lim)) or np.any(lim <= 0.0):
+            raise InvalidParameter("torque_limit", torque_limit, "positive values (N m)")
+    model = robot.model
+    flat = model.nq == n
+    lo = np.array(model.lowerPositionLimit) if flat else np.full(n, -np.inf)
+    hi = np.array(model.upperPositionLimit) if flat else np.full(n, np.inf)
+    q_min = np.where(np.abs(lo) < 1e9, lo, -np.inf)
+    q_max = np.where(np.abs(hi) < 1e9, hi, np.inf)
+    vel = np.array(robot.velocity_limit, dtype=float)
+    v_max = np.where(np.isfinite(vel) & (vel > 0.0), vel, np.inf)
+    return lim, q_min, q_max, v_max
