@@ -17,10 +17,21 @@ from avoidance.paths import (
     path_centre,
     thesis_reference,
 )
-from avoidance.planner import METHODS, OptimizeSettings, Plan, PlanningError, plan
+from avoidance.planning import (
+    METHODS,
+    OptimizeSettings,
+    Plan,
+    PlanningError,
+    plan,
+    trajectory_clearance,
+)
 from avoidance.points import PointSet, obstacle_distances, wall_distances
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
+from robots.moved import keep
+
+#: 0.1's module paths, still importable.
+keep({"avoidance.planner": "avoidance.planning", "avoidance.sparse": "avoidance.qp.sparse"})
 
 __all__ = [
     "METHODS",
@@ -53,5 +64,6 @@ __all__ = [
     "solve_ik",
     "thesis_reference",
     "tool_point",
+    "trajectory_clearance",
     "wall_distances",
 ]

@@ -16,7 +16,7 @@ import pinocchio as pin
 from avoidance.geometry import Obstacle, Point, Wall, tool_point
 from robots.robot import Robot
 
-__all__ = ["PointSet", "obstacle_distances", "wall_distances"]
+__all__ = ["PointSet", "obstacle_distances", "point_clearances", "wall_distances"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -130,4 +130,24 @@ def obstacle_distances(
     out = np.zeros((len(positions), len(obstacles)))
     for j, obstacle in enumerate(obstacles):
         out[:, j] = obstacle.distance(positions, t=t) - radii
+    return out
+
+
+def point_clearances(
+    robot: Robot,
+    q: np.ndarray,
+    walls: Sequence[Obstacle],
+    points: Sequence[Point] | None,
+    t: np.ndarray | None = None,
+) -> np.ndarray:
+    """Signed distances (m) of every point to every obstacle at every row of ``q``: (N, m, o).
+
+    ``t`` (s, shape (N,)) places moving obstacles; default 0 for every row.
+    """
+    pts = PointSet(robot, points)
+    out = np.zeros((len(q), len(pts), len(walls)))
+    for k, qk in enumerate(q):
+        out[k] = obstacle_distances(
+            pts.positions_at(qk), pts.radii, walls, 0.0 if t is None else float(t[k])
+        )
     return out

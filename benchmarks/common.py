@@ -109,7 +109,7 @@ def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
     import robots
     from avoidance import Circle, Point, Wall
     from controllers import scenarios
-    from controllers.runner import start_configuration
+    from controllers.experiments.runner import start_configuration
 
     robot = robots.load(name)
     points = [Point(frame, radius=r) for frame, r in CASE_POINTS[name]]

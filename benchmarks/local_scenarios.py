@@ -18,7 +18,7 @@ from common import write
 
 import robots
 from controllers import LocalSettings, run, scenarios
-from controllers.metrics import point_clearances
+from controllers.experiments.metrics import point_clearances
 
 THESIS = ("fig4_7", "fig4_8", "fig4_12")
 REDUNDANT = {"crs_redundant": 1, "panda_wall": 1}  # scenario: index of the point compared

@@ -22,7 +22,7 @@ from common import write
 import robots
 from avoidance.paths import Sequence
 from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
-from controllers.runner import start_configuration
+from controllers.experiments.runner import start_configuration
 
 TICKS, WARM = 100_000, 10_000
 

@@ -21,7 +21,7 @@ from common import median, repeat, write
 
 import robots
 from controllers import Playback, run, simulate
-from controllers.snapshot import snapshot
+from controllers.viz.snapshot import snapshot
 
 FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from common import RESULTS, write
 
-from controllers.sweeps import TIMING_COLUMNS, sweep
+from controllers.experiments.sweeps import TIMING_COLUMNS, sweep
 
 OUT = Path(__file__).resolve().parent.parent / "out" / "bench-sweeps"
 ARMS = ("fig4_7", "fig4_12")
@@ -156,7 +156,7 @@ def validation(count: int, method: str, resume: bool, workers: int | None) -> No
         + "\n"
         + "\n".join(tables)
         + "\n\nThe worst cases (rerun one with "
-        "`controllers.sweeps.run_variant(scenarios.get(NAME), row)`):\n\n"
+        "`controllers.experiments.sweeps.run_variant(scenarios.get(NAME), row)`):\n\n"
         + "\n".join(parts)
         + f"\n\nThe tables: results/sweeps/NAME-{method}.csv; the distributions of "
         "clearance and deviation:\n\n" + "\n".join(figures) + "\n"

@@ -1,19 +1,51 @@
-"""armguard controllers: control, avoidance on-line, simulation, scenarios, sweeps, playback, CLI.
+"""armguard controllers: control laws, on-line avoidance, simulation, scenarios, runs, playback.
 
-It builds on :mod:`robots` and :mod:`avoidance`.
+It builds on :mod:`robots` and :mod:`avoidance`. Its layers, each importing only from those
+before it: :mod:`.laws` (computed torque, the thesis's local law), :mod:`.online` (the two
+on-line avoidance QPs), :mod:`.simulation` (the plant), :mod:`.scenarios` (data),
+:mod:`.viz` (figures and meshcat playback), :mod:`.experiments` (the methods, runs, comparisons,
+sweeps) and :mod:`.cli` (the ``armguard`` command).
 """
 
-from controllers import scenarios
-from controllers.computed_torque import ComputedTorque, TrajectoryTracker
-from controllers.local_avoidance import FALLBACKS, LocalAvoidance, LocalSettings
-from controllers.playback import Playback
-from controllers.reactive import REACTIVE_FALLBACKS, ReactiveAvoidance, ReactiveSettings
-from controllers.runner import LOCAL_METHODS, METHODS, ApproachThenTrack, run
-from controllers.simulation import SimulationResult, simulate
-from controllers.sweeps import SweepInterrupted, sweep
-from controllers.thesis_local import ThesisLocal
-from controllers.viewer_server import ViewerServer
-from robots.errors import ArmguardError, InvalidParameter, SolverFailure
+from robots.moved import keep
+
+#: 0.1's module paths, still importable.
+keep(
+    {
+        "controllers.local_avoidance": "controllers.online",
+        "controllers.reactive": "controllers.online",
+        "controllers.reactive_kernels": "controllers.online.kernels",
+        "controllers.computed_torque": "controllers.laws.computed_torque",
+        "controllers.thesis_local": "controllers.laws.thesis_local",
+        "controllers.runner": "controllers.experiments.runner",
+        "controllers.metrics": "controllers.experiments.metrics",
+        "controllers.compare": "controllers.experiments.compare",
+        "controllers.variants": "controllers.experiments.variants",
+        "controllers.sweeps": "controllers.experiments.sweeps",
+        "controllers.plots": "controllers.viz.plots",
+        "controllers.playback": "controllers.viz.playback",
+        "controllers.static_html": "controllers.viz.static_html",
+        "controllers.viewer_server": "controllers.viz.viewer_server",
+        "controllers.snapshot": "controllers.viz.snapshot",
+    }
+)
+
+from controllers import scenarios  # noqa: E402 (after the old paths are kept)
+from controllers.experiments import LOCAL_METHODS, METHODS, ApproachThenTrack, run  # noqa: E402
+from controllers.experiments.sweeps import SweepInterrupted, sweep  # noqa: E402
+from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker  # noqa: E402
+from controllers.online import (  # noqa: E402
+    FALLBACKS,
+    REACTIVE_FALLBACKS,
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveAvoidance,
+    ReactiveSettings,
+    TickReport,
+)
+from controllers.simulation import SimulationResult, simulate  # noqa: E402
+from controllers.viz import Playback, ViewerServer  # noqa: E402
+from robots.errors import ArmguardError, InvalidParameter, SolverFailure  # noqa: E402
 
 __all__ = [
     "FALLBACKS",
@@ -33,6 +65,7 @@ __all__ = [
     "SolverFailure",
     "SweepInterrupted",
     "ThesisLocal",
+    "TickReport",
     "TrajectoryTracker",
     "ViewerServer",
     "run",

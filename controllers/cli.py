@@ -10,7 +10,7 @@ Subcommands:
 - ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario
   with a global (``global-clip``, ``global-optimize``) or local (``local``, ``reactive``,
   ``thesis-local``) method, print its figures, write ``metrics.json``, ``trajectory.npz`` and
-  the PNG figures of :mod:`controllers.plots` to ``out/NAME/`` (``--no-plot``: no figures); a
+  the PNG figures of :mod:`controllers.viz.plots` to ``out/NAME/`` (``--no-plot``: no figures); a
   progress bar on stderr for runs longer than a second; ``--html`` writes ``playback.html``
   (the run in meshcat, self-contained, offline); ``--meshcat`` plays it in a live viewer on
   127.0.0.1 (``--host`` to expose it, ``--port``, ``--loop``, ``--serve-for S``) until Ctrl-C,
@@ -45,11 +45,11 @@ import numpy as np
 
 import robots
 from controllers import scenarios
-from controllers.compare import compare, markdown_table, write_comparison
-from controllers.playback import Playback
-from controllers.plots import save_figures
-from controllers.runner import METHODS, run
-from controllers.viewer_server import LOOPBACK
+from controllers.experiments.compare import compare, markdown_table, write_comparison
+from controllers.experiments.runner import METHODS, run
+from controllers.viz.playback import Playback
+from controllers.viz.plots import save_figures
+from controllers.viz.viewer_server import LOOPBACK
 from robots.analytic import INCH
 from robots.crosscheck import crosscheck, random_states
 from robots.errors import ArmguardError
@@ -387,8 +387,8 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from controllers.sweeps import SweepInterrupted, cores, markdown_summary, sweep
-    from controllers.variants import parameter_names
+    from controllers.experiments.sweeps import SweepInterrupted, cores, markdown_summary, sweep
+    from controllers.experiments.variants import parameter_names
 
     sc = scenarios.get(args.name)
     if args.parameters:

@@ -119,8 +119,9 @@ def simulate(
 
     Args:
         robot: The plant (its Pinocchio model; ABA gives the accelerations).
-        policy: ``policy(t, q, v) -> tau``, called once per control period; if it has a
-            ``diagnostics`` dict, its scalar and fixed-shape entries are recorded every tick.
+        policy: ``policy(t, q, v) -> tau``, called once per control period; if it has
+            ``diagnostics`` (a mapping), its scalar and fixed-shape entries are recorded every
+            tick.
         duration: Simulated time (s, > 0).
         dt: Control period (s), in (0, 0.1].
         q0: Initial configuration (default ``robot.q0``).
@@ -218,7 +219,13 @@ def simulate(
 
 
 def _record(store: dict[str, list], diagnostics: Any, k: int) -> None:
-    """Append the numeric diagnostics of tick ``k``; a name missing at any tick is dropped."""
+    """Append the numeric diagnostics of tick ``k``; a name missing at any tick is dropped.
+
+    ``diagnostics`` is a mapping (a :class:`~controllers.TickReport` or a dict), or anything
+    else (nothing recorded).
+    """
+    if hasattr(diagnostics, "as_dict"):
+        diagnostics = diagnostics.as_dict()
     if not isinstance(diagnostics, dict):
         return
     for name, value in diagnostics.items():

@@ -1,7 +1,7 @@
 """Headless Chromium for the playback tests (Python playwright driving Debian's chromium).
 
 Outside CI a missing Chromium skips the browser tests with how to install it; with ``CI=true``
-it fails them. The flags are armguard's own (``controllers.snapshot``): WebGL on the CPU
+it fails them. The flags are armguard's own (``controllers.viz.snapshot``): WebGL on the CPU
 (SwiftShader) and no traffic off the machine.
 """
 
@@ -15,7 +15,12 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 
-from controllers.snapshot import CHROMIUM_FLAGS, WEBGL_FLAGS, BrowserMissing, chromium_executable
+from controllers.viz.snapshot import (
+    CHROMIUM_FLAGS,
+    WEBGL_FLAGS,
+    BrowserMissing,
+    chromium_executable,
+)
 
 NO_WEBGL = ("--disable-webgl", "--disable-3d-apis")
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fakes
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -11,7 +12,7 @@ import robots
 from avoidance import Point, PointSet, Sphere, Wall
 from avoidance.paths import Hold
 from controllers import FALLBACKS, LocalAvoidance, LocalSettings, simulate
-from controllers.local_avoidance import clearance_criterion
+from controllers.online import clearance_criterion
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
 WALL = Wall((1.0, 0.0, 0.0), 0.3)
@@ -24,7 +25,7 @@ def _planar_at(point=(0.75, 0.0, 0.0)):
 
 def _accel(ctl: LocalAvoidance) -> np.ndarray:
     """The joint acceleration the last tick applied (rad/s^2)."""
-    return ctl._x_prev[: ctl.n].copy()
+    return ctl.memory.a_applied.copy()
 
 
 # ----------------------------------------------------------------------------- the criterion H
@@ -208,7 +209,7 @@ def test_fixed_sparsity_and_one_workspace():
     robot, q = _planar_at((0.6, 0.05, 0.0))
     ref = Hold((0.2, 0.1, 0.0), 1.0)  # behind the wall: the tool runs to it and stays on it
     ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, reference=ref)
-    solver, relaxed, nnz = ctl._solver, ctl._relaxed, ctl._A.nnz
+    solver, relaxed, nnz = ctl.workspace, ctl.relaxed.workspace, ctl.assembly.A.nnz
     rows_on = []
     v = np.zeros(2)
     for k in range(400):
@@ -218,7 +219,8 @@ def test_fixed_sparsity_and_one_workspace():
         v = v + 1e-3 * a
         q = pin.integrate(robot.model, q, 1e-3 * v)
     assert min(rows_on) == 0 and max(rows_on) > 0  # switched on during the run
-    assert ctl._solver is solver and ctl._relaxed is relaxed and ctl._A.nnz == nnz
+    assert ctl.workspace is solver and ctl.relaxed.workspace is relaxed
+    assert ctl.assembly.A.nnz == nnz
     assert ctl.ticks == 400 and sum(ctl.failures.values()) == 400
     assert ctl.failures["brake"] == 0
 
@@ -262,17 +264,13 @@ def test_strict_mode_raises_solver_failure():
 
 def test_solver_exception_then_both_solvers_failing():
     robot, q, v = _near_wall_state()
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0)
-
-    def boom(*args, **kwargs):
-        raise RuntimeError("injected fault")
-
-    ctl._solver.solve = boom
+    make = fakes.factory(main=fakes.error("injected fault"))
+    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     assert ctl.diagnostics["fallback"] == "relaxed"
     assert "injected fault" in ctl.diagnostics["primary_status"]
     assert np.all(np.isfinite(tau))
-    ctl._relaxed.solve = boom
+    make.made["relaxed"].fault = fakes.error("injected fault")
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]), t=1e-3)
     assert ctl.diagnostics["fallback"] == "previous"  # the last tick's plan, shifted, still fits
     assert np.all(np.isfinite(tau))
@@ -376,6 +374,6 @@ def test_row_names_are_readable():
     names = [ctl.row_name(r) for r in range(ctl.n_rows)]
     assert "knot_distance[knot 2, elbow, front]" in names
     assert "barrier[tool, front]" in names and "next_tick[elbow, front]" in names
-    assert any(n.startswith("torque[stage 0") for n in names)
+    assert "torque[elbow]" in names and "plan_torque[stage 2, waist]" in names
     with pytest.raises(InvalidParameter, match="row"):
         ctl.row_name(ctl.n_rows)

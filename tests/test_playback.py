@@ -27,11 +27,11 @@ from conftest import interruptible
 import robots
 from avoidance.geometry import Point, Sphere, Wall
 from controllers import scenarios
-from controllers.local_avoidance import LocalSettings
-from controllers.playback import ROOT, Playback
-from controllers.runner import run
+from controllers.experiments.runner import run
+from controllers.online import LocalSettings
 from controllers.simulation import simulate
-from controllers.viewer_server import ViewerServer
+from controllers.viz.playback import ROOT, Playback
+from controllers.viz.viewer_server import ViewerServer
 from robots.errors import InvalidParameter
 
 ARMS = ("planar_2link", "crs_3dof", "panda")
@@ -412,7 +412,7 @@ def test_live_viewer_exposed_only_when_asked():
 def test_the_server_dies_with_its_owner():
     """A process killed by a signal leaves no viewer server holding the port."""
     code = (
-        "from controllers.viewer_server import ViewerServer; import time; "
+        "from controllers.viz.viewer_server import ViewerServer; import time; "
         "s = ViewerServer(); print(s.process.pid, s.port, flush=True); time.sleep(60)"
     )
     owner = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -489,7 +489,7 @@ def _viewer_servers(parent: int) -> list[int]:
                 cmd = (entry / "cmdline").read_bytes().split(b"\0")
             except OSError:
                 continue
-            if b"controllers.viewer_server" in cmd and str(parent).encode() in cmd:
+            if b"controllers.viz.viewer_server" in cmd and str(parent).encode() in cmd:
                 out.append(int(entry.name))
     return out
 

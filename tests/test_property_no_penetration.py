@@ -26,7 +26,7 @@ import robots
 from avoidance import Point, PointSet, Wall
 from avoidance.paths import Hold, Line
 from controllers import LocalAvoidance, ReactiveAvoidance, simulate
-from controllers.metrics import point_clearances
+from controllers.experiments.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
 _KINDS = ("hold", "line", "jump")  # the references drawn: held, a straight move, a jump
@@ -135,16 +135,25 @@ class _Fixed:
 # OSQP's iteration cap for tens of ticks (the folded or fast-moving planar arm), the previous-plan
 # fallback carries the arm on, and the relaxed fallback then lets it into the wall. The
 # single-step form holds the wall on the same cases (the test after this one).
-_COUNTEREXAMPLES = [(652, "line"), (171, "line"), (5497, "jump")]
+_COUNTEREXAMPLES = [(171, "line"), (5497, "jump")]
+# 652/line went 39 mm in at 0.1; it keeps clear now (0.010 mm), by round-off, not by a fix: the
+# QPs agree with 0.1's to 1e-13 until tick 36, where OSQP hits its iteration cap and the two
+# runs part. It stays here as an ordinary test of a hard case.
+_HARD = [(652, "line")]
 
 
-@pytest.mark.xfail(strict=True, reason="known: LocalAvoidance penetrates on these planar cases")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: LocalAvoidance penetrates")
 @pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
 def test_local_avoidance_counterexamples(seed, kind):
     _check("planar_2link", _Fixed(seed, kind))
 
 
-@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
+@pytest.mark.parametrize(("seed", "kind"), _HARD)
+def test_local_avoidance_on_a_hard_case(seed, kind):
+    _check("planar_2link", _Fixed(seed, kind))
+
+
+@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES + _HARD)
 def test_the_reactive_form_holds_the_wall_on_those_cases(seed, kind):
     _check("planar_2link", _Fixed(seed, kind), ReactiveAvoidance)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fakes
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -9,6 +10,7 @@ import pytest
 from avoidance import Point, Sphere, Wall
 from avoidance.paths import Hold
 from controllers import (
+    FALLBACKS,
     REACTIVE_FALLBACKS,
     ReactiveAvoidance,
     ReactiveSettings,
@@ -16,7 +18,7 @@ from controllers import (
     run,
     simulate,
 )
-from controllers.metrics import point_clearances
+from controllers.experiments.metrics import point_clearances
 from robots.errors import InvalidParameter
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -139,8 +141,8 @@ def test_points_with_offsets_are_frames_of_a_private_model(planar):
     ctl.torque(q, v, [1.0, 1.0, 0.0])
     ref = PointSet(planar, pts)
     P, J = ref.compute(q)
-    np.testing.assert_allclose(ctl._P[1], P[0], atol=1e-12)
-    np.testing.assert_allclose(ctl._Jp[1], J[0], atol=1e-12)
+    np.testing.assert_allclose(ctl.frames.P[1], P[0], atol=1e-12)
+    np.testing.assert_allclose(ctl.frames.Jp[1], J[0], atol=1e-12)
     assert planar.model.nframes == ctl.model.nframes - 1  # the robot's model is untouched
 
 
@@ -173,22 +175,22 @@ def test_every_points_terms_equal_pinocchio_and_finite_differences(name):
     pts = _ARM_POINTS[name]
     ctl = ReactiveAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], points=pts, kp=50.0)
     ref = PointSet(robot, pts)
-    rows = ctl._point_frames
+    rows = ctl.frames.point_frames
     rng = np.random.default_rng(11)
     for _ in range(5):
         q = robot.random_configuration(rng)
         v = rng.uniform(-1.5, 1.5, robot.nv)
         ctl.torque(q, v, robot.ee_position(q))
         P, J = (x.copy() for x in ref.compute(q))  # PointSet reuses its buffers
-        np.testing.assert_allclose(ctl._P[rows], P, atol=1e-12)
-        np.testing.assert_allclose(ctl._Jp[rows], J, atol=1e-12)
-        np.testing.assert_allclose(ctl._Pd[rows], J @ v, atol=1e-12)
+        np.testing.assert_allclose(ctl.frames.P[rows], P, atol=1e-12)
+        np.testing.assert_allclose(ctl.frames.Jp[rows], J, atol=1e-12)
+        np.testing.assert_allclose(ctl.frames.Pd[rows], J @ v, atol=1e-12)
         h = 1e-5
         Jf = ref.compute(pin.integrate(robot.model, q, h * v))[1].copy()  # its buffer
         Jb = ref.compute(pin.integrate(robot.model, q, -h * v))[1].copy()
-        np.testing.assert_allclose(ctl._B[rows], (Jf - Jb) @ v / (2 * h), atol=1e-6)
+        np.testing.assert_allclose(ctl.frames.B[rows], (Jf - Jb) @ v / (2 * h), atol=1e-6)
         tool = _tool_acceleration(robot, q, v, np.zeros(robot.nv))
-        np.testing.assert_allclose(ctl._B[0], tool, atol=1e-12)
+        np.testing.assert_allclose(ctl.frames.B[0], tool, atol=1e-12)
 
 
 def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
@@ -215,12 +217,12 @@ def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
         h = 1e-6
         Jf = ref.compute(q + h * v)[1].copy()
         drift = (Jf - ref.compute(q - h * v)[1]) @ v / (2 * h)
-        d = (P @ normals.T - offsets - ctl._radii[:, None]).ravel()
+        d = (P @ normals.T - offsets - ctl.frames.radii[:, None]).ravel()
         dd = (np.einsum("mij,j->mi", J, v) @ normals.T).ravel()
         ddd = (drift @ normals.T).ravel()
         gap = d - s.safety_distance
         closing = np.minimum(dd, 0.0)
-        on = d + s.braking_time * closing - closing**2 / (2 * b) < s.activation_distance
+        on = d + s.activation_time * closing - closing**2 / (2 * b) < s.activation_distance
         root = np.sqrt(2 * b * np.maximum(gap, 1e-9))
         needed = np.maximum.reduce(
             [
@@ -230,7 +232,9 @@ def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
             ]
         )
         expected = np.where(on, needed - ddd, -1e30)
-        np.testing.assert_allclose(ctl._l[: ctl.n_pairs], expected, rtol=1e-7, atol=1e-4)
+        np.testing.assert_allclose(
+            ctl.assembly.lower[: ctl.n_pairs], expected, rtol=1e-7, atol=1e-4
+        )
         assert ctl.diagnostics["rows_on"] == int(on.sum())
         assert ctl.diagnostics["min_distance"] == pytest.approx(d.min(), abs=1e-12)
         seen.update(on.tolist())
@@ -317,8 +321,8 @@ def test_a_start_inside_the_wall_relaxes_and_names_the_row(planar):
     tau = ctl.torque(q, v, [1.6, 0.0, 0.0])
     d = ctl.diagnostics
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= planar.effort_limit + 1e-9)
-    assert d["fallback"] == "relaxed" and d["status"] == 1
-    assert d["conflicts"] == ["distance: tool / " + wall.name]
+    assert d["fallback"] == "relaxed" and d["status"] == FALLBACKS.index("relaxed")
+    assert d["conflicts"] == ("distance[tool, " + wall.name + "]",)
     assert "infeasible" in d["primary_status"] or "missed" in d["primary_status"]
 
 
@@ -334,38 +338,30 @@ def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
 def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     wall = Wall((1, 0, 0), 0.3)
     settings = ReactiveSettings(max_iter=1) if fault == "max_iter" else None
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings)
-    if fault == "raise":
-
-        def broken(ext):
-            raise RuntimeError("injected")
-
-        ctl._fault = broken
+    make = fakes.factory(
+        main=fakes.error("solver raised RuntimeError: injected") if fault == "raise" else None
+    )
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings, workspace=make)
     q, v = np.array([-1.1, 2.3]), np.zeros(2)
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     assert np.all(np.isfinite(tau))
     d = ctl.diagnostics
     if fault == "max_iter":  # one ADMM step: accepted only if every row holds, else relaxed
         assert d["inaccurate"] == 1
-        assert d["fallback"] == "relaxed" or d["violation"] <= ctl.s.check_tolerance
+        assert d["fallback"] == "relaxed" or d["violation"] <= 1.0
     else:
         assert d["fallback"] in ("relaxed", "brake")
     if fault == "raise":
         assert "injected" in ctl.diagnostics["primary_status"]
-        ctl._fault = None
+        make.made["main"].fault = None
         ctl.torque(q, v, [0.2, 0.0, 0.0])
         assert ctl.diagnostics["fallback"] == "qp"  # recovered on the next tick
 
 
 def test_the_brake_is_damped_gravity_compensation(planar):
     """Both QPs fail: the torque is h - M (k v), within the limits."""
-    ctl = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
-
-    def broken(ext):
-        raise RuntimeError("injected")
-
-    ctl._fault = broken
-    ctl._relaxed.solve = lambda **kw: (_ for _ in ()).throw(RuntimeError("relaxed too"))
+    make = fakes.factory(main=fakes.error(), relaxed=fakes.error("relaxed too"))
+    ctl = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make)
     q, v = np.array([-1.1, 2.3]), np.array([0.4, -0.3])
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     expected = planar.nonlinear_effects(q, v) - planar.mass_matrix(q) @ (20.0 * v)
@@ -454,12 +450,10 @@ def test_a_joint_reference_is_tracked_in_free_space(planar):
 
 def test_without_torque_limits_the_bounds_stay_at_osqps_infinity(planar):
     """An infinite limit is OSQP's infinity (1e30), never beyond it; the torque is the one a
-    huge finite limit gives, to OSQP's tolerance (the per-tick clamping runs only when some
-    limit is infinite)."""
+    huge finite limit gives, to OSQP's tolerance."""
     wall = Wall((1, 0, 0), 0.8)
     free = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=np.inf)
     huge = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e12)
-    assert free._clamp and not huge._clamp
     rng = np.random.default_rng(8)
     solved = 0
     for _ in range(40):
@@ -467,7 +461,8 @@ def test_without_torque_limits_the_bounds_stay_at_osqps_infinity(planar):
         v = rng.uniform(-1, 1, 2)
         x_ref = np.array([0.9, 0.4, 0.0]) + rng.uniform(-0.2, 0.2, 3)
         a, b = free.torque(q, v, x_ref), huge.torque(q, v, x_ref)
-        assert np.all(np.abs(free._l) <= 1e30) and np.all(np.abs(free._u) <= 1e30)
+        bounds = np.concatenate([free.assembly.lower, free.assembly.upper])
+        assert np.all(np.abs(bounds) <= 1e30)
         assert free.diagnostics["fallback"] == huge.diagnostics["fallback"]
         solved += free.diagnostics["fallback"] == "qp"
         np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-3)  # OSQP's tolerance, 1e-6 scaled

@@ -22,6 +22,7 @@ import tracemalloc
 from dataclasses import replace
 from pathlib import Path
 
+import fakes
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -38,7 +39,7 @@ from controllers import (
     run,
     scenarios,
 )
-from controllers.metrics import point_clearances
+from controllers.experiments.metrics import point_clearances
 from controllers.simulation import simulate
 from robots.errors import ModelError
 
@@ -304,65 +305,31 @@ def test_loading_a_urdf_never_fetches_from_the_network(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- solver faults
-class _Info:
-    """An OSQP info whose status says the problem is infeasible, whatever was solved."""
-
-    def __init__(self, real):
-        self._real = real
-        self.status_val, self.status = 3, "primal infeasible"
-
-    def __getattr__(self, name):
-        return getattr(self._real, name)
-
-
-def test_a_forced_non_solved_status_falls_back_in_the_same_tick(planar):
+@pytest.mark.parametrize("form", FORMS)
+def test_a_forced_non_solved_status_falls_back_in_the_same_tick(planar, form):
     """Both forms: the solver 'solves', but reports an infeasible status: never trusted."""
-    from types import SimpleNamespace
-
     q, v, x = np.array([-1.1, 2.3]), np.zeros(2), [0.2, 0.0, 0.0]
-    local = LocalAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
-    real = local._solver.solve
-
-    def lying(**kw):
-        res = real(**kw)
-        return SimpleNamespace(x=res.x, y=res.y, info=_Info(res.info))
-
-    local._solver.solve = lying
-    assert np.all(np.isfinite(local.torque(q, v, x)))
-    assert local.diagnostics["fallback"] != "qp"
-    assert "infeasible" in local.diagnostics["primary_status"]
-    local._solver.solve = real
-    local.torque(q, v, x)
-    assert local.diagnostics["fallback"] == "qp"  # it continues
-
-    reactive = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
-    ext = reactive._ext
-
-    class Lying:
-        def __getattr__(self, name):
-            return _Info(ext.info) if name == "info" else getattr(ext, name)
-
-    reactive._ext = Lying()
-    assert np.all(np.isfinite(reactive.torque(q, v, x)))
-    assert reactive.diagnostics["fallback"] == "relaxed"
-    assert "infeasible" in reactive.diagnostics["primary_status"]
-    reactive._ext = ext
-    reactive.torque(q, v, x)
-    assert reactive.diagnostics["fallback"] == "qp"
+    make = fakes.factory(main=fakes.status(3))  # primal infeasible, whatever was solved
+    ctl = form(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make)
+    assert np.all(np.isfinite(ctl.torque(q, v, x)))
+    assert ctl.diagnostics["fallback"] != "qp"
+    assert "infeasible" in ctl.diagnostics["primary_status"]
+    make.made["main"].fault = None
+    ctl.torque(q, v, x)
+    assert ctl.diagnostics["fallback"] == "qp"  # it continues
 
 
-@pytest.mark.parametrize("form", ["reactive", "local"])
+@pytest.mark.parametrize("form", FORMS)
 def test_ctrl_c_during_an_osqp_solve_stops_the_controller(planar, form):
     """OSQP catches SIGINT while it solves and returns 'interrupted'; that must come back as
     a KeyboardInterrupt, not be taken for a failed QP (a fallback tick and a lost Ctrl-C).
     The solve is made to run for seconds (no termination check, 10^8 iterations), so the
     signal sent 0.3 s in lands inside it."""
-    cls = ReactiveAvoidance if form == "reactive" else LocalAvoidance
     wall = Wall((1.0, 0.0, 0.0), 0.3)
-    ctl = cls(planar, obstacles=[wall], kp=95.0, kv=19.5)
+    ctl = form(planar, obstacles=[wall], kp=95.0, kv=19.5)
     q = np.array([-1.186399552299, 2.372799104599])
     ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])  # set up and warm
-    ctl._solver.update_settings(max_iter=10**8, check_termination=0)
+    ctl.workspace.update_settings(max_iter=10**8, check_termination=0)
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     started = time.perf_counter()
     timer.start()
@@ -374,46 +341,45 @@ def test_ctrl_c_during_an_osqp_solve_stops_the_controller(planar, form):
     assert time.perf_counter() - started < 5.0
 
 
-@pytest.mark.parametrize("form", ["reactive", "local"])
-def test_a_ctrl_c_osqp_swallowed_after_its_last_check_still_stops_the_controller(planar, form):
+def test_a_ctrl_c_osqp_swallowed_after_its_last_check_is_still_seen():
     """A SIGINT that reaches OSQP's handler after its last look at its flag leaves the status
-    'solved': the flag itself must still turn it into a KeyboardInterrupt. The race is made
-    deterministic with OSQP's own exported listener: its handler installed, SIGINT sent (and
+    'solved': OSQP's own flag must still turn it into a KeyboardInterrupt. The race is made
+    deterministic with OSQP's exported listener: its handler installed, SIGINT sent (and
     caught by it, not by Python), Python's handler restored, as at the end of such a solve."""
     import ctypes
 
+    import scipy.sparse as sp
     from osqp import ext_builtin
 
+    from avoidance.interrupts import raise_if_interrupted
+    from avoidance.qp import OsqpWorkspace
+    from avoidance.qp.workspace import SOLVED
+
     lib = ctypes.CDLL(ext_builtin.__file__)
-    cls = ReactiveAvoidance if form == "reactive" else LocalAvoidance
-    ctl = cls(planar, obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0, kv=19.5)
-    q = np.array([-1.186399552299, 2.372799104599])
-    ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])  # a normal solve: no interrupt
-    solve = ctl._ext.solve if form == "reactive" else ctl._solver.solve
-
-    def solve_and_swallow(*args, **kwargs):
-        result = solve(*args, **kwargs)
-        lib.osqp_start_interrupt_listener()
-        try:
-            os.kill(os.getpid(), signal.SIGINT)  # delivered to OSQP's handler: swallowed
-        finally:
-            lib.osqp_end_interrupt_listener()
-        return result
-
-    if form == "reactive":
-        ctl._ext = _Proxy(ctl._ext, solve=solve_and_swallow)
-    else:
-        ctl._solver = _Proxy(ctl._solver, solve=solve_and_swallow)
+    ws = OsqpWorkspace(sp.csc_matrix(np.eye(2)), sp.csc_matrix(np.eye(2)))
+    assert ws.solve().solved  # a solve clears OSQP's flag (an earlier test may have set it)
+    raise_if_interrupted(SOLVED)  # no interrupt yet: nothing raised
+    lib.osqp_start_interrupt_listener()
+    try:
+        os.kill(os.getpid(), signal.SIGINT)  # delivered to OSQP's handler: swallowed
+    finally:
+        lib.osqp_end_interrupt_listener()
+    assert lib.osqp_is_interrupted() != 0  # the status alone says nothing
     with pytest.raises(KeyboardInterrupt):
-        ctl.torque(q, np.zeros(2), [0.74, 0.01, 0.0])
-    assert lib.osqp_is_interrupted() != 0  # the status alone said nothing
+        raise_if_interrupted(SOLVED)
 
 
-class _Proxy:
-    """An object with one attribute replaced, the rest forwarded."""
+@pytest.mark.parametrize("form", FORMS)
+def test_a_ctrl_c_from_the_workspace_reaches_the_caller(planar, form):
+    """A KeyboardInterrupt out of a solve (what the workspace raises on an OSQP interrupt)
+    goes through the controller: no fallback tick, nothing half-done."""
 
-    def __init__(self, inner, **replaced):
-        self._inner, self._replaced = inner, replaced
+    def interrupted(real):
+        raise KeyboardInterrupt
 
-    def __getattr__(self, name):
-        return self._replaced[name] if name in self._replaced else getattr(self._inner, name)
+    make = fakes.factory(main=interrupted)
+    ctl = form(planar, obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0, workspace=make)
+    q = np.array([-1.186399552299, 2.372799104599])
+    with pytest.raises(KeyboardInterrupt):
+        ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])
+    assert ctl.ticks == 0

@@ -15,7 +15,7 @@ import pytest
 
 import robots
 from controllers import LocalSettings, run
-from controllers.metrics import point_clearances
+from controllers.experiments.metrics import point_clearances
 from controllers.scenarios import get
 
 PENETRATION = 0.05e-3  # m

@@ -22,8 +22,13 @@ import robots
 from avoidance import Circle, Shifted, Wall, path_centre
 from controllers import InvalidParameter, run, scenarios
 from controllers.cli import main, parse_grid
-from controllers.sweeps import TIMING_COLUMNS, SweepInterrupted, markdown_summary, sweep
-from controllers.variants import RANDOM_LIMITS, apply_variant, grid_variants, random_variants
+from controllers.experiments.sweeps import TIMING_COLUMNS, SweepInterrupted, markdown_summary, sweep
+from controllers.experiments.variants import (
+    RANDOM_LIMITS,
+    apply_variant,
+    grid_variants,
+    random_variants,
+)
 
 FIG4_7 = scenarios.get("fig4_7")
 FIG4_12 = scenarios.get("fig4_12")
@@ -79,10 +84,10 @@ def test_start_state_and_tuning_variants():
     sc, _ = apply_variant(FIG4_7, {"q0_2": 0.2})
     assert sc.q0 == (0.0, 0.2)
     _, kw = apply_variant(FIG4_7, {"safety_distance": 0.01, "horizon": 8.0})
-    assert kw["local_settings"].safety_distance == 0.01
-    assert kw["local_settings"].horizon == 8 and isinstance(kw["local_settings"].horizon, int)
+    assert kw["settings"].safety_distance == 0.01
+    assert kw["settings"].horizon == 8 and isinstance(kw["settings"].horizon, int)
     _, kw = apply_variant(FIG4_7, {"method": "reactive", "braking_deceleration": 3.0})
-    assert kw["reactive_settings"].braking_deceleration == 3.0
+    assert kw["settings"].braking_deceleration == 3.0
     with pytest.raises(InvalidParameter, match="horizon"):
         apply_variant(FIG4_7, {"method": "reactive", "horizon": 8})
     with pytest.raises(InvalidParameter, match="method"):
@@ -198,7 +203,7 @@ def test_a_sweep_runs_unchanged_on_an_existing_cluster_by_its_address():
 
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_path, monkeypatch):
-    import controllers.sweeps as sweeps
+    import controllers.experiments.sweeps as sweeps
 
     grid = {"kp": [70.0, 80.0, 90.0, 100.0, 110.0]}
     common = dict(grid=grid, method="reactive", workers=0, frame=False, figures=False)

@@ -17,6 +17,7 @@ A controller takes a *workspace factory* (``workspace=``), called as
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, NamedTuple, Protocol
 
@@ -104,7 +105,12 @@ class SolveResult(NamedTuple):
     @property
     def finite(self) -> bool:
         """A primal solution exists and every entry is finite."""
-        return self.x is not None and bool(np.all(np.isfinite(self.x)))
+        x = self.x
+        if x is None:
+            return False
+        if x.size <= 64:  # a Python loop is faster than numpy on a few entries
+            return all(map(math.isfinite, x.tolist()))
+        return bool(np.isfinite(x).all())
 
 
 class Workspace(Protocol):
@@ -169,6 +175,7 @@ class OsqpWorkspace:
             **settings,
         )
         self._ext = self.solver._solver  # the C solver: updates without the wrapper's copies
+        self._polish = bool(settings.get("polishing", False))
 
     def __repr__(self) -> str:
         return f"OsqpWorkspace(role={self.role!r})"
@@ -212,12 +219,6 @@ class OsqpWorkspace:
         status = info.status_val
         raise_if_interrupted(status)  # Ctrl-C during the solve: OSQP caught it
         solution = ext.solution
-        return SolveResult(
-            status,
-            solution.x,
-            solution.y,
-            info.iter,
-            info.solve_time + info.polish_time,
-            info.update_time,
-            info.prim_res,
-        )
+        solve_time = info.solve_time + info.polish_time if self._polish else info.solve_time
+        x, y = solution.x, solution.y
+        return SolveResult(status, x, y, info.iter, solve_time, info.update_time, info.prim_res)

@@ -5,6 +5,7 @@ setup (:mod:`.setup`), settings validator (:mod:`.settings`), fallback ladder (:
 and tick report (:mod:`.report`).
 """
 
+from avoidance.terms.nullspace import clearance_criterion
 from controllers.online.local import LocalAvoidance, PlanMemory
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import FALLBACKS, LEVEL, REACTIVE_FALLBACKS, TickReport
@@ -23,4 +24,5 @@ __all__ = [
     "Setup",
     "TickReport",
     "arm_limits",
+    "clearance_criterion",
 ]

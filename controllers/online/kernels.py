@@ -11,7 +11,8 @@ Conventions: Pinocchio's world joint Jacobian ``J6`` (``data.J``, (6, nv), rows 
 angular, at the world origin) and its time derivative ``dJ6`` (``data.dJ``); points at world
 positions ``P`` (k, 3) (m); ``support[k, c]`` is 1 where joint column ``c`` moves point ``k``.
 Constants travel in one-element record arrays with named fields (:data:`PAIR_CONSTANTS`,
-:data:`QP_CONSTANTS`). Every output buffer is preallocated by the caller and written in place;
+:data:`QP_CONSTANTS`), read by name (``pc["dt"]``). Every output buffer is preallocated by the
+caller and written in place;
 the constraint matrix is written in its CSC data order, column by column: the pair rows, the
 torque rows, then the column's joint row.
 
@@ -147,11 +148,11 @@ def pair_bounds(d, dd, ddd, constants, lower, state):
     for i in range(d.shape[0]):
         di, ri = d[i], dd[i]
         smallest = min(smallest, di)
-        if approach_distance(di, ri, pc.look_ahead, pc.half_inverse_b) < pc.activation:
-            gap = di - pc.safety
-            barrier = barrier_bound(gap, ri, ddd[i], pc.c0, pc.c1)
-            next_tick = next_tick_bound(gap, ri, ddd[i], pc.dt)
-            braking = braking_bound(gap, ri, ddd[i], pc.brake_b, pc.brake_k)
+        if approach_distance(di, ri, pc["look_ahead"], pc["half_inverse_b"]) < pc["activation"]:
+            gap = di - pc["safety"]
+            barrier = barrier_bound(gap, ri, ddd[i], pc["c0"], pc["c1"])
+            next_tick = next_tick_bound(gap, ri, ddd[i], pc["dt"])
+            braking = braking_bound(gap, ri, ddd[i], pc["brake_b"], pc["brake_k"])
             lower[i] = max(barrier, next_tick, braking)
             state[i] = 1
             on += 1
@@ -212,10 +213,10 @@ def null_space_cost(v, d, gJ, min_distance, posture_error, constants, q):
     qc = constants[0]
     n, pairs = v.shape[0], d.shape[0]
     for c in range(n):
-        q[c] += qc.w_damp * v[c] - qc.w_posture * posture_error[c]
-    if pairs and qc.w_grad != 0.0 and min_distance < qc.influence:
+        q[c] += qc["w_damp"] * v[c] - qc["w_posture"] * posture_error[c]
+    if pairs and qc["w_grad"] != 0.0 and min_distance < qc["influence"]:
         for r in range(pairs):
-            w = qc.w_grad * clearance_weight(d[r], qc.influence)
+            w = qc["w_grad"] * clearance_weight(d[r], qc["influence"])
             if w != 0.0:
                 for c in range(n):
                     q[c] -= w * gJ[r, c]
@@ -236,11 +237,11 @@ def row_data(M, h, v, q, gJ, constants, limits, torque_bounds, position_limits, 
     for c in range(n):
         lower[pairs + c] = max(torque_bounds[0, c] - h[c], -_INF)
         upper[pairs + c] = min(torque_bounds[1, c] - h[c], _INF)
-        step = limits[2, c] * qc.inv_dt
-        lo, hi = -step - v[c] * qc.inv_dt, step - v[c] * qc.inv_dt
+        step = limits[2, c] * qc["inv_dt"]
+        lo, hi = -step - v[c] * qc["inv_dt"], step - v[c] * qc["inv_dt"]
         if position_limits:
-            lo = max(lo, joint_barrier_lower(q[c], v[c], limits[0, c], qc.b0, qc.b1))
-            hi = min(hi, joint_barrier_upper(q[c], v[c], limits[1, c], qc.b0, qc.b1))
+            lo = max(lo, joint_barrier_lower(q[c], v[c], limits[0, c], qc["b0"], qc["b1"]))
+            hi = min(hi, joint_barrier_upper(q[c], v[c], limits[1, c], qc["b0"], qc["b1"]))
         lower[pairs + n + c] = max(lo, -_INF)
         upper[pairs + n + c] = min(hi, _INF)
         for r in range(pairs):
@@ -266,7 +267,7 @@ def finish(M, a, h, y, pairs, constants, torque_bounds, state, tau):
     largest = 0.0
     for i in range(y.shape[0]):
         largest = max(largest, abs(y[i]))
-    floor = constants[0].binding * (1.0 + largest)
+    floor = constants[0]["binding"] * (1.0 + largest)
     binding = 0
     for i in range(pairs):
         if abs(y[i]) > floor:

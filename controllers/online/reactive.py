@@ -56,7 +56,7 @@ from avoidance.terms import (
     TorqueLimits,
 )
 from controllers.online.base import OnlineController
-from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
+from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
@@ -183,6 +183,8 @@ class ReactiveAvoidance(OnlineController):
         s, a, dt, joints = self.s, self.a, self.dt, self.robot.joint_names
         pairs = PairNames.of(self.points, self.obstacles)
         tol, w = s.violation_tolerance, s.acceleration_slack_weight
+        limit = self.torque_limit
+        torque_tol = tol * (1.0 + np.where(np.isfinite(limit), limit, 0.0))  # relative, N m
         near = {"safety": s.safety_distance}
         flat = self.robot.model.nq == self.n  # position limits apply
         null = {
@@ -206,7 +208,7 @@ class ReactiveAvoidance(OnlineController):
                 soft=Soft(1.0, 0.5 * w),
                 tolerance=tol,
             ),
-            TorqueLimits(a, self.torque_limit, joints, tolerance=tol),
+            TorqueLimits(a, self.torque_limit, joints, tolerance=torque_tol),
             Tightest(
                 "joint_limits",
                 JointBarrier(
@@ -228,6 +230,7 @@ class ReactiveAvoidance(OnlineController):
         if not np.array_equal(asm.A.indices, expected):  # the kernels' layout of A.data
             raise AssertionError("the single-step QP's rows are not in the kernels' order")
         self._A = asm.A.data.reshape(n, width)
+        self._data = (asm.linear, asm.lower, asm.upper, asm.P.data, asm.A.data)  # OSQP's update
         asm.lower[:Pn], asm.upper[:Pn] = -OSQP_INFINITY, OSQP_INFINITY  # pair rows: no upper
         self._p_rows = asm.P.indices.astype(np.int64)
         self._p_cols = np.repeat(np.arange(n), np.diff(asm.P.indptr)).astype(np.int64)
@@ -359,12 +362,14 @@ class ReactiveAvoidance(OnlineController):
         t2 = perf_counter()
         task_error = self._qp(q, v, M, h, joint, cart, jref, nearest)
         t3 = perf_counter()
-        asm = self.assembly
-        self.workspace.update(asm.linear, asm.lower, asm.upper, asm.P.data, asm.A.data)
+        self.workspace.update(*self._data)
         t4 = perf_counter()
         result = self.workspace.solve()
         t5 = perf_counter()
-        ok, worst, bad = accept(result, asm, usable=_CHECKED, trusted=(SOLVED,))
+        if result.status == SOLVED:  # trusted to OSQP's tolerance
+            ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, []
+        else:
+            ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
         if ok:
             tau = np.empty(self.n)
             binding = self._kernels.finish(
@@ -379,39 +384,36 @@ class ReactiveAvoidance(OnlineController):
                 tau,
             )
             self.acceleration = result.x
-            trusted = result.status == SOLVED
-            violation = result.primal_residual / self.s.violation_tolerance if trusted else worst
-            outcome, primary = (
-                Outcome(
-                    "qp", result.x, result, violation, (), result.iterations, result.solve_time
-                ),
-                "",
-            )
+            level, name, conflicts, primary = 0, "qp", (), ""
+            iterations, solve_time = result.iterations, result.solve_time
+            self.failures["qp"] += 1
+            self.ticks += 1
         else:
-            tau, outcome, primary = self._fall_back(result, worst, bad, M, h, v)
-            binding = 0
+            tau, outcome, primary = self._fall_back(result, violation, bad, M, h, v)
+            name, violation, conflicts = outcome.level, outcome.violation, outcome.conflicts
+            iterations, solve_time, result = outcome.iterations, outcome.solve_time, outcome.result
+            level, binding = self._count(name), 0
         t6 = perf_counter()
         times = self.phase_times
         times[0], times[1], times[2] = t1 - started, t2 - t1, t3 - t2
         times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
-        level = self._count(outcome.level)
         inaccurate = int(level != 0 or result.status != SOLVED)
         self._store(
             level,
-            outcome.level,
-            outcome.result.name,
+            name,
+            result.name,
             primary,
-            outcome.iterations,
-            outcome.solve_time,
+            iterations,
+            solve_time,
             result.update_time,
             t6 - started,
-            outcome.violation,
+            violation,
             inaccurate,
             rows_on,
             binding,
             nearest,
             task_error,
-            outcome.conflicts,
+            conflicts,
             self._state,
         )
         return tau

@@ -160,8 +160,9 @@ class ReactiveSettings:
         rho: OSQP's initial step.
         check_termination: OSQP checks convergence every this many iterations.
         violation_tolerance: A solution other than *solved* that misses a hard row by more than
-            this (in the row's units, m/s^2 or N m: 1e-3 m/s^2 moves a point 5e-10 m in a 1 ms
-            tick) counts as failed (was ``check_tolerance``).
+            this (in the row's units, m/s^2 or rad/s^2: 1e-3 m/s^2 moves a point 5e-10 m in a
+            1 ms tick; for a torque row this times ``1 + limit``, N m) counts as failed (was
+            ``check_tolerance``).
     """
 
     nullspace_weight: float = setting(1e-4, "positive")

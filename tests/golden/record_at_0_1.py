@@ -1,5 +1,10 @@
 """Record the on-line QPs of armguard 0.1 (commit cdf77e7) on recorded states: the golden data.
 
+This is how tests/data/golden_qp.npz was made, kept for its provenance; it reads 0.1's private
+solver attributes, so it runs against that commit only:
+``git worktree add /tmp/v01 cdf77e7 && PYTHONPATH=/tmp/v01 python tests/golden/record_at_0_1.py
+tests/data/golden_qp.npz``. tests/test_golden_qp.py replays the ticks on today's controllers.
+
 For every thesis scenario and panda_wall, both on-line forms run the scenario as controllers.run
 does; at a dozen chosen ticks (approach, the switch to the Cartesian task, ticks with distance
 rows on, fallback ticks, free ticks) the data handed to OSQP (scaled P, q, A, l, u), the
@@ -15,7 +20,7 @@ import numpy as np
 
 import robots
 from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
-from controllers.runner import start_configuration
+from controllers.experiments.runner import start_configuration
 from controllers.simulation import simulate
 
 SCENARIOS = (

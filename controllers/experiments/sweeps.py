@@ -1,8 +1,8 @@
 """Sweeps: many variants of one scenario, run in parallel on Dask, streamed to disk.
 
 :func:`sweep` expands a grid and/or seeded random layouts of a scenario
-(:mod:`controllers.variants`), runs every variant with :func:`controllers.run` and returns one
-table: the variant's parameters and its metrics, one row per variant in variant order.
+(:mod:`controllers.experiments.variants`), runs every variant with :func:`controllers.run` and
+returns one table: the variant's parameters and its metrics, one row per variant in variant order.
 
 Execution: ``workers=0`` runs the variants one after the other in this process; otherwise a
 ``dask.distributed.LocalCluster`` with ``workers`` worker processes of one thread each (default
@@ -34,9 +34,15 @@ from typing import Any
 
 import numpy as np
 
-from controllers.runner import METHODS, run
+from controllers.experiments.runner import METHODS, run
+from controllers.experiments.variants import (
+    UNITS,
+    apply_variant,
+    grid_values,
+    grid_variants,
+    random_variants,
+)
 from controllers.scenarios import Scenario, get
-from controllers.variants import apply_variant, grid_values, grid_variants, random_variants
 from robots.errors import InvalidParameter
 
 __all__ = [
@@ -172,9 +178,9 @@ def sweep(
 
     Args:
         scenario: A :class:`~controllers.scenarios.Scenario` or its registered name.
-        grid: Parameter name to values (:func:`controllers.variants.parameter_names`), e.g.
+        grid: Parameter name to values (:func:`~.variants.parameter_names`), e.g.
             ``{"kp": [35, 95, 200], "dt": [0.001, 0.002]}``.
-        random: Number of seeded random layouts (:func:`controllers.variants.random_variants`);
+        random: Number of seeded random layouts (:func:`~.variants.random_variants`);
             with a grid, every layout runs every grid point.
         seed: Seed of the random layouts.
         method: The method of every variant (default the scenario's; a grid may sweep it).
@@ -411,10 +417,10 @@ def write_tables(
     (folder / "results.md").write_text(markdown_summary(rows, definition))
     written.append(folder / "results.md")
     if figures and rows:
-        from controllers.plots import sweep_figure
+        from controllers.viz.plots import sweep_figure
 
         swept = list(definition.get("grid") or {})
-        if sweep_figure(rows, swept, folder / "sweep.png") is not None:
+        if sweep_figure(rows, swept, folder / "sweep.png", UNITS) is not None:
             written.append(folder / "sweep.png")
     return written
 

@@ -19,6 +19,7 @@ each swept parameter, or, for random layouts alone, their distributions.
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Mapping
 from pathlib import Path as FilePath
 
 import matplotlib
@@ -29,16 +30,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from avoidance.geometry import Sphere, Wall
-from controllers.local_avoidance import FALLBACKS
-from controllers.metrics import point_clearances
-from controllers.reactive import REACTIVE_FALLBACKS
+from avoidance.points import point_clearances
+from controllers.online.report import FALLBACKS
 from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult
-from controllers.variants import UNITS
 from robots.analytic import INCH
 from robots.robot import Robot
 
-__all__ = ["draw_obstacles", "save_figures", "sweep_figure", "view_scale"]
+__all__ = ["comparison_figure", "draw_obstacles", "save_figures", "sweep_figure", "view_scale"]
 
 _DPI = 100
 
@@ -217,8 +216,7 @@ def _solver_figure(result: SimulationResult, out: FilePath) -> FilePath:
     top.set_ylabel("time (ms)")
     top.legend(fontsize=8)
     bottom.step(result.t, d["status"], where="post", lw=1.0)
-    levels = REACTIVE_FALLBACKS if result.metadata.get("method") == "reactive" else FALLBACKS
-    bottom.set_yticks(range(len(levels)), levels)
+    bottom.set_yticks(range(len(FALLBACKS)), FALLBACKS)  # the same level numbers for every form
     bottom.set_ylabel("fallback")
     bottom.set_xlabel("t (s)")
     for ax in (top, bottom):
@@ -229,8 +227,12 @@ def _solver_figure(result: SimulationResult, out: FilePath) -> FilePath:
     return out
 
 
-def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> FilePath | None:
+def sweep_figure(
+    rows: list[dict], swept: list[str], png: str | FilePath, units: Mapping[str, str] | None = None
+) -> FilePath | None:
     """A sweep's figure, ``png``: penetration and deviation (mm) against the swept parameters.
+
+    ``units`` names the parameters' SI units for the axes (``q0_<i>`` are in rad).
 
     Up to four numeric swept parameters, one column each; when nothing numeric was swept
     (random layouts alone), histograms of clearance and deviation.
@@ -259,7 +261,7 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
                 )
                 if values.size > 2 and values.min() > 0 and values.max() / values.min() >= 20:
                     ax.set_xscale("log")
-                unit = UNITS.get(key, "rad" if key.startswith("q0_") else "")
+                unit = (units or {}).get(key, "rad" if key.startswith("q0_") else "")
                 ax.set_xlabel(f"{key} ({unit})" if unit else key)
                 ax.set_ylabel(label)
                 ax.grid(True, alpha=0.3)
@@ -279,3 +281,35 @@ def sweep_figure(rows: list[dict], swept: list[str], png: str | FilePath) -> Fil
     fig.savefig(png, dpi=_DPI)
     plt.close(fig)
     return FilePath(png)
+
+
+def comparison_figure(
+    sc: Scenario, results: dict[str, SimulationResult], out: str | FilePath
+) -> FilePath:
+    """``compare.png``: the executed tool paths of several runs over the reference and walls."""
+    scale, unit = view_scale(sc)
+    fig, ax = plt.subplots(figsize=(7, 6), dpi=100)
+    t0, t1 = sc.loop
+    loop = np.linspace(t0, t1, 600)
+    ref = np.array([sc.reference().position(t) for t in loop]) * scale
+    ax.plot(ref[:, 0], ref[:, 1], "--", color="0.5", label="reference path")
+    for label, r in results.items():
+        window = r.t >= t0 - 0.05
+        ax.plot(r.ee[window, 0] * scale, r.ee[window, 1] * scale, lw=1.2, label=label)
+    lo, hi = ref.min(axis=0), ref.max(axis=0)
+    centre, half = 0.5 * (lo + hi), 0.7 * float(np.max(hi - lo))
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal", adjustable="box")
+    draw_obstacles(ax, sc, (0, 1), t1, scale, color="k")
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"{sc.name}: the loop, every pipeline", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return FilePath(out)

@@ -20,12 +20,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-import numpy as np
-
 from avoidance.geometry import Wall
-from controllers.runner import run
+from controllers.experiments.methods import method as registered
+from controllers.experiments.runner import run
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult
+from controllers.viz.plots import comparison_figure
 
 __all__ = ["PIPELINES", "SWEEP_STEPS", "compare", "write_comparison"]
 
@@ -42,13 +42,13 @@ SWEEP_STEPS = (0.001, 0.002, 0.005, 0.01, 0.02)
 
 def _row(label: str, method: str, result: SimulationResult) -> dict[str, Any]:
     m = result.metrics
-    ticks = max(len(result.t), 1)
-    if method.startswith("global"):
+    kind = registered(method).compute
+    if kind == "planning":
         compute, what = m.get("planning_time", float("nan")), "planning"
-    elif method == "local":
+    elif kind == "tick":
         compute, what = m.get("median_tick_time", float("nan")), "median tick"
     else:
-        compute, what = m["simulation_time"] / ticks, "per tick (whole loop)"
+        compute, what = m["simulation_time"] / max(len(result.t), 1), "per tick (whole loop)"
     return {
         "pipeline": label,
         "method": method,
@@ -85,7 +85,7 @@ def compare(
         sweep = sc.robot == "planar_2link" and sc.path.__class__.__name__ == "Circle"
     rows, results = [], {}
     for label, method in PIPELINES:
-        if not walls_only and method != "local":
+        if not walls_only and registered(method).walls_only:
             rows.append({"pipeline": label, "method": method, "skipped": "walls only"})
             continue
         if progress:
@@ -119,7 +119,7 @@ def write_comparison(
     js.write_text(json.dumps({"scenario": sc.name, "rows": list(rows)}, indent=2) + "\n")
     png = folder / "compare.png"
     pipelines = {label for label, _ in PIPELINES}
-    _overlay(sc, {k: v for k, v in results.items() if k in pipelines}, png)
+    comparison_figure(sc, {k: v for k, v in results.items() if k in pipelines}, png)
     return [md, js, png]
 
 
@@ -143,38 +143,3 @@ def markdown_table(sc: Scenario, rows: Sequence[dict[str, Any]]) -> str:
             f"({r['compute_what']}) |"
         )
     return "\n".join(lines) + "\n"
-
-
-def _overlay(sc: Scenario, results: dict[str, SimulationResult], out: FilePath) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from controllers.plots import draw_obstacles, view_scale
-
-    scale, unit = view_scale(sc)
-    fig, ax = plt.subplots(figsize=(7, 6), dpi=100)
-    t0, t1 = sc.loop
-    loop = np.linspace(t0, t1, 600)
-    ref = np.array([sc.reference().position(t) for t in loop]) * scale
-    ax.plot(ref[:, 0], ref[:, 1], "--", color="0.5", label="reference path")
-    for label, r in results.items():
-        window = r.t >= t0 - 0.05
-        ax.plot(r.ee[window, 0] * scale, r.ee[window, 1] * scale, lw=1.2, label=label)
-    lo, hi = ref.min(axis=0), ref.max(axis=0)
-    centre, half = 0.5 * (lo + hi), 0.7 * float(np.max(hi - lo))
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_aspect("equal", adjustable="box")
-    draw_obstacles(ax, sc, (0, 1), t1, scale, color="k")
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_xlabel(f"x ({unit})")
-    ax.set_ylabel(f"y ({unit})")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
-    ax.set_title(f"{sc.name}: the loop, every pipeline", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)

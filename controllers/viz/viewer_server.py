@@ -11,7 +11,7 @@ The child process never outlives its owner: :meth:`ViewerServer.close` (also on 
 within a second when its parent process is gone (killed by a signal, say), so no orphan server
 keeps the port.
 
-Run by hand: ``python -m controllers.viewer_server [--host H] [--port P]``.
+Run by hand: ``python -m controllers.viz.viewer_server [--host H] [--port P]``.
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ class ViewerServer:
             sys.executable,
             "-u",
             "-m",
-            "controllers.viewer_server",
+            "controllers.viz.viewer_server",
             "--host",
             host,
             "--parent",
@@ -90,7 +90,7 @@ class ViewerServer:
             self.close()
             raise
         self.port = int(self.url.rsplit(":", 1)[1].split("/", 1)[0])
-        from controllers._meshcat import meshcat
+        from controllers.viz.meshcat_import import meshcat
 
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; we return it
             self.visualizer = meshcat.Visualizer(zmq_url=self.zmq_url)
@@ -176,7 +176,7 @@ def _serve(host: str, port: int | None, parent: int | None) -> None:
     """The child process: meshcat's bridge with its HTTP server bound to ``host``."""
     import tornado.ioloop
 
-    from controllers._meshcat import ZMQWebSocketBridge
+    from controllers.viz.meshcat_import import ZMQWebSocketBridge
 
     class Bridge(ZMQWebSocketBridge):
         def make_app(self) -> Any:
@@ -200,7 +200,7 @@ def _serve(host: str, port: int | None, parent: int | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m controllers.viewer_server``: run a loopback-bound meshcat server."""
+    """``python -m controllers.viz.viewer_server``: run a loopback-bound meshcat server."""
     import argparse
 
     parser = argparse.ArgumentParser(description=main.__doc__)

@@ -15,8 +15,10 @@ Parameters (:func:`parameter_names` lists them for a scenario):
   world z axis); the path's centre ``centre_x``, ``centre_y``, ``centre_z`` (m: the path is
   translated so that :func:`avoidance.paths.path_centre` lands there); the start configuration
   ``q0_1`` ... ``q0_n`` (rad);
-- controller tuning: any field of :class:`~controllers.LocalSettings` (method ``"local"``) or
-  :class:`~controllers.ReactiveSettings` (method ``"reactive"``), e.g. ``safety_distance`` (m),
+- controller tuning: any field of the method's settings type (:mod:`.methods`:
+  :class:`~controllers.LocalSettings` for ``"local"``, :class:`~controllers.ReactiveSettings`
+  for ``"reactive"``, :class:`~avoidance.OptimizeSettings` for ``"global-optimize"``; a renamed
+  field's old name too), e.g. ``safety_distance`` (m),
   ``horizon``.
 
 Random layouts (:func:`random_variants`, SI units): the path centre moves uniformly within a box
@@ -45,8 +47,8 @@ from avoidance.geometry import Wall, tool_point
 from avoidance.joint_reference import default_branch
 from avoidance.paths import Shifted, path_centre
 from avoidance.points import PointSet, obstacle_distances
-from controllers.local_avoidance import LocalSettings
-from controllers.reactive import ReactiveSettings
+from controllers.experiments.methods import METHODS
+from controllers.experiments.methods import method as registered
 from controllers.scenarios import Scenario
 from robots import load
 from robots.errors import ArmguardError, InvalidParameter
@@ -111,8 +113,15 @@ UNITS = {
     "braking_time": "s",
     "braking_deceleration": "m/s^2",
 }
-_SETTINGS = {"local": LocalSettings, "reactive": ReactiveSettings}
-_TUNING = tuple(sorted({f.name for cls in _SETTINGS.values() for f in dataclasses.fields(cls)}))
+_SETTINGS = {m: registered(m).settings for m in METHODS if registered(m).settings is not None}
+
+
+def _field_names(cls: type) -> set[str]:
+    """A settings class's fields, and the old names it still takes."""
+    return {f.name for f in dataclasses.fields(cls)} | set(getattr(cls, "ALIASES", {}))
+
+
+_TUNING = tuple(sorted(set().union(*(_field_names(cls) for cls in _SETTINGS.values()))))
 
 
 def _joint(name: str) -> int | None:
@@ -227,26 +236,26 @@ def apply_variant(
         changes["q0"] = tuple(float(x) for x in q0)
     tuning = {k: v for k, v in params.items() if k in _TUNING}
     if tuning:
-        method = kwargs.get("method") or scenario.method
-        cls = _SETTINGS.get(method)
-        if cls is None:
-            raise InvalidParameter(
-                "method", method, f"'local' or 'reactive' for the tuning fields {sorted(tuning)}"
-            )
-        known = {f.name: f for f in dataclasses.fields(cls)}
-        for name in tuning:
-            if name not in known:
-                raise InvalidParameter(
-                    "variant",
-                    name,
-                    f"a field of {cls.__name__} for method {method!r}: " + ", ".join(known),
-                )
-        typed = {k: _typed(k, v, known[k]) for k, v in tuning.items()}
-        if method == "local":
-            kwargs["local_settings"] = dataclasses.replace(scenario.settings or cls(), **typed)
-        else:
-            kwargs["reactive_settings"] = cls(**typed)
+        kwargs["settings"] = _tuned(scenario, kwargs.get("method") or scenario.method, tuning)
     return (dataclasses.replace(scenario, **changes) if changes else scenario), kwargs
+
+
+def _tuned(scenario: Scenario, method: str, tuning: Mapping[str, Any]) -> Any:
+    """The method's settings (the scenario's, or its defaults) with the ``tuning`` fields."""
+    cls = _SETTINGS.get(method)
+    if cls is None:
+        valid = " or ".join(repr(m) for m in _SETTINGS)
+        raise InvalidParameter("method", method, f"{valid} for the tuning fields {sorted(tuning)}")
+    aliases = getattr(cls, "ALIASES", {})
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    typed = {}
+    for name, value in tuning.items():
+        field = known.get(aliases.get(name, name))
+        if field is None:
+            valid = f"a field of {cls.__name__} for method {method!r}: " + ", ".join(known)
+            raise InvalidParameter("variant", name, valid)
+        typed[field.name] = _typed(name, value, field)
+    return dataclasses.replace(scenario.settings_for(cls) or cls(), **typed)
 
 
 def _number(name: str, value: Any) -> float:

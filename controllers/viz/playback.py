@@ -6,7 +6,7 @@ with one animation (keyframes at ``fps`` per second of simulated time), and show
 - :meth:`Playback.save_html`: one self-contained HTML file that plays offline from ``file://``
   (meshcat's viewer inlined, the scene and the animation as ``data:`` URLs);
 - :meth:`Playback.serve`: a live meshcat viewer on the loopback interface
-  (:class:`~controllers.viewer_server.ViewerServer`), the animation playing in real time.
+  (:class:`~controllers.viz.viewer_server.ViewerServer`), the animation playing in real time.
 
 What the scene holds (meshcat paths under ``/meshcat/armguard``, world axes of the robot, SI):
 
@@ -39,11 +39,11 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point, Sphere, Wall, tool_point
 from avoidance.points import PointSet
-from controllers._meshcat import Animation, mg
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult
-from controllers.static_html import SceneRecorder
-from controllers.viewer_server import LOOPBACK, ViewerServer
+from controllers.viz.meshcat_import import Animation, mg
+from controllers.viz.static_html import SceneRecorder
+from controllers.viz.viewer_server import LOOPBACK, ViewerServer
 from robots.errors import InvalidParameter
 from robots.loading import load
 from robots.robot import Robot
@@ -80,7 +80,7 @@ class Playback:
         fps: Keyframes per second of simulated time (1 to 240); the animation plays in real time.
 
     Attributes:
-        recorder: The recorded scene (:class:`~controllers.static_html.SceneRecorder`).
+        recorder: The recorded scene (:class:`~controllers.viz.static_html.SceneRecorder`).
         frame_ticks: Index of the recorded tick each keyframe shows, shape (F,).
         frame_times: Animation time of each keyframe (s), shape (F,); ``frame_times[k]`` equals
             ``result.t[frame_ticks[k]]``.

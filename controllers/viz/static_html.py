@@ -18,7 +18,14 @@ from typing import Any
 
 import umsgpack
 
-from controllers._meshcat import VIEWER_ROOT, SceneTree, create_command, find_node, meshcat, walk
+from controllers.viz.meshcat_import import (
+    VIEWER_ROOT,
+    SceneTree,
+    create_command,
+    find_node,
+    meshcat,
+    walk,
+)
 
 __all__ = ["SceneRecorder"]
 

@@ -21,31 +21,11 @@ import numpy as np
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.points import PointSet, obstacle_distances
+from avoidance.points import point_clearances
 from controllers.simulation import SimulationResult
 from robots.robot import Robot
 
 __all__ = ["compute_metrics", "point_clearances"]
-
-
-def point_clearances(
-    robot: Robot,
-    q: np.ndarray,
-    walls: Sequence[Obstacle],
-    points: Sequence[Point] | None,
-    t: np.ndarray | None = None,
-) -> np.ndarray:
-    """Signed distances (m) of every point to every obstacle at every row of ``q``: (N, m, o).
-
-    ``t`` (s, shape (N,)) places moving obstacles; default 0 for every row.
-    """
-    pts = PointSet(robot, points)
-    out = np.zeros((len(q), len(pts), len(walls)))
-    for k, qk in enumerate(q):
-        out[k] = obstacle_distances(
-            pts.positions_at(qk), pts.radii, walls, 0.0 if t is None else float(t[k])
-        )
-    return out
 
 
 def compute_metrics(

@@ -20,7 +20,7 @@ import numpy as np
 from avoidance.geometry import Wall
 from avoidance.joint_reference import default_branch, solve_ik
 from avoidance.paths import Clipped, Path
-from controllers.computed_torque import ComputedTorque
+from controllers.laws.computed_torque import ComputedTorque
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar

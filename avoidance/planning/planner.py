@@ -1,0 +1,88 @@
+"""Global (off-line) avoidance: the whole joint trajectory is planned clear, then tracked.
+
+The trajectory is planned before the motion starts (SPEC 5.2). Two methods, both returning a
+:class:`~avoidance.planning.result.Plan` whose :class:`~avoidance.trajectory.JointTrajectory`
+starts with the thesis's hold phase (the path start held for ``hold`` s) and then follows the
+path: ``"global-clip"`` (:mod:`.clip`, the thesis's technique, the baseline) and
+``"global-optimize"`` (:mod:`.optimize`, a sequential QP over the whole motion). The ``margin``
+(m) covers the tracking error of the computed-torque loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from avoidance.geometry import Point, Wall, tool_point
+from avoidance.paths import Path
+from avoidance.planning.clip import plan_clip
+from avoidance.planning.optimize import OptimizeSettings, SequentialQP
+from avoidance.planning.result import METHODS, Plan
+from robots.errors import InvalidParameter
+from robots.robot import Robot
+from robots.validate import as_scalar
+
+__all__ = ["plan"]
+
+
+def plan(
+    robot: Robot,
+    path: Path,
+    obstacles: Sequence[Wall],
+    *,
+    method: str = "global-optimize",
+    points: Sequence[Point] | None = None,
+    dt: float = 1e-3,
+    hold: float = 0.0,
+    branch: str | None = None,
+    q_start: np.ndarray | None = None,
+    margin: float | None = None,
+    settings: OptimizeSettings | None = None,
+) -> Plan:
+    """Plan a joint trajectory that follows ``path`` with ``points`` clear of ``obstacles``.
+
+    Args:
+        robot: The arm.
+        path: The tool reference (world, m); its start is held for ``hold`` s first.
+        obstacles: Half-space walls. Off-line planning knows the obstacles beforehand: a moving
+            wall is planned at its position at ``t = 0`` (the local controller is the answer
+            to walls that move).
+        method: ``"global-clip"`` or ``"global-optimize"``.
+        points: Robot points kept clear (default: the tool point).
+        dt: Control period (s): the grid of the plan.
+        hold: Time the path start is held before the motion (s).
+        branch: IK branch for the thesis arms (default the thesis's).
+        q_start: Initial guess of the start configuration, for arms solved numerically.
+        margin: Planned clearance (m); default 0 for ``"global-clip"`` (the thesis),
+            2e-5 for ``"global-optimize"``.
+        settings: Tuning of ``"global-optimize"``.
+
+    Raises:
+        InvalidParameter: bad arguments (unknown method, ``"global-clip"`` with other points
+            than the tool point, ``dt <= 0``...).
+        UnreachableError: the path leaves the workspace (IK).
+        SingularTargetError: the path crosses a point where the IK is undetermined.
+        PlanningError: ``"global-optimize"`` found no clear trajectory.
+    """
+    started = time.perf_counter()
+    if method not in METHODS:
+        raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
+    dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+    hold = as_scalar("hold", hold, low=0.0)
+    walls = list(obstacles)
+    if not all(isinstance(w, Wall) for w in walls):
+        raise InvalidParameter("obstacles", obstacles, "a list of avoidance.Wall")
+    # off-line: the walls as they are known when planning, at t = 0
+    walls = [Wall(w.normal, w.offset_at(0.0), name=w.name) if w.moving else w for w in walls]
+    points = list(points) if points is not None else [tool_point(robot)]
+    if method == "global-clip":
+        margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)
+        return plan_clip(robot, path, walls, points, dt, hold, branch, q_start, margin, started)
+    margin = 2e-5 if margin is None else as_scalar("margin", margin, low=0.0)
+    settings = OptimizeSettings() if settings is None else settings
+    if not isinstance(settings, OptimizeSettings):
+        raise InvalidParameter("settings", settings, "an avoidance.OptimizeSettings")
+    qp = SequentialQP(robot, path, walls, points, dt, hold, branch, q_start, margin, settings)
+    return qp.run(started)

@@ -1,0 +1,319 @@
+"""The one registry of methods: what runs a scenario, with which settings, reporting what.
+
+A :class:`Method` says, for one name (``"global-clip"``, ``"global-optimize"``, ``"local"``,
+``"reactive"``, ``"thesis-local"``): its kind, its settings type, the fallback levels it reports,
+what its compute figure measures, whether it takes walls only, and the function that builds the
+simulation policy for a scenario. :func:`controllers.run`, the sweeps, the comparison and the
+``armguard`` command read it instead of branching on names; :func:`register_method` adds one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from avoidance.geometry import Wall
+from avoidance.joint_reference import JointReference, default_branch, solve_ik
+from avoidance.planning import OptimizeSettings, plan
+from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker
+from controllers.online import (
+    FALLBACKS,
+    REACTIVE_FALLBACKS,
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveAvoidance,
+    ReactiveSettings,
+)
+from controllers.scenarios import Scenario
+from robots.errors import InvalidParameter
+from robots.robot import Robot
+
+__all__ = [
+    "LOCAL_METHODS",
+    "METHODS",
+    "ApproachThenTrack",
+    "Built",
+    "Method",
+    "RunSetup",
+    "method",
+    "methods",
+    "register_method",
+    "start_configuration",
+]
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """What a method builds from: the scenario and the run's choices.
+
+    Attributes:
+        scenario: The scenario.
+        robot: Its robot.
+        method: The method's name.
+        kp: Position gain (1/s^2).
+        kv: Velocity gain (1/s), or None for ``2 sqrt(kp)``.
+        dt: Control period (s).
+        settings: The method's settings (None: its defaults).
+        margin: Planned clearance of the global methods (m), or None.
+        update_step: The thesis law's update step (s).
+    """
+
+    scenario: Scenario
+    robot: Robot
+    method: str
+    kp: Any
+    kv: Any
+    dt: float
+    settings: Any
+    margin: float | None
+    update_step: float
+
+
+class Built(NamedTuple):
+    """A method built for a run: the policy, what the run records, extra figures (SI)."""
+
+    policy: Any
+    metadata: dict
+    figures: dict
+
+
+@dataclass(frozen=True)
+class Method:
+    """One way to run a scenario (see the module docstring).
+
+    Attributes:
+        name: Its name.
+        kind: ``"global"`` (planned, then tracked), ``"online"`` (a QP every tick) or
+            ``"law"`` (the thesis's local law).
+        settings: Its settings type, or None.
+        levels: The fallback levels it reports (``diagnostics["status"]`` indexes
+            :data:`~controllers.FALLBACKS`); empty if none.
+        compute: What its compute figure is: ``"planning"``, ``"tick"`` or ``"loop"``.
+        walls_only: It takes walls only (no spheres).
+        build: ``build(setup) -> Built``.
+        description: One line.
+    """
+
+    name: str
+    kind: str
+    settings: type | None
+    levels: tuple[str, ...]
+    compute: str
+    walls_only: bool
+    build: Callable[[RunSetup], Built]
+    description: str
+
+
+_REGISTRY: dict[str, Method] = {}
+
+
+def register_method(m: Method, *, replace: bool = False) -> Method:
+    """Add ``m`` to the registry (``replace=True`` to overwrite a name)."""
+    if not isinstance(m, Method):
+        raise InvalidParameter("method", m, "a controllers.experiments.methods.Method")
+    if m.name in _REGISTRY and not replace:
+        raise InvalidParameter("method.name", m.name, "a name not yet registered")
+    _REGISTRY[m.name] = m
+    return m
+
+
+def method(name: str) -> Method:
+    """The method called ``name``; raises InvalidParameter naming the ones there are."""
+    try:
+        return _REGISTRY[name]
+    except (KeyError, TypeError):
+        raise InvalidParameter("method", name, " or ".join(repr(m) for m in _REGISTRY)) from None
+
+
+def methods() -> list[str]:
+    """Every registered method's name."""
+    return list(_REGISTRY)
+
+
+def start_configuration(robot: Robot, scenario: Scenario) -> np.ndarray:
+    """The configuration (rad) with the tool at the scenario's path start.
+
+    Closed-form IK on the scenario's branch for the thesis arms; numerical IK from the start
+    configuration otherwise.
+    """
+    if robot.analytic is not None:
+        ref = JointReference(robot, scenario.path, branch=scenario.branch or default_branch(robot))
+        return ref.position(scenario.path.start)
+    q0 = robot.q0 if scenario.q0 is None else robot.check_configuration(scenario.q0, "q0")
+    return solve_ik(robot, scenario.path.start, q0)
+
+
+class ApproachThenTrack:
+    """A simulation policy: a joint-space approach, then the Cartesian task.
+
+    ``controller``'s joint-space task towards ``q_start`` until ``approach`` s, then its
+    Cartesian task along its reference.
+
+    Args:
+        controller: The on-line controller (built with ``reference=``).
+        q_start: Joint target of the approach (rad), shape (nq,).
+        approach: End of the joint-space phase (s).
+    """
+
+    def __init__(self, controller: Any, q_start: np.ndarray, approach: float) -> None:
+        self.controller = controller
+        self.q_start = np.asarray(q_start, dtype=float)
+        self.approach = float(approach)
+
+    @property
+    def diagnostics(self) -> Any:
+        """The controller's last diagnostics."""
+        return self.controller.diagnostics
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torque (N m), shape (nv,), at time ``t`` (s)."""
+        if t < self.approach:
+            return self.controller.torque(q, v, t=t, q_ref=self.q_start, check=False)
+        return self.controller.torque(q, v, t=t, check=False)
+
+
+# ---------------------------------------------------------------------------------- builders
+def _walls(run: RunSetup) -> list[Wall]:
+    return [w for w in run.scenario.walls if isinstance(w, Wall)]
+
+
+def _planned(run: RunSetup) -> Built:
+    """Plan the whole trajectory (:func:`avoidance.plan`), then track it by computed torque."""
+    sc, robot = run.scenario, run.robot
+    controller = ComputedTorque(robot, kp=run.kp, kv=run.kv)
+    planned = plan(
+        robot,
+        sc.path,
+        _walls(run),
+        method=run.method,
+        points=sc.points,
+        dt=run.dt,
+        hold=sc.hold,
+        branch=sc.branch,
+        margin=run.margin,
+        settings=run.settings,
+    )
+    meta = {
+        "kp": controller.kp.tolist(),
+        "kv": controller.kv.tolist(),
+        "margin": planned.margin,
+        "plan_status": planned.status,
+        "plan_iterations": planned.iterations,
+    }
+    figures = {
+        "planning_time": planned.planning_time,
+        "planned_min_clearance": planned.min_clearance,
+    }
+    return Built(TrajectoryTracker(controller, planned.trajectory), meta, figures)
+
+
+def _thesis_law(run: RunSetup) -> Built:
+    """The thesis's local law: the reference clipped and inverted every update step."""
+    sc = run.scenario
+    policy = ThesisLocal(
+        run.robot,
+        obstacles=_walls(run),
+        kp=run.kp,
+        kv=run.kv,
+        reference=sc.reference(),
+        step=run.update_step,
+        branch=sc.branch,
+    )
+    meta = {
+        "kp": policy.controller.kp.tolist(),
+        "kv": policy.controller.kv.tolist(),
+        "update_step": policy.step,
+    }
+    return Built(policy, meta, {})
+
+
+def _online(cls: type) -> Callable[[RunSetup], Built]:
+    """An on-line form: a joint-space approach for half the hold, then the Cartesian task."""
+
+    def build(run: RunSetup) -> Built:
+        sc, robot = run.scenario, run.robot
+        controller = cls(
+            robot,
+            obstacles=sc.walls,
+            points=sc.points,
+            kp=run.kp,
+            kv=run.kv,
+            dt=run.dt,
+            reference=sc.reference(),
+            task_axes=sc.task_axes,
+            settings=run.settings,
+        )
+        policy = ApproachThenTrack(controller, start_configuration(robot, sc), 0.5 * sc.hold)
+        meta = {
+            "kp": controller.kp.tolist(),
+            "kv": controller.kv.tolist(),
+            "torque_limit": [float(x) for x in controller.torque_limit],
+        }
+        if hasattr(controller.s, "horizon"):
+            meta.update(horizon=controller.s.horizon, horizon_step=controller.s.horizon_step)
+        return Built(policy, meta, {})
+
+    return build
+
+
+for _m in (
+    Method(
+        "global-clip",
+        "global",
+        None,
+        (),
+        "planning",
+        True,
+        _planned,
+        "the thesis's global technique: the clipped path, IK, computed torque",
+    ),
+    Method(
+        "global-optimize",
+        "global",
+        OptimizeSettings,
+        (),
+        "planning",
+        True,
+        _planned,
+        "trajectory optimisation over the whole motion (a sequential QP), then tracking",
+    ),
+    Method(
+        "local",
+        "online",
+        LocalSettings,
+        FALLBACKS,
+        "tick",
+        False,
+        _online(LocalAvoidance),
+        "the look-ahead QP every tick (LocalAvoidance)",
+    ),
+    Method(
+        "reactive",
+        "online",
+        ReactiveSettings,
+        REACTIVE_FALLBACKS,
+        "tick",
+        False,
+        _online(ReactiveAvoidance),
+        "the single-step QP every tick (ReactiveAvoidance)",
+    ),
+    Method(
+        "thesis-local",
+        "law",
+        None,
+        (),
+        "loop",
+        True,
+        _thesis_law,
+        "the thesis's local law: clip and invert every update step",
+    ),
+):
+    register_method(_m)
+
+#: The built-in methods, in this order.
+METHODS = tuple(methods())
+#: Those that avoid on-line (the thesis's local law among them).
+LOCAL_METHODS = tuple(m for m in METHODS if _REGISTRY[m].kind != "global")

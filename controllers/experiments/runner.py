@@ -1,0 +1,160 @@
+"""``controllers.run``: a scenario end to end, from planning to metrics.
+
+The methods are those of the registry (:mod:`.methods`): ``"global-clip"`` and
+``"global-optimize"`` plan the whole joint trajectory first (:func:`avoidance.plan`), then a
+computed-torque loop tracks it on the Pinocchio plant; ``"local"``
+(:class:`~controllers.LocalAvoidance`) and ``"reactive"`` (:class:`~controllers.ReactiveAvoidance`)
+solve a QP every tick; ``"thesis-local"`` is the thesis's local law
+(:class:`~controllers.ThesisLocal`).
+
+The thesis's scenarios start at rest at q = 0, the arm stretched (a singular configuration,
+where a Cartesian task is ill-posed). During the first half of the hold phase the on-line
+controller therefore runs its joint-space task towards the IK of the path start (as the thesis's
+hold phase does, by computed torque); it switches to the Cartesian task for the rest of the hold,
+where it already sees the coming path along its horizon.
+
+The result carries the metrics of :mod:`controllers.experiments.metrics` and, for the methods
+that report fallback levels, the solver figures (ticks per level, median and p99 tick and solve
+times).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from avoidance.geometry import Wall
+from controllers.experiments.methods import (
+    LOCAL_METHODS,
+    METHODS,
+    ApproachThenTrack,
+    Method,
+    RunSetup,
+    start_configuration,
+)
+from controllers.experiments.methods import method as registered
+from controllers.experiments.metrics import compute_metrics
+from controllers.online.report import LEVEL
+from controllers.scenarios import Scenario, get
+from controllers.simulation import SimulationResult, simulate
+from robots import load
+from robots.errors import InvalidParameter
+from robots.validate import as_scalar
+
+__all__ = ["LOCAL_METHODS", "METHODS", "ApproachThenTrack", "run", "start_configuration"]
+
+
+def run(
+    scenario: Scenario | str,
+    method: str | None = None,
+    *,
+    kp: Any = None,
+    kv: Any = None,
+    dt: float | None = None,
+    integrator: str = "rk4",
+    saturate: bool = False,
+    margin: float | None = None,
+    settings: Any = None,
+    local_settings: Any = None,
+    reactive_settings: Any = None,
+    update_step: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    on_interrupt: str = "raise",
+) -> SimulationResult:
+    """Run ``scenario`` with a method and return the recorded result with its metrics.
+
+    Args:
+        scenario: A :class:`~controllers.scenarios.Scenario` or its registered name.
+        method: One of :data:`METHODS` (default: the scenario's).
+        kp: Override the scenario's position gain (1/s^2); ``kv`` then defaults to
+            ``2 sqrt(kp)``.
+        kv: Override the scenario's velocity gain (1/s).
+        dt: Override the control period (s).
+        integrator: Plant integrator, ``"rk4"`` or ``"euler"``.
+        saturate: Clip torques at the model's effort limits in the plant.
+        margin: Planned clearance (m) for the global planner.
+        settings: The method's settings (an ``OptimizeSettings``, ``LocalSettings`` or
+            ``ReactiveSettings``, as the method takes); default the scenario's, else the
+            method's defaults.
+        local_settings: The same for ``"local"`` (0.1's keyword).
+        reactive_settings: The same for ``"reactive"`` (0.1's keyword).
+        update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
+        progress: ``progress(ticks_done, ticks_total)`` during the simulation (a progress bar).
+        on_interrupt: ``"return"``: Ctrl-C stops the simulation and returns the partial result
+            (its metrics over what was recorded; ``metadata["interrupted"]``); ``"raise"``: the
+            ``KeyboardInterrupt`` goes through (the default).
+
+    Raises:
+        InvalidParameter: an unknown method, settings of another method, or a method that
+            takes walls only on a scenario with spheres.
+    """
+    sc = get(scenario) if isinstance(scenario, str) else scenario
+    m = registered(method or sc.method)
+    robot = load(sc.robot)
+    dt = sc.dt if dt is None else as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
+    if kv is None:
+        kv = sc.kv if kp is None else None
+    kp = sc.kp if kp is None else kp
+    if m.walls_only and not all(isinstance(w, Wall) for w in sc.walls):
+        raise InvalidParameter(
+            "method", m.name, "'local' or 'reactive' for a scenario with spheres"
+        )
+    chosen = _settings(m, sc, settings, local_settings, reactive_settings)
+    step = sc.update_step if update_step is None else update_step
+    setup = RunSetup(sc, robot, m.name, kp, kv, dt, chosen, margin, step)
+    built = m.build(setup)
+    started = time.perf_counter()
+    result = simulate(
+        robot,
+        built.policy,
+        duration=sc.duration,
+        dt=dt,
+        q0=sc.q0,
+        integrator=integrator,
+        saturate=saturate,
+        reference=sc.reference(),
+        progress=progress,
+        on_interrupt=on_interrupt,
+    )
+    figures = {**built.figures, "simulation_time": time.perf_counter() - started}
+    axes = sc.task_axes if m.kind == "online" else None
+    result.metrics = compute_metrics(
+        robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop, task_axes=axes
+    )
+    result.metrics.update(figures)
+    if m.levels:
+        result.metrics.update(_solver_figures(result, m.levels))
+    result.metadata.update({"scenario": sc.name, "method": m.name, **built.metadata})
+    return result
+
+
+def _settings(m: Method, sc: Scenario, settings: Any, local: Any, reactive: Any) -> Any:
+    """The settings the method runs with: given, the scenario's, or None (its defaults)."""
+    legacy = {"local": local, "reactive": reactive}.get(m.name)
+    given = legacy if legacy is not None else settings
+    if given is None:
+        return sc.settings_for(m.settings)
+    if m.settings is None or not isinstance(given, m.settings):
+        valid = f"a {m.settings.__name__}" if m.settings else "None (it takes no settings)"
+        raise InvalidParameter("settings", given, f"{valid} for method {m.name!r}")
+    return given
+
+
+def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[str, float]:
+    d = result.diagnostics
+    out: dict[str, float] = {}
+    if "status" in d:
+        status = d["status"].astype(int)
+        for name in levels[1:]:
+            out[f"ticks_{name}"] = int(np.sum(status == LEVEL[name]))
+        out["solver_failures"] = int(np.sum(status > 0))
+    for key in ("tick_time", "solve_time"):
+        if key in d and len(d[key]):
+            out[f"median_{key}"] = float(np.median(d[key]))
+            out[f"p99_{key}"] = float(np.percentile(d[key], 99))
+    if "iterations" in d and len(d["iterations"]):
+        out["max_iterations"] = int(d["iterations"].max())
+    return out
