@@ -79,12 +79,23 @@ class _Parser(argparse.ArgumentParser):
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armguard", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    _add_check(sub)
+    sub.add_parser("robots", help="list the robots robots.load() offers")
+    sub.add_parser("list", help="list the registered scenarios")
+    _add_run(sub)
+    _add_compare(sub)
+    _add_sweep(sub)
+    return parser
+
+
+def _add_check(sub: argparse._SubParsersAction) -> None:
     check = sub.add_parser("check", help="cross-check the thesis arms against closed forms")
     check.add_argument("--states", type=int, default=200, help="random states per arm (200)")
     check.add_argument("--seed", type=int, default=0, help="random seed (0)")
     check.add_argument("--tol", type=float, default=1e-9, help="pass tolerance (1e-9)")
-    sub.add_parser("robots", help="list the robots robots.load() offers")
-    sub.add_parser("list", help="list the registered scenarios")
+
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="run a scenario and report its figures")
     run.add_argument("name", help="scenario name (armguard list)")
     run.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
@@ -118,6 +129,9 @@ def _build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--fps", type=float, default=30.0, help="playback keyframes per simulated second (30)"
     )
+
+
+def _add_compare(sub: argparse._SubParsersAction) -> None:
     cmp = sub.add_parser("compare", help="the thesis's pipelines and armguard's side by side")
     cmp.add_argument("name", help="scenario name (armguard list)")
     cmp.add_argument("--out", default="out", help="output folder (out/)")
@@ -127,6 +141,9 @@ def _build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="the thesis law's step-size sweep (auto: for the planar circle)",
     )
+
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
     swp = sub.add_parser("sweep", help="many variants of a scenario, in parallel on Dask")
     swp.add_argument("name", help="scenario name (armguard list)")
     swp.add_argument(
@@ -164,7 +181,6 @@ def _build_parser() -> argparse.ArgumentParser:
     swp.add_argument(
         "--parameters", action="store_true", help="list the parameters a grid may set, and exit"
     )
-    return parser
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list]:

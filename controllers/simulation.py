@@ -143,49 +143,27 @@ def simulate(
     """
     duration = as_scalar("duration", duration, low=0.0, low_open=True)
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
-    if integrator not in INTEGRATORS:
-        raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
-    if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-        raise InvalidParameter("substeps", substeps, "an integer >= 1")
-    if on_interrupt not in ("raise", "return"):
-        raise InvalidParameter("on_interrupt", on_interrupt, "'raise' or 'return'")
-    model = robot.model
-    data = model.createData()
+    _check_options(integrator, substeps, on_interrupt)
+    model, data = robot.model, robot.model.createData()
     q = robot.q0.copy() if q0 is None else robot.check_configuration(q0, "q0")
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0, "v0")
     steps = round(duration / dt)
-    n_rows = steps + 1
-    T = np.arange(n_rows) * dt
-    Q = np.zeros((n_rows, robot.nq))
-    V = np.zeros((n_rows, robot.nv))
-    TAU = np.zeros((n_rows, robot.nv))
-    EE = np.zeros((n_rows, 3))
-    REF = np.full((n_rows, 3), np.nan)
-    diag: dict[str, list] = {}
+    rec = _Recording(robot, steps + 1, dt, reference)
     limit = robot.effort_limit if saturate else None
     h = dt / substeps
-    fid = robot.ee_frame_id
     step = _rk4 if integrator == "rk4" else _euler
-
-    done = 0  # rows fully recorded
     interrupted = False
     try:
-        for k in range(n_rows):
-            t = T[k]
+        for k in range(steps + 1):
+            t = rec.t[k]
             tau = np.asarray(policy(t, q, v), dtype=float)
             if tau.shape != (robot.nv,) or not np.all(np.isfinite(tau)):
                 raise SimulationDiverged(t, "the commanded torque")
             if limit is not None:
                 tau = np.clip(tau, -limit, limit)
-            Q[k], V[k], TAU[k] = q, v, tau
-            pin.forwardKinematics(model, data, q)
-            EE[k] = pin.updateFramePlacement(model, data, fid).translation
-            if reference is not None:
-                REF[k] = reference.position(t)
-            _record(diag, getattr(policy, "diagnostics", None), k)
-            done = k + 1
+            rec.tick(k, q, v, tau, getattr(policy, "diagnostics", None))
             if progress is not None and (k % 100 == 0 or k == steps):
-                progress(k + 1, n_rows)
+                progress(k + 1, steps + 1)
             if k == steps:
                 break
             for _ in range(substeps):
@@ -196,16 +174,6 @@ def simulate(
         if on_interrupt == "raise":
             raise
         interrupted = True
-
-    T, Q, V, TAU, EE, REF = (a[:done] for a in (T, Q, V, TAU, EE, REF))
-    diagnostics = {}
-    for name, values in diag.items():
-        if len(values) < done:
-            continue
-        try:
-            diagnostics[name] = np.array(values[:done], dtype=float)
-        except (TypeError, ValueError):  # ragged or non-numeric: not recorded
-            continue
     meta: dict[str, Any] = {
         "robot": robot.name,
         "dt": dt,
@@ -213,9 +181,57 @@ def simulate(
         "substeps": substeps,
         "saturate": bool(saturate),
     }
-    if interrupted:
-        meta.update(interrupted=True, interrupted_at=float(T[-1]) if done else 0.0)
-    return SimulationResult(T, Q, V, TAU, EE, REF, diagnostics, meta)
+    return rec.result(meta, interrupted)
+
+
+def _check_options(integrator: str, substeps: Any, on_interrupt: str) -> None:
+    if integrator not in INTEGRATORS:
+        raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
+    if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
+        raise InvalidParameter("substeps", substeps, "an integer >= 1")
+    if on_interrupt not in ("raise", "return"):
+        raise InvalidParameter("on_interrupt", on_interrupt, "'raise' or 'return'")
+
+
+class _Recording:
+    """The rows of a run, preallocated; ``done`` of them recorded so far."""
+
+    def __init__(self, robot: Robot, rows: int, dt: float, reference: Path | None) -> None:
+        self.robot, self.reference = robot, reference
+        self.data = robot.model.createData()
+        self.t = np.arange(rows) * dt
+        self.q, self.v = np.zeros((rows, robot.nq)), np.zeros((rows, robot.nv))
+        self.tau, self.ee = np.zeros((rows, robot.nv)), np.zeros((rows, 3))
+        self.ee_ref = np.full((rows, 3), np.nan)
+        self.diag: dict[str, list] = {}
+        self.done = 0
+
+    def tick(self, k: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, diagnostics) -> None:
+        """Record tick ``k``: the state, the torque, the tool, the reference, diagnostics."""
+        model, data = self.robot.model, self.data
+        self.q[k], self.v[k], self.tau[k] = q, v, tau
+        pin.forwardKinematics(model, data, q)
+        self.ee[k] = pin.updateFramePlacement(model, data, self.robot.ee_frame_id).translation
+        if self.reference is not None:
+            self.ee_ref[k] = self.reference.position(self.t[k])
+        _record(self.diag, diagnostics, k)
+        self.done = k + 1
+
+    def result(self, meta: dict[str, Any], interrupted: bool) -> SimulationResult:
+        """The :class:`SimulationResult` of the rows recorded."""
+        done = self.done
+        arrays = (a[:done] for a in (self.t, self.q, self.v, self.tau, self.ee, self.ee_ref))
+        diagnostics = {}
+        for name, values in self.diag.items():
+            if len(values) < done:
+                continue
+            try:
+                diagnostics[name] = np.array(values[:done], dtype=float)
+            except (TypeError, ValueError):  # ragged or non-numeric: not recorded
+                continue
+        if interrupted:
+            meta.update(interrupted=True, interrupted_at=float(self.t[done - 1]) if done else 0.0)
+        return SimulationResult(*arrays, diagnostics, meta)
 
 
 def _record(store: dict[str, list], diagnostics: Any, k: int) -> None:

@@ -103,7 +103,7 @@ def test_the_static_wall_path_equals_the_general_one(planar):
     pts = [Point("tool"), Point("link2", offset=(0.3, 0, 0), radius=0.02)]
     a = ReactiveAvoidance(planar, obstacles=[static], points=pts, kp=95.0)
     b = ReactiveAvoidance(planar, obstacles=[general], points=pts, kp=95.0)
-    assert a._walls is not None and b._walls is None
+    assert a.fill.walls is not None and b.fill.walls is None
     rng = np.random.default_rng(0)
     for _ in range(10):
         q, v = np.array([rng.uniform(-1, 1), rng.uniform(0.5, 2.5)]), rng.uniform(-1, 1, 2)

@@ -337,7 +337,8 @@ class SequentialQP:
     def _finish(self, x: np.ndarray, status: str, history: list, started: float) -> Plan:
         """The plan of the last iterate, checked at ``check_factor`` times finer sampling."""
         s = self.s
-        traj = self._trajectory(x)
+        q, u, w = self._split(x)
+        traj = _trajectory(self.t + self.hold, q, u, w, self.dt)
         clearance = trajectory_clearance(
             self.robot, traj, self.walls, self.points.points, s.check_factor
         )
@@ -351,7 +352,7 @@ class SequentialQP:
         iterations = sum(1 for h in history if h.get("accepted"))
         elapsed = time.perf_counter() - started
         return Plan(
-            self._with_hold(traj),
+            with_hold(traj, self.hold, self.dt),
             "global-optimize",
             self.margin,
             elapsed,
@@ -361,18 +362,20 @@ class SequentialQP:
             history,
         )
 
-    def _trajectory(self, x: np.ndarray) -> JointTrajectory:
-        n, K, dt = self.n, self.K, self.dt
-        q, u, w = self._split(x)
-        a = np.zeros((K + 1, n))
-        a[:K] = w / (dt * dt)
-        return JointTrajectory(self.t + self.hold, q.copy(), u / dt, a)
 
-    def _with_hold(self, traj: JointTrajectory) -> JointTrajectory:
-        steps = round(self.hold / self.dt)
-        if steps == 0:
-            return traj
-        t = np.arange(steps) * self.dt
-        q = np.repeat(traj.q[:1], steps, axis=0)
-        zero = np.zeros((steps, self.n))
-        return JointTrajectory(t, q, zero, zero.copy()).then(traj)
+def _trajectory(t: np.ndarray, q: np.ndarray, u: np.ndarray, w: np.ndarray, dt: float):
+    """The joint trajectory of the scaled variables: ``v = u / dt``, ``a = w / dt^2``."""
+    a = np.zeros_like(q)
+    a[: len(w)] = w / (dt * dt)
+    return JointTrajectory(t, q.copy(), u / dt, a)
+
+
+def with_hold(traj: JointTrajectory, hold: float, dt: float) -> JointTrajectory:
+    """``traj`` after ``hold`` s at rest at its start (the thesis's hold phase)."""
+    steps = round(hold / dt)
+    if steps == 0:
+        return traj
+    t = np.arange(steps) * dt
+    q = np.repeat(traj.q[:1], steps, axis=0)
+    zero = np.zeros((steps, q.shape[1]))
+    return JointTrajectory(t, q, zero, zero.copy()).then(traj)

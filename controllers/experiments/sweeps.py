@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -35,8 +34,13 @@ from typing import Any
 import numpy as np
 
 from controllers.experiments.runner import METHODS, run
+from controllers.experiments.sweep_report import (
+    METRIC_COLUMNS,
+    TIMING_COLUMNS,
+    markdown_summary,
+    write_tables,
+)
 from controllers.experiments.variants import (
-    UNITS,
     apply_variant,
     grid_values,
     grid_variants,
@@ -56,21 +60,6 @@ __all__ = [
     "sweep",
 ]
 
-#: The metrics every row carries (None where the method has no such figure).
-METRIC_COLUMNS = (
-    "max_penetration",
-    "min_clearance",
-    "max_deviation",
-    "rms_tracking_error",
-    "peak_torque",
-    "peak_torque_path",
-    "solver_failures",
-    "median_tick_time",
-    "p99_tick_time",
-    "simulation_time",
-)
-#: Columns that are measured times (s), and so differ from run to run.
-TIMING_COLUMNS = ("median_tick_time", "p99_tick_time", "simulation_time", "wall_time")
 _FILES = (
     "sweep.json",
     "results.jsonl",
@@ -204,18 +193,7 @@ def sweep(
         SweepInterrupted: Ctrl-C; the finished rows are on disk (it is a KeyboardInterrupt).
     """
     sc = get(scenario) if isinstance(scenario, str) else scenario
-    if not isinstance(sc, Scenario):
-        raise InvalidParameter("scenario", scenario, "a Scenario or a registered name")
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 0
-    ):
-        raise InvalidParameter("workers", workers, "0 (serial), a number of processes, or None")
-    if scheduler is not None and workers is not None:
-        raise InvalidParameter("workers", workers, "None with scheduler= (the cluster has its own)")
-    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
-        raise InvalidParameter("scheduler", scheduler, "a Dask scheduler address, tcp://host:port")
-    if resume and out is None:
-        raise InvalidParameter("resume", resume, "False without out= (nothing to resume from)")
+    _check_arguments(sc, scenario, workers, scheduler, resume, out)
     variants = expand(sc, grid, random, seed, method)
     definition = {
         "scenario": sc.name,
@@ -231,8 +209,37 @@ def sweep(
     if folder is not None:
         done = _prepare(folder, definition, resume, overwrite)
     todo = [v for v in variants if v["variant"] not in done]
-    report = _progress(progress, len(variants))
-    report(len(done), len(variants))
+    try:
+        _stream(sc, todo, done, len(variants), workers, scheduler, folder, progress)
+    except KeyboardInterrupt:
+        if folder is not None:
+            write_tables(folder, _ordered(done), definition, figures=figures)
+        raise SweepInterrupted(len(done), len(variants), folder) from None
+    rows = _ordered(done)
+    if folder is not None:
+        write_tables(folder, rows, definition, figures=figures)
+    return _as_table(rows, frame)
+
+
+def _check_arguments(sc: Any, scenario: Any, workers: Any, scheduler: Any, resume: bool, out: Any):
+    if not isinstance(sc, Scenario):
+        raise InvalidParameter("scenario", scenario, "a Scenario or a registered name")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 0
+    ):
+        raise InvalidParameter("workers", workers, "0 (serial), a number of processes, or None")
+    if scheduler is not None and workers is not None:
+        raise InvalidParameter("workers", workers, "None with scheduler= (the cluster has its own)")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
+        raise InvalidParameter("scheduler", scheduler, "a Dask scheduler address, tcp://host:port")
+    if resume and out is None:
+        raise InvalidParameter("resume", resume, "False without out= (nothing to resume from)")
+
+
+def _stream(sc, todo, done, total, workers, scheduler, folder, progress) -> None:
+    """Run ``todo``, each finished row into ``done`` and ``folder/results.jsonl`` at once."""
+    report = _progress(progress, total)
+    report(len(done), total)
     sink = None if folder is None else open(folder / "results.jsonl", "a", encoding="utf-8")
     try:
         for row in _execute(sc, todo, workers, scheduler):
@@ -240,23 +247,13 @@ def sweep(
             if sink is not None:
                 sink.write(json.dumps(row) + "\n")
                 sink.flush()
-            report(len(done), len(variants))
-    except KeyboardInterrupt:
-        if folder is not None:
-            sink.close()
-            sink = None
-            write_tables(folder, _ordered(done), definition, figures=figures)
-        raise SweepInterrupted(len(done), len(variants), folder) from None
+            report(len(done), total)
     finally:
         if sink is not None:
             sink.close()
         close = getattr(report, "close", None)
         if close is not None:
             close()
-    rows = _ordered(done)
-    if folder is not None:
-        write_tables(folder, rows, definition, figures=figures)
-    return _as_table(rows, frame)
 
 
 def _ordered(done: Mapping[int, dict[str, Any]]) -> list[dict[str, Any]]:
@@ -383,146 +380,3 @@ def _as_table(rows: list[dict[str, Any]], frame: bool | None) -> Any:
 
 
 # ----------------------------------------------------------------------------- tables
-def _columns(rows: list[dict[str, Any]]) -> list[str]:
-    seen: dict[str, None] = {}
-    for r in rows:
-        seen.update(dict.fromkeys(r))
-    return list(seen)
-
-
-def write_tables(
-    folder: Path, rows: list[dict[str, Any]], definition: dict, *, figures: bool = True
-) -> list[Path]:
-    """``results.csv``, ``results.parquet`` (with pyarrow), ``results.md``, ``sweep.png``."""
-    import csv
-
-    folder = Path(folder)
-    cols = _columns(rows)
-    written = []
-    with open(folder / "results.csv", "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in cols})
-    written.append(folder / "results.csv")
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        pass
-    else:
-        table = pa.Table.from_pylist([{k: r.get(k) for k in cols} for r in rows])
-        pq.write_table(table, folder / "results.parquet")
-        written.append(folder / "results.parquet")
-    (folder / "results.md").write_text(markdown_summary(rows, definition))
-    written.append(folder / "results.md")
-    if figures and rows:
-        from controllers.viz.plots import sweep_figure
-
-        swept = list(definition.get("grid") or {})
-        if sweep_figure(rows, swept, folder / "sweep.png", UNITS) is not None:
-            written.append(folder / "sweep.png")
-    return written
-
-
-def _fmt(value: Any, scale: float = 1.0, digits: int = 6) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if isinstance(value, float):
-        return f"{value * scale:.{digits}g}"
-    return str(value)
-
-
-def markdown_summary(
-    rows: list[dict[str, Any]], definition: Mapping[str, Any], max_rows: int = 64
-) -> str:
-    """The sweep as markdown: what ran, the worst cases, and the table (or its worst rows)."""
-    ok = [r for r in rows if r.get("status") == "ok"]
-    failed = [r for r in rows if r.get("status") != "ok"]
-    grid = definition.get("grid") or {}
-    lines = [f"# Sweep of {definition.get('scenario')} ({definition.get('robot')})", ""]
-    what = [
-        f"{len(rows)} of {definition.get('variants')} variants done",
-        f"{len(ok)} ok",
-        f"{len(failed)} failed",
-    ]
-    if definition.get("random"):
-        what.append(f"{definition['random']} random layouts, seed {definition['seed']}")
-    if grid:
-        what.append("grid " + ", ".join(f"{k} = {v}" for k, v in grid.items()))
-    if definition.get("method"):
-        what.append(f"method {definition['method']}")
-    lines += ["; ".join(what) + ".", ""]
-    if ok:
-
-        def worst(key: str, sign: float = 1.0) -> dict[str, Any]:
-            return max(ok, key=lambda r: sign * (r[key] if r.get(key) is not None else -np.inf))
-
-        pen = worst("max_penetration")
-        dev = worst("max_deviation")
-        clear = min(r["min_clearance"] for r in ok if r.get("min_clearance") is not None)
-        lines += [
-            f"- worst penetration: {pen['max_penetration'] * 1e3:.3f} mm "
-            + (f"(variant {pen['variant']})" if pen["max_penetration"] > 0.0 else "(none)")
-            + f"; smallest clearance {clear * 1e3:.3f} mm",
-            f"- worst deviation from the clipped reference: {dev['max_deviation'] * 1e3:.2f} mm "
-            f"(variant {dev['variant']}); median "
-            f"{np.median([r['max_deviation'] for r in ok]) * 1e3:.2f} mm",
-            f"- variants with any penetration > 0.1 mm: "
-            f"{sum(r['max_penetration'] > 1e-4 for r in ok)}",
-            f"- solver fallback ticks, all variants: "
-            f"{sum(r.get('solver_failures') or 0 for r in ok)}",
-        ]
-        ticks = [r["median_tick_time"] for r in ok if r.get("median_tick_time") is not None]
-        if ticks:
-            lines.append(f"- median controller tick: {np.median(ticks) * 1e6:.0f} us")
-        lines.append("")
-    if failed:
-        lines += ["Failed variants:", ""]
-        lines += [f"- variant {r['variant']}: {r.get('error')}" for r in failed[:20]]
-        lines.append("")
-    params = [
-        k
-        for k in _columns(rows)
-        if k not in ("variant", "seed", "status", "error", *METRIC_COLUMNS, *TIMING_COLUMNS)
-    ]
-    shown = (
-        rows
-        if len(rows) <= max_rows
-        else sorted(
-            ok,
-            key=lambda r: (
-                -(r.get("max_penetration") or 0.0) - 1e-3 * (r.get("max_deviation") or 0.0)
-            ),
-        )[:10]
-    )
-    if len(rows) > max_rows:
-        lines += ["The 10 worst variants (penetration, then deviation):", ""]
-    head = [
-        "variant",
-        *params,
-        "status",
-        "penetration (mm)",
-        "clearance (mm)",
-        "max dev (mm)",
-        "RMS (mm)",
-        "peak torque (N m)",
-        "fallbacks",
-        "tick (us)",
-    ]
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in shown:
-        cells = [
-            str(r["variant"]),
-            *(_fmt(r.get(k)) for k in params),
-            str(r.get("status")),
-            _fmt(r.get("max_penetration"), 1e3, 3),
-            _fmt(r.get("min_clearance"), 1e3, 3),
-            _fmt(r.get("max_deviation"), 1e3, 3),
-            _fmt(r.get("rms_tracking_error"), 1e3, 3),
-            _fmt(r.get("peak_torque"), 1.0, 4),
-            _fmt(r.get("solver_failures")),
-            _fmt(r.get("median_tick_time"), 1e6, 3),
-        ]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"

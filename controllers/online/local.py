@@ -79,7 +79,7 @@ from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 from robots.robot import Robot
 
-__all__ = ["LocalAvoidance", "PlanMemory"]
+__all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces"]
 
 _SLACK_UNIT = 1e-4  # m: the relaxed fallback's slacks are solved in units of 0.1 mm
 
@@ -193,51 +193,8 @@ class LocalAvoidance(OnlineController):
         self._y: np.ndarray | None = None
 
     def pieces(self) -> tuple[list, list]:
-        """The cost terms and row families of the horizon QP, in row order."""
-        hz, s, dt, limit = self.horizon, self.s, self.dt, self.torque_limit
-        a0, a, dq, vel = hz.a[0], hz.a, hz.dq, hz.vel
-        pairs, joints = PairNames.of(self.points, self.obstacles), self.robot.joint_names
-        stages = list(zip(a, [None, *vel[:-1]], strict=True))  # the first stage's v is measured
-        over_tick = s.check_tolerance * 2.0 / (dt * dt)  # a miss of m (rad) over one tick
-        near = {"safety": s.safety_distance, "tolerance": over_tick}
-        wall_soft = Soft(1.0 / np.prod(s.barrier_gains), s.slack_weight)  # rows in metres
-        tick_soft = Soft(0.5 * dt * dt, s.slack_weight)
-        joint_soft = Soft(1.0 / np.prod(s.joint_barrier_gains), s.slack_weight)  # in rad
-        torque_tol = s.torque_tolerance * (1.0 + np.where(np.isfinite(limit), limit, 0.0))
-        plan_limit = np.tile(limit * s.plan_torque_fraction, (hz.N - 1, 1))  # a reserve
-        null = {
-            "gain": s.nullspace_gain,
-            "damping": s.nullspace_damping,
-            "task_damping": s.task_damping,
-        }
-        costs = [
-            AccelerationTask(a0, s.acceleration_weight),
-            KnotTracking(dq, vel, hz.knot_weight, s.velocity_weight),
-            Smoothing(a0, s.smoothing_weight),
-            GradientProjection(stages, hz.stage_weight * s.nullspace_weight, **null),
-            Regularization(a, hz.stage_weight * s.regularization),
-        ]
-        rows = [
-            DoubleIntegrator(a, dq, vel, hz.h, joints),
-            KnotDistance(pairs, dq),
-            TerminalBraking(pairs, dq[-1], vel[-1], s.braking_time, s.activation_distance),
-            DistanceBarrier(pairs, a0, s.barrier_gains, soft=wall_soft, **near),
-            NextTickDistance(pairs, a0, dt, soft=tick_soft, **near),
-            TorqueLimits(a0, limit, joints, tolerance=torque_tol),
-            PlanTorque(a[1:], vel[:-1], dq[:-1], plan_limit, joints),
-            JointBarrier(
-                a0,
-                joints,
-                self.q_min,
-                self.q_max,
-                s.joint_barrier_gains,
-                soft=joint_soft,
-                tolerance=over_tick,
-            ),
-            JointPositionBounds(dq, joints, self.q_min, self.q_max),
-            JointVelocityBounds(vel, joints, self.v_max),
-        ]
-        return costs, rows
+        """The cost terms and row families of the horizon QP (:func:`horizon_pieces`)."""
+        return horizon_pieces(self.horizon, self.setup, self.s)
 
     def _osqp_options(self) -> dict[str, Any]:
         s = self.s
@@ -406,3 +363,51 @@ class LocalAvoidance(OnlineController):
             H += h
             grad += np.einsum("m,mj,mjn->n", dH, g[0], J[1:])
         return H, grad
+
+
+def horizon_pieces(hz: Horizon, setup: Setup, s: LocalSettings) -> tuple[list, list]:
+    """The cost terms and row families of the horizon QP on ``hz``'s variables, in row order."""
+    dt, limit = setup.dt, setup.torque_limit
+    a0, a, dq, vel = hz.a[0], hz.a, hz.dq, hz.vel
+    pairs, joints = PairNames.of(setup.points, setup.obstacles), setup.robot.joint_names
+    stages = list(zip(a, [None, *vel[:-1]], strict=True))  # the first stage's v is measured
+    over_tick = s.check_tolerance * 2.0 / (dt * dt)  # a miss of m (rad) over one tick
+    near = {"safety": s.safety_distance, "tolerance": over_tick}
+    wall_soft = Soft(1.0 / np.prod(s.barrier_gains), s.slack_weight)  # rows in metres
+    tick_soft = Soft(0.5 * dt * dt, s.slack_weight)
+    joint_soft = Soft(1.0 / np.prod(s.joint_barrier_gains), s.slack_weight)  # in rad
+    torque_tol = s.torque_tolerance * (1.0 + np.where(np.isfinite(limit), limit, 0.0))
+    plan_limit = np.tile(limit * s.plan_torque_fraction, (hz.N - 1, 1))  # a reserve
+    null = {
+        "gain": s.nullspace_gain,
+        "damping": s.nullspace_damping,
+        "task_damping": s.task_damping,
+    }
+    costs = [
+        AccelerationTask(a0, s.acceleration_weight),
+        KnotTracking(dq, vel, hz.knot_weight, s.velocity_weight),
+        Smoothing(a0, s.smoothing_weight),
+        GradientProjection(stages, hz.stage_weight * s.nullspace_weight, **null),
+        Regularization(a, hz.stage_weight * s.regularization),
+    ]
+    rows = [
+        DoubleIntegrator(a, dq, vel, hz.h, joints),
+        KnotDistance(pairs, dq),
+        TerminalBraking(pairs, dq[-1], vel[-1], s.braking_time, s.activation_distance),
+        DistanceBarrier(pairs, a0, s.barrier_gains, soft=wall_soft, **near),
+        NextTickDistance(pairs, a0, dt, soft=tick_soft, **near),
+        TorqueLimits(a0, limit, joints, tolerance=torque_tol),
+        PlanTorque(a[1:], vel[:-1], dq[:-1], plan_limit, joints),
+        JointBarrier(
+            a0,
+            joints,
+            setup.q_min,
+            setup.q_max,
+            s.joint_barrier_gains,
+            soft=joint_soft,
+            tolerance=over_tick,
+        ),
+        JointPositionBounds(dq, joints, setup.q_min, setup.q_max),
+        JointVelocityBounds(vel, joints, setup.v_max),
+    ]
+    return costs, rows

@@ -38,10 +38,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from avoidance.geometry import Obstacle, Point, Wall
+from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, OsqpWorkspace, RelaxedProblem, Soft, Tightest, Variables
-from avoidance.qp.assembly import BINDING
+from avoidance.qp import Assembly, Block, OsqpWorkspace, RelaxedProblem, Soft, Tightest, Variables
 from avoidance.qp.workspace import OSQP_INFINITY, SOLVED, SOLVED_INACCURATE, WorkspaceFactory
 from avoidance.terms import (
     AccelerationTask,
@@ -55,14 +54,16 @@ from avoidance.terms import (
     Regularization,
     TorqueLimits,
 )
+from controllers.online import kernels
 from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
+from controllers.online.fused import FusedFill
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from robots.robot import Robot
 
-__all__ = ["ReactiveAvoidance"]
+__all__ = ["ReactiveAvoidance", "single_step_pieces"]
 
 _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
 
@@ -135,19 +136,24 @@ class ReactiveAvoidance(OnlineController):
         super().__init__(setup, settings, ReactiveSettings)
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
         self._posture_given = self.posture
+        self._pull = bool(self.s.posture_gain)  # a posture pull: its error is needed
         self.frames = PointFrames(robot, self.points)
         self.model, self.data = self.frames.model, self.frames.data
         self.variables = Variables()
         self.a = self.variables.add("a0", self.n)
         self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
-        from controllers.online import kernels  # numba: imported when first used
+        self.fill = FusedFill(self.assembly, self.frames, setup, self.s)
+        self.workspace, self.relaxed = self._workspaces(workspace)
+        self.phase_times = np.zeros(len(self.PHASES))
+        self.acceleration = np.zeros(self.n)
+        self._compile()
 
-        self._kernels = kernels
-        self._buffers()
-        s = self.s
-        self.workspace = workspace(
-            self.assembly.P,
-            self.assembly.A,
+    def _workspaces(self, workspace: WorkspaceFactory) -> tuple:
+        """The QP's workspace and the relaxed fallback, set up once."""
+        s, asm = self.s, self.assembly
+        main = workspace(
+            asm.P,
+            asm.A,
             role="main",
             clip_bounds=False,
             eps_abs=s.eps,
@@ -159,8 +165,8 @@ class ReactiveAvoidance(OnlineController):
             adaptive_rho_interval=25,
             check_termination=s.check_termination,
         )
-        self.relaxed = RelaxedProblem(
-            self.assembly,
+        relaxed = RelaxedProblem(
+            asm,
             self.a,
             workspace=workspace,
             slack_unit=1.0,
@@ -174,111 +180,11 @@ class ReactiveAvoidance(OnlineController):
             eps_prim_inf=1e-12,
             eps_dual_inf=1e-12,
         )
-        self.phase_times = np.zeros(len(self.PHASES))
-        self.acceleration = np.zeros(self.n)
-        self._compile()
+        return main, relaxed
 
     def pieces(self) -> tuple[list, list]:
-        """The cost terms and row families of the single-step QP, in row order."""
-        s, a, dt, joints = self.s, self.a, self.dt, self.robot.joint_names
-        pairs = PairNames.of(self.points, self.obstacles)
-        tol, w = s.violation_tolerance, s.acceleration_slack_weight
-        limit = self.torque_limit
-        torque_tol = tol * (1.0 + np.where(np.isfinite(limit), limit, 0.0))  # relative, N m
-        near = {"safety": s.safety_distance}
-        flat = self.robot.model.nq == self.n  # position limits apply
-        null = {
-            "gain": s.nullspace_gain,
-            "damping": s.nullspace_damping,
-            "projected": False,
-            "posture_gain": s.posture_gain,
-            "relaxed": True,
-        }
-        costs = [
-            AccelerationTask(a, 0.5),
-            GradientProjection([(a, None)], 0.5 * s.nullspace_weight, **null),
-            Regularization([a], 0.5 * s.regularization),
-        ]
-        rows = [
-            Tightest(
-                "distance",
-                DistanceBarrier(pairs, a, s.barrier_gains, **near),
-                NextTickDistance(pairs, a, dt, **near),
-                BrakingApproach(pairs, a, s.braking_deceleration, s.braking_gain, **near),
-                soft=Soft(1.0, 0.5 * w),
-                tolerance=tol,
-            ),
-            TorqueLimits(a, self.torque_limit, joints, tolerance=torque_tol),
-            Tightest(
-                "joint_limits",
-                JointBarrier(
-                    a, joints, self.q_min, self.q_max, s.joint_barrier_gains, limited=flat
-                ),
-                NextTickVelocity(a, joints, self.v_max, dt),
-                soft=Soft(1.0, 0.5e3 * w),
-                tolerance=tol,
-            ),
-        ]
-        return costs, rows
-
-    def _buffers(self) -> None:
-        """The kernels' constants and views of the assembly's buffers, fixed once."""
-        s, n, k, asm = self.s, self.n, self._kernels, self.assembly
-        Pn = self.n_pairs
-        width = Pn + n + 1  # per column of A: the pair rows, the torque rows, its joint row
-        expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
-        if not np.array_equal(asm.A.indices, expected):  # the kernels' layout of A.data
-            raise AssertionError("the single-step QP's rows are not in the kernels' order")
-        self._A = asm.A.data.reshape(n, width)
-        self._data = (asm.linear, asm.lower, asm.upper, asm.P.data, asm.A.data)  # OSQP's update
-        asm.lower[:Pn], asm.upper[:Pn] = -OSQP_INFINITY, OSQP_INFINITY  # pair rows: no upper
-        self._p_rows = asm.P.indices.astype(np.int64)
-        self._p_cols = np.repeat(np.arange(n), np.diff(asm.P.indptr)).astype(np.int64)
-        diag = (self._p_rows == self._p_cols).astype(float)
-        self._p_reg = (s.nullspace_weight + s.regularization) * diag  # the constant diagonal
-        self._Px_joint = (1.0 + s.nullspace_weight + s.regularization) * diag
-        self._state = np.zeros(Pn, dtype=np.int8)
-        self._gJ, self._d, self._dd, self._ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
-        a0, a1 = s.barrier_gains
-        b = s.braking_deceleration
-        self._pc = np.zeros(1, dtype=k.PAIR_CONSTANTS)
-        for name, value in (
-            ("c0", a0 * a1),
-            ("c1", a0 + a1),
-            ("dt", self.dt),
-            ("safety", s.safety_distance),
-            ("brake_b", b),
-            ("brake_k", s.braking_gain),
-            ("look_ahead", s.activation_time),
-            ("activation", s.activation_distance),
-            ("half_inverse_b", 0.5 / b),
-        ):
-            self._pc[name] = value
-        w = s.nullspace_weight
-        self._qc = np.zeros(1, dtype=k.QP_CONSTANTS)
-        for name, value in (
-            ("w_damp", w * s.nullspace_damping),
-            ("w_grad", w * s.nullspace_gain),
-            ("w_posture", w * s.posture_gain),
-            ("influence", s.influence_distance),
-            ("b0", s.joint_barrier_gains[0]),
-            ("b1", s.joint_barrier_gains[1]),
-            ("inv_dt", 1.0 / self.dt),
-            ("binding", BINDING),
-        ):
-            self._qc[name] = value
-        bound = np.minimum(self.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
-        self._torque_bounds = np.array([-bound, bound])
-        self._limits = np.array([self.q_min, self.q_max, self.v_max])
-        self._flat = bool(self.model.nq == n)
-        self._axis_w2 = self._axis_w * self._axis_w
-        self._pull = bool(s.posture_gain)  # a posture pull: its error is needed
-        if Pn and all(isinstance(ob, Wall) and not ob.moving for ob in self.obstacles):
-            self._walls = np.array([ob.normal for ob in self.obstacles])  # static walls
-            offsets = np.array([ob.offset for ob in self.obstacles])
-            self._wall_offsets = offsets[None, :] + self.frames.radii[:, None]
-        else:
-            self._walls = None
+        """The cost terms and row families of the single-step QP (:func:`single_step_pieces`)."""
+        return single_step_pieces(self.setup, self.s, self.a)
 
     def _compile(self) -> None:
         """Run every kernel once, so that no tick pays for numba's compilation.
@@ -288,22 +194,12 @@ class ReactiveAvoidance(OnlineController):
         """
         q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
         M, h = self._kinematics(q, zero)
-        self._pairs(0.0)
-        self._qp(q, zero, M, h, False, (zero3, zero3, zero3), (None, None, None), np.inf)
-        self._qp(q, zero, M, h, True, (None, None, None), (q, zero, zero), np.inf)
-        self._kernels.finish(
-            M,
-            zero,
-            h,
-            np.zeros(self.n_rows),
-            self.n_pairs,
-            self._qc,
-            self._torque_bounds,
-            self._state,
-            np.zeros(self.n),
-        )
+        self.fill.pairs(0.0)
+        self.fill.qp(q, zero, M, h, ("tool", (zero3, zero3, zero3)), np.inf, zero)
+        self.fill.qp(q, zero, M, h, ("joint", (q, zero, zero)), np.inf, zero)
+        self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
         self.assembly.lower[: self.n_pairs] = -OSQP_INFINITY
-        self._state[:] = 0
+        self.fill.state[:] = 0
 
     def __repr__(self) -> str:
         return (
@@ -358,155 +254,60 @@ class ReactiveAvoidance(OnlineController):
             self.posture = np.array(q, dtype=float)
         M, h = self._kinematics(q, v)
         t1 = perf_counter()
-        rows_on, nearest = self._pairs(t)
+        rows_on, nearest = self.fill.pairs(t)
         t2 = perf_counter()
-        task_error = self._qp(q, v, M, h, joint, cart, jref, nearest)
+        posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
+        task = ("joint", jref) if joint else ("tool", cart)
+        task_error = self.fill.qp(q, v, M, h, task, nearest, posture_error)
         t3 = perf_counter()
-        self.workspace.update(*self._data)
+        self.workspace.update(*self.fill.data)
         t4 = perf_counter()
         result = self.workspace.solve()
         t5 = perf_counter()
-        if result.status == SOLVED:  # trusted to OSQP's tolerance
+        tau, (head, violation, inaccurate, binding, conflicts) = self._accept(result, M, h, v)
+        t6 = perf_counter()
+        self._phases(started, t1, t2, t3, t4, t5, t6)
+        tick = (result.update_time, t6 - started, violation, inaccurate, rows_on, binding)
+        self._store(*head, *tick, nearest, task_error, conflicts, self.fill.state)
+        return tau
+
+    def _phases(self, *stamps: float) -> None:
+        """The phases' wall times (s) from the tick's time stamps."""
+        times = self.phase_times
+        for i in range(len(times)):
+            times[i] = stamps[i + 1] - stamps[i]
+
+    def _accept(self, result, M, h, v) -> tuple[np.ndarray, tuple]:
+        """The torque of the QP's answer, or of the fallback; and the tick's figures.
+
+        A *solved* answer is trusted to OSQP's tolerance; any other usable one is checked row
+        by row (:func:`~controllers.online.fallback.accept`).
+        """
+        if result.status == SOLVED:
             ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, []
         else:
             ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
-        if ok:
-            tau = np.empty(self.n)
-            binding = self._kernels.finish(
-                M,
-                result.x,
-                h,
-                result.y,
-                self.n_pairs,
-                self._qc,
-                self._torque_bounds,
-                self._state,
-                tau,
-            )
-            self.acceleration = result.x
-            level, name, conflicts, primary = 0, "qp", (), ""
-            iterations, solve_time = result.iterations, result.solve_time
-            self.failures["qp"] += 1
-            self.ticks += 1
-        else:
-            tau, outcome, primary = self._fall_back(result, violation, bad, M, h, v)
-            name, violation, conflicts = outcome.level, outcome.violation, outcome.conflicts
-            iterations, solve_time, result = outcome.iterations, outcome.solve_time, outcome.result
-            level, binding = self._count(name), 0
-        t6 = perf_counter()
-        times = self.phase_times
-        times[0], times[1], times[2] = t1 - started, t2 - t1, t3 - t2
-        times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
-        inaccurate = int(level != 0 or result.status != SOLVED)
-        self._store(
-            level,
-            name,
-            result.name,
-            primary,
-            iterations,
-            solve_time,
-            result.update_time,
-            t6 - started,
-            violation,
-            inaccurate,
-            rows_on,
-            binding,
-            nearest,
-            task_error,
-            conflicts,
-            self._state,
-        )
-        return tau
+        if not ok:
+            tau, step, primary = self._fall_back(result, violation, bad, M, h, v)
+            level = self._count(step.level)
+            head = (level, step.level, step.result.name, primary, step.iterations, step.solve_time)
+            return tau, (head, step.violation, 1, 0, step.conflicts)
+        tau = np.empty(self.n)
+        binding = self.fill.finish(M, result.x, h, result.y, tau)
+        self.acceleration = result.x
+        self.failures["qp"] += 1
+        self.ticks += 1
+        head = (0, "qp", result.name, "", result.iterations, result.solve_time)
+        return tau, (head, violation, int(result.status != SOLVED), binding, ())
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every frame's terms from one Pinocchio pass; returns ``(M, h)``.
 
         Of CRBA's ``M`` only the upper triangle is read.
         """
-        self.frames.update(q, v, self._kernels)
+        self.frames.update(q, v, kernels)
         model, data = self.model, self.data
         return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
-
-    def _pairs(self, t: float) -> tuple[int, float]:
-        """Every pair's terms and row bound; returns (rows on, nearest in m).
-
-        See :func:`~controllers.online.kernels.pair_bounds`.
-        """
-        if not self.n_pairs:
-            return 0, np.inf
-        k, fr = self._kernels, self.frames
-        d, dd, ddd, gJ = self._d, self._dd, self._ddd, self._gJ
-        if self._walls is not None:  # static walls
-            k.wall_pairs(
-                fr.Jp,
-                fr.B,
-                fr.P,
-                fr.Pd,
-                fr.point_frames,
-                self._walls,
-                self._wall_offsets,
-                gJ,
-                d,
-                dd,
-                ddd,
-            )
-        else:
-            rows = fr.point_frames
-            m, o = len(rows), len(self.obstacles)
-            G = np.empty((m, o, 3))
-            P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
-            for j, ob in enumerate(self.obstacles):
-                terms = ob.distance_terms_many(P, Pd, B, t, fr.radii)
-                d[j::o], G[:, j], dd[j::o], ddd[j::o] = terms
-            gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-        return k.pair_bounds(d, dd, ddd, self._pc, self.assembly.lower, self._state)
-
-    def _qp(self, q, v, M, h, joint: bool, cart: tuple, jref: tuple, nearest: float) -> float:
-        """The QP's data in place: cost, torque and joint rows, the matrix; the task error."""
-        k, fr, asm = self._kernels, self.frames, self.assembly
-        Px, qvec = asm.P.data, asm.linear
-        if joint:
-            q_ref, v_ref, a_ref = jref
-            error = pin.difference(self.model, q, q_ref)
-            a_star = a_ref + self.joint_kv * (v_ref - v) + self.joint_kp * error
-            k.joint_task_cost(a_star, self._Px_joint, Px, qvec)
-            task_error = float(np.sqrt(error @ error))
-        else:
-            x_ref, xd_ref, xdd_ref = cart
-            task_error = k.task_cost(
-                fr.Jp,
-                fr.B,
-                fr.P,
-                v,
-                x_ref,
-                xd_ref,
-                xdd_ref,
-                self.kp,
-                self.kv,
-                self._axis_w2,
-                self._p_rows,
-                self._p_cols,
-                self._p_reg,
-                Px,
-                qvec,
-            )
-        posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
-        k.null_space_cost(v, self._d, self._gJ, nearest, posture_error, self._qc, qvec)
-        k.row_data(
-            M,
-            h,
-            v,
-            q,
-            self._gJ,
-            self._qc,
-            self._limits,
-            self._torque_bounds,
-            self._flat,
-            asm.lower,
-            asm.upper,
-            self._A,
-        )
-        return task_error
 
     def _fall_back(self, result, worst: float, bad: list, M, h, v) -> tuple:
         """The relaxed QP, then the brake; returns ``(tau, outcome, why the QP was not used)``."""
@@ -529,3 +330,42 @@ class ReactiveAvoidance(OnlineController):
             tau = brake_torque(M, h, v, self.s.brake_gain, np.full(self.n, np.inf))
         self.acceleration = np.linalg.solve(M, tau - h)
         return np.clip(tau, -self.torque_limit, self.torque_limit), step, why
+
+
+def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> tuple[list, list]:
+    """The cost terms and row families of the single-step QP on the acceleration ``a``, in order.
+
+    The weights follow the cost ``1/2 x' P x``: the task's is 1/2 (``1/2 |J a - x*|^2``).
+    """
+    dt, joints = setup.dt, setup.robot.joint_names
+    pairs = PairNames.of(setup.points, setup.obstacles)
+    tol, w = s.violation_tolerance, s.acceleration_slack_weight
+    limit = setup.torque_limit
+    torque_tol = tol * (1.0 + np.where(np.isfinite(limit), limit, 0.0))  # relative, N m
+    near = {"safety": s.safety_distance}
+    flat = setup.robot.model.nq == setup.robot.nv  # position limits apply
+    null = {
+        "gain": s.nullspace_gain,
+        "damping": s.nullspace_damping,
+        "projected": False,
+        "posture_gain": s.posture_gain,
+        "relaxed": True,
+    }
+    costs = [
+        AccelerationTask(a, 0.5),
+        GradientProjection([(a, None)], 0.5 * s.nullspace_weight, **null),
+        Regularization([a], 0.5 * s.regularization),
+    ]
+    barrier = DistanceBarrier(pairs, a, s.barrier_gains, **near)
+    next_tick = NextTickDistance(pairs, a, dt, **near)
+    braking = BrakingApproach(pairs, a, s.braking_deceleration, s.braking_gain, **near)
+    position = JointBarrier(
+        a, joints, setup.q_min, setup.q_max, s.joint_barrier_gains, limited=flat
+    )
+    velocity = NextTickVelocity(a, joints, setup.v_max, dt)
+    rows = [
+        Tightest("distance", barrier, next_tick, braking, soft=Soft(1.0, 0.5 * w), tolerance=tol),
+        TorqueLimits(a, setup.torque_limit, joints, tolerance=torque_tol),
+        Tightest("joint_limits", position, velocity, soft=Soft(1.0, 0.5e3 * w), tolerance=tol),
+    ]
+    return costs, rows

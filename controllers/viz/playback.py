@@ -131,7 +131,16 @@ class Playback:
     # ------------------------------------------------------------------ public
     def html(self) -> str:
         """The scene and its animation as one self-contained HTML page."""
-        return self.recorder.html(title=self._title(), overlay=self._legend())
+        return self.recorder.html(
+            title=_title(self.result, self.robot),
+            overlay=_legend(
+                _title(self.result, self.robot),
+                self.duration,
+                self.robot,
+                self.result.metadata,
+                self._states is not None,
+            ),
+        )
 
     def _repr_html_(self) -> str:
         """In a notebook: the playback inline (the page in an iframe, no server)."""
@@ -142,7 +151,17 @@ class Playback:
         """Write :meth:`html` to ``path`` (e.g. ``out/fig4_7/playback.html``); returns it."""
         path = FilePath(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.recorder.write_html(path, title=self._title(), overlay=self._legend())
+        self.recorder.write_html(
+            path,
+            title=_title(self.result, self.robot),
+            overlay=_legend(
+                _title(self.result, self.robot),
+                self.duration,
+                self.robot,
+                self.result.metadata,
+                self._states is not None,
+            ),
+        )
         return path
 
     def serve(
@@ -275,34 +294,11 @@ class Playback:
         centre = -self.root_transform[:3, :3].T @ self.root_transform[:3, 3]
         for i, ob in enumerate(self.obstacles):
             path = f"{ROOT}/obstacles/{_node_name(ob.name, i)}"
-            node = vis[path]
-            if isinstance(ob, Wall):
-                material = mg.MeshLambertMaterial(
-                    color=COLORS["wall"], opacity=0.3, transparent=True
-                )
-                R = _wall_axes(ob.normal, self._plane_normal)
-                node.set_object(mg.Box([depth, size, across]), material)
-
-                def placement(t: float, ob: Wall = ob, R: np.ndarray = R) -> np.ndarray:
-                    n = ob.normal
-                    foot = centre + (ob.offset_at(t) - centre @ n) * n
-                    T = np.eye(4)
-                    T[:3, :3] = R
-                    T[:3, 3] = foot - 0.5 * depth * n
-                    return T
-            elif isinstance(ob, Sphere):
-                material = mg.MeshLambertMaterial(
-                    color=COLORS["sphere"], opacity=0.45, transparent=True
-                )
-                node.set_object(mg.Sphere(ob.radius), material)
-
-                def placement(t: float, ob: Sphere = ob) -> np.ndarray:
-                    T = np.eye(4)
-                    T[:3, 3] = ob.center_at(t)
-                    return T
-            else:  # a user's own obstacle type: nothing we know how to draw
+            R = _wall_axes(ob.normal, self._plane_normal) if isinstance(ob, Wall) else None
+            placement = _obstacle_node(vis[path], ob, R, centre, (depth, size, across))
+            if placement is None:  # a user's own obstacle type: nothing we know how to draw
                 continue
-            node.set_transform(placement(0.0))
+            vis[path].set_transform(placement(0.0))
             if getattr(ob, "moving", False):
                 for k, tick in enumerate(self.frame_ticks):
                     frame = anim.at_frame(vis, self._key(k))
@@ -367,31 +363,61 @@ class Playback:
             return None
         return diag.reshape(len(diag), m, n_ob).max(axis=2).astype(int)
 
-    # ------------------------------------------------------------------ page text
-    def _title(self) -> str:
-        meta = self.result.metadata
-        name = meta.get("scenario") or self.robot.name
-        method = meta.get("method")
-        return f"armguard: {name}" + (f" ({method})" if method else "")
 
-    def _legend(self) -> str:
-        def swatch(key: str) -> str:
-            return f'<span class="swatch" style="background:#{COLORS[key]:06x}"></span>'
+def _title(result: SimulationResult, robot: Robot) -> str:
+    """The page's title: the scenario (or robot) and the method."""
+    meta = result.metadata
+    name = meta.get("scenario") or robot.name
+    method = meta.get("method")
+    return f"armguard: {name}" + (f" ({method})" if method else "")
 
-        meta = self.result.metadata
-        lines = [
-            f"<b>{self._title()}</b>",
-            f"{swatch('reference')}reference &nbsp; {swatch('executed')}executed path",
-            f"{swatch('wall')}obstacle &nbsp; {swatch('point')}checked point",
-        ]
-        if self._states is not None:
-            lines.append(f"{swatch('rows_on')}its rows on &nbsp; {swatch('binding')}binding")
-        lines.append(
-            f"{self.duration:.2f} s, robot {self.robot.name}"
-            + (f", dt {meta['dt'] * 1e3:g} ms" if "dt" in meta else "")
-        )
-        lines.append("Open Controls &gt; Animations to pause, seek or replay")
-        return "<br>".join(lines)
+
+def _legend(title: str, duration: float, robot: Robot, meta: dict, states: bool) -> str:
+    """The page's legend (HTML): the colours, the run, how to replay."""
+
+    def swatch(key: str) -> str:
+        return f'<span class="swatch" style="background:#{COLORS[key]:06x}"></span>'
+
+    lines = [
+        f"<b>{title}</b>",
+        f"{swatch('reference')}reference &nbsp; {swatch('executed')}executed path",
+        f"{swatch('wall')}obstacle &nbsp; {swatch('point')}checked point",
+    ]
+    if states:
+        lines.append(f"{swatch('rows_on')}its rows on &nbsp; {swatch('binding')}binding")
+    dt = f", dt {meta['dt'] * 1e3:g} ms" if "dt" in meta else ""
+    lines.append(f"{duration:.2f} s, robot {robot.name}{dt}")
+    lines.append("Open Controls &gt; Animations to pause, seek or replay")
+    return "<br>".join(lines)
+
+
+def _obstacle_node(node: Any, ob: Any, R: np.ndarray | None, centre: np.ndarray, box: tuple):
+    """Set ``node``'s object for ``ob``; returns its placement ``t -> T`` (or None)."""
+    if isinstance(ob, Wall):
+        depth = box[0]
+        material = mg.MeshLambertMaterial(color=COLORS["wall"], opacity=0.3, transparent=True)
+        node.set_object(mg.Box(list(box)), material)
+
+        def wall_at(t: float) -> np.ndarray:
+            n = ob.normal
+            foot = centre + (ob.offset_at(t) - centre @ n) * n
+            T = np.eye(4)
+            T[:3, :3] = R
+            T[:3, 3] = foot - 0.5 * depth * n
+            return T
+
+        return wall_at
+    if isinstance(ob, Sphere):
+        material = mg.MeshLambertMaterial(color=COLORS["sphere"], opacity=0.45, transparent=True)
+        node.set_object(mg.Sphere(ob.radius), material)
+
+        def sphere_at(t: float) -> np.ndarray:
+            T = np.eye(4)
+            T[:3, 3] = ob.center_at(t)
+            return T
+
+        return sphere_at
+    return None
 
 
 def _node_name(name: str, index: int) -> str:

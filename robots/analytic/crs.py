@@ -1,23 +1,4 @@
-r"""Closed-form models of the two thesis arms, in pure numpy (SPEC sections 1-4).
-
-They exist as independent oracles for the Pinocchio models and for analytic inverse kinematics;
-the library's engine is Pinocchio. Everything is SI (m, rad, kg, N m) and in the **world frame**
-of the matching URDF model:
-
-- :data:`planar_2link`: the 2-link planar arm, world = the thesis's base frame, the arm in the
-  plane z = 0, gravity along -y. Points are 3-vectors (z = 0); inputs may also be given as (x, y).
-- :data:`crs_3dof`: the CRS-like articulated arm (waist, shoulder, elbow), Craig's modified D-H
-  with :math:`\alpha_1 = -90^\circ` (positive :math:`\theta_2` swings the arm down). World = the
-  floor frame of Fig 4.12: the thesis's frame 0 sits at the shoulder, ``base_height`` = l1 above
-  the world origin. Gravity along -z.
-
-Dynamics are those of uniform slender rods with the centre of mass at half length, and for the CRS
-arm a direct-drive motor inertia (``armature``) on each joint. Two torque equations printed in the
-thesis are wrong (SPEC 4.2, 4.3); these follow the physics.
-
-Notation: ``c12 = cos(q1 + q2)``, ``s23 = sin(q2 + q3)``, ... ``coriolis(q, v)`` returns the vector
-:math:`C(q, \dot q)\dot q` (Craig's :math:`B(q)[\dot q\dot q] + C(q)[\dot q^2]`).
-"""
+"""The thesis's CRS-like 3-DOF articulated arm in closed form (SPEC 1-4)."""
 
 from __future__ import annotations
 
@@ -28,219 +9,19 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from robots.analytic.common import (
+    G0,
+    INCH,
+    REACH_RTOL,
+    SINGULAR_ATOL,
+    as_point,
+    branch_error,
+    wrap_angle,
+)
 from robots.errors import InvalidParameter, SingularTargetError, UnreachableError
 from robots.validate import as_vector
 
-__all__ = ["CrsThreeDof", "PlanarTwoLink", "crs_3dof", "planar_2link", "wrap_angle"]
-
-INCH = 0.0254  # m
-G0 = 9.81  # m/s^2, the thesis prints no value (SPEC 1.1)
-
-# Relative slack for targets that sit on a reach boundary up to rounding.
-_REACH_RTOL = 1e-9
-# A target closer than this to a singular axis (m) leaves an angle undetermined.
-_SINGULAR_ATOL = 1e-9
-
-
-def wrap_angle(q: Any) -> np.ndarray:
-    """Wrap angles (rad) to the interval (-pi, pi]."""
-    q = np.asarray(q, dtype=float)
-    return np.pi - np.mod(np.pi - q, 2.0 * np.pi)
-
-
-def _point(name: str, p: Any, planar: bool) -> np.ndarray:
-    """A world point as shape (3,); the planar arm also takes (x, y)."""
-    p = as_vector(name, p, (2, 3) if planar else 3)
-    return np.array([p[0], p[1], 0.0]) if p.shape[0] == 2 else p
-
-
-def _branch_error(branch: Any, names: tuple[str, ...], aliases: dict[str, str]) -> InvalidParameter:
-    valid = ", ".join(repr(b) for b in (*names, *aliases))
-    return InvalidParameter("branch", branch, f"one of {valid}")
-
-
-@dataclass(frozen=True)
-class PlanarTwoLink:
-    """The thesis's 2-link planar arm (SPEC 1.1, 2.1, 3.1, 4.2).
-
-    Attributes:
-        l1: Link 1 length (m).
-        l2: Link 2 length (m).
-        m1: Link 1 mass (kg).
-        m2: Link 2 mass (kg).
-        g: Gravity (m/s^2), acting along -y.
-    """
-
-    l1: float = 1.0
-    l2: float = 1.0
-    m1: float = 1.0
-    m2: float = 1.0
-    g: float = G0
-
-    #: Number of joints.
-    n: ClassVar[int] = 2
-    #: IK branch names: ``"plus"`` has q2 in [0, pi], ``"minus"`` its mirror image.
-    branches: ClassVar[tuple[str, ...]] = ("plus", "minus")
-
-    def _q(self, q: Any, name: str = "q") -> np.ndarray:
-        return as_vector(name, q, 2)
-
-    # ---------------------------------------------------------------- kinematics
-    def fk(self, q: Any) -> np.ndarray:
-        """Tool position (world, m), shape (3,), for joint angles ``q`` (rad), shape (2,)."""
-        q1, q2 = self._q(q)
-        return np.array(
-            [
-                self.l1 * np.cos(q1) + self.l2 * np.cos(q1 + q2),
-                self.l1 * np.sin(q1) + self.l2 * np.sin(q1 + q2),
-                0.0,
-            ]
-        )
-
-    def elbow(self, q: Any) -> np.ndarray:
-        """Elbow (joint 2) position (world, m), shape (3,)."""
-        q1, _ = self._q(q)
-        return np.array([self.l1 * np.cos(q1), self.l1 * np.sin(q1), 0.0])
-
-    def transform(self, q: Any) -> np.ndarray:
-        """Homogeneous transform of the tool frame {3} in the world, shape (4, 4)."""
-        q1, q2 = self._q(q)
-        c12, s12 = np.cos(q1 + q2), np.sin(q1 + q2)
-        T = np.eye(4)
-        T[:2, :2] = [[c12, -s12], [s12, c12]]
-        T[:3, 3] = self.fk((q1, q2))
-        return T
-
-    def jacobian(self, q: Any) -> np.ndarray:
-        """Tool velocity Jacobian in the world frame, shape (3, 2): ``p_dot = J q_dot``."""
-        q1, q2 = self._q(q)
-        s1, c1 = np.sin(q1), np.cos(q1)
-        s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
-        return np.array(
-            [
-                [-self.l1 * s1 - self.l2 * s12, -self.l2 * s12],
-                [self.l1 * c1 + self.l2 * c12, self.l2 * c12],
-                [0.0, 0.0],
-            ]
-        )
-
-    def tool_jacobian(self, q: Any) -> np.ndarray:
-        """The velocity Jacobian expressed in the tool frame {3} (Craig's ``3J``), shape (3, 2)."""
-        _, q2 = self._q(q)
-        s2, c2 = np.sin(q2), np.cos(q2)
-        return np.array([[self.l1 * s2, 0.0], [self.l1 * c2 + self.l2, self.l2], [0.0, 0.0]])
-
-    def jacobian_derivative(self, q: Any, v: Any) -> np.ndarray:
-        """Time derivative of :meth:`jacobian` along joint velocity ``v`` (rad/s), shape (3, 2)."""
-        q1, q2 = self._q(q)
-        v1, v2 = self._q(v, "v")
-        s1, c1 = np.sin(q1), np.cos(q1)
-        s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
-        w12 = v1 + v2
-        return np.array(
-            [
-                [-self.l1 * c1 * v1 - self.l2 * c12 * w12, -self.l2 * c12 * w12],
-                [-self.l1 * s1 * v1 - self.l2 * s12 * w12, -self.l2 * s12 * w12],
-                [0.0, 0.0],
-            ]
-        )
-
-    def force_to_torque(self, q: Any, f: Any, *, frame: str = "world") -> np.ndarray:
-        """Joint torques (N m) that balance a force ``f`` (N) at the tool: ``tau = J^T f``.
-
-        Args:
-            q: Joint angles (rad), shape (2,).
-            f: Force at the tool, shape (3,) or (2,) (in-plane components).
-            frame: ``"world"`` (``tau = 0J^T 0F``) or ``"tool"`` (Craig's ``tau = 3J^T 3F``).
-        """
-        f = _point("f", f, planar=True)
-        if frame == "world":
-            return self.jacobian(q).T @ f
-        if frame == "tool":
-            return self.tool_jacobian(q).T @ f
-        raise InvalidParameter("frame", frame, "'world' or 'tool'")
-
-    def ik(self, p: Any) -> dict[str, np.ndarray]:
-        """Every joint solution (rad, wrapped to (-pi, pi]) that puts the tool at ``p``.
-
-        Args:
-            p: Target (world, m), shape (3,) with z = 0, or (2,).
-
-        Returns:
-            ``{"plus": q, "minus": q}``: q2 in [0, pi] and its mirror image. On the outer
-            boundary both are the same stretched configuration.
-
-        Raises:
-            UnreachableError: ``p`` is out of the plane or out of the annulus
-                ``|l1 - l2| <= |p| <= l1 + l2``; the error says by how much.
-            SingularTargetError: ``p`` is the base point with equal links (q1 undetermined).
-        """
-        p = _point("p", p, planar=True)
-        reach = (abs(self.l1 - self.l2), self.l1 + self.l2)
-        tol = _REACH_RTOL * reach[1]
-        if abs(p[2]) > tol:
-            raise UnreachableError(
-                p, float(np.linalg.norm(p)), reach, abs(p[2]), what="it is out of the plane z = 0"
-            )
-        x, y = p[0], p[1]
-        r = float(np.hypot(x, y))
-        if r > reach[1] + tol or r < reach[0] - tol:
-            excess = r - reach[1] if r > reach[1] else reach[0] - r
-            raise UnreachableError(p, r, reach, excess)
-        if r <= _SINGULAR_ATOL:
-            raise SingularTargetError(
-                p, "with equal links the base point is reached with q2 = pi and any q1"
-            )
-        c2 = np.clip((r * r - self.l1**2 - self.l2**2) / (2.0 * self.l1 * self.l2), -1.0, 1.0)
-        s2 = np.sqrt(1.0 - c2 * c2)
-        out = {}
-        for name, sign in (("plus", 1.0), ("minus", -1.0)):
-            q2 = np.arctan2(sign * s2, c2)
-            q1 = np.arctan2(y, x) - np.arctan2(self.l2 * np.sin(q2), self.l1 + self.l2 * np.cos(q2))
-            out[name] = wrap_angle(np.array([q1, q2]))
-        return out
-
-    def ik_branch(self, p: Any, branch: str = "plus") -> np.ndarray:
-        """The solution of :meth:`ik` on one branch (``"plus"`` or ``"minus"``)."""
-        if branch not in self.branches:
-            raise _branch_error(branch, self.branches, {})
-        return self.ik(p)[branch]
-
-    # ------------------------------------------------------------------ dynamics
-    def mass_matrix(self, q: Any) -> np.ndarray:
-        """Joint-space inertia matrix M(q) (kg m^2), shape (2, 2)."""
-        _, q2 = self._q(q)
-        l1, l2, m1, m2 = self.l1, self.l2, self.m1, self.m2
-        c2 = np.cos(q2)
-        m11 = m1 * l1**2 / 3.0 + m2 * (l1**2 + l2**2 / 3.0 + l1 * l2 * c2)
-        m12 = m2 * (l2**2 / 3.0 + 0.5 * l1 * l2 * c2)
-        m22 = m2 * l2**2 / 3.0
-        return np.array([[m11, m12], [m12, m22]])
-
-    def coriolis(self, q: Any, v: Any) -> np.ndarray:
-        """Centrifugal and Coriolis torques C(q, v) v (N m), shape (2,)."""
-        _, q2 = self._q(q)
-        v1, v2 = self._q(v, "v")
-        h = 0.5 * self.m2 * self.l1 * self.l2 * np.sin(q2)
-        return np.array([-2.0 * h * v1 * v2 - h * v2**2, h * v1**2])
-
-    def gravity(self, q: Any) -> np.ndarray:
-        """Gravity torques G(q) (N m), shape (2,)."""
-        q1, q2 = self._q(q)
-        l1, l2, m1, m2, g = self.l1, self.l2, self.m1, self.m2, self.g
-        c1, c12 = np.cos(q1), np.cos(q1 + q2)
-        return np.array(
-            [g * ((0.5 * m1 + m2) * l1 * c1 + 0.5 * m2 * l2 * c12), g * 0.5 * m2 * l2 * c12]
-        )
-
-    def inverse_dynamics(self, q: Any, v: Any, a: Any) -> np.ndarray:
-        """Joint torques ``tau = M(q) a + C(q, v) v + G(q)`` (N m), shape (2,)."""
-        return self.mass_matrix(q) @ self._q(a, "a") + self.coriolis(q, v) + self.gravity(q)
-
-    def forward_dynamics(self, q: Any, v: Any, tau: Any) -> np.ndarray:
-        """Joint accelerations ``M^-1 (tau - C v - G)`` (rad/s^2), shape (2,)."""
-        rhs = self._q(tau, "tau") - self.coriolis(q, v) - self.gravity(q)
-        return np.linalg.solve(self.mass_matrix(q), rhs)
+__all__ = ["CrsThreeDof", "crs_3dof"]
 
 
 @dataclass(frozen=True)
@@ -379,7 +160,7 @@ class CrsThreeDof:
 
         ``frame="world"`` gives ``tau = 0J^T 0F``; ``frame="tool"`` Craig's ``tau = 4J^T 4F``.
         """
-        f = _point("f", f, planar=False)
+        f = as_point("f", f, planar=False)
         if frame == "world":
             return self.jacobian(q).T @ f
         if frame == "tool":
@@ -402,11 +183,11 @@ class CrsThreeDof:
             SingularTargetError: the target is on the waist axis (q1 undetermined) or, with equal
                 links, at the shoulder (q2 undetermined).
         """
-        p = _point("p", p, planar=False)
+        p = as_point("p", p, planar=False)
         x, y = p[0], p[1]
         z = p[2] - self.l1  # thesis frame 0, at the shoulder
         reach = (abs(self.l2 - self.l3), self.l2 + self.l3)
-        tol = _REACH_RTOL * reach[1]
+        tol = REACH_RTOL * reach[1]
         r = float(np.sqrt(x * x + y * y + z * z))
         if r > reach[1] + tol or r < reach[0] - tol:
             excess = r - reach[1] if r > reach[1] else reach[0] - r
@@ -421,9 +202,9 @@ class CrsThreeDof:
                 ),
             )
         rho = float(np.hypot(x, y))
-        if r <= _SINGULAR_ATOL:
+        if r <= SINGULAR_ATOL:
             raise SingularTargetError(p, "with equal links the shoulder is reached with any q2")
-        if rho <= _SINGULAR_ATOL:
+        if rho <= SINGULAR_ATOL:
             raise SingularTargetError(
                 p, "it is on the waist axis x = y = 0, where the waist angle q1 is undetermined"
             )
@@ -444,7 +225,7 @@ class CrsThreeDof:
         """The solution of :meth:`ik` on one branch (a name of :attr:`branches` or an alias)."""
         key = self.aliases.get(branch, branch) if isinstance(branch, str) else branch
         if key not in self.branches:
-            raise _branch_error(branch, self.branches, self.aliases)
+            raise branch_error(branch, self.branches, self.aliases)
         return self.ik(p)[key]
 
     # ------------------------------------------------------------------ dynamics
@@ -506,7 +287,5 @@ class CrsThreeDof:
         return np.linalg.solve(self.mass_matrix(q), rhs)
 
 
-#: The thesis's planar arm with SPEC's parameters (1 m links, 1 kg, g = 9.81).
-planar_2link = PlanarTwoLink()
 #: The thesis's CRS-like arm with SPEC's parameters (10 in links, 1 kg, 200e-6 kg m^2 motors).
 crs_3dof = CrsThreeDof()

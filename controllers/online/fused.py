@@ -1,0 +1,200 @@
+"""The single-step QP's data, filled in place every tick by the compiled kernels.
+
+:class:`FusedFill` holds what the kernels of :mod:`controllers.online.kernels` need, fixed once
+(their constants as named records, views of the assembly's buffers, the limits), and runs them:
+:meth:`~FusedFill.pairs` (every pair's terms and row bound), :meth:`~FusedFill.qp` (cost, torque
+and joint rows, the constraint matrix) and :meth:`~FusedFill.finish` (the torque of the accepted
+solution and its binding rows). The rows, their names, tolerances and the fallback are the
+assembly's (declared by the pieces); only the filling is fused, for speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.geometry import Wall
+from avoidance.qp.assembly import BINDING, Assembly
+from avoidance.qp.workspace import OSQP_INFINITY
+from controllers.online import kernels
+from controllers.online.frames import PointFrames
+from controllers.online.settings import ReactiveSettings
+from controllers.online.setup import Setup
+
+__all__ = ["FusedFill"]
+
+
+def _record(dtype: np.dtype, **values: float) -> np.ndarray:
+    """A one-element record array of ``dtype`` with its fields set by name."""
+    out = np.zeros(1, dtype=dtype)
+    for name, value in values.items():
+        out[name] = value
+    return out
+
+
+class FusedFill:
+    """The kernels' data for one controller (see the module docstring).
+
+    Args:
+        assembly: The single-step QP (its buffers are written in place).
+        frames: The controller's point frames.
+        setup: The controller's arguments.
+        s: Its settings.
+
+    Attributes:
+        state: Per pair, 0 off, 1 row on, 2 binding (after :meth:`finish`), int8.
+        data: What OSQP's update takes, ``(q, l, u, Px, Ax)``: the assembly's buffers.
+    """
+
+    def __init__(self, assembly: Assembly, frames: PointFrames, setup: Setup, s: ReactiveSettings):
+        self.asm, self.frames, self.setup = assembly, frames, setup
+        n, Pn = setup.robot.nv, len(setup.points) * len(setup.obstacles)
+        self.n, self.n_pairs = n, Pn
+        expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
+        if not np.array_equal(assembly.A.indices, expected):  # the kernels' layout of A.data
+            raise AssertionError("the single-step QP's rows are not in the kernels' order")
+        self.A = assembly.A.data.reshape(n, Pn + n + 1)  # per column: pairs, torques, its joint
+        self.data = (
+            assembly.linear,
+            assembly.lower,
+            assembly.upper,
+            assembly.P.data,
+            assembly.A.data,
+        )
+        assembly.lower[:Pn], assembly.upper[:Pn] = -OSQP_INFINITY, OSQP_INFINITY
+        self.p_rows = assembly.P.indices.astype(np.int64)
+        self.p_cols = np.repeat(np.arange(n), np.diff(assembly.P.indptr)).astype(np.int64)
+        diag = (self.p_rows == self.p_cols).astype(float)
+        self.p_reg = (s.nullspace_weight + s.regularization) * diag  # the constant diagonal
+        self.Px_joint = (1.0 + s.nullspace_weight + s.regularization) * diag
+        self.state = np.zeros(Pn, dtype=np.int8)
+        self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
+        self._constants(s)
+        bound = np.minimum(setup.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
+        self.torque_bounds = np.array([-bound, bound])
+        self.limits = np.array([setup.q_min, setup.q_max, setup.v_max])
+        self.flat = bool(setup.robot.model.nq == n)  # position limits apply
+        self.axis_w2 = setup.axis_weights * setup.axis_weights
+        self._static_walls(setup)
+
+    def _constants(self, s: ReactiveSettings) -> None:
+        a0, a1 = s.barrier_gains
+        b, w, dt = s.braking_deceleration, s.nullspace_weight, self.setup.dt
+        self.pc = _record(
+            kernels.PAIR_CONSTANTS,
+            c0=a0 * a1,
+            c1=a0 + a1,
+            dt=dt,
+            safety=s.safety_distance,
+            brake_b=b,
+            brake_k=s.braking_gain,
+            look_ahead=s.activation_time,
+            activation=s.activation_distance,
+            half_inverse_b=0.5 / b,
+        )
+        self.qc = _record(
+            kernels.QP_CONSTANTS,
+            w_damp=w * s.nullspace_damping,
+            w_grad=w * s.nullspace_gain,
+            w_posture=w * s.posture_gain,
+            influence=s.influence_distance,
+            b0=s.joint_barrier_gains[0],
+            b1=s.joint_barrier_gains[1],
+            inv_dt=1.0 / dt,
+            binding=BINDING,
+        )
+
+    def _static_walls(self, setup: Setup) -> None:
+        """Static walls only: the pair terms are a few products (the common case)."""
+        obstacles = setup.obstacles
+        self.walls = None
+        if self.n_pairs and all(isinstance(ob, Wall) and not ob.moving for ob in obstacles):
+            self.walls = np.array([ob.normal for ob in obstacles])
+            offsets = np.array([ob.offset for ob in obstacles])
+            self.wall_offsets = offsets[None, :] + self.frames.radii[:, None]
+
+    def pairs(self, t: float) -> tuple[int, float]:
+        """Every pair's terms and row bound; returns (rows on, nearest in m)."""
+        if not self.n_pairs:
+            return 0, np.inf
+        fr, d, dd, ddd, gJ = self.frames, self.d, self.dd, self.ddd, self.gJ
+        if self.walls is not None:
+            kernels.wall_pairs(
+                fr.Jp,
+                fr.B,
+                fr.P,
+                fr.Pd,
+                fr.point_frames,
+                self.walls,
+                self.wall_offsets,
+                gJ,
+                d,
+                dd,
+                ddd,
+            )
+        else:
+            rows, obstacles = fr.point_frames, self.setup.obstacles
+            m, o = len(rows), len(obstacles)
+            G = np.empty((m, o, 3))
+            P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
+            for j, ob in enumerate(obstacles):
+                d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(
+                    P, Pd, B, t, fr.radii
+                )
+            gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
+        return kernels.pair_bounds(d, dd, ddd, self.pc, self.asm.lower, self.state)
+
+    def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
+        """The QP's data in place; returns the task error (m, or rad for a joint task).
+
+        ``task`` is ``("joint", (q_ref, v_ref, a_ref))`` or ``("tool", (x_ref, xd_ref,
+        xdd_ref))``.
+        """
+        fr, asm, setup = self.frames, self.asm, self.setup
+        Px, qvec = asm.P.data, asm.linear
+        kind, (r0, r1, r2) = task
+        if kind == "joint":
+            error = pin.difference(setup.robot.model, q, r0)
+            a_star = r2 + setup.joint_kv * (r1 - v) + setup.joint_kp * error
+            kernels.joint_task_cost(a_star, self.Px_joint, Px, qvec)
+            task_error = float(np.sqrt(error @ error))
+        else:
+            task_error = kernels.task_cost(
+                fr.Jp,
+                fr.B,
+                fr.P,
+                v,
+                r0,
+                r1,
+                r2,
+                setup.kp,
+                setup.kv,
+                self.axis_w2,
+                self.p_rows,
+                self.p_cols,
+                self.p_reg,
+                Px,
+                qvec,
+            )
+        kernels.null_space_cost(v, self.d, self.gJ, nearest, posture_error, self.qc, qvec)
+        kernels.row_data(
+            M,
+            h,
+            v,
+            q,
+            self.gJ,
+            self.qc,
+            self.limits,
+            self.torque_bounds,
+            self.flat,
+            asm.lower,
+            asm.upper,
+            self.A,
+        )
+        return task_error
+
+    def finish(self, M, a, h, y, tau) -> int:
+        """``tau = M a + h`` within the limits, the binding pair rows marked; their count."""
+        return kernels.finish(
+            M, a, h, y, self.n_pairs, self.qc, self.torque_bounds, self.state, tau
+        )
