@@ -10,18 +10,23 @@ assembly's (declared by the pieces); only the filling is fused, for speed.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pinocchio as pin
 
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.workspace import OSQP_INFINITY
+from avoidance.terms.nullspace import clearance_gradient
+from avoidance.terms.pairs import pair_terms
+from avoidance.terms.tasks import TaskTargets
 from controllers.online import kernels
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 
-__all__ = ["FusedFill"]
+__all__ = ["FusedFill", "numpy_state"]
 
 
 def _record(dtype: np.dtype, **values: float) -> np.ndarray:
@@ -142,7 +147,7 @@ class FusedFill:
                     P, Pd, B, t, fr.radii
                 )
             gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-        return kernels.pair_bounds(d, dd, ddd, self.pc, self.asm.lower, self.state)
+        return kernels.pair_bounds(d, dd, ddd, self.pc, self.asm.lower, self.asm.upper, self.state)
 
     def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
         """The QP's data in place; returns the task error (m, or rad for a joint task).
@@ -198,3 +203,62 @@ class FusedFill:
         return kernels.finish(
             M, a, h, y, self.n_pairs, self.qc, self.torque_bounds, self.state, tau
         )
+
+
+def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> SimpleNamespace:
+    """The single-step pieces' state at ``(q, v, t)``, computed with numpy, not the kernels.
+
+    What :meth:`FusedFill.qp` fills from, in the form the pieces' own ``fill`` reads
+    (``state.pairs``, ``state.task``, ``state.M``...): the tests fill the assembly from it and
+    compare with the kernels' data. ``ctl`` is a :class:`~controllers.ReactiveAvoidance`;
+    ``cart`` the tool reference ``(x_ref, xd_ref, xdd_ref)`` (m, m/s, m/s^2).
+    """
+    s, fr, setup = ctl.s, ctl.frames, ctl.setup
+    model, data = ctl.model, ctl.data
+    fr.update(q, v, kernels)
+    M = pin.crba(model, data, q).copy()
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nonLinearEffects(model, data, q, v).copy()
+    rows = fr.point_frames
+    pairs = pair_terms(
+        fr.P[rows],
+        fr.Jp[rows],
+        fr.B[rows],
+        v,
+        fr.radii,
+        setup.obstacles,
+        t,
+        activation=s.activation_distance,
+        look_ahead=s.activation_time,
+        half_inverse_b=0.5 / s.braking_deceleration,
+    )
+    x_ref, xd_ref, xdd_ref = cart
+    J0, tool = fr.Jp[0], fr.P[0]
+    x_star = xdd_ref + setup.kv * (xd_ref - J0 @ v) + setup.kp * (x_ref - tool)
+    weights = setup.axis_weights * setup.axis_weights
+    error = float(np.linalg.norm((x_ref - tool) * setup.axis_weights))
+    empty = np.zeros((0, 3, ctl.n))
+    task = TaskTargets(
+        J0.copy(),
+        weights,
+        x_star - fr.B[0],
+        empty,
+        np.zeros((0, 3)),
+        np.zeros((0, 3)),
+        error,
+        x_ref,
+    )
+    gradient = clearance_gradient(pairs.d, pairs.rows, s.influence_distance)
+    posture = pin.difference(model, q, ctl.posture) if ctl.posture is not None else 0.0 * v
+    return SimpleNamespace(
+        q=q,
+        v=v,
+        t=t,
+        M=M,
+        h=h,
+        pairs=pairs,
+        task=task,
+        a_applied=None,
+        clearance_gradients=gradient[None],
+        posture_error=posture,
+    )

@@ -233,7 +233,7 @@ class Horizon:
                 self.tau,
                 self._decay_joint,
             )
-        J0, tool = self.J[0, 0], self.P[0, 0]
+        J0, tool = self.J[0, 0].copy(), self.P[0, 0].copy()  # the buffers change next tick
         v_tool = J0 @ v
         (p0, v0, acc0), knots, speeds = self._samples(t, cart)
         raw = p0 - tool
@@ -252,8 +252,8 @@ class Horizon:
             bias,
             setup.axis_weights,
             x_star,
-            self.P[1:, 0],
-            self.J[1:, 0],
+            self.P[1:, 0].copy(),
+            self.J[1:, 0].copy(),
             displacements,
             goals,
             speeds,

@@ -135,17 +135,18 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 
 @njit(**_OPTIONS)
-def pair_bounds(d, dd, ddd, constants, lower, state):
+def pair_bounds(d, dd, ddd, constants, lower, upper, state):
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
 
     A pair's row is on (``state`` 1, else 0) when its approach distance is below the activation
     distance; its bound on ``g J a`` is then the tightest of the barrier, next-tick and braking
-    bounds (``lower[:pairs]``, m/s^2), else no bound (``-1e30``).
+    bounds (``lower[:pairs]``, m/s^2), else no bound (``-1e30``); no upper bound (``1e30``).
     """
     pc = constants[0]
     on = 0
     smallest = math.inf
     for i in range(d.shape[0]):
+        upper[i] = _INF
         di, ri = d[i], dd[i]
         smallest = min(smallest, di)
         if approach_distance(di, ri, pc["look_ahead"], pc["half_inverse_b"]) < pc["activation"]:
