@@ -105,11 +105,11 @@ def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
     circle's centre, so the tool is inside the wall half the time if nothing stops it.
     """
     import numpy as np
+    from controllers.runner import start_configuration  # the 0.1 path: revision.py runs 0.1 too
 
     import robots
     from avoidance import Circle, Point, Wall
     from controllers import scenarios
-    from controllers.experiments.runner import start_configuration
 
     robot = robots.load(name)
     points = [Point(frame, radius=r) for frame, r in CASE_POINTS[name]]

@@ -254,45 +254,18 @@ def main() -> None:
 
 
 def _capture(controller, ticks, count: int = 200):
-    """(P, q, A, l, u) of the controller's QP at ``count`` ticks spread over ``ticks``."""
+    """(P, q, A, l, u) of the controller's QP at ``count`` ticks spread over ``ticks``: its
+    assembly's data as the tick handed it to OSQP."""
     out = []
     keep = set(np.linspace(WARMUP, len(ticks) - 1, count).astype(int).tolist())
-    c, n, Pn = controller, controller.n, controller.n_pairs
-    ext = c._ext
-    seen = {}
-    update = ext.update_data_vec
-    update_mat = ext.update_data_mat
-
-    def spy_vec(q, l, u):  # noqa: E741
-        seen["q"], seen["l"], seen["u"] = q.copy(), l.copy(), u.copy()
-        return update(q=q, l=l, u=u)
-
-    def spy_mat(P_x, P_i, A_x, A_i):
-        seen["Px"], seen["Ax"] = P_x.copy(), A_x.copy()
-        return update_mat(P_x=P_x, P_i=P_i, A_x=A_x, A_i=A_i)
-
-    c._ext = _Spy(ext, spy_vec, spy_mat)
+    asm = controller.assembly
     for k, (t, q, v, x, xd, xdd) in enumerate(ticks):
-        c.torque(q, v, x, xd, xdd, t=t, check=False)
+        controller.torque(q, v, x, xd, xdd, t=t, check=False)
         if k in keep:
-            P = np.zeros((n, n))
-            P[c._iu, c._ju] = seen["Px"]
+            P = asm.P.toarray()
             P = P + np.triu(P, 1).T
-            cols = seen["Ax"].reshape(n, Pn + n + 1)
-            A = np.vstack([cols[:, : Pn + n].T, np.eye(n)])
-            out.append((P, seen["q"], A, seen["l"], seen["u"]))
-    c._ext = ext
+            out.append((P, asm.linear.copy(), asm.A.toarray(), asm.lower.copy(), asm.upper.copy()))
     return out
-
-
-class _Spy:
-    """The C solver with its two update calls observed (to copy the QP out)."""
-
-    def __init__(self, ext, vec, mat):
-        self._ext, self.update_data_vec, self.update_data_mat = ext, vec, mat
-
-    def __getattr__(self, name):
-        return getattr(self._ext, name)
 
 
 def _ineq(snapshot):

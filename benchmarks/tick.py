@@ -16,11 +16,13 @@ of each are warm-up and are not counted.
 - ``LocalAvoidance`` (the look-ahead form, 16 knots 6 ms apart): the whole tick and OSQP's own
   solve time, with its QP's size.
 
-Run: .venv/bin/python benchmarks/tick.py  (writes results/tick.md)
+Run: .venv/bin/python benchmarks/tick.py [--before REV]  (writes results/tick.md; with
+``--before``, the reactive tick of revision REV beside this tree's, benchmarks/revision.py)
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -61,7 +63,35 @@ def _pinocchio_only(robot, frames):
     return tick
 
 
+def _before_after(rev: str) -> list[str]:
+    """Both forms' ticks at ``rev`` and at this tree, side by side (benchmarks/revision.py)."""
+    from revision import tick_medians
+
+    lines = [
+        f"## Before and after: the ticks at {rev} and at this tree",
+        "",
+        "| form | arm | before (us) | after (us) | ratio |",
+        "|---|---|---|---|---|",
+    ]
+    for form, rounds in (("reactive", 9), ("local", 5)):
+        for arm, (old, new) in tick_medians(rev, list(ARMS), form, rounds).items():
+            lines.append(
+                f"| {form} | {arm} | {old * 1e6:.1f} | {new * 1e6:.1f} | {new / old:.3f} |"
+            )
+    lines += [
+        "",
+        "Medians of alternating subprocess runs per side, pinned to one core, in one run "
+        "of this script: nine for the single-step form (each the median of four replays "
+        "of its own recorded closed loop), five for the look-ahead form (its first 1,200 "
+        "ticks).",
+    ]
+    return lines
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", metavar="REV", help="also time the reactive tick at REV")
+    args = parser.parse_args()
     cases = {}
     for arm in ARMS:
         robot, points, wall, path, q0 = wall_case(arm)
@@ -138,15 +168,16 @@ def main() -> None:
             "up to the tick's median). `kinematics`: the Pinocchio pass and every point's "
             "Jacobian, velocity and acceleration from it; `distances`: the pair terms and row "
             "bounds; `qp_build`: cost, torque and joint rows, the constraint matrix (these three "
-            "are compiled kernels, controllers/reactive_kernels.py); `torque`: acceptance, "
+            "are compiled kernels, controllers/online/kernels.py); `torque`: acceptance, "
             "tau = M a + h, diagnostics. 'With input checks': the same tick through "
             "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio "
-            "calls "
-            "without any of armguard's code.",
+            "calls without any of armguard's code.",
             "",
             "## LocalAvoidance (16 knots, 6 ms apart), the look-ahead form",
             "",
             *local_lines,
+            "",
+            *(_before_after(args.before) if args.before else []),
         ]
     )
     write("tick", "The cost of a control tick", body)

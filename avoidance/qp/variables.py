@@ -8,7 +8,7 @@ the cost alike), and :meth:`Variables.scale` is the per-column vector ``D`` with
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,11 +32,11 @@ class Block:
     start: int
     size: int
     scale: float = 1.0
+    #: Its columns as a slice (made once: pieces index with it every tick).
+    slice: slice = field(init=False, repr=False, compare=False)
 
-    @property
-    def slice(self) -> slice:
-        """Its columns as a slice."""
-        return slice(self.start, self.start + self.size)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "slice", slice(self.start, self.start + self.size))
 
     @property
     def columns(self) -> np.ndarray:

@@ -134,6 +134,7 @@ class Workspace(Protocol):
 
 
 WorkspaceFactory = Callable[..., Workspace]
+_new = tuple.__new__
 
 
 class OsqpWorkspace:
@@ -220,5 +221,14 @@ class OsqpWorkspace:
         raise_if_interrupted(status)  # Ctrl-C during the solve: OSQP caught it
         solution = ext.solution
         solve_time = info.solve_time + info.polish_time if self._polish else info.solve_time
-        x, y = solution.x, solution.y
-        return SolveResult(status, x, y, info.iter, solve_time, info.update_time, info.prim_res)
+        figures = (
+            status,
+            solution.x,
+            solution.y,
+            info.iter,
+            solve_time,
+            info.update_time,
+            info.prim_res,
+            "",
+        )
+        return _new(SolveResult, figures)  # a NamedTuple without its argument parsing

@@ -86,6 +86,7 @@ class GradientProjection(Cost):
         self.gain, self.damping, self.projected = float(gain), float(damping), projected
         self.lam2 = float(task_damping) ** 2
         self.posture_gain, self.relaxed = float(posture_gain), relaxed
+        self._eyes: dict = {}  # identities by size, made once
 
     def blocks(self) -> list[tuple[Block, Block]]:
         """Each stage's acceleration block; for later stages also (a_k, v_k) and (v_k, v_k)."""
@@ -97,9 +98,17 @@ class GradientProjection(Cost):
         return out
 
     def _projector(self, J: np.ndarray) -> np.ndarray:
-        n = J.shape[1]
-        JJ = J @ J.T + self.lam2 * np.eye(J.shape[0])
-        return np.eye(n) - J.T @ np.linalg.solve(JJ, J)
+        m, n = J.shape
+        eyes = self._eyes.get((m, n))
+        if eyes is None:
+            eyes = self._eyes[(m, n)] = (self.lam2 * np.eye(m), np.eye(n))
+        return eyes[1] - J.T @ np.linalg.solve(J @ J.T + eyes[0], J)
+
+    def _identity(self, n: int) -> np.ndarray:
+        eye = self._eyes.get(n)
+        if eye is None:
+            eye = self._eyes[n] = np.eye(n)
+        return eye
 
     def _goal(self, state: Any, k: int) -> np.ndarray:
         goal = self.gain * state.clearance_gradients[k]
@@ -115,7 +124,7 @@ class GradientProjection(Cost):
                 Nk = self._projector(state.nullspace_jacobians[k])
                 B = 2.0 * self.weights[k] * (Nk.T @ Nk)
             else:
-                B = 2.0 * self.weights[k] * np.eye(a.size)
+                B = 2.0 * self.weights[k] * self._identity(a.size)
             goal = self._goal(state, k)
             H[a.slice, a.slice] += B
             if v is None:

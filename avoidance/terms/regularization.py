@@ -35,8 +35,7 @@ class Regularization(Cost):
     def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
         """``2 eps_k I`` on each block's diagonal."""
         for b, w in zip(self._blocks, self.weights, strict=True):
-            i = np.arange(b.start, b.start + b.size)
-            H[i, i] += 2.0 * w
+            H[b.slice, b.slice].flat[:: b.size + 1] += 2.0 * w  # the block's diagonal
 
 
 class Smoothing(Cost):
@@ -55,6 +54,6 @@ class Smoothing(Cost):
         """Its terms, when the last tick applied an acceleration."""
         if self.weight <= 0.0 or state.a_applied is None:
             return
-        i = np.arange(self.block.start, self.block.start + self.block.size)
-        H[i, i] += 2.0 * self.weight
+        b = self.block
+        H[b.slice, b.slice].flat[:: b.size + 1] += 2.0 * self.weight
         q[self.block.slice] -= 2.0 * self.weight * state.a_applied

@@ -264,41 +264,80 @@ class ReactiveAvoidance(OnlineController):
         t4 = perf_counter()
         result = self.workspace.solve()
         t5 = perf_counter()
-        tau, (head, violation, inaccurate, binding, conflicts) = self._accept(result, M, h, v)
-        t6 = perf_counter()
+        tau, t6 = self._answer(result, M, h, v, started, (rows_on, nearest, task_error))
         self._phases(started, t1, t2, t3, t4, t5, t6)
-        tick = (result.update_time, t6 - started, violation, inaccurate, rows_on, binding)
-        self._store(*head, *tick, nearest, task_error, conflicts, self.fill.state)
         return tau
 
-    def _phases(self, *stamps: float) -> None:
+    def _phases(
+        self, t0: float, t1: float, t2: float, t3: float, t4: float, t5: float, t6: float
+    ) -> None:
         """The phases' wall times (s) from the tick's time stamps."""
         times = self.phase_times
-        for i in range(len(times)):
-            times[i] = stamps[i + 1] - stamps[i]
+        times[0], times[1], times[2] = t1 - t0, t2 - t1, t3 - t2
+        times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
 
-    def _accept(self, result, M, h, v) -> tuple[np.ndarray, tuple]:
-        """The torque of the QP's answer, or of the fallback; and the tick's figures.
+    def _answer(self, result, M, h, v, started: float, tick: tuple) -> tuple[np.ndarray, float]:
+        """The tick's torque and figures: the QP's answer, or the fallback's; and its end time.
 
         A *solved* answer is trusted to OSQP's tolerance; any other usable one is checked row
-        by row (:func:`~controllers.online.fallback.accept`).
+        by row (:func:`~controllers.online.fallback.accept`). ``tick`` is ``(rows on, nearest
+        distance, task error)``.
         """
+        rows_on, nearest, task_error = tick
         if result.status == SOLVED:
-            ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, []
+            ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, ()
         else:
             ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
         if not ok:
             tau, step, primary = self._fall_back(result, violation, bad, M, h, v)
             level = self._count(step.level)
-            head = (level, step.level, step.result.name, primary, step.iterations, step.solve_time)
-            return tau, (head, step.violation, 1, 0, step.conflicts)
+            t6 = perf_counter()
+            self._store(
+                level,
+                step.level,
+                step.result.name,
+                primary,
+                step.iterations,
+                step.solve_time,
+                result.update_time,
+                t6 - started,
+                step.violation,
+                1,
+                rows_on,
+                0,
+                nearest,
+                task_error,
+                step.conflicts,
+                self.fill.state,
+            )
+            return tau, t6
         tau = np.empty(self.n)
         binding = self.fill.finish(M, result.x, h, result.y, tau)
         self.acceleration = result.x
         self.failures["qp"] += 1
         self.ticks += 1
-        head = (0, "qp", result.name, "", result.iterations, result.solve_time)
-        return tau, (head, violation, int(result.status != SOLVED), binding, ())
+        t6 = perf_counter()
+        solved = result.status == SOLVED
+        self._tick = (
+            0,
+            "qp",
+            "solved" if solved else result.name,
+            "",
+            result.iterations,
+            result.solve_time,
+            result.update_time,
+            t6 - started,
+            violation,
+            0 if solved else 1,
+            rows_on,
+            binding,
+            nearest,
+            task_error,
+            (),
+            self.fill.state,
+        )
+        self._report = None
+        return tau, t6
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every frame's terms from one Pinocchio pass; returns ``(M, h)``.

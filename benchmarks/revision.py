@@ -1,0 +1,96 @@
+"""The tick of another revision of armguard, measured beside this one's in one run.
+
+``tick_medians(rev, arms)`` checks ``rev`` out into a git worktree (once, in the system's temporary
+folder), then times the single-step controller's tick of that revision and of this tree in
+alternating subprocesses pinned to the same core (each records its own closed loop on the arm's
+wall case and replays it four times; the median after a warm-up), nine rounds each, so that
+machine noise hits both alike. Both sides run this tree's Python environment; only the package
+code differs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+TREES = Path(tempfile.gettempdir()) / "armguard-revisions"
+
+_REPLAY = r"""
+import json, sys, time
+import numpy as np
+sys.path.insert(0, sys.argv[2])
+from common import record, wall_case
+from controllers import LocalAvoidance, ReactiveAvoidance
+robot, points, wall, path, q0 = wall_case(sys.argv[1])
+def make(cls):
+    return cls(robot, obstacles=[wall], points=points, kp=100.0)
+ticks = record(robot, make(ReactiveAvoidance), path, q0)
+local = sys.argv[3] == "local"
+c = make(LocalAvoidance if local else ReactiveAvoidance)
+replays, count, warmup = (1, 1200, 200) if local else (4, len(ticks), 500)
+times = []
+for _ in range(replays):
+    c.reset()
+    for t, q, v, x, xd, xdd in ticks[:count]:
+        started = time.perf_counter()
+        c.torque(q, v, x, xd, xdd, t=t, check=False)
+        times.append(time.perf_counter() - started)
+print(json.dumps(float(np.median(times[warmup:]))))
+"""
+
+
+def worktree(rev: str) -> Path:
+    """A checkout of ``rev`` (a commit, tag or branch) in the temporary folder."""
+    sha = subprocess.run(
+        ["git", "rev-parse", "--short", rev], cwd=ROOT, check=True, capture_output=True, text=True
+    ).stdout.strip()
+    path = TREES / sha
+    if not path.exists():
+        TREES.mkdir(exist_ok=True)
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", str(path), sha],
+            cwd=ROOT,
+            check=True,
+            capture_output=True,
+        )
+    return path
+
+
+def _median_tick(tree: Path, arm: str, form: str = "reactive") -> float:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    core = max(os.sched_getaffinity(0))
+    out = subprocess.run(
+        ["taskset", "-c", str(core), sys.executable, "-c", _REPLAY, arm, str(HERE), form],
+        env=env,
+        cwd=tree,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    return float(json.loads(out.strip().splitlines()[-1]))
+
+
+def tick_medians(
+    rev: str, arms: list[str], form: str = "reactive", rounds: int = 9
+) -> dict[str, tuple[float, float]]:
+    """Per arm: (median tick of ``rev``, median tick of this tree) in s, interleaved.
+
+    ``form``: ``"reactive"`` (four replays of the whole recording per run) or ``"local"`` (the
+    look-ahead form, its first 1,200 ticks once per run).
+    """
+    before = worktree(rev)
+    out = {}
+    for arm in arms:
+        old, new = [], []
+        for _ in range(rounds):
+            old.append(_median_tick(before, arm, form))
+            new.append(_median_tick(ROOT, arm, form))
+        out[arm] = (statistics.median(old), statistics.median(new))
+    return out
