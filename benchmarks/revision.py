@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -79,11 +78,13 @@ def _median_tick(tree: Path, arm: str, form: str = "reactive") -> float:
 
 def tick_medians(
     rev: str, arms: list[str], form: str = "reactive", rounds: int = 9
-) -> dict[str, tuple[float, float]]:
-    """Per arm: (median tick of ``rev``, median tick of this tree) in s, interleaved.
+) -> dict[str, tuple[list[float], list[float]]]:
+    """Per arm: the median tick (s) of every run of ``rev`` and of this tree, interleaved.
 
     ``form``: ``"reactive"`` (four replays of the whole recording per run) or ``"local"`` (the
-    look-ahead form, its first 1,200 ticks once per run).
+    look-ahead form, its first 1,200 ticks once per run). A run is a process: on these machines
+    a process now and then runs every phase some 40 % slower throughout, so the caller quotes
+    the median of the runs and their best (the run least disturbed) side by side.
     """
     before = worktree(rev)
     out = {}
@@ -92,5 +93,5 @@ def tick_medians(
         for _ in range(rounds):
             old.append(_median_tick(before, arm, form))
             new.append(_median_tick(ROOT, arm, form))
-        out[arm] = (statistics.median(old), statistics.median(new))
+        out[arm] = (old, new)
     return out

@@ -70,20 +70,24 @@ def _before_after(rev: str) -> list[str]:
     lines = [
         f"## Before and after: the ticks at {rev} and at this tree",
         "",
-        "| form | arm | before (us) | after (us) | ratio |",
-        "|---|---|---|---|---|",
+        "| form | arm | before, median of runs (us) | after | ratio | before, best run (us) "
+        "| after | ratio |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for form, rounds in (("reactive", 9), ("local", 5)):
         for arm, (old, new) in tick_medians(rev, list(ARMS), form, rounds).items():
+            mo, mn, bo, bn = median(old), median(new), min(old), min(new)
             lines.append(
-                f"| {form} | {arm} | {old * 1e6:.1f} | {new * 1e6:.1f} | {new / old:.3f} |"
+                f"| {form} | {arm} | {mo * 1e6:.1f} | {mn * 1e6:.1f} | {mn / mo:.3f} | "
+                f"{bo * 1e6:.1f} | {bn * 1e6:.1f} | {bn / bo:.3f} |"
             )
     lines += [
         "",
-        "Medians of alternating subprocess runs per side, pinned to one core, in one run "
-        "of this script: nine for the single-step form (each the median of four replays "
-        "of its own recorded closed loop), five for the look-ahead form (its first 1,200 "
-        "ticks).",
+        "Alternating subprocess runs per side, pinned to one core, in one run of this "
+        "script: nine for the single-step form (each run the median of four replays of its "
+        "own recorded closed loop), five for the look-ahead form (its first 1,200 ticks). "
+        "A process now and then runs some 40 % slower throughout on these machines, so "
+        "the median of the runs and the best run are both given.",
     ]
     return lines
 

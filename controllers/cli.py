@@ -46,7 +46,8 @@ import numpy as np
 import robots
 from controllers import scenarios
 from controllers.experiments.compare import compare, markdown_table, write_comparison
-from controllers.experiments.runner import METHODS, run
+from controllers.experiments.methods import method_names
+from controllers.experiments.runner import run
 from controllers.viz.playback import Playback
 from controllers.viz.plots import save_figures
 from controllers.viz.viewer_server import LOOPBACK
@@ -98,7 +99,7 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 def _add_run(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="run a scenario and report its figures")
     run.add_argument("name", help="scenario name (armguard list)")
-    run.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
+    run.add_argument("--method", choices=method_names(), help="default: the scenario's")
     run.add_argument("--kp", type=float, help="position gain (1/s^2)")
     run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
     run.add_argument("--dt", type=float, help="control period (s)")
@@ -161,7 +162,7 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         help="N seeded random layouts (wall, path centre, start state)",
     )
     swp.add_argument("--seed", type=int, default=0, help="seed of the random layouts (0)")
-    swp.add_argument("--method", choices=list(METHODS), help="default: the scenario's")
+    swp.add_argument("--method", choices=method_names(), help="default: the scenario's")
     swp.add_argument(
         "--workers",
         type=int,

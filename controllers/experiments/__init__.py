@@ -6,7 +6,7 @@ from controllers.experiments.methods import (
     ApproachThenTrack,
     Method,
     method,
-    methods,
+    method_names,
     register_method,
     start_configuration,
 )
@@ -18,7 +18,7 @@ __all__ = [
     "ApproachThenTrack",
     "Method",
     "method",
-    "methods",
+    "method_names",
     "register_method",
     "run",
     "start_configuration",

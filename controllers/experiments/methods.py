@@ -39,7 +39,7 @@ __all__ = [
     "Method",
     "RunSetup",
     "method",
-    "methods",
+    "method_names",
     "register_method",
     "start_configuration",
 ]
@@ -128,7 +128,7 @@ def method(name: str) -> Method:
         raise InvalidParameter("method", name, " or ".join(repr(m) for m in _REGISTRY)) from None
 
 
-def methods() -> list[str]:
+def method_names() -> list[str]:
     """Every registered method's name."""
     return list(_REGISTRY)
 
@@ -314,6 +314,6 @@ for _m in (
     register_method(_m)
 
 #: The built-in methods, in this order.
-METHODS = tuple(methods())
+METHODS = tuple(method_names())
 #: Those that avoid on-line (the thesis's local law among them).
 LOCAL_METHODS = tuple(m for m in METHODS if _REGISTRY[m].kind != "global")

@@ -33,7 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.experiments.runner import METHODS, run
+from controllers.experiments.methods import method as registered
+from controllers.experiments.runner import run
 from controllers.experiments.sweep_report import (
     METRIC_COLUMNS,
     TIMING_COLUMNS,
@@ -94,8 +95,7 @@ def expand(
     """
     points = grid_variants(grid or {}, scenario)
     if method is not None:
-        if method not in METHODS:
-            raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
+        registered(method)  # InvalidParameter naming the methods there are
         for p in points:
             p.setdefault("method", method)
     layouts = random_variants(scenario, random, seed) if random else [{}]

@@ -69,7 +69,7 @@ _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: use
 
 
 class ReactiveAvoidance(OnlineController):
-    """Single-step acceleration-level avoidance QP on OSQP (see the module docstring).
+    """Single-step acceleration-level avoidance QP on OSQP (the module docstring).
 
     Args:
         robot: The arm.
@@ -78,8 +78,7 @@ class ReactiveAvoidance(OnlineController):
         kp: Cartesian position gain (1/s^2), scalar or per axis (3,).
         kv: Velocity gain (1/s); default ``2 sqrt(kp)``.
         dt: Control period (s): the next-tick rows use it.
-        reference: A tool path (``reference.sample(t)``), used when ``torque`` is called
-            without ``x_ref`` (and by ``__call__``).
+        reference: A tool path, sampled when ``torque`` is called without ``x_ref``.
         task_axes: World axes of the tool tracked (default all three).
         torque_limit: Torque limits (N m), scalar or (nv,); default the model's effort limits.
         joint_kp: Gain of a joint reference (``q_ref``) (1/s^2), default the task's mean.

@@ -38,12 +38,15 @@ class TickReport(Mapping):
         osqp_status: The status of the last solve (OSQP's words, or the solver's error).
         primary_status: Why the QP itself was not used ("" on a ``"qp"`` tick).
         iterations: OSQP iterations of the tick's solves.
-        solve_time: OSQP's own solve time of the tick's solves (s).
-        update_time: OSQP's own update time before them (s): the KKT refactorisation.
+        solve_time: OSQP's own solve time (and polish) of the tick's solves (s), without the
+            update (in 0.1 the look-ahead form's included it).
+        update_time: OSQP's own update time before the QP's solve (s): the KKT
+            refactorisation when the matrices changed.
         tick_time: The whole call (s).
-        violation: The worst hard-row miss of the torque applied (the form's units: in
-            tolerances for the look-ahead form, in the rows' units for the single-step form;
-            inf on a brake tick).
+        violation: The worst miss of a checked row (those acting on the applied
+            acceleration) by the answer applied, in units of each row's tolerance (accepted up
+            to 1; inf on a brake tick). A *solved* single-step answer is not checked: its
+            OSQP primal residual over the tolerance.
         inaccurate: 1 if the answer is not a fully solved QP.
         rows_on: Distance rows switched on.
         rows_binding: Those at their bound (a non-zero multiplier; 0 on a fallback tick).

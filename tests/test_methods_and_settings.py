@@ -1,0 +1,143 @@
+"""The registry of methods, scenario settings for any method, the settings validator and its
+aliases, the tick report as a mapping, and 0.1's module paths."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+
+import numpy as np
+import pytest
+
+from avoidance import OptimizeSettings
+from controllers import (
+    METHODS,
+    ComputedTorque,
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveSettings,
+    TickReport,
+    run,
+    scenarios,
+)
+from controllers.experiments import Method, method, method_names
+from controllers.experiments.methods import Built
+from controllers.experiments.variants import apply_variant
+from robots.errors import InvalidParameter
+
+
+def test_every_method_is_registered_with_its_settings_and_levels():
+    assert METHODS == ("global-clip", "global-optimize", "local", "reactive", "thesis-local")
+    assert method_names() == list(METHODS)
+    assert method("local").settings is LocalSettings and method("local").levels[0] == "qp"
+    assert method("reactive").settings is ReactiveSettings
+    assert "previous" not in method("reactive").levels
+    assert method("global-optimize").settings is OptimizeSettings
+    with pytest.raises(InvalidParameter, match="thesis-local"):
+        method("no-such-method")
+
+
+def test_a_registered_method_runs_through_controllers_run(monkeypatch):
+    """A method of one's own, added to the registry, runs like the built-in ones."""
+
+    def hold_still(run):
+        law = ComputedTorque(run.robot, kp=run.kp, kv=run.kv)
+        q_hold = run.robot.q0.copy()
+
+        def policy(t, q, v):
+            return law.torque(q, v, q_hold, np.zeros_like(v), np.zeros_like(v))
+
+        return Built(policy, {"held": True}, {"my_figure": 1.5})
+
+    mine = Method("hold-still", "law", None, (), "loop", True, hold_still, "holds q0")
+    registry = importlib.import_module("controllers.experiments.methods")
+    monkeypatch.setitem(registry._REGISTRY, "hold-still", mine)
+    sc = dataclasses.replace(scenarios.get("fig4_7"), hold=0.05)
+    result = run(sc, "hold-still")
+    assert result.metadata["method"] == "hold-still" and result.metadata["held"] is True
+    assert result.metrics["my_figure"] == 1.5
+    np.testing.assert_allclose(result.q[-1], result.q[0], atol=1e-6)
+
+
+def test_a_scenario_carries_settings_for_any_method():
+    sc = dataclasses.replace(
+        scenarios.get("fig4_7"),
+        settings=(LocalSettings(horizon=4), ReactiveSettings(safety_distance=0.03)),
+    )
+    assert sc.settings_for(ReactiveSettings).safety_distance == 0.03
+    assert sc.settings_for(LocalSettings).horizon == 4
+    assert sc.settings_for(OptimizeSettings) is None
+
+    def nearest(result):
+        return result.ee[result.t >= sc.hold, 0].min() - 0.3  # the wall x = 0.3 m
+
+    kept = nearest(run(sc, "reactive"))
+    plain = nearest(run(dataclasses.replace(sc, settings=None), "reactive"))
+    assert kept >= 0.03 - 0.05e-3 and kept > plain + 0.01  # the 30 mm of the scenario kept
+    with pytest.raises(InvalidParameter, match="ReactiveSettings"):
+        run(sc, "reactive", settings=LocalSettings())
+
+
+def test_one_validator_for_every_settings_class():
+    for cls, field in (
+        (LocalSettings, "horizon_step"),
+        (ReactiveSettings, "eps"),
+        (OptimizeSettings, "eps"),
+    ):
+        with pytest.raises(InvalidParameter, match=field):
+            cls(**{field: -1.0})
+        assert all("kind" in f.metadata for f in dataclasses.fields(cls))
+    with pytest.raises(InvalidParameter, match="max_iterations"):
+        OptimizeSettings(max_iterations=0)
+    with pytest.raises(InvalidParameter, match="polish"):
+        LocalSettings(polish="yes")
+
+
+def test_renamed_reactive_fields_keep_their_old_names():
+    s = ReactiveSettings(braking_time=0.2, slack_weight=5.0, check_tolerance=1e-4)
+    assert (s.activation_time, s.acceleration_slack_weight, s.violation_tolerance) == (
+        0.2,
+        5.0,
+        1e-4,
+    )
+    assert (s.braking_time, s.slack_weight, s.check_tolerance) == (0.2, 5.0, 1e-4)
+    assert dataclasses.replace(s, slack_weight=7.0).acceleration_slack_weight == 7.0
+    _, kwargs = apply_variant(scenarios.get("fig4_7"), {"method": "reactive", "braking_time": 0.3})
+    assert kwargs["settings"].activation_time == 0.3
+
+
+def test_the_tick_report_is_a_frozen_mapping(planar):
+    from avoidance import Wall
+
+    ctl = LocalAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0)
+    assert ctl.diagnostics == {}
+    ctl.torque([-1.19, 2.37], [0.0, 0.0], [0.75, 0.0, 0.0])
+    report = ctl.diagnostics
+    assert isinstance(report, TickReport) and report is ctl.diagnostics  # made once, on demand
+    assert report["fallback"] == report.fallback == "qp" and report.get("missing", 7) == 7
+    assert set(report) == set(report.as_dict()) and len(report) == len(report.as_dict())
+    assert {"status", "osqp_status", "update_time", "pair_state"} <= set(report)
+    with pytest.raises(KeyError):
+        report["missing"]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        report.status = 3
+
+
+@pytest.mark.parametrize(
+    ("old", "name"),
+    [
+        ("controllers.local_avoidance", "LocalAvoidance"),
+        ("controllers.local_avoidance", "clearance_criterion"),
+        ("controllers.reactive", "ReactiveAvoidance"),
+        ("controllers.static_html", "SceneRecorder"),
+        ("controllers.snapshot", "snapshot"),
+        ("controllers.runner", "run"),
+        ("controllers.metrics", "point_clearances"),
+        ("controllers.sweeps", "sweep"),
+        ("avoidance.planner", "plan"),
+        ("avoidance.sparse", "csc_with_map"),
+    ],
+)
+def test_the_module_paths_of_0_1_still_import(old, name):
+    module = importlib.import_module(old)
+    assert callable(getattr(module, name))
