@@ -7,7 +7,7 @@ import pytest
 
 import robots
 from avoidance import Line, Point, PointSet, Wall, plan, wall_distances
-from avoidance.planner import PlanningError, trajectory_clearance
+from avoidance.planning import PlanningError, trajectory_clearance
 from controllers import scenarios
 from robots.errors import ArmguardError, InvalidParameter
 

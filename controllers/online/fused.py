@@ -55,10 +55,7 @@ class FusedFill:
         self.asm, self.frames, self.setup = assembly, frames, setup
         n, Pn = setup.robot.nv, len(setup.points) * len(setup.obstacles)
         self.n, self.n_pairs = n, Pn
-        expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
-        if not np.array_equal(assembly.A.indices, expected):  # the kernels' layout of A.data
-            raise AssertionError("the single-step QP's rows are not in the kernels' order")
-        self.A = assembly.A.data.reshape(n, Pn + n + 1)  # per column: pairs, torques, its joint
+        self._layout(assembly, n, Pn)
         self.data = (
             assembly.linear,
             assembly.lower,
@@ -81,6 +78,55 @@ class FusedFill:
         self.flat = bool(setup.robot.model.nq == n)  # position limits apply
         self.axis_w2 = setup.axis_weights * setup.axis_weights
         self._static_walls(setup)
+
+    def _layout(self, asm: Assembly, n: int, Pn: int) -> None:
+        """Where the kernels write in ``A.data``; the pieces they do not fill (extras).
+
+        The kernels fill the first three row families (pairs, torques, joints) and the first
+        three cost terms; per column of ``A``, its pair rows, its torque rows and its joint row
+        come first (CSC order). Any family or term listed after them fills itself with numpy
+        every tick (:meth:`extras`), scattered into the same buffers.
+        """
+        width = Pn + n + 1  # per column: the pair rows, the torque rows, its joint row
+        starts = asm.A.indptr[:-1]
+        std = (starts[:, None] + np.arange(width)[None]).ravel()
+        expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
+        if not np.array_equal(asm.A.indices[std], expected):
+            raise AssertionError("the single-step QP's first rows are not in the kernels' order")
+        self.extra_rows, self.extra_costs = asm.rows[3:], asm.costs[3:]
+        #: Every piece is the kernels' (the fast path: nothing filled by numpy).
+        self.fused = not (self.extra_rows or self.extra_costs)
+        if not self.extra_rows:
+            self.A = asm.A.data.reshape(n, width)  # the kernels write A.data itself
+            return
+        self.A, self._std = np.zeros((n, width)), std  # the kernels' own, then scattered
+        position = np.empty(len(asm.a_perm), dtype=np.int64)
+        position[asm.a_perm] = np.arange(len(asm.a_perm))  # entry -> its place in A.data
+        first = asm.rows[3].rows.start
+        self._extra_entries = np.flatnonzero(asm.a_rows >= first)
+        self._extra_positions = position[self._extra_entries]
+
+    def extras(self, q, v, t: float, M, h, a_applied) -> None:
+        """The pieces listed after the kernels' own fill themselves (numpy) and are scattered.
+
+        They read ``state.q``, ``v``, ``t``, ``M`` (symmetric), ``h`` and ``a_applied`` (the
+        last tick's acceleration).
+        """
+        asm = self.asm
+        state = SimpleNamespace(
+            q=q, v=v, t=t, M=np.triu(M) + np.triu(M, 1).T, h=h, a_applied=a_applied
+        )
+        if self.extra_rows:
+            asm.A.data[self._std] = self.A.ravel()
+            for piece in self.extra_rows:
+                piece.fill(state)
+            asm.A.data[self._extra_positions] = asm.entries[self._extra_entries]
+        if self.extra_costs:
+            H, q = np.zeros((self.n, self.n)), np.zeros(self.n)
+            for cost in self.extra_costs:
+                cost.fill(state, H, q)
+            asm.P.data += H[self.p_rows, self.p_cols]
+            asm.linear += q
 
     def _constants(self, s: ReactiveSettings) -> None:
         a0, a1 = s.barrier_gains

@@ -258,6 +258,8 @@ class ReactiveAvoidance(OnlineController):
         posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
         task = ("joint", jref) if joint else ("tool", cart)
         task_error = self.fill.qp(q, v, M, h, task, nearest, posture_error)
+        if not self.fill.fused:  # pieces added after the kernels' own fill themselves
+            self.fill.extras(q, v, t, M, h, self.acceleration)
         t3 = perf_counter()
         self.workspace.update(*self.fill.data)
         t4 = perf_counter()
@@ -339,10 +341,7 @@ class ReactiveAvoidance(OnlineController):
         return tau, t6
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Every frame's terms from one Pinocchio pass; returns ``(M, h)``.
-
-        Of CRBA's ``M`` only the upper triangle is read.
-        """
+        """Every frame's terms from one Pinocchio pass; ``(M, h)`` (M's upper triangle set)."""
         self.frames.update(q, v, kernels)
         model, data = self.model, self.data
         return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
