@@ -156,11 +156,7 @@ def simulate(
     try:
         for k in range(steps + 1):
             t = rec.t[k]
-            tau = np.asarray(policy(t, q, v), dtype=float)
-            if tau.shape != (robot.nv,) or not np.all(np.isfinite(tau)):
-                raise SimulationDiverged(t, "the commanded torque")
-            if limit is not None:
-                tau = np.clip(tau, -limit, limit)
+            tau = _command(policy, t, q, v, robot.nv, limit)
             rec.tick(k, q, v, tau, getattr(policy, "diagnostics", None))
             if progress is not None and (k % 100 == 0 or k == steps):
                 progress(k + 1, steps + 1)
@@ -182,6 +178,14 @@ def simulate(
         "saturate": bool(saturate),
     }
     return rec.result(meta, interrupted)
+
+
+def _command(policy: Policy, t: float, q, v, nv: int, limit) -> np.ndarray:
+    """The policy's torque at ``t``, checked finite, clipped to ``limit`` if given."""
+    tau = np.asarray(policy(t, q, v), dtype=float)
+    if tau.shape != (nv,) or not np.all(np.isfinite(tau)):
+        raise SimulationDiverged(t, "the commanded torque")
+    return tau if limit is None else np.clip(tau, -limit, limit)
 
 
 def _check_options(integrator: str, substeps: Any, on_interrupt: str) -> None:

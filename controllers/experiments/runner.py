@@ -119,16 +119,20 @@ def run(
         progress=progress,
         on_interrupt=on_interrupt,
     )
-    figures = {**built.figures, "simulation_time": time.perf_counter() - started}
+    _record(result, m, sc, robot, built, time.perf_counter() - started)
+    return result
+
+
+def _record(result: SimulationResult, m: Method, sc: Scenario, robot, built, elapsed: float):
+    """The run's metrics, solver figures and metadata, onto ``result``."""
     axes = sc.task_axes if m.kind == "online" else None
     result.metrics = compute_metrics(
         robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop, task_axes=axes
     )
-    result.metrics.update(figures)
+    result.metrics.update({**built.figures, "simulation_time": elapsed})
     if m.levels:
         result.metrics.update(_solver_figures(result, m.levels))
     result.metadata.update({"scenario": sc.name, "method": m.name, **built.metadata})
-    return result
 
 
 def _settings(m: Method, sc: Scenario, settings: Any, local: Any, reactive: Any) -> Any:
