@@ -246,13 +246,6 @@ class Assembly:
         return state, count
 
     # ------------------------------------------------------------------ naming
-    def piece(self, name: str) -> Rows:
-        """The row family called ``name``."""
-        for piece in self.rows:
-            if piece.name == name:
-                return piece
-        raise InvalidParameter("name", name, ", ".join(p.name for p in self.rows))
-
     def row_name(self, row: int) -> str:
         """A readable name of row ``row`` (e.g. ``"barrier[tool, wall x = 0.3 m]"``)."""
         if not isinstance(row, (int, np.integer)) or not 0 <= row < self.n_rows:

@@ -66,9 +66,6 @@ class Variables:
         except KeyError:
             raise InvalidParameter("block", name, ", ".join(self._blocks)) from None
 
-    def __contains__(self, name: str) -> bool:
-        return name in self._blocks
-
     def __iter__(self):
         return iter(self._blocks.values())
 
@@ -78,10 +75,3 @@ class Variables:
         for b in self._blocks.values():
             out[b.slice] = b.scale
         return out
-
-    def block_of(self, column: int) -> Block:
-        """The block holding ``column``."""
-        for b in self._blocks.values():
-            if b.start <= column < b.start + b.size:
-                return b
-        raise InvalidParameter("column", column, f"a column in [0, {self.size})")

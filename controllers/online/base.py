@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from avoidance.paths import Path
 from avoidance.qp.assembly import Assembly
 from controllers.online.report import FALLBACKS, LEVEL, TickReport
 from controllers.online.setup import Setup
@@ -139,7 +138,7 @@ class OnlineController:
                 raise InvalidParameter(
                     "x_ref", None, "a (3,) tool reference, or reference= at init"
                 )
-            cart = _sample(self.reference, t) if sample else (None, None, None)
+            cart = self.reference.sample(t) if sample else (None, None, None)
             return q, v, t, False, cart, (None, None, None)
         if check:
             x_ref = as_vector("x_ref", x_ref, 3)
@@ -148,7 +147,3 @@ class OnlineController:
         xd_ref = self._zero3 if xd_ref is None else xd_ref
         xdd_ref = self._zero3 if xdd_ref is None else xdd_ref
         return q, v, t, False, (x_ref, xd_ref, xdd_ref), (None, None, None)
-
-
-def _sample(reference: Path, t: float) -> tuple:
-    return reference.sample(t)

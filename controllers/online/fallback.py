@@ -19,7 +19,7 @@ import numpy as np
 
 from avoidance.qp.assembly import Assembly
 from avoidance.qp.relaxed import RelaxedProblem
-from avoidance.qp.workspace import SolveResult
+from avoidance.qp.workspace import SOLVER_ERROR, SolveResult
 from robots.errors import SolverFailure
 
 __all__ = ["Outcome", "accept", "brake_torque", "failure", "relaxed_step"]
@@ -69,20 +69,26 @@ def accept(
     return worst <= 1.0, worst, bad
 
 
-def relaxed_step(relaxed: RelaxedProblem, assembly: Assembly) -> Outcome | None:
-    """The relaxed QP; None if it gave nothing usable or its hard rows are missed."""
+def relaxed_step(relaxed: RelaxedProblem, assembly: Assembly) -> Outcome:
+    """The relaxed QP's outcome: ``"relaxed"``, or ``"brake"`` (no ``x``) if it failed.
+
+    It fails when it gives nothing usable or its answer misses a hard row. Its ``violation``
+    is the worst miss of every checked row, in tolerances, as the QP's: the soft rows it gave
+    way on are among them.
+    """
     out = relaxed.solve()
     if out.x is None:
         return Outcome("brake", None, out.result, np.inf)
     block = relaxed.block
     x_hat = np.zeros(assembly.nx)
     x_hat[block.slice] = out.x / block.scale
-    worst, _ = assembly.worst_miss(x_hat, relaxed.checked_rows)
-    if worst > 1.0:
-        error = out.result._replace(error="relaxed solution misses the torque rows", status=-1)
-        return Outcome("brake", None, error, np.inf)
+    hard, _ = assembly.worst_miss(x_hat, relaxed.checked_rows)
+    if hard > 1.0:
+        text = "relaxed solution misses the torque rows"
+        return Outcome("brake", None, out.result._replace(status=SOLVER_ERROR, error=text), np.inf)
+    worst, _ = assembly.worst_miss(x_hat)
     names = tuple(assembly.row_name(r) for r in out.conflicts)
-    return Outcome("relaxed", out.x, out.result, out.slack, names)
+    return Outcome("relaxed", out.x, out.result, worst, names)
 
 
 def brake_torque(
