@@ -37,6 +37,8 @@ from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker  # n
 from controllers.online import (  # noqa: E402
     FALLBACKS,
     REACTIVE_FALLBACKS,
+    HorizonAvoidance,
+    JointPlan,
     LocalAvoidance,
     LocalSettings,
     ReactiveAvoidance,
@@ -55,7 +57,9 @@ __all__ = [
     "ApproachThenTrack",
     "ArmguardError",
     "ComputedTorque",
+    "HorizonAvoidance",
     "InvalidParameter",
+    "JointPlan",
     "LocalAvoidance",
     "LocalSettings",
     "Playback",

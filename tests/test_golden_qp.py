@@ -19,7 +19,7 @@ import scipy.sparse as sp
 
 import robots
 from avoidance.qp import OsqpWorkspace
-from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
+from controllers import HorizonAvoidance, ReactiveAvoidance, scenarios
 from controllers.experiments.methods import start_configuration
 from controllers.online import PlanMemory
 
@@ -65,7 +65,7 @@ def _controller(form: str, sc):
         workspace=_Recording,
     )
     if form == "local":
-        return robot, LocalAvoidance(robot, settings=sc.settings, **kw)
+        return robot, HorizonAvoidance(robot, settings=sc.settings, **kw)
     return robot, ReactiveAvoidance(robot, **kw)
 
 

@@ -1,4 +1,5 @@
-"""The per-tick QP of LocalAvoidance, term by term, its fallbacks and its input checks."""
+"""The look-ahead QP (HorizonAvoidance, the planner of LocalAvoidance) term by term, its fallbacks
+and its input checks."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from finite_differences import jacobian_fd
 import robots
 from avoidance import Point, PointSet, Sphere, Wall
 from avoidance.paths import Hold
-from controllers import FALLBACKS, LocalAvoidance, LocalSettings, simulate
+from controllers import FALLBACKS, HorizonAvoidance, LocalAvoidance, LocalSettings, simulate
 from controllers.online import clearance_criterion
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
@@ -23,7 +24,7 @@ def _planar_at(point=(0.75, 0.0, 0.0)):
     return robot, robot.analytic.ik_branch(np.array(point), "plus")
 
 
-def _accel(ctl: LocalAvoidance) -> np.ndarray:
+def _accel(ctl: HorizonAvoidance) -> np.ndarray:
     """The joint acceleration the last tick applied (rad/s^2)."""
     return ctl.memory.a_applied.copy()
 
@@ -51,7 +52,7 @@ CHECKED = {
 def test_clearance_gradient_by_finite_differences(name):
     robot = robots.load(name)
     obstacles = [Wall((1.0, 0.2, 0.1), 0.05), Sphere((0.3, 0.2, 0.3), 0.1)]
-    ctl = LocalAvoidance(
+    ctl = HorizonAvoidance(
         robot,
         obstacles=obstacles,
         points=CHECKED[name],
@@ -71,7 +72,8 @@ def test_clearance_gradient_by_finite_differences(name):
 @pytest.mark.parametrize("horizon", [1, 10])
 def test_met_task_gives_zero_task_acceleration(horizon):
     robot, q = _planar_at()
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, settings=LocalSettings(horizon=horizon))
+    s = LocalSettings(horizon=horizon)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, settings=s)
     x = robot.ee_position(q)
     for k in range(3):
         tau = ctl.torque(q, np.zeros(2), x, t=k * 1e-3)
@@ -88,7 +90,7 @@ def test_reactive_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
     """
     robot, q = _planar_at()
     v = speed * np.array([0.4, -0.7])
-    ctl = LocalAvoidance(
+    ctl = HorizonAvoidance(
         robot,
         obstacles=[],
         kp=95.0,
@@ -105,7 +107,7 @@ def test_reactive_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
     achieved = J @ a + robot.ee_bias_acceleration(q, v)
     np.testing.assert_allclose(achieved[:2], x_star[:2], rtol=rtol, atol=rtol)
     # the default regularisation (1e-5) biases it by a few per cent, towards smaller accelerations
-    biased = LocalAvoidance(
+    biased = HorizonAvoidance(
         robot, obstacles=[], kp=95.0, kv=19.5, settings=LocalSettings(horizon=1)
     )
     biased.torque(q, v, x_ref, xd_ref, xdd_ref)
@@ -128,7 +130,7 @@ def test_active_wall_row_pushes_out():
     x, xd = robot.ee_position(q), J @ v
     accels = {}
     for label, obstacles in (("free", []), ("guarded", [wall])):
-        ctl = LocalAvoidance(
+        ctl = HorizonAvoidance(
             robot,
             obstacles=obstacles,
             points=[Point("link2")],
@@ -166,7 +168,7 @@ def test_nullspace_term_acts_in_the_null_space_only():
     for horizon in (1, 10):
         out = []
         for weight in (0.0, 1e-2):
-            ctl = LocalAvoidance(
+            ctl = HorizonAvoidance(
                 robot,
                 obstacles=[wall],
                 points=pts,
@@ -190,7 +192,7 @@ def test_nullspace_term_vanishes_without_redundancy():
     robot, q = _planar_at((0.35, 0.2, 0.0))
     out = []
     for weight in (0.0, 1e-2):
-        ctl = LocalAvoidance(
+        ctl = HorizonAvoidance(
             robot,
             obstacles=[WALL],
             points=[Point("tool"), Point("link2")],
@@ -208,7 +210,7 @@ def test_fixed_sparsity_and_one_workspace():
     """Rows switch on and off along a run; the OSQP workspaces and the sparsity stay."""
     robot, q = _planar_at((0.6, 0.05, 0.0))
     ref = Hold((0.2, 0.1, 0.0), 1.0)  # behind the wall: the tool runs to it and stays on it
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, reference=ref)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, reference=ref)
     solver, relaxed, nnz = ctl.workspace, ctl.relaxed.workspace, ctl.assembly.A.nnz
     rows_on = []
     v = np.zeros(2)
@@ -235,7 +237,7 @@ def _near_wall_state():
 
 def test_fallback_when_osqp_stops_after_one_iteration():
     robot, q, v = _near_wall_state()
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, settings=LocalSettings(max_iter=1))
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, settings=LocalSettings(max_iter=1))
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     d = ctl.diagnostics
     assert d["fallback"] == "relaxed" and d["status"] == FALLBACKS.index("relaxed")
@@ -254,7 +256,7 @@ def test_fallback_when_osqp_stops_after_one_iteration():
 
 def test_strict_mode_raises_solver_failure():
     robot, q, v = _near_wall_state()
-    ctl = LocalAvoidance(
+    ctl = HorizonAvoidance(
         robot, obstacles=[WALL], kp=95.0, strict=True, settings=LocalSettings(max_iter=1)
     )
     with pytest.raises(SolverFailure, match="maximum iterations") as info:
@@ -265,7 +267,7 @@ def test_strict_mode_raises_solver_failure():
 def test_solver_exception_then_both_solvers_failing():
     robot, q, v = _near_wall_state()
     make = fakes.factory(main=fakes.error("injected fault"))
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     assert ctl.diagnostics["fallback"] == "relaxed"
     assert "injected fault" in ctl.diagnostics["primary_status"]
@@ -284,7 +286,7 @@ def test_solver_exception_then_both_solvers_failing():
 
 def test_start_inside_the_wall_reports_the_row_and_recovers():
     robot, q = _planar_at((0.295, 0.1, 0.0))  # 5 mm inside
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0, reference=Hold((0.32, 0.1, 0.0), 1.0))
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, reference=Hold((0.32, 0.1, 0.0), 1.0))
     ctl.torque(q, np.zeros(2), t=0.0)
     d = ctl.diagnostics
     assert d["fallback"] == "relaxed"
@@ -335,16 +337,18 @@ def test_bad_settings(kwargs):
         (dict(kp=95.0, settings={"horizon": 3}), "settings"),
     ],
 )
-def test_bad_constructor_arguments(kwargs, field):
+@pytest.mark.parametrize("cls", [HorizonAvoidance, LocalAvoidance])
+def test_bad_constructor_arguments(kwargs, field, cls):
     robot = robots.load("planar_2link")
     kwargs = {"obstacles": [WALL], **kwargs}
     with pytest.raises(InvalidParameter, match=field):
-        LocalAvoidance(robot, **kwargs)
+        cls(robot, **kwargs)
 
 
-def test_bad_tick_inputs():
+@pytest.mark.parametrize("cls", [HorizonAvoidance, LocalAvoidance])
+def test_bad_tick_inputs(cls):
     robot, q = _planar_at()
-    ctl = LocalAvoidance(robot, obstacles=[WALL], kp=95.0)
+    ctl = cls(robot, obstacles=[WALL], kp=95.0)
     with pytest.raises(InvalidParameter, match="x_ref"):
         ctl.torque(q, np.zeros(2))  # no reference at all
     with pytest.raises(InvalidParameter, match="q"):
@@ -364,7 +368,7 @@ def test_bad_tick_inputs():
 
 def test_row_names_are_readable():
     robot = robots.load("crs_3dof")
-    ctl = LocalAvoidance(
+    ctl = HorizonAvoidance(
         robot,
         obstacles=[Wall((1, 0, 0), 0.127, name="front")],
         points=[Point("tool"), Point("elbow")],

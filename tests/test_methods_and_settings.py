@@ -27,11 +27,20 @@ from robots.errors import InvalidParameter
 
 
 def test_every_method_is_registered_with_its_settings_and_levels():
-    assert METHODS == ("global-clip", "global-optimize", "local", "reactive", "thesis-local")
+    assert METHODS == (
+        "global-clip",
+        "global-optimize",
+        "local",
+        "horizon",
+        "reactive",
+        "thesis-local",
+    )
     assert method_names() == list(METHODS)
     assert method("local").settings is LocalSettings and method("local").levels[0] == "qp"
     assert method("reactive").settings is ReactiveSettings
     assert "previous" not in method("reactive").levels
+    assert method("horizon").settings is LocalSettings and "previous" in method("horizon").levels
+    assert method("local").levels == method("reactive").levels  # its tick is the single step
     assert method("global-optimize").settings is OptimizeSettings
     with pytest.raises(InvalidParameter, match="thesis-local"):
         method("no-such-method")
@@ -117,6 +126,8 @@ def test_the_tick_report_is_a_frozen_mapping(planar):
     assert report["fallback"] == report.fallback == "qp" and report.get("missing", 7) == 7
     assert set(report) == set(report.as_dict()) and len(report) == len(report.as_dict())
     assert {"status", "osqp_status", "update_time", "pair_state"} <= set(report)
+    assert {"plan_age", "plan_time", "plan_wait", "plan_delay", "plans"} <= set(report)
+    assert report.plan_age == np.inf and report.plans == 0  # the first plan is due 10 ticks on
     with pytest.raises(KeyError):
         report["missing"]
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -51,7 +51,7 @@ from avoidance.terms import (
     TorqueLimits,
     clearance_criterion,
 )
-from controllers import LocalAvoidance, LocalSettings, ReactiveAvoidance
+from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance
 from controllers.online import PlanMemory
 from controllers.online.fused import numpy_state
 
@@ -92,7 +92,7 @@ def _robot(name: str) -> robots.Robot:
 
 def _controller(form: type, name: str):
     points, obstacles = CASES[name]
-    extra = {"settings": LocalSettings(horizon=4)} if form is LocalAvoidance else {}
+    extra = {"settings": LocalSettings(horizon=4)} if form is HorizonAvoidance else {}
     return form(_robot(name), obstacles=obstacles, points=points, kp=60.0, **extra)
 
 
@@ -111,7 +111,7 @@ class Tick:
         tool = self.robot.ee_position(self.q)
         # within the task error cap (max_task_error, 5 cm): the PD law unsaturated
         self.cart = (tool + rng.uniform(-0.02, 0.02, 3), rng.uniform(-0.2, 0.2, 3), np.zeros(3))
-        if isinstance(ctl, LocalAvoidance):
+        if isinstance(ctl, HorizonAvoidance):
             plan = np.zeros(ctl.nx)
             plan[: ctl.horizon.N * ctl.n] = rng.uniform(-3.0, 3.0, ctl.horizon.N * ctl.n)
             memory = PlanMemory(plan, self.t - ctl.dt, rng.uniform(-1.0, 1.0, ctl.n))
@@ -154,7 +154,7 @@ class Tick:
 @functools.cache
 def _ticks(form: type, name: str) -> list[Tick]:
     ctl = _controller(form, name)
-    rng = np.random.default_rng(list(CASES).index(name) + (10 if form is LocalAvoidance else 0))
+    rng = np.random.default_rng(list(CASES).index(name) + (10 if form is HorizonAvoidance else 0))
     ticks = []
     for _ in range(STATES):
         tick = Tick(ctl, rng)
@@ -426,7 +426,7 @@ def check_smoothing(cost, tick):
 
 
 # ---------------------------------------------------------------------------------- driver
-FORMS = (LocalAvoidance, ReactiveAvoidance)
+FORMS = (HorizonAvoidance, ReactiveAvoidance)
 
 
 @pytest.mark.parametrize("name", list(CASES))

@@ -54,9 +54,10 @@ def _swing(robot: robots.Robot, duration: float = 1.0, dt: float = 0.004):
 
 @pytest.fixture(scope="module")
 def planar_local():
-    """fig4_7 with a 1 s hold, run by the local QP: its rows switch on and bind."""
+    """fig4_7 with a 1 s hold, run by the look-ahead QP solved every tick: its rows switch on
+    and bind (LocalAvoidance's tick rows, which the plan keeps clear, seldom bind)."""
     sc = replace(scenarios.get("fig4_7"), hold=1.0)
-    return sc, run(sc)
+    return sc, run(sc, "horizon")
 
 
 @pytest.fixture(scope="module")

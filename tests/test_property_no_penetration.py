@@ -5,11 +5,13 @@ state that is clear of the wall and can brake in time, a wall of random normal a
 reachable reference that is often behind the wall: held still, or a straight move, or a jump
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
 the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
-``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``. Start and target
-configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched and folded
-singularities, where the torque limits leave the tool almost no acceleration along the arm.
-``LocalAvoidance`` on the planar arm is checked on held references only: with moving and
-jumping ones this property found cases where it penetrates (pinned below as strict xfails).
+``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and the planar arm's
+held cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick: with moving and
+jumping references this property found cases where it penetrates, pinned below as strict
+xfails; ``LocalAvoidance``, whose tick keeps its own hard rows, holds the wall on them). Start
+and target configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched
+and folded singularities, where the torque limits leave the tool almost no acceleration along
+the arm.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from hypothesis import strategies as st
 import robots
 from avoidance import Point, PointSet, Wall
 from avoidance.paths import Hold, Line
-from controllers import LocalAvoidance, ReactiveAvoidance, simulate
+from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, simulate
 from controllers.experiments.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
@@ -113,12 +115,18 @@ def _settings(n: int) -> settings:
     )
 
 
-# LocalAvoidance on the planar arm: held references only. Moving and jumping references have
-# counterexamples (below, found by this property): pinned as strict xfails until fixed.
 @_settings(100)
 @given(data=st.data())
 def test_planar_arm_never_enters_the_wall(data):
-    _check("planar_2link", data, kinds=("hold",))
+    _check("planar_2link", data)
+
+
+# HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
+# arm: held references only. Moving and jumping references have counterexamples (below).
+@_settings(100)
+@given(data=st.data())
+def test_horizon_form_planar_arm_never_enters_the_wall(data):
+    _check("planar_2link", data, HorizonAvoidance, kinds=("hold",))
 
 
 class _Fixed:
@@ -131,10 +139,11 @@ class _Fixed:
         return self.values.pop(0)
 
 
-# Found by the property above when it drew every kind of reference: the look-ahead QP hits
-# OSQP's iteration cap for tens of ticks (the folded or fast-moving planar arm), the previous-plan
-# fallback carries the arm on, and the relaxed fallback then lets it into the wall. The
-# single-step form holds the wall on the same cases (the test after this one).
+# Found by the property when it drew every kind of reference for the look-ahead QP solved every
+# tick: it hits OSQP's iteration cap for tens of ticks (the folded or fast-moving planar arm),
+# the previous-plan fallback carries the arm on, and the relaxed fallback then lets it into the
+# wall. LocalAvoidance, whose tick holds its own hard rows on the measured state whatever the
+# plan, and the single-step form hold the wall on the same cases.
 _COUNTEREXAMPLES = [(171, "line"), (5497, "jump")]
 # 652/line went 39 mm in at 0.1; it keeps clear now (0.010 mm), by round-off, not by a fix: the
 # QPs agree with 0.1's to 1e-13 until tick 36, where OSQP hits its iteration cap and the two
@@ -142,15 +151,20 @@ _COUNTEREXAMPLES = [(171, "line"), (5497, "jump")]
 _HARD = [(652, "line")]
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: LocalAvoidance penetrates")
-@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
-def test_local_avoidance_counterexamples(seed, kind):
+@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES + _HARD)
+def test_local_avoidance_holds_the_wall_on_those_cases(seed, kind):
     _check("planar_2link", _Fixed(seed, kind))
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: the horizon form penetrates")
+@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
+def test_horizon_form_counterexamples(seed, kind):
+    _check("planar_2link", _Fixed(seed, kind), HorizonAvoidance)
 
 
 @pytest.mark.parametrize(("seed", "kind"), _HARD)
-def test_local_avoidance_on_a_hard_case(seed, kind):
-    _check("planar_2link", _Fixed(seed, kind))
+def test_horizon_form_on_a_hard_case(seed, kind):
+    _check("planar_2link", _Fixed(seed, kind), HorizonAvoidance)
 
 
 @pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES + _HARD)

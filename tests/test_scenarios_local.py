@@ -93,22 +93,35 @@ def test_every_local_scenario_starts_cleanly(name):
     assert np.linalg.norm((r.ee[k] - sc.path.start)[axes]) < 1e-2
 
 
-@pytest.mark.parametrize(
-    ("name", "point", "gain_mm"), [("crs_redundant", 1, 20.0), ("panda_wall", 1, 20.0)]
-)
-def test_gradient_projection_gains_clearance_at_unchanged_task_error(name, point, gain_mm):
+# (scenario, point, the clearance gained (mm) and the clearance kept with it (mm)): the horizon
+# form's self-motion without the term runs the elbow to the wall (32.8 mm on the Panda), the
+# two-rate form's much less (71 mm: its plans are made from predicted states 10 ms apart and
+# regularised alike), so its gain is smaller and its floor is the figure that counts
+_GRADIENT_PROJECTION = [
+    ("crs_redundant", "horizon", 1, 20.0, 50.0),
+    ("panda_wall", "horizon", 1, 20.0, 75.0),
+    ("crs_redundant", "local", 1, 2.0, 50.0),
+    ("panda_wall", "local", 1, 5.0, 75.0),
+]
+
+
+@pytest.mark.parametrize(("name", "method", "point", "gain_mm", "floor_mm"), _GRADIENT_PROJECTION)
+def test_gradient_projection_gains_clearance_at_unchanged_task_error(
+    name, method, point, gain_mm, floor_mm
+):
     sc = get(name)
     robot = robots.load(sc.robot)
     base = sc.settings or LocalSettings()
     results = {}
     for label, weight in (("off", 0.0), ("on", base.nullspace_weight)):
         st = LocalSettings(**{**base.__dict__, "nullspace_weight": weight})
-        r = run(sc, "local", local_settings=st)
+        r = run(sc, method, settings=st)
         in_loop = r.t >= sc.hold
         clear = point_clearances(robot, r.q[in_loop], sc.walls, sc.points)[:, point, 0]
         results[label] = (clear.min(), r.metrics["rms_tracking_error"], r.metrics)
     gained = results["on"][0] - results["off"][0]
     assert gained * 1e3 >= gain_mm
+    assert results["on"][0] * 1e3 >= floor_mm
     assert abs(results["on"][1] - results["off"][1]) < 0.05e-3  # task RMS unchanged (m)
     for label in ("on", "off"):
         assert results[label][2]["max_penetration"] <= PENETRATION
@@ -132,3 +145,29 @@ def test_sphere_on_the_path_keeps_the_whole_arm_clear():
     assert r.metrics["max_penetration"] <= PENETRATION
     with pytest.raises(robots.InvalidParameter, match="method"):
         run("sphere_obstacle", "global-clip")  # the global methods take walls only
+
+
+#: The look-ahead form's tracking, kept by the two-rate LocalAvoidance (the real-time issue's
+#: targets, the look-ahead QP solved every tick's figures): max deviation from the clipped path (m)
+TWO_RATE_DEVIATION = {
+    "fig4_7": 7.0e-3,
+    "fig4_8": 0.5e-3,
+    "fig4_12": 1.6e-3,
+    "panda_wall": 1.0e-3,
+    "crs_redundant": 0.3e-3,
+}
+
+
+@pytest.mark.parametrize("name", [*TWO_RATE_DEVIATION, "moving_wall", "sphere_obstacle"])
+def test_the_two_rate_form_keeps_the_look_ahead_tracking(name):
+    r = _run(name, "local")
+    m = r.metrics
+    assert m["max_penetration"] <= PENETRATION
+    if name in TWO_RATE_DEVIATION:
+        assert m["max_deviation"] <= TWO_RATE_DEVIATION[name]
+    assert m["ticks_relaxed"] == m["ticks_brake"] == 0
+    age = r.diagnostics["plan_age"]
+    s = LocalSettings()
+    assert np.all(np.isinf(age[: s.plan_latency]))  # no plan before the first is due
+    young = age[s.plan_latency :]
+    assert np.all(young <= (s.plan_latency + s.replan_ticks - 1) * r.metadata["dt"] + 1e-9)

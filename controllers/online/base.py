@@ -37,6 +37,8 @@ class OnlineController:
     """
 
     assembly: Assembly
+    #: The report's planning fields after ``pair_state`` (see :class:`~.report.TickReport`).
+    _report_extra: tuple = ()
 
     def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
         if not isinstance(settings, settings_type):
@@ -82,7 +84,7 @@ class OnlineController:
             if self._tick is None:
                 return {}
             *head, pair_state = self._tick
-            self._report = TickReport(*head, pair_state.copy())
+            self._report = TickReport(*head, pair_state.copy(), *self._report_extra)
         return self._report
 
     def row_name(self, row: int) -> str:

@@ -19,7 +19,7 @@ import pinocchio as pin
 from avoidance.geometry import tool_point
 from avoidance.points import PointSet
 from avoidance.qp.variables import Variables
-from avoidance.terms.nullspace import clearance_gradient
+from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
 from avoidance.terms.pairs import knot_pairs, pair_terms
 from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
 from controllers.online.settings import LocalSettings
@@ -215,6 +215,17 @@ class Horizon:
             out[0] = clearance_gradient(pairs.d, pairs.rows, infl)
             out[1:] = clearance_gradient(kp.d[: self.N - 1], kp.rows[: self.N - 1], infl)
         return out
+
+    def clearance(self, q: np.ndarray, t: float) -> tuple[float, np.ndarray]:
+        """The gradient-projection criterion at ``q`` and time ``t`` (s): ``(H, grad_q H)``."""
+        P, J = self.pts.compute(q)
+        H, grad = 0.0, np.zeros(self.n)
+        for ob in self.setup.obstacles:
+            d, g = ob.distance_field(P[None, 1:], np.array([float(t)]))
+            h, dH = clearance_criterion(d[0] - self.radii, self.s.influence_distance)
+            H += h
+            grad += np.einsum("m,mj,mjn->n", dH, g[0], J[1:])
+        return H, grad
 
     # ------------------------------------------------------------------ the task
     def task(self, q, v, t, bias, displacements, joint: bool, cart: tuple, jref: tuple):

@@ -1,48 +1,31 @@
-r"""Local (on-line) avoidance with look-ahead: one OSQP solve per control tick over a horizon.
+r"""Look-ahead avoidance in a 1 kHz loop: a plan made beside the loop, tracked every tick.
 
-Every tick :class:`LocalAvoidance` solves one sparse QP over a short horizon of joint
-accelerations, applies the first one through ``tau = RNEA(q, v, a_0)`` and starts again at the
-next tick from the measured state (receding horizon). With ``horizon=1`` it is the classic
-reactive acceleration QP; with a longer horizon it looks ahead along the known reference and
-starts to leave a path that runs into a wall before it gets there, which a reactive law cannot.
+:class:`LocalAvoidance` runs at two rates, as model-predictive control stacks on real arms do:
 
-Variables (:class:`~controllers.online.horizon.Horizon`), for knots :math:`k = 1..N` at times
-:math:`\tau_1 = dt` and :math:`\tau_k = \tau_{k-1} + h`: the accelerations
-:math:`a_0 .. a_{N-1}` (held over each interval), the joint displacements :math:`\delta_k` from
-the measured configuration and the velocities :math:`v_k`. The QP is the pieces listed in
-:meth:`LocalAvoidance.pieces`, each from :mod:`avoidance.terms`:
+- **the plan** (:meth:`~controllers.online.horizon_qp.HorizonAvoidance.plan`, the look-ahead
+  QP over 16 knots and 96 ms): asked for every ``replan_ticks`` ticks from the measured state,
+  and used ``plan_latency`` ticks later. It starts from the state the arm is predicted to have
+  then (the measured state carried along the plan in use), is stamped with its times
+  (:class:`~controllers.online.plan.JointPlan`) and runs in the loop's call, in a worker process
+  beside the loop, or in that worker against the wall clock (``planner=``, :mod:`.planners`);
+- **the tick** (:class:`~controllers.ReactiveAvoidance`'s single-step QP, tens of
+  microseconds): every tick it tracks the plan at the current time, the task
+  ``a* = a_plan + K_v (v_plan - v) + K_p (q_plan - q)`` (``tracking_kp``, ``tracking_kv``),
+  with its own hard rows on the measured state (distances, torque limits, joint limits), so
+  that safety never waits for a plan, and a plan that runs into a wall does not take the arm
+  in.
 
-- cost: the tool acceleration tracking the Cartesian PD law
-  :math:`\ddot x^* = \ddot x_{ref} + K_v(\dot x_{ref} - \dot x) + K_p(x_{ref} - x)`
-  (``AccelerationTask``); the tool position and velocity at every knot tracking the reference
-  at the knot's time, moved out of the obstacles (``KnotTracking``; for one wall the thesis's
-  clipped path, seen 96 ms ahead); smoothing of the applied acceleration from tick to tick;
-  gradient projection :math:`\|N_k (a_k - (k_H \nabla H - k_d v_k))\|^2` at every stage; a small
-  regularisation;
-- rows (a fixed number: a row not needed keeps an infinite bound, so the sparsity never changes
-  and OSQP is set up once): the exact double integrator between knots; for every (point,
-  obstacle) pair the linearised distance at every knot, a terminal braking row, the
-  second-order barrier and the next-tick distance on :math:`a_0`; torque limits, exact on the
-  first stage and the RNEA linearised about the plan on the others (with a reserve); joint
-  position limits as a barrier on :math:`a_0` and as bounds at every knot; joint velocities at
-  every knot.
-
-The linearisation point is the previous tick's solution shifted by one tick and re-integrated
-from the measured state (a real-time iteration); it also warm-starts OSQP.
-
-Fallback (:data:`~controllers.FALLBACKS`), in this order, in the same tick, never a NaN
-torque: ``"qp"`` (accepted when OSQP reports *solved* or *solved inaccurate* and the rows acting
-on the applied acceleration hold to their tolerance), ``"previous"`` (the last plan shifted, if
-its first acceleration still meets those rows), ``"relaxed"`` (the one-stage QP of
-:mod:`avoidance.qp.relaxed`: the barrier, next-tick and joint-barrier rows softened, the torque
-rows hard; the rows softened in ``diagnostics["conflicts"]``), ``"brake"`` (damped gravity
-compensation within the torque limits).
+The ladder: with no plan yet, or one older than ``max_plan_age``, the tick tracks the reference
+itself (the single-step form's behaviour and rows); the tick's own QP falls back as that form's
+does (``"qp"``, ``"relaxed"``, ``"brake"``, :data:`~controllers.REACTIVE_FALLBACKS`). A planner
+that fails keeps the plan in use; a worker process that dies is started again. ``diagnostics``
+adds ``plan_age``, ``plan_time``, ``plan_wait``, ``plans`` and ``planner_status`` to the tick's
+report.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from time import perf_counter
 from typing import Any
 
@@ -51,82 +34,77 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, OsqpWorkspace, RelaxedProblem, Soft, WorkspaceFactory
-from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
-from avoidance.terms import (
-    AccelerationTask,
-    DistanceBarrier,
-    DoubleIntegrator,
-    GradientProjection,
-    JointBarrier,
-    JointPositionBounds,
-    JointVelocityBounds,
-    KnotDistance,
-    KnotTracking,
-    NextTickDistance,
-    PairNames,
-    PlanTorque,
-    Regularization,
-    Smoothing,
-    TerminalBraking,
-    TorqueLimits,
-    clearance_criterion,
-)
+from avoidance.qp import OsqpWorkspace, WorkspaceFactory
 from controllers.online.base import OnlineController
-from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
-from controllers.online.horizon import Horizon, HorizonState
-from controllers.online.settings import LocalSettings
+from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
+from controllers.online.plan import JointPlan, PlanRequest
+from controllers.online.planners import MODES, make_planner
+from controllers.online.reactive import ReactiveAvoidance
+from controllers.online.report import TickReport
+from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.online.setup import Setup
+from robots.errors import InvalidParameter
 from robots.robot import Robot
 
-__all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces"]
+__all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces", "tick_settings"]
 
-_SLACK_UNIT = 1e-4  # m: the relaxed fallback's slacks are solved in units of 0.1 mm
+_REACTIVE_BRAKING = ReactiveSettings().braking_deceleration  # m/s^2, without a plan
 
 
-@dataclass
-class PlanMemory:
-    """What a tick leaves the next.
+def tick_settings(s: LocalSettings) -> ReactiveSettings:
+    """The tracking tick's settings: the look-ahead form's rows, the single-step form's solver.
 
-    Attributes:
-        plan: The plan applied (unscaled variables), None before the first tick or after a brake.
-        t: Its time (s).
-        a_applied: The acceleration applied (rad/s^2), or None.
+    The tick's own gradient-projection term (used while it tracks the reference itself) is on
+    when the plan's is (``nullspace_weight > 0``), with the plan's gain.
     """
-
-    plan: np.ndarray | None = None
-    t: float | None = None
-    a_applied: np.ndarray | None = None
+    on = s.nullspace_weight > 0.0
+    return ReactiveSettings(
+        nullspace_gain=s.nullspace_gain if on else 0.0,
+        nullspace_damping=s.nullspace_damping if on else 0.0,
+        barrier_gains=s.barrier_gains,
+        joint_barrier_gains=s.joint_barrier_gains,
+        safety_distance=s.safety_distance,
+        activation_distance=s.activation_distance,
+        influence_distance=s.influence_distance,
+        brake_gain=s.brake_gain,
+        braking_deceleration=s.tick_braking_deceleration,
+    )
 
 
 class LocalAvoidance(OnlineController):
-    """On-line avoidance: a horizon QP on the joint accelerations solved by OSQP every tick.
+    """On-line avoidance with look-ahead for a 1 kHz loop (the module docstring).
 
     Args:
         robot: The arm; its model is the controller's model.
         obstacles: Walls and spheres (:class:`~avoidance.geometry.Obstacle`), possibly moving.
         points: Robot points kept clear; None means the tool point (the thesis's choice).
-        kp: Cartesian position gain (1/s^2), scalar or shape (3,).
+        kp: Cartesian position gain (1/s^2), scalar or (3,), of the plan's task (and of the
+            tick's, when it tracks the reference itself).
         kv: Cartesian velocity gain (1/s), scalar or (3,); default ``2 sqrt(kp)``.
-        dt: Control period (s): the time of the first knot.
-        reference: The tool reference path (world, m); when given, ``torque`` needs only
-            ``q, v, t`` and the knots look ahead along it.
-        task_axes: World axes of the tool position the task tracks (indices into x, y, z);
-            default all three. ``(1, 2)`` is the CRS arm's redundant 2-D task.
-        torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort limits
-            (``inf`` or 0 in the model means none).
-        joint_kp: Gain of the joint-space task (1/s^2), used on the ticks given a ``q_ref``;
-            default the Cartesian gain's mean.
-        joint_kv: Its damping (1/s); default ``2 sqrt(joint_kp)``, or the Cartesian one's mean.
-        settings: :class:`LocalSettings`.
-        strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
-        workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+        dt: Control period (s).
+        reference: The tool reference path (world, m); with it ``torque`` needs ``q, v, t``.
+        task_axes: World axes of the tool position the task tracks (default all three).
+        torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort limits.
+        joint_kp: Gain of the joint-space task (1/s^2) of the ticks given a ``q_ref``.
+        joint_kv: Its damping (1/s).
+        settings: :class:`LocalSettings` (the plan's, the schedule and the tracking).
+        tick_settings: The tick's :class:`ReactiveSettings` (default :func:`tick_settings`).
+        planner: ``"inline"`` (deterministic, the asking call plans), ``"worker"``
+            (deterministic, a worker process plans, the due tick waits for it) or
+            ``"realtime"`` (the worker, and the tick never waits): :mod:`.planners`.
+        strict: Raise :class:`~robots.errors.SolverFailure` when the tick's QP fails.
+        workspace: The QP solver factory; the planner's roles are ``"planner.main"`` and
+            ``"planner.relaxed"``, the tick's ``"main"`` and ``"relaxed"``.
+        planner_class: The planner's class: :class:`HorizonAvoidance` or a subclass (its own
+            pieces, e.g. a row family added to the plan).
+        tick_class: The tick's class: :class:`ReactiveAvoidance` or a subclass.
 
     Attributes:
-        diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
-        assembly: The horizon QP (:class:`~avoidance.qp.Assembly`).
-        horizon: Its knots and variables (:class:`~controllers.online.horizon.Horizon`).
-        memory: What the last tick left (:class:`PlanMemory`).
+        planner: The look-ahead QP (:class:`~controllers.online.horizon_qp.HorizonAvoidance`).
+        tick: The tracking tick (:class:`~controllers.ReactiveAvoidance`).
+        runner: Where the plans are made (:mod:`.planners`).
+        current_plan: The plan tracked now (:class:`~controllers.online.plan.JointPlan`), or None.
+        assembly: The tick's QP.
     """
 
     def __init__(
@@ -144,11 +122,14 @@ class LocalAvoidance(OnlineController):
         joint_kp: Any = None,
         joint_kv: Any = None,
         settings: LocalSettings | None = None,
+        tick_settings: ReactiveSettings | None = None,
+        planner: str = "inline",
         strict: bool = False,
         workspace: WorkspaceFactory = OsqpWorkspace,
+        planner_class: type[HorizonAvoidance] = HorizonAvoidance,
+        tick_class: type[ReactiveAvoidance] = ReactiveAvoidance,
     ) -> None:
-        setup = Setup.check(
-            robot,
+        common = dict(
             obstacles=obstacles,
             points=points,
             kp=kp,
@@ -159,67 +140,76 @@ class LocalAvoidance(OnlineController):
             torque_limit=torque_limit,
             joint_kp=joint_kp,
             joint_kv=joint_kv,
-            strict=strict,
         )
+        setup = Setup.check(robot, **common, strict=strict)
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
-        self.horizon = Horizon(setup, self.s)
-        self.model, self.data = robot.model, robot.model.createData()
-        costs, rows = self.pieces()
-        a0 = self.horizon.a[0]
-        self.assembly = Assembly(self.horizon.variables, costs, rows, relaxed_block=a0)
-        options = self._osqp_options()
-        self.workspace = workspace(self.assembly.P, self.assembly.A, role="main", **options)
-        options.update(
-            polishing=False,
-            eps_abs=1e-7,
-            eps_rel=1e-7,
-            max_iter=2000,
-            eps_prim_inf=1e-12,
-            eps_dual_inf=1e-12,
+        if planner not in MODES:
+            raise InvalidParameter("planner", planner, " or ".join(map(repr, MODES)))
+        self._check_schedule()
+        self.mode = planner
+        _check_class("planner_class", planner_class, HorizonAvoidance)
+        _check_class("tick_class", tick_class, ReactiveAvoidance)
+        self.planner = planner_class(
+            robot, **common, settings=self.s, workspace=_roles(workspace, "planner.")
         )
-        # tiny and feasible by construction: its own tolerances, and OSQP's infeasibility test
-        # all but off (deep inside a wall the slacks are huge, and the default tolerances then
-        # mistake slow progress for a certificate of infeasibility)
-        self.relaxed = RelaxedProblem(
-            self.assembly,
-            a0,
-            workspace=workspace,
-            slack_unit=_SLACK_UNIT,
-            usable=(SOLVED,),
-            conflict_tolerance=self.s.check_tolerance,
-            **options,
-        )
-        self.memory = PlanMemory()
-        self._y: np.ndarray | None = None
+        ticks = _tick_settings(self.s, tick_settings)
+        self.tick = tick_class(robot, **common, settings=ticks, strict=strict, workspace=workspace)
+        self._plan_braking = ticks.braking_deceleration
+        self._on_plan: bool | None = None
+        self.assembly, self.model = self.tick.assembly, self.tick.model
+        self.failures = self.tick.failures
+        self.runner = make_planner(planner, self.planner)
+        self._gains = (self.s.tracking_kp, self.s.tracking_kv)
+        self._forget()
 
-    def pieces(self) -> tuple[list, list]:
-        """The cost terms and row families of the horizon QP (:func:`horizon_pieces`)."""
-        return horizon_pieces(self.horizon, self.setup, self.s)
+    def _check_schedule(self) -> None:
+        s, dt = self.s, self.dt
+        needed = (s.plan_latency + s.replan_ticks) * dt
+        if s.max_plan_age < needed:
+            raise InvalidParameter(
+                "max_plan_age",
+                s.max_plan_age,
+                f"at least (plan_latency + replan_ticks) * dt = {needed:g} s, or no plan is "
+                "ever young enough",
+            )
 
-    def _osqp_options(self) -> dict[str, Any]:
-        s = self.s
-        return dict(
-            eps_abs=s.eps_abs,
-            eps_rel=s.eps_rel,
-            max_iter=s.max_iter,
-            polishing=s.polish,
-            warm_starting=True,
-            adaptive_rho=True,
-            rho=s.rho,
-            adaptive_rho_interval=s.adaptive_rho_interval,
-            check_termination=10,
-        )
+    def _forget(self) -> None:
+        self.current_plan: JointPlan | None = None
+        self._waiting: list[JointPlan] = []
+        self._k, self._asked, self.ticks, self.plans, self._now = 0, -(10**9), 0, 0, 0.0
+        self._plan_time = self._delay = self._elapsed = 0.0
+        self._tracking_mode(False)
+        self._figures: tuple = (np.inf, 0.0, 0.0, 0.0, 0, "")
+        self._made: tuple | None = None  # (tick, its report), made when read
 
     def __repr__(self) -> str:
         return (
             f"LocalAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
             f"points={[p.label for p in self.points]}, kp={self.kp.tolist()}, "
-            f"horizon={self.s.horizon})"
+            f"horizon={self.s.horizon}, planner={self.mode!r})"
         )
 
+    @property
+    def memory(self) -> PlanMemory:
+        """The planner's memory (:class:`PlanMemory`; the worker's own in the worker modes)."""
+        return self.planner.memory
+
     def reset(self) -> None:
-        """Forget the previous tick (the next one starts from a straight-line linearisation)."""
-        self.memory = PlanMemory()
+        """Forget the plans (a new motion): the next tick starts without one."""
+        self.runner.reset()
+        self.planner.reset()
+        self.tick.reset()
+        self._forget()
+
+    def close(self) -> None:
+        """Stop the planner's worker process, if any."""
+        self.runner.close()
+
+    def __enter__(self) -> LocalAvoidance:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     # ------------------------------------------------------------------ the tick
     def torque(
@@ -241,173 +231,148 @@ class LocalAvoidance(OnlineController):
         Args:
             q: Configuration (rad), shape (nq,).
             v: Joint velocity (rad/s), shape (nv,).
-            x_ref: The tool reference now (m), (3,); the knots extrapolate it with constant
-                acceleration. Default: the ``reference`` path sampled along the horizon.
+            x_ref: The tool reference now (m), (3,); the plan extrapolates it with constant
+                acceleration. Default: the ``reference`` path.
             xd_ref: Its velocity (m/s), (3,); default 0.
             xdd_ref: Its acceleration (m/s^2), (3,); default 0.
-            t: Time (s): for the reference path and moving obstacles.
-            q_ref: A joint-space reference (rad), (nq,), replacing the Cartesian task on this
-                tick (e.g. to leave a singular start configuration, as the thesis's hold phase
-                does); distance and limit rows still apply.
+            t: Time (s): for the reference path, moving obstacles and the plans' stamps.
+            q_ref: A joint-space reference (rad), (nq,), replacing the Cartesian task in the
+                plans asked for on this tick (and on the tick itself while it has no plan).
             v_ref: Its velocity (rad/s), (nv,); default 0.
             a_ref: Its acceleration (rad/s^2), (nv,); default 0.
             check: Validate the inputs (a loop producing its own arrays may pass False).
 
         Raises:
             InvalidParameter: bad input (NaN, shape), or no reference at all.
-            SolverFailure: in ``strict`` mode, when the QP fails.
+            SolverFailure: in ``strict`` mode, when the tick's QP fails.
         """
         started = perf_counter()
-        args = self.inputs(
+        q, v, t, joint, cart, jref = self.inputs(
             q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
         )
-        q, v, t, joint, cart, jref = args
-        state = self.horizon.state(q, v, t, self.memory, joint, cart, jref)
-        self.assembly.fill(state)
-        outcome, primary = self._descend(state)
-        tau = self._apply(outcome, state)
-        self._report_tick(outcome, primary, state, perf_counter() - started)
+        k, self._now = self._k, t
+        self._k += 1
+        waited = self._collect(k)  # the plan due now first: the next is predicted along it
+        self._ask(k, q, v, t, cart, jref if joint else None)
+        if not self.s.plan_latency:
+            waited += self._collect(k)
+        plan = self._plan_at(t)
+        if plan is None:
+            self._tracking_mode(False)
+            qr, vr, ar = jref
+            tau = self.tick.torque(q, v, *cart, t=t, q_ref=qr, v_ref=vr, a_ref=ar, check=False)
+            age = np.inf
+        else:
+            self._tracking_mode(True)
+            a_track = self._tracking(plan, q, v, t)
+            tau = self.tick.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_track, check=False)
+            age = t - plan.requested
+        self.ticks += 1
+        elapsed = perf_counter() - started - waited
+        self._figures = (age, self._plan_time, waited, self._delay, self.plans, self.runner.status)
+        self._elapsed = elapsed
         return tau
 
-    def _descend(self, state: HorizonState) -> tuple[Outcome, str]:
-        """The fallback ladder: the QP, the previous plan, the relaxed QP, the brake."""
-        asm, ws = self.assembly, self.workspace
-        D = asm.scale
-        Px, q, Ax, lower, upper = asm.data()
-        ws.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
-        ws.warm_start(x=state.plan / D)
-        result = ws.solve()
-        ok, worst, bad = accept(result, asm, usable=(SOLVED, SOLVED_INACCURATE))
-        self._y = np.array(result.y) if ok else None
-        if ok:
-            return Outcome(
-                "qp",
-                np.array(result.x) * D,
-                result,
-                worst,
-                (),
-                result.iterations,
-                result.solve_time,
-            ), ""
-        primary = result.name
-        if bad:
-            primary += ", but rows missed: " + ", ".join(asm.row_name(r) for r in bad[:3])
-        if self.strict:
-            raise failure(primary, result, asm, bad)
-        if self.memory.plan is not None:
-            miss, _ = asm.worst_miss(state.plan / D)
-            if miss <= 1.0:
-                return Outcome(
-                    "previous", state.plan, result, miss, (), result.iterations, result.solve_time
-                ), primary
-        step = relaxed_step(self.relaxed, asm)
-        iterations = result.iterations + step.result.iterations
-        solve_time = result.solve_time + step.result.solve_time
-        return step._replace(iterations=iterations, solve_time=solve_time), primary
+    def _ask(self, k: int, q, v, t: float, cart: tuple, jref: tuple | None) -> None:
+        """Ask for a plan on the ticks it is due, to start ``plan_latency`` ticks on."""
+        s = self.s
+        if self.runner.realtime:
+            if self.runner.busy or k - self._asked < s.replan_ticks:
+                return
+        elif k % s.replan_ticks:
+            return
+        self._asked = k
+        kind, ref = "path", ()
+        if jref is not None:
+            kind, ref = "joint", jref
+        elif cart[0] is not None:
+            kind, ref = "tool", cart
+        base = -1 if self.current_plan is None else self.current_plan.seq
+        request = PlanRequest(k, t, s.plan_latency * self.dt, q, v, kind, ref, base)
+        self.runner.submit(k + s.plan_latency, request)
 
-    def _apply(self, outcome: Outcome, state: HorizonState) -> np.ndarray:
-        """The torque of the level reached, and the memory the next tick starts from."""
-        n, memory = self.n, self.memory
-        if outcome.x is None:
-            self.memory = PlanMemory(None, state.t, None)
-            return brake_torque(state.M, state.h, state.v, self.s.brake_gain, self.torque_limit)
-        plan = outcome.x
-        if outcome.level == "relaxed":
-            plan = np.zeros(self.nx)
-            plan[:n] = outcome.x
-        a0 = plan[:n].copy()
-        memory.plan, memory.t, memory.a_applied = plan, state.t, a0
-        tau = pin.rnea(self.model, self.data, state.q, state.v, a0)
-        return np.clip(tau, -self.torque_limit, self.torque_limit)
+    def _collect(self, k: int) -> float:
+        """Take the plans come in, the newest started by now tracked; the time waited (s)."""
+        plans, waited = self.runner.take(k)
+        for plan in plans:
+            self.plans += 1
+            self._plan_time, self._delay = plan.plan_time, self._now - plan.requested
+            self._waiting.append(plan)
+        while self._waiting and self._waiting[0].t0 <= self._now + 1e-9:
+            self.current_plan = self._waiting.pop(0)
+        return waited
 
-    def _report_tick(self, outcome: Outcome, primary: str, state: HorizonState, elapsed: float):
-        asm, result = self.assembly, outcome.result
-        level = self._count(outcome.level)
-        on, rows_on = asm.pairs_on(self.n_pairs)
-        y = self._y if outcome.level == "qp" else None
-        pair_state, binding = asm.pair_state(self.n_pairs, on, y)
-        inaccurate = int(outcome.level != "qp" or result.status != SOLVED)
-        self._store(
-            level,
-            outcome.level,
-            result.name,
-            primary,
-            outcome.iterations,
-            outcome.solve_time,
-            result.update_time,
-            elapsed,
-            outcome.violation,
-            inaccurate,
-            rows_on,
-            binding,
-            state.pairs.nearest,
-            state.task.error,
-            outcome.conflicts,
-            pair_state,
-        )
+    def _plan_at(self, t: float) -> JointPlan | None:
+        """The plan tracked at ``t`` (s), if it is young enough to track."""
+        plan = self.current_plan
+        if plan is None or not plan.covers(t) or t - plan.requested > self.s.max_plan_age:
+            return None
+        return plan
+
+    def _tracking(self, plan: JointPlan, q, v, t: float) -> np.ndarray:
+        """The tick's task: the plan's acceleration and a PD law on the state's error (rad/s^2)."""
+        q_p, v_p, a_p = plan.sample(self.model, t)
+        kp, kv = self._gains
+        return a_p + kv * (v_p - v) + kp * pin.difference(self.model, q, q_p)
+
+    def _tracking_mode(self, plan: bool) -> None:
+        """The tick's braking row for tracking a plan, or the reference itself.
+
+        With a plan: ``tick_braking_deceleration`` (the plan brakes in time for what comes).
+        Without: the single-step form's. (Its null-space term stays on in both: with a plan it
+        damps the little self-motion the plan leaves, which the plan's own tracking needs: on
+        Fig 4.8 the deviation is 0.4 mm with it, 1.0 mm without.)
+        """
+        if plan == self._on_plan:
+            return
+        self._on_plan = plan
+        pc = self.tick.fill.pc
+        b = self._plan_braking if plan else _REACTIVE_BRAKING
+        pc["brake_b"], pc["half_inverse_b"] = b, 0.5 / b
 
     # ------------------------------------------------------------------ introspection
+    @property
+    def diagnostics(self) -> TickReport | dict:
+        """The last tick's :class:`~.report.TickReport`, the plan's figures with it."""
+        if self._made is None or self._made[0] != self.ticks:
+            tick = self.tick.diagnostics
+            if not tick:
+                return {}
+            self._made = (self.ticks, tick.with_plan(self._elapsed, self._figures))
+        return self._made[1]
+
+    @property
+    def workspace(self):
+        """The tick's QP solver."""
+        return self.tick.workspace
+
+    @property
+    def planner_assembly(self):
+        """The plan's QP (:class:`~avoidance.qp.Assembly`)."""
+        return self.planner.assembly
+
     def clearance(self, q: Any, t: float = 0.0) -> tuple[float, np.ndarray]:
-        """The gradient-projection criterion at ``q`` and time ``t`` (s): ``(H, grad_q H)``.
-
-        ``H`` is :func:`~avoidance.terms.clearance_criterion` over every (point, obstacle) pair;
-        its gradient ``sum_i dH/dd_i J_d,i^T`` (shape (nv,), 1/rad) is the term the null-space
-        cost ascends.
-        """
-        q = self.robot.check_configuration(q)
-        P, J = self.horizon.pts.compute(q)
-        H, grad = 0.0, np.zeros(self.n)
-        for ob in self.obstacles:
-            d, g = ob.distance_field(P[None, 1:], np.array([float(t)]))
-            h, dH = clearance_criterion(d[0] - self.horizon.radii, self.s.influence_distance)
-            H += h
-            grad += np.einsum("m,mj,mjn->n", dH, g[0], J[1:])
-        return H, grad
+        """The gradient-projection criterion at ``q``: ``(H, grad_q H)`` (the planner's)."""
+        return self.planner.clearance(q, t)
 
 
-def horizon_pieces(hz: Horizon, setup: Setup, s: LocalSettings) -> tuple[list, list]:
-    """The cost terms and row families of the horizon QP on ``hz``'s variables, in row order."""
-    dt, limit = setup.dt, setup.torque_limit
-    a0, a, dq, vel = hz.a[0], hz.a, hz.dq, hz.vel
-    pairs, joints = PairNames.of(setup.points, setup.obstacles), setup.robot.joint_names
-    stages = list(zip(a, [None, *vel[:-1]], strict=True))  # the first stage's v is measured
-    over_tick = s.check_tolerance * 2.0 / (dt * dt)  # a miss of m (rad) over one tick
-    near = {"safety": s.safety_distance, "tolerance": over_tick}
-    wall_soft = Soft(1.0 / np.prod(s.barrier_gains), s.slack_weight)  # rows in metres
-    tick_soft = Soft(0.5 * dt * dt, s.slack_weight)
-    joint_soft = Soft(1.0 / np.prod(s.joint_barrier_gains), s.slack_weight)  # in rad
-    torque_tol = s.torque_tolerance * (1.0 + np.where(np.isfinite(limit), limit, 0.0))
-    plan_limit = np.tile(limit * s.plan_torque_fraction, (hz.N - 1, 1))  # a reserve
-    null = {
-        "gain": s.nullspace_gain,
-        "damping": s.nullspace_damping,
-        "task_damping": s.task_damping,
-    }
-    costs = [
-        AccelerationTask(a0, s.acceleration_weight),
-        KnotTracking(dq, vel, hz.knot_weight, s.velocity_weight),
-        Smoothing(a0, s.smoothing_weight),
-        GradientProjection(stages, hz.stage_weight * s.nullspace_weight, **null),
-        Regularization(a, hz.stage_weight * s.regularization),
-    ]
-    rows = [
-        DoubleIntegrator(a, dq, vel, hz.h, joints),
-        KnotDistance(pairs, dq),
-        TerminalBraking(pairs, dq[-1], vel[-1], s.braking_time, s.activation_distance),
-        DistanceBarrier(pairs, a0, s.barrier_gains, soft=wall_soft, **near),
-        NextTickDistance(pairs, a0, dt, soft=tick_soft, **near),
-        TorqueLimits(a0, limit, joints, tolerance=torque_tol),
-        PlanTorque(a[1:], vel[:-1], dq[:-1], plan_limit, joints),
-        JointBarrier(
-            a0,
-            joints,
-            setup.q_min,
-            setup.q_max,
-            s.joint_barrier_gains,
-            soft=joint_soft,
-            tolerance=over_tick,
-        ),
-        JointPositionBounds(dq, joints, setup.q_min, setup.q_max),
-        JointVelocityBounds(vel, joints, setup.v_max),
-    ]
-    return costs, rows
+def _check_class(field: str, given: Any, base: type) -> None:
+    if not (isinstance(given, type) and issubclass(given, base)):
+        raise InvalidParameter(field, given, f"controllers.{base.__name__} or a subclass")
+
+
+def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> ReactiveSettings:
+    if given is None:
+        return tick_settings(s)
+    if not isinstance(given, ReactiveSettings):
+        raise InvalidParameter("tick_settings", given, "a controllers.ReactiveSettings")
+    return given
+
+
+def _roles(factory: WorkspaceFactory, prefix: str) -> WorkspaceFactory:
+    """``factory`` with its roles prefixed (the planner's workspaces told from the tick's)."""
+
+    def make(P, A, *, role: str = "main", **settings: Any):
+        return factory(P, A, role=prefix + role, **settings)
+
+    return make

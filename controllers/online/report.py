@@ -13,7 +13,7 @@ plain dict for recording.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,17 @@ class TickReport(Mapping):
         conflicts: The rows the relaxed fallback softened, by name.
         pair_state: One int8 per (point, obstacle) pair, point-major: 0 free, 1 its rows are
             on, 2 one of them binding (what the playback colours the points by).
+        plan_age: Age of the plan the tick tracked (s): now minus the time of the measured
+            state it was planned from; ``inf`` when the tick tracked the reference itself (the
+            single-step form always; :class:`~controllers.LocalAvoidance` without a young
+            enough plan); 0 for :class:`~controllers.HorizonAvoidance`, which plans in the tick.
+        plan_time: Wall time the newest plan took to make (s).
+        plan_wait: Wall time this tick waited for a due plan (s; the ``"worker"`` planner in a
+            simulation), not counted in ``tick_time``.
+        plan_delay: Time from the measured state the newest plan was asked from to its arrival
+            in the loop (s, the loop's time; 0 before the first).
+        plans: Plans received so far.
+        planner_status: The planner's last status ("" for the forms without one).
     """
 
     status: int
@@ -73,6 +84,12 @@ class TickReport(Mapping):
     task_error: float
     conflicts: tuple[str, ...]
     pair_state: np.ndarray
+    plan_age: float = np.inf
+    plan_time: float = 0.0
+    plan_wait: float = 0.0
+    plan_delay: float = 0.0
+    plans: int = 0
+    planner_status: str = ""
 
     def __getitem__(self, key: str) -> Any:
         if key not in _NAMES:
@@ -84,6 +101,25 @@ class TickReport(Mapping):
 
     def __len__(self) -> int:
         return len(_NAMES)
+
+    def with_plan(
+        self, tick_time: float, figures: tuple[float, float, float, float, int, str]
+    ) -> TickReport:
+        """This report with a planning loop's figures.
+
+        ``figures`` is ``(plan_age, plan_time, plan_wait, plan_delay, plans, planner_status)``.
+        """
+        age, plan_time, wait, delay, plans, status = figures
+        return replace(
+            self,
+            tick_time=tick_time,
+            plan_age=age,
+            plan_time=plan_time,
+            plan_wait=wait,
+            plan_delay=delay,
+            plans=plans,
+            planner_status=status,
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """The report as a plain dict."""

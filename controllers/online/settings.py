@@ -82,6 +82,22 @@ class LocalSettings:
             tick would miss a distance or joint-position row by more than this (m or rad).
         torque_tolerance: ... or a torque limit by more than this fraction of ``1 + limit``;
             the torque is then clipped to the limits exactly.
+        replan_ticks: :class:`~controllers.LocalAvoidance` asks for a new plan every this many
+            control ticks (10 at 1 kHz: 100 plans a second).
+        plan_latency: ... and uses it this many ticks after the state it was asked from; the
+            plan starts from that state predicted along the plan in use, so that it starts
+            where the arm will be (0: at once, the plan made in the asking call).
+        max_plan_age: A plan older than this (s, from the state it was planned from) is not
+            tracked any more: the tick tracks the reference itself, as the single-step form
+            does, until a new plan comes.
+        tracking_kp: Stiffness of the tick's tracking of the plan (1/s^2, per joint): the
+            tick's task is ``a_plan + kv (v_plan - v) + kp (q_plan - q)``.
+        tracking_kv: Its damping (1/s).
+        tick_braking_deceleration: ``b`` of the tick's braking row while it tracks a plan
+            (m/s^2): the plan already brakes in time for what comes (its knot and terminal rows),
+            so the tick's row only catches what the plan did not foresee; the single-step
+            form's own 5 m/s^2 would hold the arm back from a plan it can follow. Without a
+            plan the tick's rows are the single-step form's.
     """
 
     horizon: int = setting(16, "count")
@@ -117,6 +133,12 @@ class LocalSettings:
     polish: bool = setting(True, "flag")
     check_tolerance: float = setting(1e-5, "positive", "m")
     torque_tolerance: float = setting(1e-4, "positive")
+    replan_ticks: int = setting(10, "count")
+    plan_latency: int = setting(10, "count", low=0)
+    max_plan_age: float = setting(0.05, "positive", "s")
+    tracking_kp: float = setting(400.0, "positive", "1/s^2")
+    tracking_kv: float = setting(40.0, "nonnegative", "1/s")
+    tick_braking_deceleration: float = setting(100.0, "positive", "m/s^2")
 
     def __post_init__(self) -> None:
         check_settings(self)

@@ -1,0 +1,453 @@
+r"""The look-ahead QP: a horizon of joint accelerations, solved by OSQP, one plan per call.
+
+:class:`HorizonAvoidance` solves one sparse QP over a short horizon of joint accelerations.
+Called as a controller (:meth:`~HorizonAvoidance.torque`, 0.1's ``LocalAvoidance``) it applies
+the first acceleration through ``tau = RNEA(q, v, a_0)`` and starts again at the next tick from
+the measured state (receding horizon, one solve a tick: 1.5-3 ms, longer than a 1 kHz tick).
+Called as a planner (:meth:`~HorizonAvoidance.plan`) it returns the whole
+:class:`~controllers.online.plan.JointPlan`, which :class:`~controllers.LocalAvoidance` makes
+beside its 1 kHz loop and tracks every tick. With ``horizon=1`` it is the classic
+reactive acceleration QP; with a longer horizon it looks ahead along the known reference and
+starts to leave a path that runs into a wall before it gets there, which a reactive law cannot.
+
+Variables (:class:`~controllers.online.horizon.Horizon`), for knots :math:`k = 1..N` at times
+:math:`\tau_1 = dt` and :math:`\tau_k = \tau_{k-1} + h`: the accelerations
+:math:`a_0 .. a_{N-1}` (held over each interval), the joint displacements :math:`\delta_k` from
+the measured configuration and the velocities :math:`v_k`. The QP is the pieces listed in
+:meth:`HorizonAvoidance.pieces`, each from :mod:`avoidance.terms`:
+
+- cost: the tool acceleration tracking the Cartesian PD law
+  :math:`\ddot x^* = \ddot x_{ref} + K_v(\dot x_{ref} - \dot x) + K_p(x_{ref} - x)`
+  (``AccelerationTask``); the tool position and velocity at every knot tracking the reference
+  at the knot's time, moved out of the obstacles (``KnotTracking``; for one wall the thesis's
+  clipped path, seen 96 ms ahead); smoothing of the applied acceleration from tick to tick;
+  gradient projection :math:`\|N_k (a_k - (k_H \nabla H - k_d v_k))\|^2` at every stage; a small
+  regularisation;
+- rows (a fixed number: a row not needed keeps an infinite bound, so the sparsity never changes
+  and OSQP is set up once): the exact double integrator between knots; for every (point,
+  obstacle) pair the linearised distance at every knot, a terminal braking row, the
+  second-order barrier and the next-tick distance on :math:`a_0`; torque limits, exact on the
+  first stage and the RNEA linearised about the plan on the others (with a reserve); joint
+  position limits as a barrier on :math:`a_0` and as bounds at every knot; joint velocities at
+  every knot.
+
+The linearisation point is the previous tick's solution shifted by one tick and re-integrated
+from the measured state (a real-time iteration); it also warm-starts OSQP.
+
+Fallback (:data:`~controllers.FALLBACKS`), in this order, in the same tick, never a NaN
+torque: ``"qp"`` (accepted when OSQP reports *solved* or *solved inaccurate* and the rows acting
+on the applied acceleration hold to their tolerance), ``"previous"`` (the last plan shifted, if
+its first acceleration still meets those rows), ``"relaxed"`` (the one-stage QP of
+:mod:`avoidance.qp.relaxed`: the barrier, next-tick and joint-barrier rows softened, the torque
+rows hard; the rows softened in ``diagnostics["conflicts"]``), ``"brake"`` (damped gravity
+compensation within the torque limits).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.geometry import Obstacle, Point
+from avoidance.paths import Path
+from avoidance.qp import Assembly, OsqpWorkspace, RelaxedProblem, Soft, WorkspaceFactory
+from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
+from avoidance.terms import (
+    AccelerationTask,
+    DistanceBarrier,
+    DoubleIntegrator,
+    GradientProjection,
+    JointBarrier,
+    JointPositionBounds,
+    JointVelocityBounds,
+    KnotDistance,
+    KnotTracking,
+    NextTickDistance,
+    PairNames,
+    PlanTorque,
+    Regularization,
+    Smoothing,
+    TerminalBraking,
+    TorqueLimits,
+)
+from controllers.online.base import OnlineController
+from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
+from controllers.online.horizon import Horizon, HorizonState
+from controllers.online.plan import JointPlan
+from controllers.online.settings import LocalSettings
+from controllers.online.setup import Setup
+from robots.robot import Robot
+
+__all__ = ["HorizonAvoidance", "PlanMemory", "horizon_pieces"]
+
+_SLACK_UNIT = 1e-4  # m: the relaxed fallback's slacks are solved in units of 0.1 mm
+
+
+@dataclass
+class PlanMemory:
+    """What a tick leaves the next.
+
+    Attributes:
+        plan: The plan applied (unscaled variables), None before the first tick or after a brake.
+        t: Its time (s).
+        a_applied: The acceleration applied (rad/s^2), or None.
+    """
+
+    plan: np.ndarray | None = None
+    t: float | None = None
+    a_applied: np.ndarray | None = None
+
+
+class HorizonAvoidance(OnlineController):
+    """The look-ahead QP on the joint accelerations, solved by OSQP at every call.
+
+    Args:
+        robot: The arm; its model is the controller's model.
+        obstacles: Walls and spheres (:class:`~avoidance.geometry.Obstacle`), possibly moving.
+        points: Robot points kept clear; None means the tool point (the thesis's choice).
+        kp: Cartesian position gain (1/s^2), scalar or shape (3,).
+        kv: Cartesian velocity gain (1/s), scalar or (3,); default ``2 sqrt(kp)``.
+        dt: Control period (s): the time of the first knot.
+        reference: The tool reference path (world, m); when given, ``torque`` needs only
+            ``q, v, t`` and the knots look ahead along it.
+        task_axes: World axes of the tool position the task tracks (indices into x, y, z);
+            default all three. ``(1, 2)`` is the CRS arm's redundant 2-D task.
+        torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort limits
+            (``inf`` or 0 in the model means none).
+        joint_kp: Gain of the joint-space task (1/s^2), used on the ticks given a ``q_ref``;
+            default the Cartesian gain's mean.
+        joint_kv: Its damping (1/s); default ``2 sqrt(joint_kp)``, or the Cartesian one's mean.
+        settings: :class:`LocalSettings`.
+        strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
+        workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+
+    Attributes:
+        diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
+        assembly: The horizon QP (:class:`~avoidance.qp.Assembly`).
+        horizon: Its knots and variables (:class:`~controllers.online.horizon.Horizon`).
+        memory: What the last tick left (:class:`PlanMemory`).
+    """
+
+    _report_extra = (0.0,)  # plan_age: it plans in the tick itself
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        obstacles: Sequence[Obstacle],
+        points: Sequence[Point] | None = None,
+        kp: Any,
+        kv: Any = None,
+        dt: float = 1e-3,
+        reference: Path | None = None,
+        task_axes: Sequence[int] | None = None,
+        torque_limit: Any = None,
+        joint_kp: Any = None,
+        joint_kv: Any = None,
+        settings: LocalSettings | None = None,
+        strict: bool = False,
+        workspace: WorkspaceFactory = OsqpWorkspace,
+    ) -> None:
+        setup = Setup.check(
+            robot,
+            obstacles=obstacles,
+            points=points,
+            kp=kp,
+            kv=kv,
+            dt=dt,
+            reference=reference,
+            task_axes=task_axes,
+            torque_limit=torque_limit,
+            joint_kp=joint_kp,
+            joint_kv=joint_kv,
+            strict=strict,
+        )
+        super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
+        self.horizon = Horizon(setup, self.s)
+        self.model, self.data = robot.model, robot.model.createData()
+        costs, rows = self.pieces()
+        a0 = self.horizon.a[0]
+        self.assembly = Assembly(self.horizon.variables, costs, rows, relaxed_block=a0)
+        options = self._osqp_options()
+        self.workspace = workspace(self.assembly.P, self.assembly.A, role="main", **options)
+        options.update(
+            polishing=False,
+            eps_abs=1e-7,
+            eps_rel=1e-7,
+            max_iter=2000,
+            eps_prim_inf=1e-12,
+            eps_dual_inf=1e-12,
+        )
+        # tiny and feasible by construction: its own tolerances, and OSQP's infeasibility test
+        # all but off (deep inside a wall the slacks are huge, and the default tolerances then
+        # mistake slow progress for a certificate of infeasibility)
+        self.relaxed = RelaxedProblem(
+            self.assembly,
+            a0,
+            workspace=workspace,
+            slack_unit=_SLACK_UNIT,
+            usable=(SOLVED,),
+            conflict_tolerance=self.s.check_tolerance,
+            **options,
+        )
+        self.memory = PlanMemory()
+        self._y: np.ndarray | None = None
+
+    def pieces(self) -> tuple[list, list]:
+        """The cost terms and row families of the horizon QP (:func:`horizon_pieces`)."""
+        return horizon_pieces(self.horizon, self.setup, self.s)
+
+    def _osqp_options(self) -> dict[str, Any]:
+        s = self.s
+        return dict(
+            eps_abs=s.eps_abs,
+            eps_rel=s.eps_rel,
+            max_iter=s.max_iter,
+            polishing=s.polish,
+            warm_starting=True,
+            adaptive_rho=True,
+            rho=s.rho,
+            adaptive_rho_interval=s.adaptive_rho_interval,
+            check_termination=10,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"HorizonAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
+            f"points={[p.label for p in self.points]}, kp={self.kp.tolist()}, "
+            f"horizon={self.s.horizon})"
+        )
+
+    def reset(self) -> None:
+        """Forget the previous tick (the next one starts from a straight-line linearisation)."""
+        self.memory = PlanMemory()
+
+    # ------------------------------------------------------------------ the tick
+    def torque(
+        self,
+        q: Any,
+        v: Any,
+        x_ref: Any = None,
+        xd_ref: Any = None,
+        xdd_ref: Any = None,
+        *,
+        t: float = 0.0,
+        q_ref: Any = None,
+        v_ref: Any = None,
+        a_ref: Any = None,
+        check: bool = True,
+    ) -> np.ndarray:
+        """Joint torques (N m), shape (nv,), for the measured state at time ``t`` (s).
+
+        Args:
+            q: Configuration (rad), shape (nq,).
+            v: Joint velocity (rad/s), shape (nv,).
+            x_ref: The tool reference now (m), (3,); the knots extrapolate it with constant
+                acceleration. Default: the ``reference`` path sampled along the horizon.
+            xd_ref: Its velocity (m/s), (3,); default 0.
+            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
+            t: Time (s): for the reference path and moving obstacles.
+            q_ref: A joint-space reference (rad), (nq,), replacing the Cartesian task on this
+                tick (e.g. to leave a singular start configuration, as the thesis's hold phase
+                does); distance and limit rows still apply.
+            v_ref: Its velocity (rad/s), (nv,); default 0.
+            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
+            check: Validate the inputs (a loop producing its own arrays may pass False).
+
+        Raises:
+            InvalidParameter: bad input (NaN, shape), or no reference at all.
+            SolverFailure: in ``strict`` mode, when the QP fails.
+        """
+        started = perf_counter()
+        outcome, primary, state = self._solve(
+            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check
+        )
+        tau = self._apply(outcome, state)
+        self._report_tick(outcome, primary, state, perf_counter() - started)
+        return tau
+
+    def plan(
+        self,
+        q: Any,
+        v: Any,
+        x_ref: Any = None,
+        xd_ref: Any = None,
+        xdd_ref: Any = None,
+        *,
+        t: float = 0.0,
+        q_ref: Any = None,
+        v_ref: Any = None,
+        a_ref: Any = None,
+        requested: float | None = None,
+        check: bool = True,
+    ) -> JointPlan | None:
+        """The horizon's plan from the state ``(q, v)`` at time ``t`` (s), or None.
+
+        The arguments are :meth:`torque`'s; ``requested``: the time of the measured state it was
+        asked from (default ``t``; earlier when ``(q, v)`` is a prediction). Only the QP's own
+        answer (level ``"qp"``) is returned; on another level the previous plan stays the
+        linearisation point and None comes back (``diagnostics`` says why).
+        """
+        started = perf_counter()
+        outcome, primary, state = self._solve(
+            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check
+        )
+        plan = None if outcome.level != "qp" else self._planned(outcome, state, requested, started)
+        self._report_tick(outcome, primary, state, perf_counter() - started)
+        return plan
+
+    def _planned(self, outcome: Outcome, state: HorizonState, requested, started: float):
+        """The QP's answer as a :class:`JointPlan`, kept as the next linearisation point."""
+        a = outcome.x[: self.horizon.N * self.n].reshape(self.horizon.N, self.n)
+        self.memory = PlanMemory(outcome.x, state.t, a[0].copy())
+        when, spent = state.t if requested is None else requested, perf_counter() - started
+        return JointPlan.from_stages(state.t, state.q, state.v, self.horizon.h, a, when, spent)
+
+    def _solve(self, q, v, cart, t, jref, check: bool) -> tuple[Outcome, str, HorizonState]:
+        """The tick's state filled into the QP and the ladder descended."""
+        args = self.inputs(q, v, *cart, t, *jref, check=check, sample=False)
+        q, v, t, joint, cart, jref = args
+        state = self.horizon.state(q, v, t, self.memory, joint, cart, jref)
+        self.assembly.fill(state)
+        outcome, primary = self._descend(state)
+        return outcome, primary, state
+
+    def _descend(self, state: HorizonState) -> tuple[Outcome, str]:
+        """The fallback ladder: the QP, the previous plan, the relaxed QP, the brake."""
+        asm, ws = self.assembly, self.workspace
+        D = asm.scale
+        Px, q, Ax, lower, upper = asm.data()
+        ws.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
+        ws.warm_start(x=state.plan / D)
+        result = ws.solve()
+        ok, worst, bad = accept(result, asm, usable=(SOLVED, SOLVED_INACCURATE))
+        self._y = np.array(result.y) if ok else None
+        if ok:
+            return Outcome(
+                "qp",
+                np.array(result.x) * D,
+                result,
+                worst,
+                (),
+                result.iterations,
+                result.solve_time,
+            ), ""
+        primary = result.name
+        if bad:
+            primary += ", but rows missed: " + ", ".join(asm.row_name(r) for r in bad[:3])
+        if self.strict:
+            raise failure(primary, result, asm, bad)
+        if self.memory.plan is not None:
+            miss, _ = asm.worst_miss(state.plan / D)
+            if miss <= 1.0:
+                return Outcome(
+                    "previous", state.plan, result, miss, (), result.iterations, result.solve_time
+                ), primary
+        step = relaxed_step(self.relaxed, asm)
+        iterations = result.iterations + step.result.iterations
+        solve_time = result.solve_time + step.result.solve_time
+        return step._replace(iterations=iterations, solve_time=solve_time), primary
+
+    def _apply(self, outcome: Outcome, state: HorizonState) -> np.ndarray:
+        """The torque of the level reached, and the memory the next tick starts from."""
+        n, memory = self.n, self.memory
+        if outcome.x is None:
+            self.memory = PlanMemory(None, state.t, None)
+            return brake_torque(state.M, state.h, state.v, self.s.brake_gain, self.torque_limit)
+        plan = outcome.x
+        if outcome.level == "relaxed":
+            plan = np.zeros(self.nx)
+            plan[:n] = outcome.x
+        a0 = plan[:n].copy()
+        memory.plan, memory.t, memory.a_applied = plan, state.t, a0
+        tau = pin.rnea(self.model, self.data, state.q, state.v, a0)
+        return np.clip(tau, -self.torque_limit, self.torque_limit)
+
+    def _report_tick(self, outcome: Outcome, primary: str, state: HorizonState, elapsed: float):
+        asm, result = self.assembly, outcome.result
+        level = self._count(outcome.level)
+        on, rows_on = asm.pairs_on(self.n_pairs)
+        y = self._y if outcome.level == "qp" else None
+        pair_state, binding = asm.pair_state(self.n_pairs, on, y)
+        inaccurate = int(outcome.level != "qp" or result.status != SOLVED)
+        self._store(
+            level,
+            outcome.level,
+            result.name,
+            primary,
+            outcome.iterations,
+            outcome.solve_time,
+            result.update_time,
+            elapsed,
+            outcome.violation,
+            inaccurate,
+            rows_on,
+            binding,
+            state.pairs.nearest,
+            state.task.error,
+            outcome.conflicts,
+            pair_state,
+        )
+
+    # ------------------------------------------------------------------ introspection
+    def clearance(self, q: Any, t: float = 0.0) -> tuple[float, np.ndarray]:
+        """The gradient-projection criterion at ``q`` and time ``t`` (s): ``(H, grad_q H)``.
+
+        ``H`` is :func:`~avoidance.terms.clearance_criterion` over every (point, obstacle) pair;
+        its gradient ``sum_i dH/dd_i J_d,i^T`` (shape (nv,), 1/rad) is the term the null-space
+        cost ascends.
+        """
+        return self.horizon.clearance(self.robot.check_configuration(q), t)
+
+
+def horizon_pieces(hz: Horizon, setup: Setup, s: LocalSettings) -> tuple[list, list]:
+    """The cost terms and row families of the horizon QP on ``hz``'s variables, in row order."""
+    dt, limit = setup.dt, setup.torque_limit
+    a0, a, dq, vel = hz.a[0], hz.a, hz.dq, hz.vel
+    pairs, joints = PairNames.of(setup.points, setup.obstacles), setup.robot.joint_names
+    stages = list(zip(a, [None, *vel[:-1]], strict=True))  # the first stage's v is measured
+    over_tick = s.check_tolerance * 2.0 / (dt * dt)  # a miss of m (rad) over one tick
+    near = {"safety": s.safety_distance, "tolerance": over_tick}
+    wall_soft = Soft(1.0 / np.prod(s.barrier_gains), s.slack_weight)  # rows in metres
+    tick_soft = Soft(0.5 * dt * dt, s.slack_weight)
+    joint_soft = Soft(1.0 / np.prod(s.joint_barrier_gains), s.slack_weight)  # in rad
+    torque_tol = s.torque_tolerance * (1.0 + np.where(np.isfinite(limit), limit, 0.0))
+    plan_limit = np.tile(limit * s.plan_torque_fraction, (hz.N - 1, 1))  # a reserve
+    null = {
+        "gain": s.nullspace_gain,
+        "damping": s.nullspace_damping,
+        "task_damping": s.task_damping,
+    }
+    costs = [
+        AccelerationTask(a0, s.acceleration_weight),
+        KnotTracking(dq, vel, hz.knot_weight, s.velocity_weight),
+        Smoothing(a0, s.smoothing_weight),
+        GradientProjection(stages, hz.stage_weight * s.nullspace_weight, **null),
+        Regularization(a, hz.stage_weight * s.regularization),
+    ]
+    rows = [
+        DoubleIntegrator(a, dq, vel, hz.h, joints),
+        KnotDistance(pairs, dq),
+        TerminalBraking(pairs, dq[-1], vel[-1], s.braking_time, s.activation_distance),
+        DistanceBarrier(pairs, a0, s.barrier_gains, soft=wall_soft, **near),
+        NextTickDistance(pairs, a0, dt, soft=tick_soft, **near),
+        TorqueLimits(a0, limit, joints, tolerance=torque_tol),
+        PlanTorque(a[1:], vel[:-1], dq[:-1], plan_limit, joints),
+        JointBarrier(
+            a0,
+            joints,
+            setup.q_min,
+            setup.q_max,
+            s.joint_barrier_gains,
+            soft=joint_soft,
+            tolerance=over_tick,
+        ),
+        JointPositionBounds(dq, joints, setup.q_min, setup.q_max),
+        JointVelocityBounds(vel, joints, setup.v_max),
+    ]
+    return costs, rows

@@ -1,0 +1,176 @@
+"""A joint trajectory made by the look-ahead planner, stamped with its time, and sampled by it.
+
+:class:`JointPlan` is what :meth:`~controllers.online.horizon_qp.HorizonAvoidance.plan` returns:
+the horizon's accelerations, held over each stage, from a start state ``(q0, v0)`` at time
+``t0``. :meth:`JointPlan.sample` gives the position, velocity and acceleration of the plan at
+any time inside it (exactly the double integrator the QP planned with), in a few microseconds:
+what the tracking tick of :class:`~controllers.LocalAvoidance` reads every tick.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["JointPlan", "PlanRequest", "answer", "predicted"]
+
+
+@dataclass(frozen=True, eq=False)
+class JointPlan:
+    """A planned joint trajectory.
+
+    Attributes:
+        t0: Time of its start state (s).
+        q0: Start configuration (rad), (nq,).
+        v0: Start velocity (rad/s), (nv,).
+        starts: Start time of every stage after ``t0`` (s), (N,); the first is 0.
+        a: The acceleration held over every stage (rad/s^2), (N, nv).
+        dq: The displacement from ``q0`` at every stage start (rad), (N, nv).
+        vel: The velocity at every stage start (rad/s), (N, nv).
+        duration: Its length (s): it ends at ``t0 + duration``.
+        requested: Time of the measured state it was planned from (s); ``t0`` is later by the
+            planner's latency, the state at ``t0`` predicted.
+        plan_time: Wall time the planner took (s).
+        level: The planner's ladder level (``"qp"``).
+        seq: The number of the request it answers.
+    """
+
+    t0: float
+    q0: np.ndarray
+    v0: np.ndarray
+    starts: tuple[float, ...]
+    a: np.ndarray
+    dq: np.ndarray
+    vel: np.ndarray
+    duration: float
+    requested: float
+    plan_time: float = 0.0
+    level: str = "qp"
+    seq: int = -1
+
+    @classmethod
+    def from_stages(
+        cls,
+        t0: float,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        h: np.ndarray,
+        a: np.ndarray,
+        requested: float,
+        plan_time: float = 0.0,
+        seq: int = -1,
+    ) -> JointPlan:
+        """The plan of accelerations ``a`` (N, nv) held over stages of lengths ``h`` (N,) (s)."""
+        N, n = a.shape
+        dq, vel = np.zeros((N, n)), np.zeros((N, n))
+        vel[0] = v0
+        for k in range(1, N):
+            hk = h[k - 1]
+            dq[k] = dq[k - 1] + hk * vel[k - 1] + 0.5 * hk * hk * a[k - 1]
+            vel[k] = vel[k - 1] + hk * a[k - 1]
+        starts = tuple(float(x) for x in np.concatenate([[0.0], np.cumsum(h)[:-1]]))
+        return cls(
+            float(t0),
+            np.array(q0, dtype=float),
+            np.array(v0, dtype=float),
+            starts,
+            np.array(a, dtype=float),
+            dq,
+            vel,
+            float(np.sum(h)),
+            float(requested),
+            float(plan_time),
+            seq=int(seq),
+        )
+
+    @property
+    def end(self) -> float:
+        """Its last time (s)."""
+        return self.t0 + self.duration
+
+    def covers(self, t: float) -> bool:
+        """Whether ``t`` (s) lies inside the plan."""
+        return self.t0 - 1e-12 <= t <= self.end
+
+    def sample(self, model: pin.Model, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, v, a)`` of the plan at time ``t`` (s), clamped into ``[t0, end]``.
+
+        Shapes (nq,), (nv,), (nv,); the configuration is ``q0`` integrated by the displacement
+        on ``model``'s configuration space.
+        """
+        s = min(max(t - self.t0, 0.0), self.duration)
+        k = bisect_right(self.starts, s) - 1
+        u = s - self.starts[k]
+        a = self.a[k]
+        dq = self.dq[k] + u * self.vel[k] + (0.5 * u * u) * a
+        return pin.integrate(model, self.q0, dq), self.vel[k] + u * a, a
+
+
+class PlanRequest(NamedTuple):
+    """What a plan is asked from: the measured state, the reference, the plan in use.
+
+    Attributes:
+        seq: Its number (the plan that answers it carries it).
+        t: Time of the measured state (s).
+        ahead: The plan starts this much later (s), from the state predicted then.
+        q: Measured configuration (rad), (nq,).
+        v: Measured velocity (rad/s), (nv,).
+        kind: ``"path"`` (the controller's reference path), ``"tool"`` (``ref`` is the tool's
+            ``(x, xd, xdd)`` now, m, m/s, m/s^2) or ``"joint"`` (``ref`` is ``(q, v, a)``).
+        ref: The reference now, or ``()`` for ``"path"``.
+        base: ``seq`` of the plan tracked now (the prediction follows it), or -1.
+    """
+
+    seq: int
+    t: float
+    ahead: float
+    q: np.ndarray
+    v: np.ndarray
+    kind: str
+    ref: tuple
+    base: int
+
+
+def predicted(model: pin.Model, plan: JointPlan | None, q, v, t: float, ahead: float) -> tuple:
+    """The state ``ahead`` s after ``(q, v)`` at ``t``: the measured one carried along ``plan``.
+
+    The arm tracks the plan, so its error to the plan changes little over a few ticks: the
+    prediction is the plan's own motion from ``t`` to ``t + ahead`` added to the measured state
+    (without a plan covering that time, a constant velocity).
+    """
+    if ahead == 0.0:
+        return np.array(q, dtype=float), np.array(v, dtype=float)
+    if plan is None or not (plan.covers(t) and plan.covers(t + ahead)):
+        return pin.integrate(model, q, v * ahead), np.array(v, dtype=float)
+    q0, v0, _ = plan.sample(model, t)
+    q1, v1, _ = plan.sample(model, t + ahead)
+    return pin.integrate(model, q, pin.difference(model, q0, q1)), v + (v1 - v0)
+
+
+def answer(planner: Any, request: PlanRequest, plans: dict[int, JointPlan]) -> JointPlan | None:
+    """The plan of ``request``: the state predicted, the reference carried to it, then planned.
+
+    ``plans`` holds the plans made so far by number (the one in use among them); ``planner`` is
+    a :class:`~controllers.online.horizon_qp.HorizonAvoidance`.
+    """
+    model, ahead = planner.model, request.ahead
+    q1, v1 = predicted(model, plans.get(request.base), request.q, request.v, request.t, ahead)
+    kwargs: dict[str, Any] = dict(t=request.t + ahead, requested=request.t, check=False)
+    args: tuple = (q1, v1)
+    if request.kind == "joint":
+        qr, vr, ar = request.ref
+        kwargs.update(q_ref=pin.integrate(model, qr, vr * ahead), v_ref=vr, a_ref=ar)
+    elif request.kind == "tool":
+        x, xd, xdd = request.ref
+        args += (x + xd * ahead + 0.5 * xdd * ahead * ahead, xd + xdd * ahead, xdd)
+    plan = planner.plan(*args, **kwargs)
+    if plan is not None:
+        plan = replace(plan, seq=request.seq)
+        plans[request.seq] = plan
+        for old in [s for s in plans if s < request.base]:
+            del plans[old]
+    return plan

@@ -1,0 +1,318 @@
+"""Where the look-ahead plans are made: in the loop's own call, or in a worker process.
+
+:class:`~controllers.LocalAvoidance` asks for a plan every ``replan_ticks`` ticks and takes it
+``plan_latency`` ticks later. Three ways to run the planner, one interface
+(``submit``/``take``/``reset``/``close``):
+
+- :class:`InlinePlanner` (``planner="inline"``): the plan is made inside the call that asks for
+  it and handed over ``plan_latency`` ticks later. Deterministic; the asking call is slow.
+- :class:`WorkerPlanner` with ``realtime=False`` (``planner="worker"``): a forked worker process
+  makes the plan while the loop goes on; the tick it is due at waits for it if it is not in yet
+  (a simulation's time stands still while the planner works). The same plans as inline, bit for
+  bit; the loop's own calls stay short; the wait is reported apart (``plan_wait``).
+- :class:`WorkerPlanner` with ``realtime=True`` (``planner="realtime"``): the same worker, and
+  the loop never waits: a plan is taken when it has arrived, and a plan is asked for when the
+  worker is free. What a wall-clock 1 kHz loop runs.
+
+The worker and the loop exchange flat float arrays (:class:`Codec`), not pickled objects: a
+request or a plan crosses the pipe in some ten microseconds. The prediction of the start state
+(:func:`~controllers.online.plan.predicted`) is the planner's work, not the loop's.
+
+A worker that dies is noticed at the next call (its pipe closes), reported
+(``diagnostics["planner_status"]``) and started again; the loop goes on meanwhile with the plan
+it has, or, once that is too old, with the reference itself.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from controllers.online.plan import JointPlan, PlanRequest, answer
+
+__all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
+
+#: The planner modes :class:`~controllers.LocalAvoidance` takes.
+MODES = ("inline", "worker", "realtime")
+
+
+class InlinePlanner:
+    """Plans in the caller's thread (see the module docstring).
+
+    Args:
+        planner: A :class:`~controllers.online.horizon_qp.HorizonAvoidance`.
+    """
+
+    realtime = False
+
+    def __init__(self, planner: Any) -> None:
+        self.planner = planner
+        self.status = "idle"
+        self.restarts = 0
+        self._plans: dict[int, JointPlan] = {}
+        self._pending: list[tuple[int, JointPlan | None]] = []
+
+    @property
+    def busy(self) -> bool:
+        """Whether a plan is being made (never, once a call returns)."""
+        return False
+
+    def submit(self, due: int, request: PlanRequest) -> None:
+        """Make the plan of ``request`` now; it is handed over at tick ``due``."""
+        plan = answer(self.planner, request, self._plans)
+        self.status = "planned" if plan is not None else _failed(self.planner)
+        self._pending.append((due, plan))
+
+    def take(self, tick: int) -> tuple[list[JointPlan], float]:
+        """The plans due by ``tick`` (oldest first) and the time waited for them (s)."""
+        if not self._pending or self._pending[0][0] > tick:
+            return [], 0.0
+        ready = [plan for due, plan in self._pending if due <= tick and plan is not None]
+        self._pending = [(due, plan) for due, plan in self._pending if due > tick]
+        return ready, 0.0
+
+    def reset(self) -> None:
+        """Forget the plans."""
+        self.planner.reset()
+        self._plans.clear()
+        self._pending.clear()
+        self.status = "idle"
+
+    def close(self) -> None:
+        """Nothing to stop."""
+
+
+class Codec:
+    """Requests and plans as flat float64 buffers (both sides know the model and the knots).
+
+    Args:
+        planner: The :class:`~controllers.online.horizon_qp.HorizonAvoidance` both sides have.
+    """
+
+    KINDS = ("path", "tool", "joint")
+
+    def __init__(self, planner: Any) -> None:
+        model, hz = planner.model, planner.horizon
+        self.nq, self.nv, self.N = model.nq, model.nv, hz.N
+        self.template = JointPlan.from_stages(
+            0.0, np.zeros(self.nq), np.zeros(self.nv), hz.h, np.zeros((hz.N, self.nv)), 0.0
+        )
+
+    def request(self, r: PlanRequest) -> bytes:
+        """``r`` as bytes."""
+        head = np.array([r.seq, r.t, r.ahead, self.KINDS.index(r.kind), r.base], dtype=float)
+        return np.concatenate([head, r.q, r.v, *r.ref]).tobytes()
+
+    def read_request(self, data: bytes) -> PlanRequest:
+        """The :class:`~controllers.online.plan.PlanRequest` of ``data``."""
+        x = np.frombuffer(data, dtype=float)
+        nq, nv = self.nq, self.nv
+        kind = self.KINDS[int(x[3])]
+        q, v, rest = x[5 : 5 + nq], x[5 + nq : 5 + nq + nv], x[5 + nq + nv :]
+        ref: tuple = ()
+        if kind == "tool":
+            ref = (rest[:3], rest[3:6], rest[6:9])
+        elif kind == "joint":
+            ref = (rest[:nq], rest[nq : nq + nv], rest[nq + nv :])
+        return PlanRequest(int(x[0]), float(x[1]), float(x[2]), q, v, kind, ref, int(x[4]))
+
+    def plan(self, p: JointPlan) -> bytes:
+        """``p`` as bytes."""
+        head = np.array([p.seq, p.t0, p.requested, p.plan_time])
+        return (
+            b"P"
+            + np.concatenate([head, p.q0, p.v0, p.a.ravel(), p.dq.ravel(), p.vel.ravel()]).tobytes()
+        )
+
+    def read_plan(self, data: bytes) -> JointPlan:
+        """The plan of ``data`` (the knot times are the template's)."""
+        x = np.frombuffer(data, dtype=float, offset=1)
+        nq, nv, N = self.nq, self.nv, self.N
+        i = 4 + nq + nv
+        stages = x[i:].reshape(3, N, nv)
+        return replace(
+            self.template,
+            seq=int(x[0]),
+            t0=float(x[1]),
+            requested=float(x[2]),
+            plan_time=float(x[3]),
+            q0=x[4 : 4 + nq],
+            v0=x[4 + nq : i],
+            a=stages[0],
+            dq=stages[1],
+            vel=stages[2],
+        )
+
+
+class WorkerPlanner:
+    """Plans in a forked worker process (see the module docstring).
+
+    Args:
+        planner: A :class:`~controllers.online.horizon_qp.HorizonAvoidance`; the worker gets a
+            copy of it as it is at the fork (the parent's is never used to plan).
+        realtime: Never wait for a plan (the wall-clock loop); else wait at its due tick.
+        timeout: The longest wait for a due plan (s) before the worker counts as hung (it is
+            then stopped, reported and started again).
+    """
+
+    def __init__(self, planner: Any, *, realtime: bool = False, timeout: float = 30.0) -> None:
+        self.planner, self.realtime, self.timeout = planner, bool(realtime), float(timeout)
+        self.codec = Codec(planner)
+        self.status = "starting"
+        self.restarts = 0
+        self._process: Any = None
+        self._conn: Any = None
+        self._due: list[int] = []
+        self._start()
+
+    # ------------------------------------------------------------------ the process
+    def _start(self) -> None:
+        context = mp.get_context("fork")  # the worker inherits the planner: nothing pickled
+        parent, child = context.Pipe()
+        self._process = context.Process(
+            target=_serve,
+            args=(self.planner, self.codec, child),
+            daemon=True,
+            name="armguard-planner",
+        )
+        self._process.start()
+        child.close()
+        self._conn, self._due = parent, []
+        self.status = "idle"
+
+    def _restart(self, why: str) -> None:
+        code = self._process.exitcode if self._process is not None else None
+        self._stop()
+        self.restarts += 1
+        self._start()
+        self.status = f"restarted: {why} (exit code {code})"
+
+    def _stop(self) -> None:
+        if self._process is not None and self._process.is_alive():
+            self._process.kill()
+        if self._process is not None:
+            self._process.join(1.0)
+        if self._conn is not None:
+            self._conn.close()
+
+    @property
+    def pid(self) -> int | None:
+        """The worker's process id."""
+        return None if self._process is None else self._process.pid
+
+    @property
+    def busy(self) -> bool:
+        """Whether a plan asked for has not come back."""
+        return bool(self._due)
+
+    # ------------------------------------------------------------------ the interface
+    def submit(self, due: int, request: PlanRequest) -> None:
+        """Send ``request`` to the worker; its plan is due at tick ``due``."""
+        try:
+            self._conn.send_bytes(self.codec.request(request))
+        except (BrokenPipeError, EOFError, OSError):
+            self._restart("the planner process died")
+            return
+        self._due.append(due)
+        if not self.status.startswith("restarted"):  # a restart is reported until a plan comes
+            self.status = "planning"
+
+    def take(self, tick: int) -> tuple[list[JointPlan], float]:
+        """The plans in by now (oldest first), and the time waited for them (s).
+
+        Not real-time: waits for every plan due by ``tick``. Real-time: takes what has arrived.
+        """
+        plans, waited = [], 0.0
+        try:
+            while self._due:
+                if not self._conn.poll():
+                    if self.realtime or self._due[0] > tick:
+                        break
+                    started = time.perf_counter()
+                    if not self._conn.poll(self.timeout):
+                        self._restart(f"no plan within {self.timeout:g} s")
+                        break
+                    waited += time.perf_counter() - started
+                data = self._conn.recv_bytes()
+                self._due.pop(0)
+                if data[:1] == b"P":
+                    plans.append(self.codec.read_plan(data))
+                    self.status = "planned"
+                else:
+                    self.status = data[1:].decode()
+        except (EOFError, OSError):
+            self._restart("the planner process died")
+        return plans, waited
+
+    def reset(self) -> None:
+        """Forget the plans: answers still in flight are dropped, the worker's planner reset.
+
+        The worker is not started again (a new fork would make the loop's first ticks copy
+        the pages it writes).
+        """
+        try:
+            while self._due:
+                if not self._conn.poll(self.timeout):
+                    self._restart(f"no plan within {self.timeout:g} s")
+                    return
+                self._conn.recv_bytes()
+                self._due.pop(0)
+            self._conn.send_bytes(b"R")
+        except (BrokenPipeError, EOFError, OSError):
+            self._restart("the planner process died")
+            return
+        self.status = "idle"
+
+    def close(self) -> None:
+        """Stop the worker."""
+        self._stop()
+        self._process = None
+        self.status = "closed"
+
+    def __del__(self) -> None:
+        try:
+            self._stop()
+        except Exception:  # interpreter shutdown: nothing left to report to
+            pass
+
+
+def _serve(planner: Any, codec: Codec, conn: Any) -> None:
+    """The worker's loop: a request in, its plan (or why not) out.
+
+    Ctrl-C is the loop's to handle: the worker ignores it and ends when its pipe closes. It
+    runs at a lower priority than the loop (niceness +10), so that on a busy machine the loop's
+    ticks come first: a late plan is tolerated, a late tick is not.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(10)
+    plans: dict[int, JointPlan] = {}
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        if data == b"R":
+            planner.reset()
+            plans.clear()
+            continue
+        request = codec.read_request(data)
+        plan = answer(planner, request, plans)
+        conn.send_bytes(codec.plan(plan) if plan is not None else b"F" + _failed(planner).encode())
+
+
+def _failed(planner: Any) -> str:
+    d = planner.diagnostics
+    return f"no plan: {d['fallback']} ({d['primary_status']})"
+
+
+def make_planner(mode: str, planner: Any) -> InlinePlanner | WorkerPlanner:
+    """The planner runner of ``mode`` (one of :data:`MODES`)."""
+    if mode == "inline":
+        return InlinePlanner(planner)
+    return WorkerPlanner(planner, realtime=mode == "realtime")
