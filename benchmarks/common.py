@@ -163,14 +163,16 @@ class Replay:
     starts as the loop had; at the end of the recording it starts over (after a ``reset()``).
 
     Args:
-        controller: ``LocalAvoidance`` or ``ReactiveAvoidance`` (fresh).
+        controller: An on-line controller (fresh).
         ticks: The recording of :func:`record`.
         check: Run the tick with input validation.
         warmup: Ticks not counted.
         count: Ticks counted (default the recording's length).
 
     Attributes:
-        times: Wall time of each counted tick (s).
+        times: Wall time of each counted tick (s), without a wait for a due plan (the
+            ``"worker"`` planner: the loop's own call).
+        plan_times: The planner's time of each plan received (s).
         osqp: OSQP's own solve time of each (s).
         rows_on: Distance rows switched on at each.
         phases: The controller's ``phase_times`` at each, if it has them.
@@ -183,6 +185,7 @@ class Replay:
         self.warmup = warmup
         self.target = warmup + (len(ticks) if count is None else count)
         self.times, self.osqp, self.rows_on, self.phases = [], [], [], []
+        self.plans, self.plan_times = 0, []
 
     @property
     def done(self) -> bool:
@@ -201,7 +204,10 @@ class Replay:
             elapsed = time.perf_counter() - started
             if self.k >= self.warmup:
                 d = c.diagnostics
-                self.times.append(elapsed)
+                self.times.append(elapsed - d.get("plan_wait", 0.0))  # the loop's own call
+                if d.get("plans", 0) > self.plans:
+                    self.plans = d["plans"]
+                    self.plan_times.append(d["plan_time"])
                 self.osqp.append(d["solve_time"])
                 self.rows_on.append(d["rows_on"])
                 if hasattr(c, "phase_times"):

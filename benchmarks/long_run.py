@@ -1,5 +1,8 @@
 """Long runs: 100,000 ticks of each on-line controller, memory measured, no growth allowed.
 
+LocalAvoidance plans in the loop's call here (``planner="inline"``), so its plans and their
+book-keeping are in the process measured.
+
 The planar arm runs the Fig 4.7 circle across its wall over and over (127 loops, the wall rows
 switching on and off every loop) with its own integrator (ABA, semi-implicit Euler at 1 ms: no
 recording, so what grows would be the controller's). The resident set size (RSS, from
@@ -7,7 +10,7 @@ recording, so what grows would be the controller's). The resident set size (RSS,
 here, it would slow the look-ahead form 15 times (tests/test_reliability.py runs 10,000 ticks of
 each, with tracemalloc for the reactive form and RSS for the look-ahead one).
 
-Run: .venv/bin/python benchmarks/long_run.py  (writes results/long_run.md; ~5 minutes)
+Run: .venv/bin/python benchmarks/long_run.py  (writes results/long_run.md; ~6 minutes)
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from common import write
 
 import robots
 from avoidance.paths import Sequence
-from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
+from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, scenarios
 from controllers.experiments.runner import start_configuration
 
 TICKS, WARM = 100_000, 10_000
@@ -37,7 +40,7 @@ def main() -> None:
     sc = scenarios.get("fig4_7")
     loops = Sequence([sc.path] * (TICKS // 780 + 2))
     rows = []
-    for form in (ReactiveAvoidance, LocalAvoidance):
+    for form in (ReactiveAvoidance, LocalAvoidance, HorizonAvoidance):
         ctl = form(robot, obstacles=sc.walls, kp=95.0, reference=loops)
         model, data = robot.model, robot.model.createData()
         q, v = start_configuration(robot, sc), np.zeros(2)

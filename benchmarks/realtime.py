@@ -5,7 +5,9 @@ millisecond deadline it takes the plant's newest state, calls the controller and
 command. A command sent after the next deadline is a **missed deadline** (a Franka Panda drops
 the connection). The plant (Pinocchio's ABA, RK4, the scenario's arm) runs in its own process,
 spawned (not forked): it waits for a command, steps the arm one millisecond and sends the new
-state, long before the next deadline.
+state, long before the next deadline. Because it waits for each command, a late command
+changes when the plant steps, not how: the run's tracking figures are the simulated run's
+(they are checked against them), and the missed deadlines count what a robot would have seen.
 
 How the three processes share the machine's two cores (what a robot PC does with its control
 core): the loop alone on core 1, waiting for its deadlines without sleeping (on these virtual
@@ -327,7 +329,9 @@ def main() -> None:
             "is timed from the state's arrival to the command's; the deviation is against the "
             "wall-clipped reference over the path, from the plant's own states. Ticks without "
             "a plan: the first ones (the planner's first plan is due 10 ticks in) and any "
-            "where the plan in use was older than `max_plan_age`.",
+            "where the plan in use was older than `max_plan_age`. The plant waits for each "
+            "command, so a late one changes when it steps, not how: the wall-clock deviation "
+            "equals the simulated one.",
         ]
     )
     write("realtime", "A wall-clock 1 kHz loop", body)

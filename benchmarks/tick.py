@@ -13,8 +13,12 @@ of each are warm-up and are not counted.
   OSQP update, OSQP solve as Python sees it; OSQP's own solve timer beside it; the rest:
   acceptance, torque, diagnostics), the whole tick without and with input validation, and the
   bare Pinocchio work of the tick for reference.
-- ``LocalAvoidance`` (the look-ahead form, 16 knots 6 ms apart): the whole tick and OSQP's own
-  solve time, with its QP's size.
+- ``LocalAvoidance`` (the look-ahead form at two rates, ``planner="worker"``: a plan over 16
+  knots 6 ms apart every 10 ticks in a worker process, the single-step QP tracking it every
+  tick): the loop's own call (the wait for a due plan, when the worker is slower than the
+  replay, is not counted: on a robot the loop does not wait), the planner's time per plan, and
+  beside them ``HorizonAvoidance`` (the same look-ahead QP solved in every call, 0.1's
+  ``LocalAvoidance``), all in one run.
 
 Run: .venv/bin/python benchmarks/tick.py [--before REV]  (writes results/tick.md; with
 ``--before``, the reactive tick of revision REV beside this tree's, benchmarks/revision.py)
@@ -29,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 from common import CASE_POINTS, Replay, median, percentile, record, wall_case, write
 
-from controllers import LocalAvoidance, ReactiveAvoidance
+from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance
 
 ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
 KP = 100.0
@@ -41,7 +45,11 @@ def _reactive(robot, points, wall):
 
 
 def _local(robot, points, wall):
-    return LocalAvoidance(robot, obstacles=[wall], points=points, kp=KP)
+    return LocalAvoidance(robot, obstacles=[wall], points=points, kp=KP, planner="worker")
+
+
+def _horizon(robot, points, wall):
+    return HorizonAvoidance(robot, obstacles=[wall], points=points, kp=KP)
 
 
 def _pinocchio_only(robot, frames):
@@ -85,7 +93,10 @@ def _before_after(rev: str) -> list[str]:
         "",
         "Alternating subprocess runs per side, pinned to one core, in one run of this "
         "script: nine for the single-step form (each run the median of four replays of its "
-        "own recorded closed loop), five for the look-ahead form (its first 1,200 ticks). "
+        "own recorded closed loop), five for the look-ahead form (its first 1,200 ticks: "
+        "before, the look-ahead QP solved in every call; after, LocalAvoidance at two rates "
+        "with its planner inline, so one call in ten also plans and the median is the "
+        "tracking tick's). "
         "A process now and then runs some 40 % slower throughout on these machines, so "
         "the median of the runs and the best run are both given.",
     ]
@@ -109,7 +120,10 @@ def main() -> None:
             replays[(arm, key)] = Replay(
                 _reactive(robot, points, wall), ticks, check=check, warmup=WARMUP, count=2 * n
             )
-        replays[(arm, "local")] = Replay(_local(robot, points, wall), ticks, warmup=100)
+        replays[(arm, "local")] = Replay(
+            _local(robot, points, wall), ticks, warmup=WARMUP, count=2 * n
+        )
+        replays[(arm, "horizon")] = Replay(_horizon(robot, points, wall), ticks, warmup=100)
     pin_times = {arm: [] for arm in ARMS}
     pin_ticks = {}
     for arm, (robot, *_rest) in cases.items():
@@ -119,7 +133,7 @@ def main() -> None:
     while not all(rep.done for rep in replays.values()):
         for key, rep in replays.items():  # interleaved: a block of every case in turn
             if not rep.done:
-                rep.block(BLOCK if key[1] != "local" else BLOCK // 5)  # look-ahead: ~30x slower
+                rep.block(BLOCK if key[1] != "horizon" else BLOCK // 5)  # horizon: ~30x slower
         for arm in ARMS:
             tick, ticks = pin_ticks[arm], cases[arm][3]
             for _t, q, v, *_ in ticks[(r * BLOCK) % len(ticks) :][:BLOCK]:
@@ -148,20 +162,25 @@ def main() -> None:
             f"{median(pin_times[arm]) * us:.1f} | {len(rep.times)} |"
         )
     local_lines = [
-        "| arm | QP variables x rows | tick median (us) | tick p99 (us) | "
-        "OSQP's own solve median (us) | ratio to the reactive tick | ticks |",
-        "|---|---|---|---|---|---|---|",
+        "| arm | tick median (us) | p99 | max | ratio to the single-step tick | plan median / "
+        "p99 (ms) | HorizonAvoidance: QP variables x rows | its tick median (us) | p99 | "
+        "ratio of the medians, horizon / two-rate | ticks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for arm in ARMS:
-        rep = replays[(arm, "local")]
-        c = rep.c
-        size = f"{c.nx} x {c.n_rows}" if hasattr(c, "n_rows") else f"{c.nx}"
-        ratio = median(rep.times) / median(replays[(arm, "reactive")].times)
+        rep, hz = replays[(arm, "local")], replays[(arm, "horizon")]
+        c = hz.c
+        reactive = median(replays[(arm, "reactive")].times)
+        plan = np.array(rep.plan_times) * 1e3
         local_lines.append(
-            f"| {arm} | {size} | {median(rep.times) * us:.0f} | "
-            f"{percentile(rep.times, 99) * us:.0f} | {median(rep.osqp) * us:.0f} | "
-            f"{ratio:.1f}x | {len(rep.times)} |"
+            f"| {arm} | **{median(rep.times) * us:.0f}** | {percentile(rep.times, 99) * us:.0f} | "
+            f"{max(rep.times) * us:.0f} | {median(rep.times) / reactive:.2f}x | "
+            f"{np.median(plan):.2f} / {np.percentile(plan, 99):.2f} | {c.nx} x {c.n_rows} | "
+            f"{median(hz.times) * us:.0f} | {percentile(hz.times, 99) * us:.0f} | "
+            f"{median(hz.times) / median(rep.times):.1f}x | {len(rep.times)} |"
         )
+    for arm in ARMS:
+        replays[(arm, "local")].c.close()
     body = "\n".join(
         [
             "## ReactiveAvoidance (single step), microseconds per tick, medians",
@@ -177,9 +196,15 @@ def main() -> None:
             "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio "
             "calls without any of armguard's code.",
             "",
-            "## LocalAvoidance (16 knots, 6 ms apart), the look-ahead form",
+            "## LocalAvoidance: a plan beside the loop, the single-step QP tracking it",
             "",
             *local_lines,
+            "",
+            "The two-rate tick is the loop's call: the plan's sampling, the tracking law and the "
+            "single-step QP, and on every tenth tick a request to the worker and the plan "
+            "taken from it. The worker plans on the other core while the replays run; a plan "
+            "is the look-ahead QP (16 knots, 96 ms) from the state predicted 10 ticks on. "
+            "HorizonAvoidance solves that QP in every call.",
             "",
             *(_before_after(args.before) if args.before else []),
         ]

@@ -103,6 +103,13 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--kp", type=float, help="position gain (1/s^2)")
     run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
     run.add_argument("--dt", type=float, help="control period (s)")
+    run.add_argument(
+        "--planner",
+        choices=("inline", "worker"),
+        default="inline",
+        help="where --method local makes its plans: in the loop's call (inline, the default) "
+        "or in a worker process (the same run; tick times of the loop's own call)",
+    )
     run.add_argument("--out", default="out", help="output folder (out/)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -331,6 +338,7 @@ def _run(args: argparse.Namespace) -> int:
         kp=args.kp,
         kv=args.kv,
         dt=args.dt,
+        planner=args.planner,
         progress=progress,
         on_interrupt="return",
     )  # Ctrl-C: the partial result is saved below

@@ -159,3 +159,17 @@ def test_compare_writes_the_table_equal_to_the_api(tmp_path):
     assert matplotlib.image.imread(folder / "compare.png")[..., :3].std() > 0.05
     bad = _armguard("compare", "fig9")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_run_with_the_planner_in_a_worker_is_the_same_run(tmp_path):
+    import json
+
+    import controllers
+
+    run = _armguard("run", "fig4_12", "--planner", "worker", "--no-plot", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    api = controllers.run("fig4_12").metrics  # inline
+    for key in ("max_penetration", "max_deviation", "rms_tracking_error", "plans"):
+        assert written["metrics"][key] == api[key]
+    assert written["metrics"]["plans"] > 250 and written["metrics"]["ticks_without_plan"] == 10

@@ -162,10 +162,14 @@ def test_simulate_returns_the_ticks_before_an_interrupt(planar):
         simulate(planar, interrupted, duration=0.2, q0=[-0.5, 1.5])
 
 
+# the look-ahead QP solved every tick: about 25 s of work, long enough to be interrupted
+_SLOW_RUN = ("--method", "horizon", "--no-plot", "--no-progress")
+
+
 def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
     exe = Path(sys.executable).with_name("armguard")
     proc = subprocess.Popen(
-        [str(exe), "run", "fig4_8", "--no-plot", "--no-progress", "--out", str(tmp_path)],
+        [str(exe), "run", "fig4_8", *_SLOW_RUN, "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

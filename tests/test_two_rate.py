@@ -241,3 +241,14 @@ def test_a_plan_samples_its_own_double_integrator(planar):
         assert np.allclose(q, qq, atol=1e-12) and np.allclose(v, vv, atol=1e-12)
     assert plan.covers(1.016) and not plan.covers(1.0161)
     assert np.array_equal(plan.sample(planar.model, 5.0)[0], plan.sample(planar.model, 1.016)[0])
+
+
+def test_controllers_run_with_the_worker_stops_it_and_checks_its_argument():
+    from controllers import run
+
+    a, b = run("fig4_12"), run("fig4_12", planner="worker")
+    assert np.array_equal(a.q, b.q)
+    assert b.metrics["plans"] == a.metrics["plans"] and b.metrics["ticks_without_plan"] == 10
+    assert b.metrics["max_plan_age"] <= 0.019 + 1e-9
+    with pytest.raises(InvalidParameter, match="planner"):
+        run("fig4_12", planner="threads")

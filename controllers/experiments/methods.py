@@ -60,6 +60,8 @@ class RunSetup:
         settings: The method's settings (None: its defaults).
         margin: Planned clearance of the global methods (m), or None.
         update_step: The thesis law's update step (s).
+        planner: Where ``"local"`` makes its plans (``"inline"``, ``"worker"``; see
+            :mod:`controllers.online.planners`).
     """
 
     scenario: Scenario
@@ -71,6 +73,7 @@ class RunSetup:
     settings: Any
     margin: float | None
     update_step: float
+    planner: str = "inline"
 
 
 class Built(NamedTuple):
@@ -236,8 +239,10 @@ def _online(cls: type) -> Callable[[RunSetup], Built]:
 
     def build(run: RunSetup) -> Built:
         sc, robot = run.scenario, run.robot
+        extra = {"planner": run.planner} if cls is LocalAvoidance else {}
         controller = cls(
             robot,
+            **extra,
             obstacles=sc.walls,
             points=sc.points,
             kp=run.kp,

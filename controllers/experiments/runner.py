@@ -61,6 +61,7 @@ def run(
     local_settings: Any = None,
     reactive_settings: Any = None,
     update_step: float | None = None,
+    planner: str = "inline",
     progress: Callable[[int, int], None] | None = None,
     on_interrupt: str = "raise",
 ) -> SimulationResult:
@@ -82,6 +83,9 @@ def run(
         local_settings: The same for ``"local"`` (0.1's keyword).
         reactive_settings: The same for ``"reactive"`` (0.1's keyword).
         update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
+        planner: Where ``"local"`` makes its plans: ``"inline"`` (in the loop's call) or
+            ``"worker"`` (a worker process; the same result, bit for bit, and tick times that
+            are the loop's own call); the worker is stopped at the end of the run.
         progress: ``progress(ticks_done, ticks_total)`` during the simulation (a progress bar).
         on_interrupt: ``"return"``: Ctrl-C stops the simulation and returns the partial result
             (its metrics over what was recorded; ``metadata["interrupted"]``); ``"raise"``: the
@@ -104,23 +108,35 @@ def run(
         )
     chosen = _settings(m, sc, settings, local_settings, reactive_settings)
     step = sc.update_step if update_step is None else update_step
-    setup = RunSetup(sc, robot, m.name, kp, kv, dt, chosen, margin, step)
+    if planner not in ("inline", "worker"):
+        raise InvalidParameter("planner", planner, "'inline' or 'worker'")
+    setup = RunSetup(sc, robot, m.name, kp, kv, dt, chosen, margin, step, planner)
     built = m.build(setup)
     started = time.perf_counter()
-    result = simulate(
-        robot,
-        built.policy,
-        duration=sc.duration,
-        dt=dt,
-        q0=sc.q0,
-        integrator=integrator,
-        saturate=saturate,
-        reference=sc.reference(),
-        progress=progress,
-        on_interrupt=on_interrupt,
-    )
+    try:
+        result = simulate(
+            robot,
+            built.policy,
+            duration=sc.duration,
+            dt=dt,
+            q0=sc.q0,
+            integrator=integrator,
+            saturate=saturate,
+            reference=sc.reference(),
+            progress=progress,
+            on_interrupt=on_interrupt,
+        )
+    finally:
+        _close(built.policy)
     _record(result, m, sc, robot, built, time.perf_counter() - started)
     return result
+
+
+def _close(policy: Any) -> None:
+    """Stop what the policy's controller started (a planner's worker process)."""
+    close = getattr(getattr(policy, "controller", policy), "close", None)
+    if callable(close):
+        close()
 
 
 def _record(result: SimulationResult, m: Method, sc: Scenario, robot, built, elapsed: float):
@@ -161,4 +177,11 @@ def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[s
             out[f"p99_{key}"] = float(np.percentile(d[key], 99))
     if "iterations" in d and len(d["iterations"]):
         out["max_iterations"] = int(d["iterations"].max())
+    if "plans" in d and len(d["plans"]) and d["plans"][-1] > 0:  # a planner beside the loop
+        age = d["plan_age"]
+        out["plans"] = int(d["plans"][-1])
+        out["ticks_without_plan"] = int(np.sum(~np.isfinite(age)))
+        out["max_plan_age"] = float(np.max(age[np.isfinite(age)]))
+        fresh = np.flatnonzero(np.diff(d["plans"], prepend=0) > 0)
+        out["median_plan_time"] = float(np.median(d["plan_time"][fresh]))
     return out

@@ -131,9 +131,12 @@ class OnlineController:
             q, v = r.check_configuration(q), r.check_velocity(v)
             t = as_scalar("t", t)
         if q_ref is not None:
-            q_ref = r.check_configuration(q_ref, "q_ref")
-            v_ref = self._zero if v_ref is None else r.check_velocity(v_ref, "v_ref")
-            a_ref = self._zero if a_ref is None else r.check_velocity(a_ref, "a_ref")
+            if check:
+                q_ref = r.check_configuration(q_ref, "q_ref")
+                v_ref = None if v_ref is None else r.check_velocity(v_ref, "v_ref")
+                a_ref = None if a_ref is None else r.check_velocity(a_ref, "a_ref")
+            v_ref = self._zero if v_ref is None else v_ref
+            a_ref = self._zero if a_ref is None else a_ref
             return q, v, t, True, (None, None, None), (q_ref, v_ref, a_ref)
         if x_ref is None:
             if self.reference is None:
