@@ -10,15 +10,18 @@ changes when the plant steps, not how: the run's tracking figures are the simula
 (they are checked against them), and the missed deadlines count what a robot would have seen.
 
 How the three processes share the machine's two cores (what a robot PC does with its control
-core): the loop alone on core 1, waiting for its deadlines without sleeping (on these virtual
-machines a process that sleeps wakes hundreds of microseconds late now and then, and runs its
-next call cold); the plant on core 0 on the real-time FIFO scheduler (where the system allows
-it; the results say), so that it never waits behind the planner; LocalAvoidance's planner
-worker (``planner="realtime"``: the loop never waits for it) on core 0 at niceness +10.
-Nothing else was started; the load average before the run is in the results. The cyclic
-garbage collector is off during a run (``gc.freeze``; the tick makes no cycles), as in any
-real-time loop in Python. Before the clock starts the controller makes 50 calls at the start
-state and is reset: compiled code loaded, its pages its own.
+core): the loop and the plant on core 1, the loop waiting for its deadlines without sleeping
+and the plant on the real-time FIFO scheduler (where the system allows it; the results say),
+so that a command wakes it at once on a core that is awake; LocalAvoidance's planner worker
+(``planner="realtime"``: the loop never waits for it) alone on core 0 at niceness +10. On these
+virtual machines a core that idles wakes late now and then, by up to a few milliseconds (a
+sleeping loop, or a plant that waits on an idle core, misses deadlines for it: measured, 12-17
+misses in 12,000 ticks even for a 5 us controller), and a process that sleeps runs its next
+call cold. Nothing else was started; the load average before the run is in the results. The
+cyclic garbage collector is off during a run (``gc.freeze``; the tick makes no cycles), as in
+any real-time loop in Python. Before the clock starts the controller makes 50 calls at the
+start state, is reset (compiled code loaded, its pages its own) and reads the first state,
+as a robot program does before it starts its loop.
 
 Reported per controller and scenario: the loop's call time (median, p99, p99.9, max), missed
 deadlines per 10,000 ticks, the planner's rate (plans a second), the plans' delay (request to
@@ -46,7 +49,7 @@ from controllers.experiments.metrics import compute_metrics
 from controllers.simulation import SimulationResult
 from robots import load
 
-PIN = True  # the loop alone on core 1, the plant and the planner on core 0 (--no-pin: not)
+PIN = True  # the loop and the plant on core 1, the planner on core 0 (--no-pin: not)
 
 
 # ---------------------------------------------------------------------------------- the plant
@@ -71,17 +74,22 @@ def _fifo(priority: int) -> bool:
     return True
 
 
-def _plant(arm: str, q0, dt: float, conn) -> None:
+def _plant(arm: str, q0, dt: float, ticks: int, conn) -> None:
     """The plant process: a command in, the arm stepped one period, its state out.
 
-    On the real-time FIFO scheduler where allowed, so that it never waits behind the planner
-    on their shared core (a robot's own controller does not share a core with the planner).
+    On the real-time FIFO scheduler where allowed, so that a command wakes it at once; it
+    allocates nothing as it runs and its garbage collector is off (on the FIFO scheduler a
+    collection would hold the loop's core).
     """
     fifo = _fifo(81)
     robot = load(arm)
     model, data = robot.model, robot.model.createData()
     q, v = np.array(q0, dtype=float), np.zeros(model.nv)
-    k, states = 0, [q.copy()]
+    states = np.zeros((ticks + 1, model.nq))
+    states[0] = q
+    gc.collect()
+    gc.disable()
+    k = 0
     conn.send_bytes(np.concatenate([[k, 0.0], q, v]).tobytes())
     while True:
         msg = conn.recv_bytes()
@@ -90,9 +98,9 @@ def _plant(arm: str, q0, dt: float, conn) -> None:
         tau = np.frombuffer(msg, dtype=float)
         q, v = _rk4(model, data, q, v, tau, dt)
         k += 1
-        states.append(q.copy())
+        states[min(k, ticks)] = q
         conn.send_bytes(np.concatenate([[k, k * dt], q, v]).tobytes())
-    conn.send((np.array(states), fifo))
+    conn.send((states[:ticks], fifo))
     conn.close()
 
 
@@ -113,6 +121,42 @@ def _controller(kind: str, robot, sc):
         return _Gravity(robot)
     cls = HorizonAvoidance if kind == "horizon" else ReactiveAvoidance
     return cls(robot, **common)
+
+
+def stalls(seconds: float, gap: float = 5e-4) -> tuple[int, float]:
+    """The machine's own stops: a bare loop reading the clock on this core for ``seconds``.
+
+    Returns how many times two reads were more than ``gap`` (s) apart and the longest gap (s):
+    what no controller can avoid on this machine.
+    """
+    count, longest = 0, 0.0
+    last = start = time.perf_counter()
+    while last - start < seconds:
+        now = time.perf_counter()
+        if now - last > gap:
+            count += 1
+            longest = max(longest, now - last)
+        last = now
+    return count, longest
+
+
+def _busy(seconds: float) -> None:
+    """Keep this core computing for ``seconds`` (as a planner does)."""
+    end = time.perf_counter() + seconds
+    a = np.random.default_rng(0).random((300, 300))
+    while time.perf_counter() < end:
+        a @ a
+
+
+def stalls_beside_a_busy_core(seconds: float) -> tuple[int, float]:
+    """:func:`stalls` on core 1 while another process computes on core 0."""
+    busy = mp.get_context("spawn").Process(target=_busy, args=(seconds + 3.0,), daemon=True)
+    busy.start()
+    os.sched_setaffinity(busy.pid, {0})
+    time.sleep(2.0)  # it is up and computing
+    out = stalls(seconds)
+    busy.join()
+    return out
 
 
 class _Gravity:
@@ -138,12 +182,12 @@ def loop(kind: str, name: str) -> dict:
     q0 = np.array(robot.q0 if sc.q0 is None else sc.q0, dtype=float)
     spawn = mp.get_context("spawn")  # not forked: the loop's pages stay its own (no copy on write)
     ours, theirs = spawn.Pipe()
-    plant = spawn.Process(target=_plant, args=(sc.robot, q0, sc.dt, theirs), daemon=True)
+    plant = spawn.Process(target=_plant, args=(sc.robot, q0, sc.dt, ticks, theirs), daemon=True)
     plant.start()
     ctl = _controller(kind, robot, sc)
     policy = ApproachThenTrack(ctl, start_configuration(robot, sc), 0.5 * sc.hold)
     if PIN:
-        os.sched_setaffinity(plant.pid, {0})
+        os.sched_setaffinity(plant.pid, {1})
         if kind == "local":
             os.sched_setaffinity(ctl.runner.pid, {0})
     while not ours.poll(0):  # the plant is up (its first state in); the loop never idles
@@ -154,6 +198,7 @@ def loop(kind: str, name: str) -> dict:
     gc.collect()
     gc.freeze()  # a real-time loop in Python: no cyclic collection in the loop (nothing to free)
     gc.disable()
+    policy(0.0, q0, np.zeros(robot.nv))  # the first state, read before the loop starts
     try:
         out = _serve_plant(kind, policy, ctl, ours, robot, ticks, sc.dt)
     finally:
@@ -161,7 +206,6 @@ def loop(kind: str, name: str) -> dict:
         gc.unfreeze()
     calls, ages, delays, plans, levels, misses, late = out
     states, fifo = ours.recv()
-    states = states[:ticks]
     plant.join()
     if kind == "local":
         ctl.close()
@@ -251,8 +295,9 @@ def _row(kind: str, name: str, runs: list[dict], simulated: dict) -> str:
         )
     else:
         plan = "- | - | - | -"
+    each = " / ".join(f"{np.median(r['calls']) * 1e6:.0f}" for r in runs)
     return (
-        f"| {name} | {kind} | {len(runs)} x {runs[0]['ticks']} | {np.median(calls):.0f} | "
+        f"| {name} | {kind} | {len(runs)} x {runs[0]['ticks']} | {np.median(calls):.0f} ({each}) | "
         f"{percentile(calls, 99):.0f} | {percentile(calls, 99.9):.0f} | {calls.max():.0f} | "
         f"{misses / ticks * 1e4:.1f} ({misses}; {own}) | {plan} | "
         f"{dev:.3f} ({simulated['max_deviation'] * 1e3:.3f}) "
@@ -272,6 +317,8 @@ def main() -> None:
     if PIN:
         os.sched_setaffinity(0, {1})
     load_before = os.getloadavg()
+    stops, longest = stalls(12.0)
+    busy_stops, busy_longest = stalls_beside_a_busy_core(12.0) if PIN else (0, 0.0)
     cases = [("panda_wall", "local"), ("panda_wall", "reactive"), ("fig4_7", "local")]
     cases += [("fig4_7", "reactive"), ("panda_wall", "gravity")]
     if not args.quick:
@@ -301,12 +348,17 @@ def main() -> None:
     body = "\n".join(
         [
             f"Load average before the run: {load_before[0]:.2f} {load_before[1]:.2f} "
-            f"{load_before[2]:.2f}. Processes: the control loop (core 1), the plant (core 0, "
+            f"{load_before[2]:.2f}. Processes: the control loop (core 1), the plant (core 1, "
             f"{'FIFO' if fifo else 'not FIFO: the system refused'}) and, for `local`, its "
             "planner worker (core 0, niceness +10); nothing else started."
-            + ("" if PIN else " Not pinned (--no-pin)."),
+            + ("" if PIN else " Not pinned (--no-pin).")
+            + f" The machine's own stops, before the runs: a bare loop reading the clock on the "
+            f"loop's core for 12 s saw {stops} gaps over 0.5 ms, the longest "
+            f"{longest * 1e3:.1f} ms; the same while another process computes on core 0 (as "
+            f"the planner does): {busy_stops} gaps, the longest {busy_longest * 1e3:.1f} ms. A "
+            "tick caught in one misses its deadline, whatever the controller.",
             "",
-            "| scenario | controller | ticks | call median (us) | p99 | p99.9 | max | "
+            "| scenario | controller | ticks | call median (us) (each run's) | p99 | p99.9 | max | "
             "missed deadlines per 10,000 (count; calls over 1 ms) | plans per second | "
             "plan delay median / p99 (ms) "
             "| plan age median / max (ms) | ticks without a plan | max deviation, wall clock "
@@ -316,11 +368,13 @@ def main() -> None:
             "",
             *ratios,
             "",
+            "A process on these machines now and then runs two times slower throughout (the "
+            "medians of the runs show it): the table pools the runs as they came.",
+            "",
             "Missed deadlines: a command sent after the next deadline. Those whose call itself "
             "took over 1 ms are the controller's; the others started late because the machine "
-            "stalled the loop or the plant (both virtual CPUs stop now and then for 1-4 ms on "
-            "these machines): `gravity` (one RNEA, a controller that costs 4 us) in the same "
-            "loop shows that floor.",
+            "stalled the loop or the plant: `gravity` (one RNEA, a controller that costs 5 us) "
+            "in the same loop shows that floor.",
             "",
             '`local`: LocalAvoidance with `planner="realtime"` (the defaults: a plan asked for '
             "every 10 ticks when the worker is free, to start 10 ticks on). `horizon`: "
