@@ -113,23 +113,26 @@ def run(
     setup = RunSetup(sc, robot, m.name, kp, kv, dt, chosen, margin, step, planner)
     built = m.build(setup)
     started = time.perf_counter()
+    options = dict(integrator=integrator, saturate=saturate, progress=progress)
+    result = _simulate(robot, built.policy, sc, dt, on_interrupt=on_interrupt, **options)
+    _record(result, m, sc, robot, built, time.perf_counter() - started)
+    return result
+
+
+def _simulate(robot, policy: Any, sc: Scenario, dt: float, **options: Any) -> SimulationResult:
+    """The closed loop of ``policy`` on the scenario; what the policy started is stopped after."""
     try:
-        result = simulate(
+        return simulate(
             robot,
-            built.policy,
+            policy,
             duration=sc.duration,
             dt=dt,
             q0=sc.q0,
-            integrator=integrator,
-            saturate=saturate,
             reference=sc.reference(),
-            progress=progress,
-            on_interrupt=on_interrupt,
+            **options,
         )
     finally:
-        _close(built.policy)
-    _record(result, m, sc, robot, built, time.perf_counter() - started)
-    return result
+        _close(policy)
 
 
 def _close(policy: Any) -> None:

@@ -29,6 +29,7 @@ import multiprocessing as mp
 import os
 import signal
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -40,6 +41,7 @@ __all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
 
 #: The planner modes :class:`~controllers.LocalAvoidance` takes.
 MODES = ("inline", "worker", "realtime")
+_NONE: tuple = ()  # no plan came in (the common tick: nothing allocated)
 
 
 class InlinePlanner:
@@ -69,10 +71,10 @@ class InlinePlanner:
         self.status = "planned" if plan is not None else _failed(self.planner)
         self._pending.append((due, plan))
 
-    def take(self, tick: int) -> tuple[list[JointPlan], float]:
+    def take(self, tick: int) -> tuple[Sequence[JointPlan], float]:
         """The plans due by ``tick`` (oldest first) and the time waited for them (s)."""
         if not self._pending or self._pending[0][0] > tick:
-            return [], 0.0
+            return _NONE, 0.0
         ready = [plan for due, plan in self._pending if due <= tick and plan is not None]
         self._pending = [(due, plan) for due, plan in self._pending if due > tick]
         return ready, 0.0
@@ -223,11 +225,13 @@ class WorkerPlanner:
         if not self.status.startswith("restarted"):  # a restart is reported until a plan comes
             self.status = "planning"
 
-    def take(self, tick: int) -> tuple[list[JointPlan], float]:
+    def take(self, tick: int) -> tuple[Sequence[JointPlan], float]:
         """The plans in by now (oldest first), and the time waited for them (s).
 
         Not real-time: waits for every plan due by ``tick``. Real-time: takes what has arrived.
         """
+        if not self._due:
+            return _NONE, 0.0
         plans, waited = [], 0.0
         try:
             while self._due:
