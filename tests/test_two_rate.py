@@ -60,7 +60,7 @@ def test_latency_zero_and_a_plan_every_tick_is_the_horizon_form(planar):
     """With a plan asked and used on every tick from the measured state, the tick tracks the
     plan's first acceleration exactly: the run is the look-ahead QP's solved every tick."""
     q0, v0 = _start(planar)
-    every = LocalSettings(replan_ticks=1, plan_latency=0)
+    every = LocalSettings(replan_ticks=1, plan_latency=0, planner_polish=True)  # as horizon's
     two_rate = _controller(planar, settings=every)
     horizon = HorizonAvoidance(planar, obstacles=[WALL], kp=95.0, reference=_reference())
     a = simulate(planar, two_rate, duration=0.3, q0=q0, v0=v0)

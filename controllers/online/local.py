@@ -26,6 +26,7 @@ report.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 from time import perf_counter
 from typing import Any
 
@@ -149,8 +150,9 @@ class LocalAvoidance(OnlineController):
         self.mode = planner
         _check_class("planner_class", planner_class, HorizonAvoidance)
         _check_class("tick_class", tick_class, ReactiveAvoidance)
+        plan_settings = replace(self.s, polish=self.s.planner_polish)
         self.planner = planner_class(
-            robot, **common, settings=self.s, workspace=_roles(workspace, "planner.")
+            robot, **common, settings=plan_settings, workspace=_roles(workspace, "planner.")
         )
         ticks = _tick_settings(self.s, tick_settings)
         self.tick = tick_class(robot, **common, settings=ticks, strict=strict, workspace=workspace)
