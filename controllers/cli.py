@@ -313,6 +313,9 @@ _SUMMARY = (
     ("median_tick_time", "median tick time", 1e3, "ms"),
     ("p99_tick_time", "p99 tick time", 1e3, "ms"),
     ("solver_failures", "fallback ticks", 1.0, ""),
+    ("plans", "plans (local)", 1.0, ""),
+    ("median_plan_time", "median plan time", 1e3, "ms"),
+    ("max_plan_age", "oldest plan tracked", 1e3, "ms"),
 )
 
 

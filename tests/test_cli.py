@@ -173,3 +173,4 @@ def test_run_with_the_planner_in_a_worker_is_the_same_run(tmp_path):
     for key in ("max_penetration", "max_deviation", "rms_tracking_error", "plans"):
         assert written["metrics"][key] == api[key]
     assert written["metrics"]["plans"] > 250 and written["metrics"]["ticks_without_plan"] == 10
+    assert "median plan time" in run.stdout and "oldest plan tracked | 19 ms" in run.stdout
