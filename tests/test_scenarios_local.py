@@ -93,10 +93,11 @@ def test_every_local_scenario_starts_cleanly(name):
     assert np.linalg.norm((r.ee[k] - sc.path.start)[axes]) < 1e-2
 
 
-# (scenario, point, the clearance gained (mm) and the clearance kept with it (mm)): the horizon
-# form's self-motion without the term runs the elbow to the wall (32.8 mm on the Panda), the
-# two-rate form's much less (71 mm: its plans are made from predicted states 10 ms apart and
-# regularised alike), so its gain is smaller and its floor is the figure that counts
+# (scenario, method, point, the clearance gained (mm), the clearance kept with it (mm)): the
+# horizon form's self-motion without the term runs the elbow to the wall (CRS 0.0 mm, Panda
+# 32.8 mm); the two-rate form's, its plans made from predicted states 10 ms apart, depends on
+# the plans' fine print (Panda 71.5 mm without the term; the CRS 0.4 mm unpolished, 49.8
+# polished), so its gain is bounded loosely and its floor is the figure that counts
 _GRADIENT_PROJECTION = [
     ("crs_redundant", "horizon", 1, 20.0, 50.0),
     ("panda_wall", "horizon", 1, 20.0, 75.0),
