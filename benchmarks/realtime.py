@@ -43,8 +43,8 @@ import numpy as np
 import pinocchio as pin
 from common import median, percentile, write
 
-from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, run, scenarios
-from controllers.experiments.methods import ApproachThenTrack, start_configuration
+from controllers import run, scenarios
+from controllers.experiments.methods import ApproachThenTrack, RunSetup, method, start_configuration
 from controllers.experiments.metrics import compute_metrics
 from controllers.simulation import SimulationResult
 from robots import load
@@ -105,22 +105,19 @@ def _plant(arm: str, q0, dt: float, ticks: int, conn) -> None:
 
 
 # ---------------------------------------------------------------------------------- the loop
-def _controller(kind: str, robot, sc):
-    common = dict(
-        obstacles=sc.walls,
-        points=sc.points,
-        kp=sc.kp,
-        kv=sc.kv,
-        dt=sc.dt,
-        reference=sc.reference(),
-        task_axes=sc.task_axes,
-    )
-    if kind == "local":
-        return LocalAvoidance(robot, **common, planner="realtime")
+def _policy(kind: str, robot, sc):
+    """The policy ``controllers.run`` would build for method ``kind`` (the registry's own), its
+    planner in real time; or the gravity floor. Returns ``(policy, controller)``."""
     if kind == "gravity":
-        return _Gravity(robot)
-    cls = HorizonAvoidance if kind == "horizon" else ReactiveAvoidance
-    return cls(robot, **common)
+        ctl = _Gravity(robot)
+        return ApproachThenTrack(ctl, start_configuration(robot, sc), 0.5 * sc.hold), ctl
+    m = method(kind)
+    settings = sc.settings_for(m.settings)
+    setup = RunSetup(
+        sc, robot, kind, sc.kp, sc.kv, sc.dt, settings, None, sc.update_step, "realtime"
+    )
+    policy = m.build(setup).policy
+    return policy, policy.controller
 
 
 def stalls(seconds: float, gap: float = 5e-4) -> tuple[int, float]:
@@ -184,8 +181,7 @@ def loop(kind: str, name: str) -> dict:
     ours, theirs = spawn.Pipe()
     plant = spawn.Process(target=_plant, args=(sc.robot, q0, sc.dt, ticks, theirs), daemon=True)
     plant.start()
-    ctl = _controller(kind, robot, sc)
-    policy = ApproachThenTrack(ctl, start_configuration(robot, sc), 0.5 * sc.hold)
+    policy, ctl = _policy(kind, robot, sc)
     if PIN:
         os.sched_setaffinity(plant.pid, {1})
         if kind == "local":
