@@ -3,6 +3,8 @@ and its input checks."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import fakes
 import numpy as np
 import pinocchio as pin
@@ -12,7 +14,15 @@ from finite_differences import jacobian_fd
 import robots
 from avoidance import Point, PointSet, Sphere, Wall
 from avoidance.paths import Hold
-from controllers import FALLBACKS, HorizonAvoidance, LocalAvoidance, LocalSettings, simulate
+from controllers import (
+    FALLBACKS,
+    HorizonAvoidance,
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveAvoidance,
+    ReactiveSettings,
+    simulate,
+)
 from controllers.online import clearance_criterion
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
@@ -235,12 +245,17 @@ def _near_wall_state():
     return robot, q, v
 
 
-def test_fallback_when_osqp_stops_after_one_iteration():
+@pytest.mark.parametrize(("rung", "level"), [(True, "single-step"), (False, "relaxed")])
+def test_fallback_when_osqp_stops_after_one_iteration(rung, level):
+    """The look-ahead QP capped at one iteration: the single-step QP on the measured state
+    takes the tick (its own solver is not capped), or without that rung the relaxed QP."""
     robot, q, v = _near_wall_state()
-    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, settings=LocalSettings(max_iter=1))
+    settings = LocalSettings(max_iter=1)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, settings=settings, single_step=rung)
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     d = ctl.diagnostics
-    assert d["fallback"] == "relaxed" and d["status"] == FALLBACKS.index("relaxed")
+    assert d["fallback"] == level and d["status"] == FALLBACKS.index(level)
+    assert ctl.failures[level] == 1
     assert "maximum iterations" in d["primary_status"]
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= ctl.torque_limit + 1e-9)
     # the relaxed command still respects the wall over the next tick
@@ -252,6 +267,11 @@ def test_fallback_when_osqp_stops_after_one_iteration():
         + 0.5e-6 * (J @ a + robot.ee_bias_acceleration(q, v))[0]
     )
     assert x_next >= 0.3 - 1e-7
+    if rung:  # the rung's torque is the single-step controller's own, on the same state
+        braking = ReactiveSettings().braking_deceleration  # no plan yet: the task's own
+        same = replace(ctl.single_step.s, braking_deceleration=braking)
+        alone = ReactiveAvoidance(robot, obstacles=[WALL], kp=95.0, settings=same)
+        np.testing.assert_allclose(tau, alone.torque(q, v, np.array([0.2, 0.1, 0.0])), atol=1e-9)
 
 
 def test_strict_mode_raises_solver_failure():
@@ -264,10 +284,35 @@ def test_strict_mode_raises_solver_failure():
     assert isinstance(info.value, ArmguardError) and info.value.iterations == 1
 
 
+def test_solver_exception_then_the_single_step_rung_and_its_own_ladder():
+    """The look-ahead QP fails: the single-step QP takes the tick; that failing too, its relaxed
+    QP; with a plan, the rung tracks the plan's acceleration on the measured state."""
+    robot, q, v = _near_wall_state()
+    fault = fakes.error("injected fault")
+    make = fakes.factory(main=fault)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
+    x = np.array([0.2, 0.1, 0.0])
+    ctl.torque(q, v, x)
+    assert ctl.diagnostics["fallback"] == "single-step"
+    assert "injected fault" in ctl.diagnostics["primary_status"]
+    assert ctl.single_step.diagnostics["fallback"] == "qp"
+    plan = ctl.memory.plan.copy()  # the straight-line plan, its first stage the rung's
+    make.made["single-step.main"].fault = fault
+    tau = ctl.torque(q, v, x, t=1e-3)
+    d = ctl.diagnostics
+    assert d["fallback"] == "relaxed" and ctl.single_step.diagnostics["fallback"] == "relaxed"
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= ctl.torque_limit + 1e-9)
+    assert ctl.failures == {"qp": 0, "single-step": 1, "previous": 0, "relaxed": 1, "brake": 0}
+    # the relaxed rung tracked the previous plan's acceleration (shifted one tick) on (q, v)
+    assert ctl.single_step.fill.pc["brake_b"] == ctl.s.tick_braking_deceleration
+    assert plan.shape == ctl.memory.plan.shape
+
+
 def test_solver_exception_then_both_solvers_failing():
+    """The old ladder (``single_step=False``): relaxed, previous, brake."""
     robot, q, v = _near_wall_state()
     make = fakes.factory(main=fakes.error("injected fault"))
-    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
+    ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make, single_step=False)
     tau = ctl.torque(q, v, np.array([0.2, 0.1, 0.0]))
     assert ctl.diagnostics["fallback"] == "relaxed"
     assert "injected fault" in ctl.diagnostics["primary_status"]
@@ -281,7 +326,7 @@ def test_solver_exception_then_both_solvers_failing():
     assert ctl.diagnostics["fallback"] == "brake"
     expected = robot.nonlinear_effects(q, v) - robot.mass_matrix(q) @ (ctl.s.brake_gain * v)
     np.testing.assert_allclose(tau, np.clip(expected, -ctl.torque_limit, ctl.torque_limit))
-    assert ctl.failures == {"qp": 0, "previous": 1, "relaxed": 1, "brake": 1}
+    assert ctl.failures == {"qp": 0, "single-step": 0, "previous": 1, "relaxed": 1, "brake": 1}
 
 
 def test_start_inside_the_wall_reports_the_row_and_recovers():

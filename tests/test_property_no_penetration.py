@@ -6,9 +6,9 @@ reachable reference that is often behind the wall: held still, or a straight mov
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
 the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
 ``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and the planar arm's
-held cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick: with moving and
-jumping references this property found cases where it penetrates, pinned below as strict
-xfails; ``LocalAvoidance``, whose tick keeps its own hard rows, holds the wall on them). Start
+cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick). The three cases
+the property once found where the look-ahead QP went into the wall are ordinary tests below,
+for every form. Start
 and target configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched
 and folded singularities, where the torque limits leave the tool almost no acceleration along
 the arm.
@@ -122,11 +122,11 @@ def test_planar_arm_never_enters_the_wall(data):
 
 
 # HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
-# arm: held references only. Moving and jumping references have counterexamples (below).
+# arm: held, moving and jumping references
 @_settings(100)
 @given(data=st.data())
 def test_horizon_form_planar_arm_never_enters_the_wall(data):
-    _check("planar_2link", data, HorizonAvoidance, kinds=("hold",))
+    _check("planar_2link", data, HorizonAvoidance)
 
 
 class _Fixed:
@@ -140,36 +140,38 @@ class _Fixed:
 
 
 # Found by the property when it drew every kind of reference for the look-ahead QP solved every
-# tick: it hits OSQP's iteration cap for tens of ticks (the folded or fast-moving planar arm),
-# the previous-plan fallback carries the arm on, and the relaxed fallback then lets it into the
-# wall. LocalAvoidance, whose tick holds its own hard rows on the measured state whatever the
-# plan, and the single-step form hold the wall on the same cases.
-_COUNTEREXAMPLES = [(171, "line"), (5497, "jump")]
-# 652/line went 39 mm in at 0.1; it keeps clear now (0.010 mm), by round-off, not by a fix: the
-# QPs agree with 0.1's to 1e-13 until tick 36, where OSQP hits its iteration cap and the two
-# runs part. It stays here as an ordinary test of a hard case.
-_HARD = [(652, "line")]
+# tick (0.1's LocalAvoidance: 39, 18 and 2.9 mm into the wall): OSQP hits its iteration cap for
+# tens of ticks (the folded or fast-moving planar arm), the previous-plan fallback carried the
+# arm on with a plan made for another state, and the relaxed fallback then let it in. The
+# look-ahead QP's ladder now tries the single-step QP on the measured state first
+# ("single-step"), and LocalAvoidance's tick is that QP: every form holds the wall on them.
+_COUNTEREXAMPLES = [(652, "line"), (171, "line"), (5497, "jump")]
+_FORMS = {"local": LocalAvoidance, "horizon": HorizonAvoidance, "reactive": ReactiveAvoidance}
 
 
-@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES + _HARD)
-def test_local_avoidance_holds_the_wall_on_those_cases(seed, kind):
-    _check("planar_2link", _Fixed(seed, kind))
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="known: the horizon form penetrates")
+@pytest.mark.parametrize("form", sorted(_FORMS))
 @pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES)
-def test_horizon_form_counterexamples(seed, kind):
-    _check("planar_2link", _Fixed(seed, kind), HorizonAvoidance)
+def test_every_form_holds_the_wall_on_the_counterexamples(seed, kind, form):
+    _check("planar_2link", _Fixed(seed, kind), _FORMS[form])
 
 
-@pytest.mark.parametrize(("seed", "kind"), _HARD)
-def test_horizon_form_on_a_hard_case(seed, kind):
-    _check("planar_2link", _Fixed(seed, kind), HorizonAvoidance)
+# Found by the property on the look-ahead QP when its single-step rung tracked the reference
+# (not the plan): the arm folds at its joint-velocity limit and the single-step form's braking
+# row (5 m/s^2) asks more than the torque limits give there. The rung tracks the plan now. The
+# single-step form alone still goes 21 mm in on it (no look-ahead: see the README's limits).
+@pytest.mark.parametrize("form", ["local", "horizon"])
+def test_the_look_ahead_forms_hold_the_wall_on_a_folding_arm(form):
+    _check("planar_2link", _Fixed(53737, "line"), _FORMS[form])
 
 
-@pytest.mark.parametrize(("seed", "kind"), _COUNTEREXAMPLES + _HARD)
-def test_the_reactive_form_holds_the_wall_on_those_cases(seed, kind):
-    _check("planar_2link", _Fixed(seed, kind), ReactiveAvoidance)
+def test_without_the_single_step_rung_the_counterexample_goes_in():
+    """The rung is what holds the wall: the old ladder (qp, previous, relaxed) still fails."""
+
+    def old_ladder(*args, **kwargs):
+        return HorizonAvoidance(*args, **kwargs, single_step=False)
+
+    with pytest.raises(AssertionError, match="penetration"):
+        _check("planar_2link", _Fixed(171, "line"), old_ladder)
 
 
 @_settings(70)

@@ -377,7 +377,8 @@ def test_closed_loop_on_the_thesis_circle_never_enters_the_wall():
     assert result.metrics["max_penetration"] <= 0.05e-3
     assert result.metrics["solver_failures"] == 0
     assert result.metadata["method"] == "reactive"
-    assert set(np.unique(result.diagnostics["status"])) <= set(range(len(REACTIVE_FALLBACKS)))
+    levels = {FALLBACKS[int(s)] for s in np.unique(result.diagnostics["status"])}
+    assert levels == {"qp"} and levels <= set(REACTIVE_FALLBACKS)
 
 
 def test_a_moving_sphere_is_kept_clear(planar):

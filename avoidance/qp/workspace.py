@@ -37,6 +37,7 @@ __all__ = [
     "SolveResult",
     "Workspace",
     "WorkspaceFactory",
+    "prefixed_roles",
     "status_name",
 ]
 
@@ -135,6 +136,18 @@ class Workspace(Protocol):
 
 WorkspaceFactory = Callable[..., Workspace]
 _new = tuple.__new__
+
+
+def prefixed_roles(factory: WorkspaceFactory, prefix: str) -> WorkspaceFactory:
+    """``factory`` with the roles it is given prefixed by ``prefix`` (``"planner."``).
+
+    The workspaces of a controller built inside another are told from its own by their roles.
+    """
+
+    def make(P, A, *, role: str = "main", **settings: Any):
+        return factory(P, A, role=prefix + role, **settings)
+
+    return make
 
 
 class OsqpWorkspace:

@@ -172,7 +172,7 @@ def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[s
     if "status" in d:
         status = d["status"].astype(int)
         for name in levels[1:]:
-            out[f"ticks_{name}"] = int(np.sum(status == LEVEL[name]))
+            out[f"ticks_{name.replace('-', '_')}"] = int(np.sum(status == LEVEL[name]))
         out["solver_failures"] = int(np.sum(status > 0))
     for key in ("tick_time", "solve_time"):
         if key in d and len(d[key]):

@@ -155,6 +155,15 @@ class FusedFill:
             binding=BINDING,
         )
 
+    def set_braking(self, b: float) -> None:
+        """The braking row's deceleration ``b`` (m/s^2, > 0) from the next fill on.
+
+        ``b`` is the deceleration a pair is assumed able to stop with. A tick that tracks a
+        plan which brakes in time for what is ahead uses a larger one than a tick that tracks
+        the reference itself (:class:`~controllers.LocalAvoidance`).
+        """
+        self.pc["brake_b"], self.pc["half_inverse_b"] = b, 0.5 / b
+
     def _static_walls(self, setup: Setup) -> None:
         """Static walls only: the pair terms are a few products (the common case)."""
         obstacles = setup.obstacles

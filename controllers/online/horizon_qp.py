@@ -35,12 +35,20 @@ The linearisation point is the previous tick's solution shifted by one tick and 
 from the measured state (a real-time iteration); it also warm-starts OSQP.
 
 Fallback (:data:`~controllers.FALLBACKS`), in this order, in the same tick, never a NaN
-torque: ``"qp"`` (accepted when OSQP reports *solved* or *solved inaccurate* and the rows acting
-on the applied acceleration hold to their tolerance), ``"previous"`` (the last plan shifted, if
-its first acceleration still meets those rows), ``"relaxed"`` (the one-stage QP of
-:mod:`avoidance.qp.relaxed`: the barrier, next-tick and joint-barrier rows softened, the torque
-rows hard; the rows softened in ``diagnostics["conflicts"]``), ``"brake"`` (damped gravity
-compensation within the torque limits).
+torque:
+
+- ``"qp"``: accepted when OSQP reports *solved* or *solved inaccurate* and the rows acting on
+  the applied acceleration hold to their tolerance;
+- ``"single-step"``: the single-step QP of :class:`~controllers.ReactiveAvoidance` on the
+  measured state, with its own hard rows, tracking the previous plan's acceleration now (or
+  the task, before the first plan); its own ladder ends the descent (its relaxed QP, its
+  brake). The shifted plan stays the next tick's linearisation point. A plan made for another
+  state is never applied unchecked (0.1 applied it and went into the wall);
+- with ``single_step=False``, 0.1's ladder: ``"previous"`` (the last plan shifted, if its
+  first acceleration still meets those rows), ``"relaxed"`` (the one-stage QP of
+  :mod:`avoidance.qp.relaxed`: the barrier, next-tick and joint-barrier rows softened, the
+  torque rows hard; the rows softened in ``diagnostics["conflicts"]``), ``"brake"`` (damped
+  gravity compensation within the torque limits).
 """
 
 from __future__ import annotations
@@ -79,6 +87,7 @@ from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
 from controllers.online.horizon import Horizon, HorizonState
 from controllers.online.plan import JointPlan
+from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 from robots.robot import Robot
@@ -125,9 +134,14 @@ class HorizonAvoidance(OnlineController):
         settings: :class:`LocalSettings`.
         strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
         workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+        single_step: Keep the ``"single-step"`` rung of the ladder (a
+            :class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with
+            :func:`~controllers.tick_settings` and the single-step braking row). Off in
+            :class:`~controllers.LocalAvoidance`'s planner, whose tick is that QP already.
 
     Attributes:
         diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
+        single_step: The rung's controller, or None.
         assembly: The horizon QP (:class:`~avoidance.qp.Assembly`).
         horizon: Its knots and variables (:class:`~controllers.online.horizon.Horizon`).
         memory: What the last tick left (:class:`PlanMemory`).
@@ -152,69 +166,29 @@ class HorizonAvoidance(OnlineController):
         settings: LocalSettings | None = None,
         strict: bool = False,
         workspace: WorkspaceFactory = OsqpWorkspace,
+        single_step: bool = True,
     ) -> None:
-        setup = Setup.check(
-            robot,
-            obstacles=obstacles,
-            points=points,
-            kp=kp,
-            kv=kv,
-            dt=dt,
-            reference=reference,
-            task_axes=task_axes,
-            torque_limit=torque_limit,
-            joint_kp=joint_kp,
-            joint_kv=joint_kv,
-            strict=strict,
-        )
+        common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
+        common.update(task_axes=task_axes, torque_limit=torque_limit)
+        common.update(joint_kp=joint_kp, joint_kv=joint_kv)
+        setup = Setup.check(robot, **common, strict=strict)
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
+        self.rung = SingleStepRung(robot, common, self.s, workspace) if single_step else None
+        self.single_step = None if self.rung is None else self.rung.controller
         self.horizon = Horizon(setup, self.s)
         self.model, self.data = robot.model, robot.model.createData()
         costs, rows = self.pieces()
         a0 = self.horizon.a[0]
         self.assembly = Assembly(self.horizon.variables, costs, rows, relaxed_block=a0)
-        options = self._osqp_options()
+        options = _osqp_options(self.s)
         self.workspace = workspace(self.assembly.P, self.assembly.A, role="main", **options)
-        options.update(
-            polishing=False,
-            eps_abs=1e-7,
-            eps_rel=1e-7,
-            max_iter=2000,
-            eps_prim_inf=1e-12,
-            eps_dual_inf=1e-12,
-        )
-        # tiny and feasible by construction: its own tolerances, and OSQP's infeasibility test
-        # all but off (deep inside a wall the slacks are huge, and the default tolerances then
-        # mistake slow progress for a certificate of infeasibility)
-        self.relaxed = RelaxedProblem(
-            self.assembly,
-            a0,
-            workspace=workspace,
-            slack_unit=_SLACK_UNIT,
-            usable=(SOLVED,),
-            conflict_tolerance=self.s.check_tolerance,
-            **options,
-        )
+        self.relaxed = _relaxed_problem(self.assembly, a0, workspace, self.s, options)
         self.memory = PlanMemory()
         self._y: np.ndarray | None = None
 
     def pieces(self) -> tuple[list, list]:
         """The cost terms and row families of the horizon QP (:func:`horizon_pieces`)."""
         return horizon_pieces(self.horizon, self.setup, self.s)
-
-    def _osqp_options(self) -> dict[str, Any]:
-        s = self.s
-        return dict(
-            eps_abs=s.eps_abs,
-            eps_rel=s.eps_rel,
-            max_iter=s.max_iter,
-            polishing=s.polish,
-            warm_starting=True,
-            adaptive_rho=True,
-            rho=s.rho,
-            adaptive_rho_interval=s.adaptive_rho_interval,
-            check_termination=10,
-        )
 
     def __repr__(self) -> str:
         return (
@@ -226,6 +200,8 @@ class HorizonAvoidance(OnlineController):
     def reset(self) -> None:
         """Forget the previous tick (the next one starts from a straight-line linearisation)."""
         self.memory = PlanMemory()
+        if self.rung is not None:
+            self.rung.controller.reset()
 
     # ------------------------------------------------------------------ the tick
     def torque(
@@ -265,7 +241,7 @@ class HorizonAvoidance(OnlineController):
         """
         started = perf_counter()
         outcome, primary, state = self._solve(
-            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check
+            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check, rung=True
         )
         tau = self._apply(outcome, state)
         self._report_tick(outcome, primary, state, perf_counter() - started)
@@ -308,17 +284,28 @@ class HorizonAvoidance(OnlineController):
         when, spent = state.t if requested is None else requested, perf_counter() - started
         return JointPlan.from_stages(state.t, state.q, state.v, self.horizon.h, a, when, spent)
 
-    def _solve(self, q, v, cart, t, jref, check: bool) -> tuple[Outcome, str, HorizonState]:
-        """The tick's state filled into the QP and the ladder descended."""
+    def _solve(
+        self, q, v, cart, t, jref, check: bool, rung: bool = False
+    ) -> tuple[Outcome, str, HorizonState]:
+        """The tick's state filled into the QP and the ladder descended.
+
+        With the ``"single-step"`` rung when ``rung`` (a tick, not a plan for another
+        controller's tick).
+        """
         args = self.inputs(q, v, *cart, t, *jref, check=check, sample=False)
         q, v, t, joint, cart, jref = args
         state = self.horizon.state(q, v, t, self.memory, joint, cart, jref)
         self.assembly.fill(state)
-        outcome, primary = self._descend(state)
+        task = (joint, cart, jref) if rung else None
+        outcome, primary = self._descend(state, task)
         return outcome, primary, state
 
-    def _descend(self, state: HorizonState) -> tuple[Outcome, str]:
-        """The fallback ladder: the QP, the previous plan, the relaxed QP, the brake."""
+    def _descend(self, state: HorizonState, task: tuple | None = None) -> tuple[Outcome, str]:
+        """The fallback ladder: the QP, the single-step QP, the previous plan, the relaxed QP.
+
+        The single-step QP on the measured state is tried when ``task`` (the tick's) is given;
+        then its own ladder ends the descent. Last comes the brake.
+        """
         asm, ws = self.assembly, self.workspace
         D = asm.scale
         Px, q, Ax, lower, upper = asm.data()
@@ -342,6 +329,8 @@ class HorizonAvoidance(OnlineController):
             primary += ", but rows missed: " + ", ".join(asm.row_name(r) for r in bad[:3])
         if self.strict:
             raise failure(primary, result, asm, bad)
+        if task is not None and self.rung is not None:
+            return self.rung.outcome(state, task, result, self.memory.plan is not None), primary
         if self.memory.plan is not None:
             miss, _ = asm.worst_miss(state.plan / D)
             if miss <= 1.0:
@@ -360,7 +349,7 @@ class HorizonAvoidance(OnlineController):
             self.memory = PlanMemory(None, state.t, None)
             return brake_torque(state.M, state.h, state.v, self.s.brake_gain, self.torque_limit)
         plan = outcome.x
-        if outcome.level == "relaxed":
+        if len(plan) == n:  # the relaxed QP's first stage
             plan = np.zeros(self.nx)
             plan[:n] = outcome.x
         a0 = plan[:n].copy()
@@ -403,6 +392,41 @@ class HorizonAvoidance(OnlineController):
         cost ascends.
         """
         return self.horizon.clearance(self.robot.check_configuration(q), t)
+
+
+def _osqp_options(s: LocalSettings) -> dict[str, Any]:
+    """The look-ahead QP's OSQP settings."""
+    return dict(
+        eps_abs=s.eps_abs,
+        eps_rel=s.eps_rel,
+        max_iter=s.max_iter,
+        polishing=s.polish,
+        warm_starting=True,
+        adaptive_rho=True,
+        rho=s.rho,
+        adaptive_rho_interval=s.adaptive_rho_interval,
+        check_termination=10,
+    )
+
+
+def _relaxed_problem(assembly, a0, workspace, s: LocalSettings, options: dict) -> RelaxedProblem:
+    """The relaxed fallback QP on the first stage ``a0``.
+
+    It is tiny and feasible by construction: its own tolerances, and OSQP's infeasibility test
+    all but off (deep inside a wall the slacks are huge, and the default tolerances then
+    mistake slow progress for a certificate of infeasibility).
+    """
+    options = dict(options, polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000)
+    options.update(eps_prim_inf=1e-12, eps_dual_inf=1e-12)
+    return RelaxedProblem(
+        assembly,
+        a0,
+        workspace=workspace,
+        slack_unit=_SLACK_UNIT,
+        usable=(SOLVED,),
+        conflict_tolerance=s.check_tolerance,
+        **options,
+    )
 
 
 def horizon_pieces(hz: Horizon, setup: Setup, s: LocalSettings) -> tuple[list, list]:

@@ -36,13 +36,14 @@ import pinocchio as pin
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import OsqpWorkspace, WorkspaceFactory
+from avoidance.qp.workspace import prefixed_roles
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
 from controllers.online.plan import JointPlan, PlanRequest
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import TickReport
-from controllers.online.settings import LocalSettings, ReactiveSettings
+from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
 from controllers.online.setup import Setup
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -50,26 +51,6 @@ from robots.robot import Robot
 __all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces", "tick_settings"]
 
 _REACTIVE_BRAKING = ReactiveSettings().braking_deceleration  # m/s^2, without a plan
-
-
-def tick_settings(s: LocalSettings) -> ReactiveSettings:
-    """The tracking tick's settings: the look-ahead form's rows, the single-step form's solver.
-
-    The tick's own gradient-projection term (used while it tracks the reference itself) is on
-    when the plan's is (``nullspace_weight > 0``), with the plan's gain.
-    """
-    on = s.nullspace_weight > 0.0
-    return ReactiveSettings(
-        nullspace_gain=s.nullspace_gain if on else 0.0,
-        nullspace_damping=s.nullspace_damping if on else 0.0,
-        barrier_gains=s.barrier_gains,
-        joint_barrier_gains=s.joint_barrier_gains,
-        safety_distance=s.safety_distance,
-        activation_distance=s.activation_distance,
-        influence_distance=s.influence_distance,
-        brake_gain=s.brake_gain,
-        braking_deceleration=s.tick_braking_deceleration,
-    )
 
 
 class LocalAvoidance(OnlineController):
@@ -152,7 +133,11 @@ class LocalAvoidance(OnlineController):
         _check_class("tick_class", tick_class, ReactiveAvoidance)
         plan_settings = replace(self.s, polish=self.s.planner_polish)
         self.planner = planner_class(
-            robot, **common, settings=plan_settings, workspace=_roles(workspace, "planner.")
+            robot,
+            **common,
+            settings=plan_settings,
+            workspace=prefixed_roles(workspace, "planner."),
+            single_step=False,
         )
         ticks = _tick_settings(self.s, tick_settings)
         self.tick = tick_class(robot, **common, settings=ticks, strict=strict, workspace=workspace)
@@ -328,9 +313,7 @@ class LocalAvoidance(OnlineController):
         if plan == self._on_plan:
             return
         self._on_plan = plan
-        pc = self.tick.fill.pc
-        b = self._plan_braking if plan else _REACTIVE_BRAKING
-        pc["brake_b"], pc["half_inverse_b"] = b, 0.5 / b
+        self.tick.set_braking_deceleration(self._plan_braking if plan else _REACTIVE_BRAKING)
 
     # ------------------------------------------------------------------ introspection
     @property
@@ -369,12 +352,3 @@ def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> Reactive
     if not isinstance(given, ReactiveSettings):
         raise InvalidParameter("tick_settings", given, "a controllers.ReactiveSettings")
     return given
-
-
-def _roles(factory: WorkspaceFactory, prefix: str) -> WorkspaceFactory:
-    """``factory`` with its roles prefixed (the planner's workspaces told from the tick's)."""
-
-    def make(P, A, *, role: str = "main", **settings: Any):
-        return factory(P, A, role=prefix + role, **settings)
-
-    return make

@@ -62,6 +62,7 @@ from controllers.online.fused import FusedFill
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from robots.robot import Robot
+from robots.validate import as_scalar
 
 __all__ = ["ReactiveAvoidance", "single_step_pieces"]
 
@@ -117,20 +118,9 @@ class ReactiveAvoidance(OnlineController):
         strict: bool = False,
         workspace: WorkspaceFactory = OsqpWorkspace,
     ) -> None:
-        setup = Setup.check(
-            robot,
-            obstacles=obstacles,
-            points=points,
-            kp=kp,
-            kv=kv,
-            dt=dt,
-            reference=reference,
-            task_axes=task_axes,
-            torque_limit=torque_limit,
-            joint_kp=joint_kp,
-            joint_kv=joint_kv,
-            strict=strict,
-        )
+        common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
+        common.update(task_axes=task_axes, torque_limit=torque_limit, strict=strict)
+        setup = Setup.check(robot, **common, joint_kp=joint_kp, joint_kv=joint_kv)
         settings = ReactiveSettings() if settings is None else settings
         super().__init__(setup, settings, ReactiveSettings)
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
@@ -211,6 +201,10 @@ class ReactiveAvoidance(OnlineController):
         self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
         self.posture = self._posture_given
         self.ticks = 0
+
+    def set_braking_deceleration(self, b: float) -> None:
+        """The braking row's deceleration ``b`` (m/s^2, > 0) from the next tick (no rebuild)."""
+        self.fill.set_braking(as_scalar("b", b, low=0.0, low_open=True))
 
     # ------------------------------------------------------------------ the tick
     def torque(

@@ -1,9 +1,10 @@
 """The fallback ladder's levels and the typed report of one tick, for both on-line forms.
 
 Both forms try, in the same tick and in this order, the levels of :data:`FALLBACKS`: the QP
-(``"qp"``), the previous tick's plan shifted by one tick (``"previous"``; the look-ahead form
-only: the single-step form has no plan), the relaxed QP (``"relaxed"``) and the brake
-(``"brake"``). A level's number is its index in :data:`FALLBACKS`, the same in both forms.
+(``"qp"``), the single-step QP on the measured state (``"single-step"``) and the previous tick's
+plan shifted by one tick (``"previous"``; these two the look-ahead QP only: the single-step
+form is the first, and has no plan), the relaxed QP (``"relaxed"``) and the brake
+(``"brake"``). A level's number is its index in :data:`FALLBACKS`, the same in every form.
 
 Every tick leaves a :class:`TickReport`: ``controller.diagnostics``. It is a frozen record and a
 read-only mapping (``report["fallback"]``, ``report.get("conflicts")``); ``as_dict()`` gives a
@@ -21,7 +22,7 @@ import numpy as np
 __all__ = ["FALLBACKS", "LEVEL", "REACTIVE_FALLBACKS", "TickReport"]
 
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
-FALLBACKS = ("qp", "previous", "relaxed", "brake")
+FALLBACKS = ("qp", "single-step", "previous", "relaxed", "brake")
 #: The number of each level.
 LEVEL = {name: i for i, name in enumerate(FALLBACKS)}
 #: The levels the single-step form uses (it has no plan to fall back on).

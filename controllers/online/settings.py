@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from robots.errors import InvalidParameter
 from robots.settings import aliases, check_settings, setting
 
-__all__ = ["LocalSettings", "ReactiveSettings"]
+__all__ = ["LocalSettings", "ReactiveSettings", "tick_settings"]
 
 
 @dataclass(frozen=True)
@@ -215,3 +215,23 @@ class ReactiveSettings:
 
     def __post_init__(self) -> None:
         check_settings(self)
+
+
+def tick_settings(s: LocalSettings) -> ReactiveSettings:
+    """The tracking tick's settings: the look-ahead form's rows, the single-step form's solver.
+
+    The tick's own gradient-projection term (used while it tracks the reference itself) is on
+    when the plan's is (``nullspace_weight > 0``), with the plan's gain.
+    """
+    on = s.nullspace_weight > 0.0
+    return ReactiveSettings(
+        nullspace_gain=s.nullspace_gain if on else 0.0,
+        nullspace_damping=s.nullspace_damping if on else 0.0,
+        barrier_gains=s.barrier_gains,
+        joint_barrier_gains=s.joint_barrier_gains,
+        safety_distance=s.safety_distance,
+        activation_distance=s.activation_distance,
+        influence_distance=s.influence_distance,
+        brake_gain=s.brake_gain,
+        braking_deceleration=s.tick_braking_deceleration,
+    )

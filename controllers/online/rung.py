@@ -1,0 +1,95 @@
+"""The look-ahead QP's ``"single-step"`` fallback: the single-step QP on the measured state.
+
+When the look-ahead QP's answer cannot be used, :class:`~controllers.HorizonAvoidance` does not
+apply a plan made for another state (0.1 did, and went into the wall). It asks a
+:class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with its own hard
+rows on the measured state:
+
+- with a previous plan, to track that plan's acceleration now (the plan is re-integrated from
+  the measured state, so its position and velocity are the arm's), with the braking row of a
+  tick that tracks a plan (``tick_braking_deceleration``), as
+  :class:`~controllers.LocalAvoidance`'s tick does;
+- before the first plan, to track the task itself, with the single-step form's braking row.
+
+Its own ladder ends the descent: its QP (level ``"single-step"``), its relaxed QP
+(``"relaxed"``, the rows it softened in ``conflicts``) or its brake (``"brake"``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pinocchio as pin
+
+from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
+from controllers.online.fallback import Outcome
+from controllers.online.reactive import ReactiveAvoidance
+from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
+from robots.robot import Robot
+
+__all__ = ["SingleStepRung"]
+
+_REACTIVE_BRAKING = ReactiveSettings().braking_deceleration  # m/s^2: the single-step form's
+
+
+class SingleStepRung:
+    """The rung's controller and the outcome of its tick.
+
+    Args:
+        robot: The arm.
+        common: The look-ahead controller's shared arguments (obstacles, points, gains...).
+        settings: Its :class:`LocalSettings` (the rung's are :func:`tick_settings` of them).
+        workspace: Its workspace factory; the rung's roles are prefixed ``"single-step."``.
+
+    Attributes:
+        controller: The :class:`~controllers.ReactiveAvoidance`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        common: dict[str, Any],
+        settings: LocalSettings,
+        workspace: WorkspaceFactory,
+    ) -> None:
+        self.controller = ReactiveAvoidance(
+            robot,
+            **common,
+            settings=tick_settings(settings),
+            workspace=prefixed_roles(workspace, "single-step."),
+        )
+        self.plan_braking = settings.tick_braking_deceleration
+        self.model, self.data = robot.model, robot.model.createData()
+
+    def outcome(self, state: Any, task: tuple, result: SolveResult, has_plan: bool) -> Outcome:
+        """The rung's tick at the look-ahead QP's ``state`` (a ``HorizonState``).
+
+        Args:
+            state: The tick's state; its ``plan`` is the previous plan shifted to now.
+            task: ``(joint, cart, jref)`` of the tick's inputs.
+            result: The look-ahead QP's failed solve (reported as the primary status).
+            has_plan: Whether ``state.plan`` comes from a previous plan.
+
+        Returns:
+            The outcome; its ``x`` is the shifted plan with the acceleration applied as its
+            first stage.
+        """
+        ctl, q, v, t = self.controller, state.q, state.v, state.t
+        if has_plan:
+            ctl.set_braking_deceleration(self.plan_braking)
+            a_plan = state.plan[: len(v)]
+            tau = ctl.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_plan, check=False)
+        else:
+            ctl.set_braking_deceleration(_REACTIVE_BRAKING)
+            joint, cart, (q_ref, v_ref, a_ref) = task
+            if joint:
+                tau = ctl.torque(q, v, t=t, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, check=False)
+            else:
+                tau = ctl.torque(q, v, *cart, t=t, check=False)
+        d = ctl.diagnostics
+        plan = state.plan.copy()
+        plan[: len(v)] = pin.aba(self.model, self.data, q, v, tau)
+        level = "single-step" if d.fallback == "qp" else d.fallback
+        iterations = result.iterations + d.iterations
+        solve_time = result.solve_time + d.solve_time
+        return Outcome(level, plan, result, d.violation, tuple(d.conflicts), iterations, solve_time)
