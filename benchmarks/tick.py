@@ -33,15 +33,16 @@ import numpy as np
 import pinocchio as pin
 from common import CASE_POINTS, Replay, median, percentile, record, wall_case, write
 
-from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance
+from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, ReactiveSettings
 
 ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
 KP = 100.0
 WARMUP, BLOCK = 500, 250
 
 
-def _reactive(robot, points, wall):
-    return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=KP)
+def _reactive(robot, points, wall, observer: bool = True):
+    settings = None if observer else ReactiveSettings(disturbance_bandwidth=0.0)
+    return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=KP, settings=settings)
 
 
 def _local(robot, points, wall):
@@ -120,6 +121,9 @@ def main() -> None:
             replays[(arm, key)] = Replay(
                 _reactive(robot, points, wall), ticks, check=check, warmup=WARMUP, count=2 * n
             )
+        replays[(arm, "reactive-no-observer")] = Replay(
+            _reactive(robot, points, wall, observer=False), ticks, warmup=WARMUP, count=2 * n
+        )
         replays[(arm, "local")] = Replay(
             _local(robot, points, wall), ticks, warmup=WARMUP, count=2 * n
         )
@@ -147,11 +151,12 @@ def main() -> None:
         "| arm | nv | rows | "
         + " | ".join(phase_names)
         + " | OSQP's own solve | tick median | tick p99 | with input checks | "
-        "Pinocchio alone | ticks |"
+        "without the disturbance observer | Pinocchio alone | ticks |"
     )
-    lines = [head, "|" + "---|" * (len(phase_names) + 9)]
+    lines = [head, "|" + "---|" * (len(phase_names) + 10)]
     for arm in ARMS:
         rep, chk = replays[(arm, "reactive")], replays[(arm, "reactive+check")]
+        blind = replays[(arm, "reactive-no-observer")]
         phases = np.median(np.array(rep.phases), axis=0) * us
         robot = cases[arm][0]
         lines.append(
@@ -159,7 +164,8 @@ def main() -> None:
             + " | ".join(f"{p:.1f}" for p in phases)
             + f" | {median(rep.osqp) * us:.1f} | **{median(rep.times) * us:.1f}** | "
             f"{percentile(rep.times, 99) * us:.1f} | {median(chk.times) * us:.1f} | "
-            f"{median(pin_times[arm]) * us:.1f} | {len(rep.times)} |"
+            f"{median(blind.times) * us:.1f} | {median(pin_times[arm]) * us:.1f} | "
+            f"{len(rep.times)} |"
         )
     local_lines = [
         "| arm | tick median (us) | p99 | max | ratio to the single-step tick | plan median / "
@@ -193,8 +199,10 @@ def main() -> None:
             "bounds; `qp_build`: cost, torque and joint rows, the constraint matrix (these three "
             "are compiled kernels, controllers/online/kernels.py); `torque`: acceptance, "
             "tau = M a + h, diagnostics. 'With input checks': the same tick through "
-            "`torque(..., check=True)` (shapes, NaN). 'Pinocchio alone': the tick's Pinocchio "
-            "calls without any of armguard's code.",
+            "`torque(..., check=True)` (shapes, NaN). 'Without the disturbance observer': "
+            "`disturbance_bandwidth = 0` (the observer is on by default: its update is a "
+            "symmetric M, one product and a filter step per tick). 'Pinocchio alone': the "
+            "tick's Pinocchio calls without any of armguard's code.",
             "",
             "## LocalAvoidance: a plan beside the loop, the single-step QP tracking it",
             "",

@@ -2,7 +2,8 @@
 
 It builds on :mod:`robots` and :mod:`avoidance`. Its layers, each importing only from those
 before it: :mod:`.laws` (computed torque, the thesis's local law), :mod:`.online` (the two
-on-line avoidance QPs), :mod:`.simulation` (the plant), :mod:`.scenarios` (data),
+on-line avoidance QPs), :mod:`.plants` (the arm simulated: the model, a mismatched one,
+MuJoCo) and :mod:`.simulation` (the closed loop), :mod:`.scenarios` (data),
 :mod:`.viz` (figures and meshcat playback), :mod:`.experiments` (the methods, runs, comparisons,
 sweeps) and :mod:`.cli` (the ``armguard`` command).
 """
@@ -45,6 +46,15 @@ from controllers.online import (  # noqa: E402
     ReactiveSettings,
     TickReport,
 )
+from controllers.online.observer import DisturbanceObserver  # noqa: E402
+from controllers.plants import (  # noqa: E402
+    PLANTS,
+    Mismatch,
+    MismatchedPlant,
+    PinocchioPlant,
+    Plant,
+    make_plant,
+)
 from controllers.simulation import SimulationResult, simulate  # noqa: E402
 from controllers.viz import Playback, ViewerServer  # noqa: E402
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure  # noqa: E402
@@ -53,15 +63,21 @@ __all__ = [
     "FALLBACKS",
     "LOCAL_METHODS",
     "METHODS",
+    "PLANTS",
     "REACTIVE_FALLBACKS",
     "ApproachThenTrack",
     "ArmguardError",
     "ComputedTorque",
+    "DisturbanceObserver",
     "HorizonAvoidance",
     "InvalidParameter",
     "JointPlan",
     "LocalAvoidance",
     "LocalSettings",
+    "Mismatch",
+    "MismatchedPlant",
+    "PinocchioPlant",
+    "Plant",
     "Playback",
     "ReactiveAvoidance",
     "ReactiveSettings",
@@ -72,6 +88,7 @@ __all__ = [
     "TickReport",
     "TrajectoryTracker",
     "ViewerServer",
+    "make_plant",
     "run",
     "scenarios",
     "simulate",

@@ -48,6 +48,7 @@ from controllers import scenarios
 from controllers.experiments.compare import compare, markdown_table, write_comparison
 from controllers.experiments.methods import method_names
 from controllers.experiments.runner import run
+from controllers.plants import PLANTS
 from controllers.viz.playback import Playback
 from controllers.viz.plots import save_figures
 from controllers.viz.viewer_server import LOOPBACK
@@ -110,6 +111,9 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
         help="where --method local makes its plans: in the loop's call (inline, the default) "
         "or in a worker process (the same run; tick times of the loop's own call)",
     )
+    plants = "the controller's model (exact); 20 %% heavier, 0.5 N m s/rad joint damping, state"
+    plants += " a tick late (mismatch); that and 0.5 kg at the tool (payload); MuJoCo (mujoco)"
+    run.add_argument("--plant", choices=PLANTS, default="exact", help="the arm: " + plants)
     run.add_argument("--out", default="out", help="output folder (out/)")
     run.add_argument("--no-plot", action="store_true", help="do not write the PNG figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -148,6 +152,11 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
         choices=("auto", "yes", "no"),
         default="auto",
         help="the thesis law's step-size sweep (auto: for the planar circle)",
+    )
+    cmp.add_argument(
+        "--plant",
+        choices=[p for p in PLANTS if p != "exact"],
+        help="also run every pipeline on this plant, beside the exact model's runs",
     )
 
 
@@ -335,23 +344,19 @@ def _run(args: argparse.Namespace) -> int:
         raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
     sc = scenarios.get(args.name)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
-    result = run(
-        sc,
-        args.method,
-        kp=args.kp,
-        kv=args.kv,
-        dt=args.dt,
-        planner=args.planner,
-        progress=progress,
-        on_interrupt="return",
-    )  # Ctrl-C: the partial result is saved below
+    gains = dict(kp=args.kp, kv=args.kv, dt=args.dt, planner=args.planner, plant=args.plant)
+    # Ctrl-C: the partial result is saved below
+    result = run(sc, args.method, **gains, progress=progress, on_interrupt="return")
     folder = Path(args.out) / sc.name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "metrics.json").write_text(
         json.dumps({"metadata": result.metadata, "metrics": result.metrics}, indent=2) + "\n"
     )
     result.save(folder / "trajectory.npz")
-    print(f"{sc.name} ({sc.description}), method {result.metadata['method']}\n")
+    print(
+        f"{sc.name} ({sc.description}), method {result.metadata['method']}, "
+        f"plant {result.metadata['plant']['plant']}\n"
+    )
     print("| figure | value |\n|---|---|")
     for key, label, scale, unit in _SUMMARY:
         if key in result.metrics:  # the planning figures for global runs, the solver's for local
@@ -406,7 +411,10 @@ def _compare(args: argparse.Namespace) -> int:
     sc = scenarios.get(args.name)
     sweep = {"auto": None, "yes": True, "no": False}[args.sweep]
     rows, results = compare(
-        sc, sweep=sweep, progress=lambda label: print(f"running {label} ...", file=sys.stderr)
+        sc,
+        sweep=sweep,
+        plant=args.plant,
+        progress=lambda label: print(f"running {label} ...", file=sys.stderr),
     )
     written = write_comparison(sc, rows, results, Path(args.out) / sc.name)
     print(markdown_table(sc, rows))

@@ -1,16 +1,19 @@
-"""Fixed-step closed-loop simulation: a controller at a fixed period, Pinocchio ABA as the plant.
+"""Fixed-step closed-loop simulation: a controller at a fixed period, a plant stepped between.
 
-Every control period ``dt`` the policy is called once with the measured state and returns a
-torque, which is held constant (zero-order hold) while the plant is integrated over the period
-by one of two stated integrators:
+Every control period ``dt`` the policy is called once with the state the plant lets it measure
+and returns a torque, which is held constant (zero-order hold) while the plant advances over the
+period. The plant (:mod:`controllers.plants`) is by default the controller's own model under
+Pinocchio's ABA, integrated by one of two stated integrators:
 
 - ``"rk4"``: classical fourth-order Runge-Kutta on (q, v), configurations stepped with
   ``pinocchio.integrate``;
-- ``"euler"``: semi-implicit (symplectic) Euler, ``v += dt a``, then ``q = q (+) dt v``.
+- ``"euler"``: semi-implicit (symplectic) Euler, ``v += dt a``, then ``q = q (+) dt v``;
 
-``substeps`` integrates the plant with ``substeps`` steps per control period (the torque is
-still held over the whole period). Optional torque saturation clips the command at the model's
-effort limits before it reaches the plant.
+and ``substeps`` steps per control period (the torque still held over the whole period). Other
+plants: a mismatched model (``"mismatch"``, ``"payload"``, any
+:class:`~controllers.plants.Mismatch`), MuJoCo (``"mujoco"``), or your own
+:class:`~controllers.plants.Plant`. The recording holds the plant's true state. Optional torque
+saturation clips the command at the model's effort limits before it reaches the plant.
 """
 
 from __future__ import annotations
@@ -25,13 +28,12 @@ import numpy as np
 import pinocchio as pin
 
 from avoidance.paths import Path
+from controllers.plants import INTEGRATORS, Mismatch, Plant, make_plant
 from robots.errors import ArmguardError, InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
 
 __all__ = ["INTEGRATORS", "SimulationDiverged", "SimulationResult", "simulate"]
-
-INTEGRATORS = ("rk4", "euler")
 
 Policy = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
@@ -114,11 +116,12 @@ def simulate(
     reference: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     on_interrupt: str = "raise",
+    plant: str | Plant | Mismatch | None = None,
 ) -> SimulationResult:
-    """Run ``policy`` in closed loop on ``robot``'s model for ``duration`` s.
+    """Run ``policy`` in closed loop on ``robot`` (or on ``plant``) for ``duration`` s.
 
     Args:
-        robot: The plant (its Pinocchio model; ABA gives the accelerations).
+        robot: The controller's arm (and the plant's model, unless ``plant`` says otherwise).
         policy: ``policy(t, q, v) -> tau``, called once per control period; if it has
             ``diagnostics`` (a mapping), its scalar and fixed-shape entries are recorded every
             tick.
@@ -126,7 +129,7 @@ def simulate(
         dt: Control period (s), in (0, 0.1].
         q0: Initial configuration (default ``robot.q0``).
         v0: Initial velocity (default 0).
-        integrator: ``"rk4"`` or ``"euler"`` (semi-implicit).
+        integrator: ``"rk4"`` or ``"euler"`` (semi-implicit), for the Pinocchio plants.
         substeps: Plant steps per control period (>= 1).
         saturate: Clip torques at ``robot.effort_limit``.
         reference: Cartesian reference recorded as ``ee_ref`` (not used for control).
@@ -136,6 +139,12 @@ def simulate(
             (default) lets it through; ``"return"`` stops and returns the ticks recorded so far:
             a valid result with ``metadata["interrupted"] = True`` and ``"interrupted_at"``
             (the time of its last tick, s). ``armguard run`` saves that on Ctrl-C.
+        plant: The arm the policy drives: a name of :data:`~controllers.plants.PLANTS`
+            (default ``"exact"``: ``robot``'s model), a :class:`~controllers.plants.Mismatch`,
+            or a :class:`~controllers.plants.Plant` of your own (``integrator`` and
+            ``substeps`` are then its own). The policy gets the plant's measurement (late or
+            noisy if the plant says so); the result records its true state, and
+            ``metadata["plant"]`` says which plant ran.
 
     Raises:
         InvalidParameter: bad arguments.
@@ -144,26 +153,27 @@ def simulate(
     duration = as_scalar("duration", duration, low=0.0, low_open=True)
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     _check_options(integrator, substeps, on_interrupt)
-    model, data = robot.model, robot.model.createData()
     q = robot.q0.copy() if q0 is None else robot.check_configuration(q0, "q0")
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0, "v0")
+    plant = make_plant(plant, robot, integrator=integrator, substeps=substeps)
+    plant.reset(q, v)
     steps = round(duration / dt)
     rec = _Recording(robot, steps + 1, dt, reference)
     limit = robot.effort_limit if saturate else None
-    h = dt / substeps
-    step = _rk4 if integrator == "rk4" else _euler
     interrupted = False
     try:
         for k in range(steps + 1):
             t = rec.t[k]
-            tau = _command(policy, t, q, v, robot.nv, limit)
+            q_seen, v_seen = plant.measure()
+            tau = _command(policy, t, q_seen, v_seen, robot.nv, limit)
+            q, v = plant.state()
             rec.tick(k, q, v, tau, getattr(policy, "diagnostics", None))
             if progress is not None and (k % 100 == 0 or k == steps):
                 progress(k + 1, steps + 1)
             if k == steps:
                 break
-            for _ in range(substeps):
-                q, v = step(model, data, q, v, tau, h)
+            plant.step(tau, dt)
+            q, v = plant.state()
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
                 raise SimulationDiverged(t + dt, "the plant state")
     except KeyboardInterrupt:
@@ -176,6 +186,7 @@ def simulate(
         "integrator": integrator,
         "substeps": substeps,
         "saturate": bool(saturate),
+        "plant": plant.describe(),
     }
     return rec.result(meta, interrupted)
 
@@ -253,26 +264,3 @@ def _record(store: dict[str, list], diagnostics: Any, k: int) -> None:
             column = store.setdefault(name, [])
             if len(column) == k:
                 column.append(value)
-
-
-def _euler(model, data, q, v, tau, h):
-    a = pin.aba(model, data, q, v, tau)
-    v = v + h * a
-    return pin.integrate(model, q, v * h), v
-
-
-def _rk4(model, data, q, v, tau, h):
-    k1v = v
-    k1a = pin.aba(model, data, q, v, tau).copy()
-    q2 = pin.integrate(model, q, 0.5 * h * k1v)
-    k2v = v + 0.5 * h * k1a
-    k2a = pin.aba(model, data, q2, k2v, tau).copy()
-    q3 = pin.integrate(model, q, 0.5 * h * k2v)
-    k3v = v + 0.5 * h * k2a
-    k3a = pin.aba(model, data, q3, k3v, tau).copy()
-    q4 = pin.integrate(model, q, h * k3v)
-    k4v = v + h * k3a
-    k4a = pin.aba(model, data, q4, k4v, tau).copy()
-    dq = (h / 6.0) * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
-    dv = (h / 6.0) * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
-    return pin.integrate(model, q, dq), v + dv

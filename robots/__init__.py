@@ -9,6 +9,7 @@ from robots import analytic
 from robots.errors import (
     ArmguardError,
     InvalidParameter,
+    MissingDependency,
     ModelError,
     SingularTargetError,
     SolverFailure,
@@ -22,6 +23,7 @@ from robots.robot import Robot
 __all__ = [
     "ArmguardError",
     "InvalidParameter",
+    "MissingDependency",
     "ModelError",
     "Robot",
     "RobotEntry",

@@ -20,6 +20,7 @@ import numpy as np
 __all__ = [
     "ArmguardError",
     "InvalidParameter",
+    "MissingDependency",
     "ModelError",
     "SingularTargetError",
     "SolverFailure",
@@ -63,6 +64,24 @@ class InvalidParameter(ArmguardError, ValueError):
         self.value = value
         self.valid = valid
         super().__init__(f"{name}={_short(value)} is invalid: expected {valid}")
+
+
+class MissingDependency(ArmguardError, ModuleNotFoundError):
+    """An optional package a feature needs is not installed.
+
+    Attributes:
+        package: The package to install (``"mujoco"``).
+        feature: What needs it.
+        extra: The armguard extra that installs it (``pip install 'armguard[EXTRA]'``).
+    """
+
+    def __init__(self, package: str, feature: str, extra: str) -> None:
+        self.package, self.feature, self.extra = package, feature, extra
+        super().__init__(
+            f"{feature} needs the optional package {package}: pip install 'armguard[{extra}]' "
+            f"(or pip install {package})",
+            name=package,
+        )
 
 
 class UnknownRobot(ArmguardError, LookupError):

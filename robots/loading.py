@@ -236,6 +236,7 @@ def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
         if missing:
             raise UnknownFrame(missing[0], e.name, list(model.names))
         ids = [model.getJointId(j) for j in e.locked_joints]
+        locked = {model.names[j]: float(q0[model.joints[j].idx_q]) for j in ids}
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
         keep = [
             i
@@ -247,6 +248,8 @@ def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
             )
         ]
         q0 = q0[keep]
+    else:
+        locked = {}
     model.gravity.linear = np.asarray(e.gravity, dtype=float)
     return Robot(
         model,
@@ -257,4 +260,5 @@ def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
         q0=q0,
         urdf_path=getattr(loaded, "urdf", None),
         source="example-robot-data",
+        locked_joints=locked,
     )

@@ -43,6 +43,8 @@ class Robot:
         q0: The home configuration, shape (nq,) (the thesis arms: q = 0, stretched).
         urdf_path: The URDF the model was built from, or None.
         source: Where the model comes from (``"armguard"``, ``"example-robot-data"``, ``"urdf"``).
+        locked_joints: The URDF's joints locked out of the model, name to the value each is held
+            at (rad or m), e.g. the Panda's fingers.
         analytic: The closed-form model of :mod:`robots.analytic` that this robot is (the two
             thesis arms, with their own tool frame), used for analytic IK; else None.
     """
@@ -58,6 +60,7 @@ class Robot:
         q0: Any = None,
         urdf_path: str | None = None,
         source: str = "urdf",
+        locked_joints: dict[str, float] | None = None,
     ) -> None:
         if model.njoints < 2 or model.nv == 0:
             raise ModelError(urdf_path or name, "the model has no movable joint")
@@ -68,6 +71,7 @@ class Robot:
         self.collision_model = collision_model
         self.urdf_path = urdf_path
         self.source = source
+        self.locked_joints = dict(locked_joints or {})
         self.analytic: PlanarTwoLink | CrsThreeDof | None = None
         self.ee_frame = ee_frame
         self.ee_frame_id = self.frame_id(ee_frame)

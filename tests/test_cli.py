@@ -174,3 +174,39 @@ def test_run_with_the_planner_in_a_worker_is_the_same_run(tmp_path):
         assert written["metrics"][key] == api[key]
     assert written["metrics"]["plans"] > 250 and written["metrics"]["ticks_without_plan"] == 10
     assert "median plan time" in run.stdout and "oldest plan tracked | 19 ms" in run.stdout
+
+
+def test_run_on_a_mismatched_plant_is_the_api_s_run(tmp_path):
+    import json
+
+    import controllers
+
+    run = _armguard(
+        "run", "fig4_12", "--method", "reactive", "--plant", "mismatch", "--no-plot",
+        "--out", str(tmp_path),
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert "plant mismatch" in run.stdout
+    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    api = controllers.run("fig4_12", "reactive", plant="mismatch")
+    assert written["metrics"]["max_deviation"] == api.metrics["max_deviation"]
+    assert written["metadata"]["plant"] == api.metadata["plant"]
+    assert written["metadata"]["plant"]["mass_scale"] == 1.2
+    assert written["metadata"]["plant"]["delay"] == 1
+    bad = _armguard("run", "fig4_12", "--plant", "heavy")
+    assert bad.returncode == 2 and "--plant" in bad.stderr
+
+
+def test_compare_puts_the_exact_and_the_mismatched_runs_side_by_side(tmp_path):
+    import json
+
+    run = _armguard("compare", "fig4_12", "--plant", "mismatch", "--out", str(tmp_path))
+    assert run.returncode == 0, run.stderr
+    rows = json.loads((tmp_path / "fig4_12" / "compare.json").read_text())["rows"]
+    pairs = {(r["method"], r["plant"]): r for r in rows}
+    methods = ["global-clip", "thesis-local", "global-optimize", "local", "reactive"]
+    assert set(pairs) == {(m, p) for m in methods for p in ("exact", "mismatch")}
+    for m in ("local", "reactive"):  # the on-line forms, with their observer
+        exact, heavy = pairs[(m, "exact")], pairs[(m, "mismatch")]
+        assert heavy["max_deviation_m"] <= 1.5 * exact["max_deviation_m"] + 1e-3
+    assert "| plant |" in run.stdout and "| mismatch |" in run.stdout

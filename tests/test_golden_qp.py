@@ -19,7 +19,7 @@ import scipy.sparse as sp
 
 import robots
 from avoidance.qp import OsqpWorkspace
-from controllers import HorizonAvoidance, ReactiveAvoidance, scenarios
+from controllers import HorizonAvoidance, ReactiveAvoidance, ReactiveSettings, scenarios
 from controllers.experiments.methods import start_configuration
 from controllers.online import PlanMemory
 
@@ -66,7 +66,11 @@ def _controller(form: str, sc):
     )
     if form == "local":
         return robot, HorizonAvoidance(robot, settings=sc.settings, **kw)
-    return robot, ReactiveAvoidance(robot, **kw)
+    # the QP as recorded at cdf77e7, before the disturbance observer (its estimate, tiny on the
+    # exact plant, moves h; it is tested on its own in test_plants.py)
+    return robot, ReactiveAvoidance(
+        robot, settings=ReactiveSettings(disturbance_bandwidth=0.0), **kw
+    )
 
 
 def _close(new: np.ndarray, old: np.ndarray) -> float:

@@ -2,9 +2,9 @@
 
 - Imports flow one way: ``robots`` <- ``avoidance`` <- ``controllers``; inside ``avoidance``:
   the base modules <- ``qp`` <- ``terms`` and ``planning``; inside ``controllers``: ``laws`` <-
-  ``online`` and ``simulation`` <- ``scenarios`` <- ``viz`` <- ``experiments`` <- ``cli``. A
-  module imports from its own layer or those before it, lazily or not; nothing imports
-  ``benchmarks`` or ``tests``.
+  ``online``, ``plants`` and ``simulation`` <- ``scenarios`` <- ``viz`` <- ``experiments`` <-
+  ``cli``. A module imports from its own layer or those before it, lazily or not; nothing
+  imports ``benchmarks`` or ``tests``.
 - No function longer than 60 code lines (docstrings and comments not counted), no class longer
   than 300 lines, no module longer than 500 lines.
 - ``# fmt: skip`` only where a table reads better: a handful in the whole code.
@@ -31,6 +31,7 @@ RANKS = {
     "controllers.laws": 20,
     "controllers.online": 21,
     "controllers.simulation": 21,
+    "controllers.plants": 21,
     "controllers.scenarios": 22,
     "controllers.viz": 23,
     "controllers.experiments": 24,

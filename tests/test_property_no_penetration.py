@@ -92,11 +92,15 @@ def _case(name: str, data: st.DataObject, kinds: tuple[str, ...] = _KINDS):
 
 
 def _check(
-    name: str, data: st.DataObject, form: type = LocalAvoidance, kinds: tuple[str, ...] = _KINDS
+    name: str,
+    data: st.DataObject,
+    form: type = LocalAvoidance,
+    kinds: tuple[str, ...] = _KINDS,
+    plant: str = "exact",
 ) -> None:
     robot, q0, v0, wall, reference = _case(name, data, kinds)
     ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
-    res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0)  # raises on NaN
+    res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0, plant=plant)  # raises on NaN
     assert np.all(np.isfinite(res.tau))
     clear = point_clearances(robot, res.q, [wall], POINTS[name])
     assert clear.min() >= -PENETRATION, (
@@ -204,3 +208,16 @@ def test_reactive_crs_arm_never_enters_the_wall(data):
 @given(data=st.data())
 def test_reactive_panda_never_enters_the_wall(data):
     _check("panda", data, ReactiveAvoidance)
+
+
+# the same property on a plant that is not the model (20 % heavier, 0.5 N m s/rad of joint
+# damping, the state one tick late): a smaller set, both forms
+@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize(("arm", "cases"), [("planar_2link", 40), ("crs_3dof", 25), ("panda", 10)])
+def test_no_penetration_on_a_mismatched_plant(arm, cases, form):
+    @_settings(cases)
+    @given(data=st.data())
+    def prop(data):
+        _check(arm, data, _FORMS[form], plant="mismatch")
+
+    prop()

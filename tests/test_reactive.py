@@ -34,7 +34,9 @@ def _tool_acceleration(robot, q, v, a):
 def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
     """No row on: J a + Jdot v is the Cartesian PD command on the task axes (to 1e-6)."""
     far = Wall((1, 0, 0), -5.0)
-    exact = ReactiveSettings(nullspace_weight=1e-10, regularization=1e-12)
+    exact = ReactiveSettings(  # the observer's estimate (round-off here) off: the law exactly
+        nullspace_weight=1e-10, regularization=1e-12, disturbance_bandwidth=0.0
+    )
     ctl = ReactiveAvoidance(
         planar,
         obstacles=[far],
@@ -329,9 +331,15 @@ def test_a_start_inside_the_wall_relaxes_and_names_the_row(planar):
 def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
     wall, q, v = _inside(planar)
     ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, strict=True)
-    with pytest.raises(SolverFailure) as err:
+    with pytest.raises(SolverFailure, match="primal infeasible") as err:
         ctl.torque(q, v, [1.6, 0.0, 0.0])
-    assert err.value.status
+    # no answer to check: the rows named are those that must give way (the tool's distance
+    # to the wall it starts 0.4 m inside), as the relaxed fallback's conflicts name them
+    assert err.value.rows == ["distance[tool, wall]"]
+    assert err.value.iterations > 0
+    relaxed = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0)
+    relaxed.torque(q, v, [1.6, 0.0, 0.0])
+    assert list(relaxed.diagnostics["conflicts"]) == err.value.rows
 
 
 @pytest.mark.parametrize("fault", ["raise", "max_iter"])
@@ -346,11 +354,10 @@ def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     assert np.all(np.isfinite(tau))
     d = ctl.diagnostics
-    if fault == "max_iter":  # one ADMM step: accepted only if every row holds, else relaxed
-        assert d["inaccurate"] == 1
-        assert d["fallback"] == "relaxed" or d["violation"] <= 1.0
+    if fault == "max_iter":  # one ADMM step: accepted, since every row it acts on holds
+        assert d["inaccurate"] == 1 and d["fallback"] == "qp" and d["violation"] <= 1.0
     else:
-        assert d["fallback"] in ("relaxed", "brake")
+        assert d["fallback"] == "relaxed" and d["conflicts"] == ()
     if fault == "raise":
         assert "injected" in ctl.diagnostics["primary_status"]
         make.made["main"].fault = None

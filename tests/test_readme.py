@@ -20,3 +20,14 @@ def test_the_worked_example_of_a_new_row_family_runs():
     namespace: dict = {"__name__": "readme_example"}
     exec(compile(code, "README.md (a new row family)", "exec"), namespace)
     assert "JointAccelerationLimits" in namespace and "gentle" in namespace
+
+
+def test_the_plant_example_runs_and_prints_what_it_says():
+    code = _block("a plant that is not the model")
+    namespace: dict = {"__name__": "readme_example"}
+    exec(compile(code, "README.md (a plant that is not the model)", "exec"), namespace)
+    exact, heavy, blind = (
+        namespace[k].metrics["max_deviation"] for k in ("exact", "heavy", "blind")
+    )
+    assert heavy <= 1.5 * exact + 1e-3 < blind  # the observer's work, as the README says
+    assert namespace["slippery"].metadata["plant"]["coulomb"] == 1.0

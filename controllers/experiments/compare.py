@@ -27,7 +27,7 @@ from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult
 from controllers.viz.plots import comparison_figure
 
-__all__ = ["PIPELINES", "SWEEP_STEPS", "compare", "write_comparison"]
+__all__ = ["PIPELINES", "PLANT_PIPELINES", "SWEEP_STEPS", "compare", "write_comparison"]
 
 #: (label, method) of the four pipelines, in the order of the table.
 PIPELINES = (
@@ -36,6 +36,8 @@ PIPELINES = (
     ("armguard global-optimize", "global-optimize"),
     ("armguard local QP", "local"),
 )
+#: With a plant that is not the model: the pipelines, and armguard's single-step QP.
+PLANT_PIPELINES = (*PIPELINES, ("armguard single-step QP", "reactive"))
 #: SPEC 8's update steps of the thesis-style local law (s).
 SWEEP_STEPS = (0.001, 0.002, 0.005, 0.01, 0.02)
 
@@ -67,6 +69,7 @@ def compare(
     *,
     sweep: bool | None = None,
     progress: Callable[[str], None] | None = None,
+    plant: str | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, SimulationResult]]:
     """Run the four pipelines (and the step-size sweep) on ``scenario``.
 
@@ -75,6 +78,10 @@ def compare(
             out, with a row saying why, for a scenario with spheres).
         sweep: Run the thesis law's step-size sweep; default for the planar circle scenarios.
         progress: Called with the label of each run as it starts.
+        plant: A plant that is not the model (a name of :data:`~controllers.plants.PLANTS`
+            other than ``"exact"``): every pipeline of :data:`PLANT_PIPELINES` then runs on
+            the exact model and on it, side by side (rows with a ``"plant"`` key; the plant's
+            results under ``"LABEL [PLANT]"``).
 
     Returns:
         The table rows (dicts, SI units in the keys) and the results by label.
@@ -84,14 +91,17 @@ def compare(
     if sweep is None:
         sweep = sc.robot == "planar_2link" and sc.path.__class__.__name__ == "Circle"
     rows, results = [], {}
-    for label, method in PIPELINES:
+    plants = ("exact",) if plant in (None, "exact") else ("exact", plant)
+    for label, method in PIPELINES if len(plants) == 1 else PLANT_PIPELINES:
         if not walls_only and registered(method).walls_only:
             rows.append({"pipeline": label, "method": method, "skipped": "walls only"})
             continue
-        if progress:
-            progress(label)
-        results[label] = r = run(sc, method)
-        rows.append(_row(label, method, r))
+        for name in plants:
+            key = label if name == "exact" else f"{label} [{name}]"
+            if progress:
+                progress(key)
+            results[key] = r = run(sc, method, plant=name)
+            rows.append(_row(label, method, r) | ({"plant": name} if len(plants) > 1 else {}))
     if sweep and walls_only:
         for step in SWEEP_STEPS:
             label = f"thesis local, update step {step * 1e3:g} ms"
@@ -125,19 +135,21 @@ def write_comparison(
 
 def markdown_table(sc: Scenario, rows: Sequence[dict[str, Any]]) -> str:
     """The comparison as a markdown table (mm, N m, ms)."""
+    plants = any("plant" in r for r in rows)
     lines = [
         f"# {sc.name}: {sc.description}",
         "",
-        "| pipeline | max penetration (mm) | max deviation (mm) | RMS (mm) | peak torque on "
-        "the path (N m) | compute (ms) |",
-        "|---|---|---|---|---|---|",
+        "| pipeline | " + ("plant | " if plants else "") + "max penetration (mm) | max "
+        "deviation (mm) | RMS (mm) | peak torque on the path (N m) | compute (ms) |",
+        "|---|---|---|---|---|---|" + ("---|" if plants else ""),
     ]
     for r in rows:
+        plant = f"{r.get('plant', '-')} | " if plants else ""
         if "skipped" in r:
-            lines.append(f"| {r['pipeline']} | - | - | - | - | not run: {r['skipped']} |")
+            lines.append(f"| {r['pipeline']} | {plant}- | - | - | - | not run: {r['skipped']} |")
             continue
         lines.append(
-            f"| {r['pipeline']} | {r['max_penetration_m'] * 1e3:.3f} | "
+            f"| {r['pipeline']} | {plant}{r['max_penetration_m'] * 1e3:.3f} | "
             f"{r['max_deviation_m'] * 1e3:.3f} | {r['rms_error_m'] * 1e3:.3f} | "
             f"{r['peak_torque_path_Nm']:.1f} | {r['compute_time_s'] * 1e3:.3g} "
             f"({r['compute_what']}) |"

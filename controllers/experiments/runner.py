@@ -38,6 +38,7 @@ from controllers.experiments.methods import (
 from controllers.experiments.methods import method as registered
 from controllers.experiments.metrics import compute_metrics
 from controllers.online.report import LEVEL
+from controllers.plants import Mismatch, Plant
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult, simulate
 from robots import load
@@ -64,6 +65,7 @@ def run(
     planner: str = "inline",
     progress: Callable[[int, int], None] | None = None,
     on_interrupt: str = "raise",
+    plant: str | Plant | Mismatch | None = None,
 ) -> SimulationResult:
     """Run ``scenario`` with a method and return the recorded result with its metrics.
 
@@ -90,6 +92,12 @@ def run(
         on_interrupt: ``"return"``: Ctrl-C stops the simulation and returns the partial result
             (its metrics over what was recorded; ``metadata["interrupted"]``); ``"raise"``: the
             ``KeyboardInterrupt`` goes through (the default).
+        plant: The arm the controller drives (:func:`~controllers.simulate`'s ``plant``): a
+            name of :data:`~controllers.plants.PLANTS` (default ``"exact"``, the controller's
+            own model; ``"mismatch"``: 20 % heavier, 0.5 N m s/rad of joint damping, the state
+            a tick late; ``"payload"``: that and 0.5 kg at the tool; ``"mujoco"``), a
+            :class:`~controllers.plants.Mismatch` or a :class:`~controllers.plants.Plant`.
+            ``metadata["plant"]`` records it.
 
     Raises:
         InvalidParameter: an unknown method, settings of another method, or a method that
@@ -113,7 +121,7 @@ def run(
     setup = RunSetup(sc, robot, m.name, kp, kv, dt, chosen, margin, step, planner)
     built = m.build(setup)
     started = time.perf_counter()
-    options = dict(integrator=integrator, saturate=saturate, progress=progress)
+    options = dict(integrator=integrator, saturate=saturate, progress=progress, plant=plant)
     result = _simulate(robot, built.policy, sc, dt, on_interrupt=on_interrupt, **options)
     _record(result, m, sc, robot, built, time.perf_counter() - started)
     return result
@@ -178,6 +186,8 @@ def _solver_figures(result: SimulationResult, levels: tuple[str, ...]) -> dict[s
         if key in d and len(d[key]):
             out[f"median_{key}"] = float(np.median(d[key]))
             out[f"p99_{key}"] = float(np.percentile(d[key], 99))
+    if "disturbance" in d and len(d["disturbance"]):
+        out["max_disturbance_estimate"] = float(d["disturbance"].max())
     if "iterations" in d and len(d["iterations"]):
         out["max_iterations"] = int(d["iterations"].max())
     if "plans" in d and len(d["plans"]) and d["plans"][-1] > 0:  # a planner beside the loop

@@ -39,6 +39,7 @@ class OnlineController:
     assembly: Assembly
     #: The report's planning fields after ``pair_state`` (see :class:`~.report.TickReport`).
     _report_extra: tuple = ()
+    observer: Any = None  # a DisturbanceObserver, in the forms that have one
 
     def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
         if not isinstance(settings, settings_type):
@@ -84,7 +85,10 @@ class OnlineController:
             if self._tick is None:
                 return {}
             *head, pair_state = self._tick
-            self._report = TickReport(*head, pair_state.copy(), *self._report_extra)
+            seen = 0.0 if self.observer is None else float(np.abs(self.observer.estimate).max())
+            self._report = TickReport(
+                *head, pair_state.copy(), *self._report_extra, disturbance=seen
+            )
         return self._report
 
     def row_name(self, row: int) -> str:

@@ -98,6 +98,17 @@ def brake_torque(
     return np.clip(h - M @ (gain * v), -limit, limit)
 
 
-def failure(why: str, result: SolveResult, assembly: Assembly, bad: list[int]) -> SolverFailure:
-    """The error ``strict`` mode raises, naming the rows missed."""
-    return SolverFailure(why, result.iterations, [assembly.row_name(r) for r in bad])
+def failure(
+    why: str,
+    result: SolveResult,
+    assembly: Assembly,
+    bad: list[int],
+    softened: tuple[str, ...] = (),
+) -> SolverFailure:
+    """The error ``strict`` mode raises, naming the rows missed.
+
+    Those are ``bad`` (row indices), or, with no answer to check (an infeasible QP), the rows
+    the relaxed QP softened (``softened``, by name).
+    """
+    rows = [assembly.row_name(r) for r in bad] if bad else list(softened)
+    return SolverFailure(why, result.iterations, rows)

@@ -59,6 +59,7 @@ from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
 from controllers.online.fused import FusedFill
+from controllers.online.observer import make_observer
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from robots.robot import Robot
@@ -132,6 +133,9 @@ class ReactiveAvoidance(OnlineController):
         self.a = self.variables.add("a0", self.n)
         self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
         self.fill = FusedFill(self.assembly, self.frames, setup, self.s)
+        s = self.s
+        args = (s.disturbance_bandwidth, s.disturbance_limit, self.n, self.dt, self.torque_limit)
+        self.observer = make_observer(*args)
         self.workspace, self.relaxed = self._workspaces(workspace)
         self.phase_times = np.zeros(len(self.PHASES))
         self.acceleration = np.zeros(self.n)
@@ -201,6 +205,8 @@ class ReactiveAvoidance(OnlineController):
         self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
         self.posture = self._posture_given
         self.ticks = 0
+        if self.observer is not None:
+            self.observer.reset()
 
     def set_braking_deceleration(self, b: float) -> None:
         """The braking row's deceleration ``b`` (m/s^2, > 0) from the next tick (no rebuild)."""
@@ -246,6 +252,7 @@ class ReactiveAvoidance(OnlineController):
         if self.posture is None:
             self.posture = np.array(q, dtype=float)
         M, h = self._kinematics(q, v)
+        h = h if self.observer is None else self.observer.correct(M, h, v, t)
         t1 = perf_counter()
         rows_on, nearest = self.fill.pairs(t)
         t2 = perf_counter()
@@ -261,6 +268,8 @@ class ReactiveAvoidance(OnlineController):
         t5 = perf_counter()
         tau, t6 = self._answer(result, M, h, v, started, (rows_on, nearest, task_error))
         self._phases(started, t1, t2, t3, t4, t5, t6)
+        if self.observer is not None:
+            self.observer.applied(tau)
         return tau
 
     def _phases(
@@ -345,12 +354,12 @@ class ReactiveAvoidance(OnlineController):
         why = result.name
         if result.finite and result.status != -1:
             why = f"{result.name}, rows missed by {worst:.3g} tolerances"
-        if self.strict:
-            raise failure(why, result, self.assembly, bad)
         self.workspace.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after it
         M = np.triu(M) + np.triu(M, 1).T  # Pinocchio's CRBA: the upper triangle
         self.assembly.relaxed_from_data()
         step = relaxed_step(self.relaxed, self.assembly)
+        if self.strict:  # the rows missed, or with no answer to check those that give way
+            raise failure(why, result, self.assembly, bad, step.conflicts)
         step = step._replace(
             iterations=result.iterations + step.result.iterations,
             solve_time=result.solve_time + step.result.solve_time,

@@ -67,6 +67,9 @@ class TickReport(Mapping):
             in the loop (s, the loop's time; 0 before the first).
         plans: Plans received so far.
         planner_status: The planner's last status ("" for the forms without one).
+        disturbance: The largest joint torque the disturbance observer estimates the model
+            misses (N m, the max over the joints of its estimate's magnitude; 0 when off:
+            :mod:`~controllers.online.observer`).
     """
 
     status: int
@@ -91,6 +94,7 @@ class TickReport(Mapping):
     plan_delay: float = 0.0
     plans: int = 0
     planner_status: str = ""
+    disturbance: float = 0.0
 
     def __getitem__(self, key: str) -> Any:
         if key not in _NAMES:

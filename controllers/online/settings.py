@@ -102,6 +102,10 @@ class LocalSettings:
             is :class:`~controllers.HorizonAvoidance`'s own). Off by default: the tick's hard
             rows hold the plan's safety, the deviations are the same to the micrometre on every
             scenario, and the Panda's plan takes 2.6 ms instead of 4.3.
+        disturbance_bandwidth: Bandwidth of the tick's disturbance observer (rad/s,
+            :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
+            look-ahead QP alone (:class:`~controllers.HorizonAvoidance`) has none.
+        disturbance_limit: Bound on its estimate, a fraction of each joint's torque limit.
     """
 
     horizon: int = setting(16, "count")
@@ -144,6 +148,8 @@ class LocalSettings:
     tracking_kv: float = setting(40.0, "nonnegative", "1/s")
     tick_braking_deceleration: float = setting(100.0, "positive", "m/s^2")
     planner_polish: bool = setting(False, "flag")
+    disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
+    disturbance_limit: float = setting(0.5, "positive")
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -190,6 +196,10 @@ class ReactiveSettings:
             this (in the row's units, m/s^2 or rad/s^2: 1e-3 m/s^2 moves a point 5e-10 m in a
             1 ms tick; for a torque row this times ``1 + limit``, N m) counts as failed (was
             ``check_tolerance``).
+        disturbance_bandwidth: Bandwidth of the disturbance observer (rad/s,
+            :mod:`~controllers.online.observer`): the joint torque the model does not explain,
+            estimated and compensated in the torque and the torque rows; 0: off.
+        disturbance_limit: Bound on that estimate, as a fraction of each joint's torque limit.
     """
 
     nullspace_weight: float = setting(1e-4, "positive")
@@ -212,6 +222,8 @@ class ReactiveSettings:
     rho: float = setting(0.1, "positive")
     check_termination: int = setting(25, "count")
     violation_tolerance: float = setting(1e-3, "positive")
+    disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
+    disturbance_limit: float = setting(0.5, "positive")
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -234,4 +246,6 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         influence_distance=s.influence_distance,
         brake_gain=s.brake_gain,
         braking_deceleration=s.tick_braking_deceleration,
+        disturbance_bandwidth=s.disturbance_bandwidth,
+        disturbance_limit=s.disturbance_limit,
     )
