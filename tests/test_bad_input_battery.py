@@ -26,6 +26,8 @@ from controllers import (
     run,
     simulate,
 )
+from controllers.scenarios.registry import UnknownScenario
+from controllers.simulation import SimulationDiverged
 from robots.errors import (
     ArmguardError,
     InvalidParameter,
@@ -219,10 +221,10 @@ CASES = [
     (
         "a policy returning NaN",
         lambda tmp: simulate(_planar(), lambda t, q, v: np.full(2, NAN), duration=0.1),
-        ArmguardError,
+        SimulationDiverged,
         "torque",
     ),
-    ("unknown scenario", lambda tmp: run("fig9_9"), UnknownRobot, "fig9_9"),
+    ("unknown scenario", lambda tmp: run("fig9_9"), UnknownScenario, "fig9_9"),
     ("unknown method", lambda tmp: run("fig4_5", "magic"), InvalidParameter, "method"),
     (
         "global method with a sphere",
@@ -245,11 +247,18 @@ CASES = [
 
 @pytest.mark.parametrize(("label", "call", "error", "word"), CASES, ids=[c[0] for c in CASES])
 def test_bad_input_gives_a_clear_error(tmp_path, label, call, error, word):
+    """The concrete class, from the one root; an InvalidParameter blames the field itself
+    (``name``: every such message says "invalid" and "expected", so a word of it proves
+    nothing); the others name what is wrong."""
     with pytest.raises(error) as err:
         call(tmp_path)
-    assert isinstance(err.value, ArmguardError)
+    assert type(err.value) is error and isinstance(err.value, ArmguardError)
     message = str(err.value)
-    assert word.lower() in message.lower(), message
+    if isinstance(err.value, InvalidParameter):
+        assert err.value.name == word, message
+        assert message.startswith(f"{word}="), message
+    else:
+        assert word.lower() in message.lower(), message
     assert "Traceback" not in message
 
 
@@ -263,23 +272,25 @@ def test_an_int_gain_works_where_a_float_does():
     np.testing.assert_array_equal(a.torque([0.1, 1.0], [0, 0], x), b.torque([0.1, 1.0], [0, 0], x))
 
 
+#: (command line, what its one error line must blame)
 CLI_CASES = [
-    ("run", "fig9_9"),
-    ("run", "fig4_5", "--method", "magic"),
-    ("run", "fig4_5", "--kp", "-3"),
-    ("run", "fig4_5", "--kp", "nan"),
-    ("run", "fig4_5", "--dt", "0"),
-    ("run", "fig4_5", "--dt", "abc"),
-    ("run", "fig4_5", "--loop"),
-    ("run", "fig4_5", "--fps", "0", "--html"),
-    ("compare", "fig9_9"),
-    ("check", "--states", "0"),
-    ("frobnicate",),
+    (("run", "fig9_9"), "unknown scenario 'fig9_9'"),
+    (("run", "fig4_5", "--method", "magic"), "argument --method: invalid choice: 'magic'"),
+    (("run", "fig4_5", "--kp", "-3"), "kp=-3.0 is invalid"),
+    (("run", "fig4_5", "--kp", "nan"), "kp=nan is invalid"),
+    (("run", "fig4_5", "--dt", "0"), "dt=0.0 is invalid"),
+    (("run", "fig4_5", "--dt", "abc"), "argument --dt: invalid float value: 'abc'"),
+    (("run", "fig4_5", "--loop"), "--loop=True is invalid"),
+    (("run", "fig4_5", "--fps", "0", "--html"), "--fps=0.0 is invalid"),
+    (("run", "fig4_5", "--plant", "heavy"), "argument --plant: invalid choice: 'heavy'"),
+    (("compare", "fig9_9"), "unknown scenario 'fig9_9'"),
+    (("check", "--states", "0"), "--states=0 is invalid"),
+    (("frobnicate",), "argument command: invalid choice: 'frobnicate'"),
 ]
 
 
-@pytest.mark.parametrize("args", CLI_CASES, ids=[" ".join(a) for a in CLI_CASES])
-def test_bad_command_lines_are_one_line_and_exit_code_2(tmp_path, args):
+@pytest.mark.parametrize(("args", "blamed"), CLI_CASES, ids=[" ".join(a) for a, _ in CLI_CASES])
+def test_bad_command_lines_are_one_line_and_exit_code_2(tmp_path, args, blamed):
     exe = Path(sys.executable).with_name("armguard")
     proc = subprocess.run(
         [str(exe), *args, *(["--out", str(tmp_path)] if args[0] in ("run", "compare") else [])],
@@ -289,4 +300,4 @@ def test_bad_command_lines_are_one_line_and_exit_code_2(tmp_path, args):
     )
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("armguard: error:"), proc.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"armguard: error: {blamed}"), proc.stderr

@@ -28,22 +28,24 @@ BAD_VECTORS = [
 
 @pytest.mark.parametrize(("value", "match"), BAD_VECTORS)
 @pytest.mark.parametrize(
-    "call",
+    ("call", "field"),
     [
-        lambda r, x: r.ee_position(x),
-        lambda r, x: r.ee_jacobian(x),
-        lambda r, x: r.mass_matrix(x),
-        lambda r, x: r.gravity(x),
-        lambda r, x: r.inverse_dynamics(x, [0, 0], [0, 0]),
-        lambda r, x: r.inverse_dynamics([0, 0], x, [0, 0]),
-        lambda r, x: r.forward_dynamics([0, 0], [0, 0], x),
+        (lambda r, x: r.ee_position(x), "q"),
+        (lambda r, x: r.ee_jacobian(x), "q"),
+        (lambda r, x: r.mass_matrix(x), "q"),
+        (lambda r, x: r.gravity(x), "q"),
+        (lambda r, x: r.inverse_dynamics(x, [0, 0], [0, 0]), "q"),
+        (lambda r, x: r.inverse_dynamics([0, 0], x, [0, 0]), "v"),
+        (lambda r, x: r.inverse_dynamics([0, 0], [0, 0], x), "a"),
+        (lambda r, x: r.forward_dynamics([0, 0], [0, 0], x), "tau"),
     ],
 )
-def test_robot_methods_reject_bad_vectors(planar, call, value, match):
+def test_robot_methods_reject_bad_vectors(planar, call, field, value, match):
+    """The bad argument itself is blamed, by its name."""
     with pytest.raises(InvalidParameter, match=match) as info:
         call(planar, value)
-    assert info.value.name in {"q", "v", "a", "tau"}
-    assert "expected" in str(info.value)
+    assert info.value.name == field
+    assert str(info.value).startswith(f"{field}=") and "expected" in str(info.value)
 
 
 @pytest.mark.parametrize(("value", "match"), BAD_VECTORS)

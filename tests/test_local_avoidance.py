@@ -233,8 +233,7 @@ def test_fixed_sparsity_and_one_workspace():
     assert min(rows_on) == 0 and max(rows_on) > 0  # switched on during the run
     assert ctl.workspace is solver and ctl.relaxed.workspace is relaxed
     assert ctl.assembly.A.nnz == nnz
-    assert ctl.ticks == 400 and sum(ctl.failures.values()) == 400
-    assert ctl.failures["brake"] == 0
+    assert ctl.ticks == 400 and ctl.failures["brake"] == 0
 
 
 # ----------------------------------------------------------------------------- fallbacks
@@ -394,20 +393,19 @@ def test_bad_constructor_arguments(kwargs, field, cls):
 def test_bad_tick_inputs(cls):
     robot, q = _planar_at()
     ctl = cls(robot, obstacles=[WALL], kp=95.0)
-    with pytest.raises(InvalidParameter, match="x_ref"):
-        ctl.torque(q, np.zeros(2))  # no reference at all
-    with pytest.raises(InvalidParameter, match="q"):
-        ctl.torque(np.array([np.nan, 0.0]), np.zeros(2), np.zeros(3))
-    with pytest.raises(InvalidParameter, match="v"):
-        ctl.torque(q, np.zeros(3), np.zeros(3))
-    with pytest.raises(InvalidParameter, match="x_ref"):
-        ctl.torque(q, np.zeros(2), np.array([np.inf, 0, 0]))
-    with pytest.raises(InvalidParameter, match="xd_ref"):
-        ctl.torque(q, np.zeros(2), np.zeros(3), xd_ref=(0, 0))
-    with pytest.raises(InvalidParameter, match="q_ref"):
-        ctl.torque(q, np.zeros(2), q_ref=np.zeros(5))
-    with pytest.raises(InvalidParameter, match="t"):
-        ctl.torque(q, np.zeros(2), np.zeros(3), t=np.nan)
+    cases = [  # (the call, the field it must blame)
+        (lambda: ctl.torque(q, np.zeros(2)), "x_ref"),  # no reference at all
+        (lambda: ctl.torque(np.array([np.nan, 0.0]), np.zeros(2), np.zeros(3)), "q"),
+        (lambda: ctl.torque(q, np.zeros(3), np.zeros(3)), "v"),
+        (lambda: ctl.torque(q, np.zeros(2), np.array([np.inf, 0, 0])), "x_ref"),
+        (lambda: ctl.torque(q, np.zeros(2), np.zeros(3), xd_ref=(0, 0)), "xd_ref"),
+        (lambda: ctl.torque(q, np.zeros(2), q_ref=np.zeros(5)), "q_ref"),
+        (lambda: ctl.torque(q, np.zeros(2), np.zeros(3), t=np.nan), "t"),
+    ]
+    for call, field in cases:
+        with pytest.raises(InvalidParameter) as info:
+            call()
+        assert info.value.name == field, (field, str(info.value))
     assert ctl.ticks == 0  # nothing half-done
 
 

@@ -159,17 +159,18 @@ def test_sphere_distance_jacobians_by_finite_differences(name):
         np.testing.assert_allclose(rows, fd, atol=1e-7)
 
 
-def test_points_with_radius_are_capsule_ends():
-    """A link as a capsule: against a half-space its closest point is one of its two ends."""
+def test_points_with_radius_are_spheres_at_their_frames():
+    """A point with a radius against a wall: the plane distance of its centre, found by hand
+    from the frame's forward kinematics and the unit normal, less its radius."""
     robot = robots.load("planar_2link")
-    wall = Wall((1.0, 0.3, 0.0), 0.2)
-    ends = PointSet(robot, [Point("link2", radius=0.03), Point("tool", radius=0.03)])
+    wall = Wall((1.0, 0.3, 0.0), 0.2)  # normalised: unit normal, offset 0.2 / |(1, 0.3, 0)|
+    n = np.array([1.0, 0.3, 0.0]) / np.hypot(1.0, 0.3)
+    offset = 0.2 / np.hypot(1.0, 0.3)
+    ends = PointSet(robot, [Point("link2", radius=0.03), Point("tool", radius=0.05)])
     rng = np.random.default_rng(2)
     for _ in range(20):
         q = robot.random_configuration(rng)
-        P = ends.positions_at(q)
-        s = np.linspace(0, 1, 101)[:, None]
-        segment = P[0] + s * (P[1] - P[0])
-        assert wall.distance(segment, 0.03).min() == pytest.approx(
-            obstacle_distances(P, ends.radii, [wall]).min(), abs=1e-12
-        )
+        centres = [robot.frame_position(q, f) for f in ("link2", "tool")]
+        by_hand = [c @ n - offset - r for c, r in zip(centres, (0.03, 0.05), strict=True)]
+        got = obstacle_distances(ends.positions_at(q), ends.radii, [wall])[:, 0]
+        np.testing.assert_allclose(got, by_hand, atol=1e-12)

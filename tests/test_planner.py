@@ -59,7 +59,7 @@ def test_optimized_plan_is_a_consistent_double_integrator(circle_plans):
     q_next = tr.q[:-1] + tr.v[:-1] * dt + 0.5 * tr.a[:-1] * dt * dt
     v_next = tr.v[:-1] + tr.a[:-1] * dt
     np.testing.assert_allclose(q_next, tr.q[1:], atol=1e-6)
-    np.testing.assert_allclose(v_next * dt, tr.v[1:] * dt, atol=1e-6)
+    np.testing.assert_allclose(v_next, tr.v[1:], atol=1e-6)  # rad/s (measured 3e-8)
 
 
 def test_optimize_is_no_farther_from_the_clipped_path_than_needed(planar, circle_plans):

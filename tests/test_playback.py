@@ -200,7 +200,9 @@ def test_point_halos_show_the_controllers_rows(planar_local):
     speed = np.linalg.norm(np.gradient(result.ee, result.t, axis=0), axis=1)
     assert np.all(state[d < act] > 0)
     assert np.all(d[state > 0] - speed[state > 0] * lookahead < act)
-    assert np.all(d[state == 2] < d.max())  # and some ticks are free while far
+    # binding is stricter than on: some ticks have their rows on without any at its bound
+    assert 0 < np.sum(state == 2) < np.sum(state > 0)
+    assert np.all(d[state == 0] > 0.0)  # a free pair is never inside the wall
     pb = Playback(result, scenario=sc)
     on = _track(pb, f"{ROOT}/points/0/rows_on", "visible")
     binding = _track(pb, f"{ROOT}/points/0/binding", "visible")

@@ -98,7 +98,9 @@ def test_a_wall_faster_than_the_arm_can_brake(planar, form):
     res, statuses, _ = _loop(planar, ctl, q0, 1.5)
     d = np.array([wall.distance(p, t=t) for p, t in zip(res.ee, res.t, strict=True)])
     depth = -d.min()
-    assert depth < 0.1  # bounded (the wall itself travels 0.27 m)
+    # bounded, per form (the wall itself travels 0.27 m): the look-ahead form never lets it in
+    # (measured 0), the single-step form 0.63 mm
+    assert depth <= {LocalAvoidance: 0.05e-3, ReactiveAvoidance: 2e-3}[form], depth
     settled = res.t > 1.0  # the wall has stopped at 0.14 s: the arm must be out by then
     assert np.all(d[settled] >= -0.05e-3), (form.__name__, d[settled].min())
     assert statuses[-1] == "qp"
@@ -106,7 +108,8 @@ def test_a_wall_faster_than_the_arm_can_brake(planar, form):
 
 @pytest.mark.parametrize("form", FORMS)
 def test_torque_limits_too_low_for_gravity(planar, form):
-    """2 N m cannot hold 1 kg links out straight: the arm sags, every tick reports it."""
+    """2 N m cannot hold 1 kg links out straight: the torques sit at the limit, the arm sags,
+    and the controller reports the sag it could not prevent as its task error."""
     q0 = np.array([0.0, 0.3])
     target = planar.ee_position(q0)
     ctl = form(
@@ -120,7 +123,13 @@ def test_torque_limits_too_low_for_gravity(planar, form):
     assert np.all(np.abs(res.tau) <= 2.0 + 1e-9)
     assert np.all(np.isfinite(res.q))
     assert res.ee[-1][1] < target[1] - 0.05  # it sagged: the limits, not a silent lie
-    assert set(statuses) <= {"qp", "previous", "relaxed", "brake"}
+    assert set(statuses) == {"qp"}  # a feasible QP every tick: too weak is not a failure
+    at_limit = np.any(np.abs(res.tau) >= 2.0 - 1e-9, axis=1)
+    assert at_limit.mean() > 0.15, at_limit.mean()  # it pushed as hard as it was allowed to
+    # the last tick's report is the sag, measured at the state it was given (the tool there)
+    assert ctl.diagnostics["task_error"] == pytest.approx(
+        np.linalg.norm(res.ee[-1] - target), abs=1e-9
+    )
 
 
 @pytest.mark.parametrize("form", FORMS)
@@ -272,7 +281,7 @@ def test_no_user_string_is_ever_evaluated_as_code():
 
 def test_loading_a_urdf_never_fetches_from_the_network(tmp_path):
     """A URDF whose mesh is an http URL: armguard loads no byte from it (a local server
-    counts the requests), and says what is wrong or loads the rest."""
+    counts the requests) and says what is wrong."""
     hits = []
 
     class Handler(http.server.BaseHTTPRequestHandler):
@@ -298,10 +307,10 @@ def test_loading_a_urdf_never_fetches_from_the_network(tmp_path):
   <joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>
     <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
 </robot>""")
-        try:
+        # a guard on Pinocchio's own behaviour, which armguard relies on: it refuses the http
+        # scheme, and armguard reports that as a ModelError naming the file
+        with pytest.raises(ModelError, match=r"remote_mesh\.urdf"):
             robots.load(urdf)
-        except ModelError as exc:
-            assert "remote_mesh.urdf" in str(exc)
         time.sleep(0.2)
     finally:
         server.shutdown()

@@ -26,15 +26,16 @@ def test_global_optimize_meets_the_targets(runs, name):
     assert m["min_clearance"] > 0.0
 
 
-def test_global_clip_reproduces_the_thesis_pipeline(runs):
-    """SPEC 6.3 verification runs: circle 1.0 mm deviation, min x 0.2991 (0.9 mm in);
-    diamond 0.13 mm, min x 0.2999."""
-    circle = runs[("fig4_5", "global-clip")].metrics
-    assert 0.7e-3 < circle["max_deviation"] < 1.3e-3
-    assert 0.6e-3 < circle["max_penetration"] < 1.2e-3
-    diamond = runs[("fig4_6", "global-clip")].metrics
-    assert 0.05e-3 < diamond["max_deviation"] < 0.3e-3
-    assert diamond["max_penetration"] < 0.2e-3
+@pytest.mark.parametrize(
+    ("name", "key"), [("fig4_5", "Fig4.5 P-circle global"), ("fig4_6", "Fig4.6 P-diamond global")]
+)
+def test_global_clip_reproduces_the_thesis_pipeline(runs, vectors, name, key):
+    """SPEC 6.3's verification runs (``vectors.json``: circle 0.990 mm deviation, 0.878 mm into
+    the wall at x = 0.3 m; diamond 0.129 mm and 0.060 mm), to 1e-4 relative."""
+    spec = vectors["closed_loop_reference_runs"][key]
+    m = runs[(name, "global-clip")].metrics
+    assert m["max_deviation"] == pytest.approx(spec["max_err_after_hold"], rel=1e-4)
+    assert m["max_penetration"] == pytest.approx(0.3 - spec["wall_min_x"], rel=1e-4)
 
 
 @pytest.mark.parametrize("name", ["fig4_5", "fig4_6"])

@@ -19,7 +19,15 @@ from controllers.experiments.metrics import point_clearances
 from controllers.scenarios import get
 
 PENETRATION = 0.05e-3  # m
-#: SPEC 6.3 / the issue: the thesis-style law at 10 ms (deviation, penetration), in m
+INCH = 0.0254  # m
+#: SPEC 6.3's runs of the thesis-style law at 10 ms, by scenario (``vectors.json``)
+SPEC_RUNS = {
+    "fig4_7": "Fig4.7 P-circle local",
+    "fig4_8": "Fig4.8 P-diamond local",
+    "fig4_12": "Fig4.12 A-circle local",
+}
+#: The issue's rounded figures of that law (deviation, penetration; m): upper bounds the
+#: look-ahead QP must beat
 THESIS_10MS = {
     "fig4_7": (28.7e-3, 14.7e-3),
     "fig4_8": (3.1e-3, 1.3e-3),
@@ -27,26 +35,34 @@ THESIS_10MS = {
 }
 
 
+def _spec(vectors: dict, name: str) -> tuple[float, float]:
+    """SPEC's (max deviation, max penetration) of the law at 10 ms on ``name`` (m)."""
+    r = vectors["closed_loop_reference_runs"][SPEC_RUNS[name]]
+    if "wall_min_x_in" in r:  # the CRS arm: the thesis draws inches, the wall at x = 5 in
+        return r["max_err_after_hold_in"] * INCH, (5.0 - r["wall_min_x_in"]) * INCH
+    return r["max_err_after_hold"], 0.3 - r["wall_min_x"]
+
+
 @functools.cache
 def _run(name: str, method: str, **kwargs):
     return run(name, method, **kwargs)
 
 
-def test_thesis_law_reproduces_the_step_size_sweep_of_spec_8():
-    """SPEC 8: planar circle, Kp 95: (max error, penetration) at 1 and 10 ms update steps."""
-    expected = {0.001: (3.0e-3, 2.4e-3), 0.01: (28.7e-3, 14.7e-3)}
-    for step, (dev, pen) in expected.items():
-        m = _run("fig4_7", "thesis-local", update_step=step).metrics
-        assert m["max_deviation"] == pytest.approx(dev, rel=0.05)
-        assert m["max_penetration"] == pytest.approx(pen, rel=0.05)
+@pytest.mark.parametrize("step", ["0.001", "0.002", "0.005", "0.01", "0.02"])
+def test_thesis_law_reproduces_the_step_size_sweep_of_spec_8(vectors, step):
+    """SPEC 8: planar circle, Kp 95: (max error, penetration) at every update step, to 1e-4."""
+    spec = vectors["closed_loop_reference_runs"]["local_step_sweep_planar_circle"][step]
+    m = _run("fig4_7", "thesis-local", update_step=float(step)).metrics
+    assert m["max_deviation"] == pytest.approx(spec["max_err_m"], rel=1e-4)
+    assert m["max_penetration"] == pytest.approx(spec["max_penetration_m"], rel=1e-4)
 
 
 @pytest.mark.parametrize("name", list(THESIS_10MS))
-def test_thesis_law_at_10ms_matches_the_issue_figures(name):
+def test_thesis_law_at_10ms_matches_spec(vectors, name):
     m = _run(name, "thesis-local").metrics
-    dev, pen = THESIS_10MS[name]
-    assert m["max_deviation"] == pytest.approx(dev, rel=0.05)
-    assert m["max_penetration"] == pytest.approx(pen, rel=0.1)
+    dev, pen = _spec(vectors, name)
+    assert m["max_deviation"] == pytest.approx(dev, rel=1e-4)
+    assert m["max_penetration"] == pytest.approx(pen, rel=1e-4)
 
 
 @pytest.mark.parametrize("name", list(THESIS_10MS))
