@@ -24,17 +24,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import write
 
-SCENARIOS = (
-    "fig4_5",
-    "fig4_6",
-    "fig4_7",
-    "fig4_8",
-    "fig4_12",
-    "crs_redundant",
-    "panda_wall",
-    "moving_wall",
-    "sphere_obstacle",
-)
+from controllers import scenarios
+
+SCENARIOS = tuple(scenarios.names())  # every registered one: the thesis's and beyond
 QUICK = ("fig4_7", "fig4_12", "panda_wall")
 CONTROLLERS = ("local", "reactive")
 ROBOT = {"fig4_12": "crs_3dof", "crs_redundant": "crs_3dof", "panda_wall": "panda"}

@@ -157,25 +157,11 @@ def simulate(
     v = np.zeros(robot.nv) if v0 is None else robot.check_velocity(v0, "v0")
     plant = make_plant(plant, robot, integrator=integrator, substeps=substeps)
     plant.reset(q, v)
-    steps = round(duration / dt)
-    rec = _Recording(robot, steps + 1, dt, reference)
+    rec = _Recording(robot, round(duration / dt) + 1, dt, reference)
     limit = robot.effort_limit if saturate else None
     interrupted = False
     try:
-        for k in range(steps + 1):
-            t = rec.t[k]
-            q_seen, v_seen = plant.measure()
-            tau = _command(policy, t, q_seen, v_seen, robot.nv, limit)
-            q, v = plant.state()
-            rec.tick(k, q, v, tau, getattr(policy, "diagnostics", None))
-            if progress is not None and (k % 100 == 0 or k == steps):
-                progress(k + 1, steps + 1)
-            if k == steps:
-                break
-            plant.step(tau, dt)
-            q, v = plant.state()
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-                raise SimulationDiverged(t + dt, "the plant state")
+        _closed_loop(plant, policy, rec, limit, dt, progress)
     except KeyboardInterrupt:
         if on_interrupt == "raise":
             raise
@@ -189,6 +175,29 @@ def simulate(
         "plant": plant.describe(),
     }
     return rec.result(meta, interrupted)
+
+
+def _closed_loop(plant: Plant, policy: Policy, rec: _Recording, limit, dt: float, progress):
+    """The run, tick by tick, into ``rec``.
+
+    Every tick: the plant's measurement, the policy's torque, the true state recorded, the
+    plant stepped one period with the torque held.
+    """
+    steps, nv = len(rec.t) - 1, rec.robot.nv
+    for k in range(steps + 1):
+        t = rec.t[k]
+        q_seen, v_seen = plant.measure()
+        tau = _command(policy, t, q_seen, v_seen, nv, limit)
+        q, v = plant.state()
+        rec.tick(k, q, v, tau, getattr(policy, "diagnostics", None))
+        if progress is not None and (k % 100 == 0 or k == steps):
+            progress(k + 1, steps + 1)
+        if k == steps:
+            break
+        plant.step(tau, dt)
+        q, v = plant.state()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise SimulationDiverged(t + dt, "the plant state")
 
 
 def _command(policy: Policy, t: float, q, v, nv: int, limit) -> np.ndarray:
