@@ -39,6 +39,7 @@ import signal
 import sys
 import time
 from collections.abc import Sequence
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +81,9 @@ class _Parser(argparse.ArgumentParser):
 
 def _build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="armguard", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--version", action="version", version=f"armguard {metadata.version('armguard')}"
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_check(sub)
     sub.add_parser("robots", help="list the robots robots.load() offers")

@@ -210,3 +210,10 @@ def test_compare_puts_the_exact_and_the_mismatched_runs_side_by_side(tmp_path):
         exact, heavy = pairs[(m, "exact")], pairs[(m, "mismatch")]
         assert heavy["max_deviation_m"] <= 1.5 * exact["max_deviation_m"] + 1e-3
     assert "| plant |" in run.stdout and "| mismatch |" in run.stdout
+
+
+def test_version_is_the_distribution_s():
+    from importlib.metadata import version
+
+    run = _armguard("--version")
+    assert run.returncode == 0 and run.stdout.strip() == f"armguard {version('armguard')}"
