@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from avoidance.paths import Path
 from controllers.plants import INTEGRATORS, Mismatch, Plant, make_plant
+from controllers.plants.base import check_substeps
 from robots.errors import ArmguardError, InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
@@ -211,8 +212,7 @@ def _command(policy: Policy, t: float, q, v, nv: int, limit) -> np.ndarray:
 def _check_options(integrator: str, substeps: Any, on_interrupt: str) -> None:
     if integrator not in INTEGRATORS:
         raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
-    if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-        raise InvalidParameter("substeps", substeps, "an integer >= 1")
+    check_substeps(substeps)
     if on_interrupt not in ("raise", "return"):
         raise InvalidParameter("on_interrupt", on_interrupt, "'raise' or 'return'")
 

@@ -27,9 +27,20 @@ import pinocchio as pin
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 
-__all__ = ["INTEGRATORS", "PinocchioPlant", "Plant"]
+__all__ = ["INTEGRATORS", "PinocchioPlant", "Plant", "check_substeps"]
 
 INTEGRATORS = ("rk4", "euler")
+
+
+def check_substeps(substeps: Any) -> int:
+    """``substeps`` if it is an integer >= 1 (integration steps per control period).
+
+    Raises:
+        InvalidParameter: it is not.
+    """
+    if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
+        raise InvalidParameter("substeps", substeps, "an integer >= 1")
+    return substeps
 
 
 @runtime_checkable
@@ -84,9 +95,8 @@ class PinocchioPlant:
     ) -> None:
         if integrator not in INTEGRATORS:
             raise InvalidParameter("integrator", integrator, "'rk4' or 'euler'")
-        if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-            raise InvalidParameter("substeps", substeps, "an integer >= 1")
-        self.robot, self.integrator, self.substeps = robot, integrator, substeps
+        self.robot, self.integrator = robot, integrator
+        self.substeps = check_substeps(substeps)
         self.model = robot.model if model is None else model
         self.data = self.model.createData()
         self._step = _rk4 if integrator == "rk4" else _euler

@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from robots.errors import InvalidParameter, MissingDependency, ModelError
+from controllers.plants.base import check_substeps
+from robots.errors import MissingDependency, ModelError
 from robots.robot import Robot
 
 try:
@@ -63,9 +64,7 @@ class MujocoPlant:
     def __init__(self, robot: Robot, *, substeps: int = 1) -> None:
         if robot.urdf_path is None:
             raise ModelError(robot.name, "the MuJoCo plant needs the URDF the robot came from")
-        if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-            raise InvalidParameter("substeps", substeps, "an integer >= 1")
-        self.robot, self.substeps = robot, substeps
+        self.robot, self.substeps = robot, check_substeps(substeps)
         self.model = mujoco.MjModel.from_xml_string(mujoco_urdf(robot))
         self.model.opt.gravity[:] = robot.model.gravity.linear
         self.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
