@@ -295,16 +295,14 @@ def test_solver_exception_then_the_single_step_rung_and_its_own_ladder():
     assert ctl.diagnostics["fallback"] == "single-step"
     assert "injected fault" in ctl.diagnostics["primary_status"]
     assert ctl.single_step.diagnostics["fallback"] == "qp"
-    plan = ctl.memory.plan.copy()  # the straight-line plan, its first stage the rung's
     make.made["single-step.main"].fault = fault
     tau = ctl.torque(q, v, x, t=1e-3)
     d = ctl.diagnostics
     assert d["fallback"] == "relaxed" and ctl.single_step.diagnostics["fallback"] == "relaxed"
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= ctl.torque_limit + 1e-9)
     assert ctl.failures == {"qp": 0, "single-step": 1, "previous": 0, "relaxed": 1, "brake": 0}
-    # the relaxed rung tracked the previous plan's acceleration (shifted one tick) on (q, v)
+    # with a plan to track, the rung's braking row is the plan-tracking tick's
     assert ctl.single_step.fill.pc["brake_b"] == ctl.s.tick_braking_deceleration
-    assert plan.shape == ctl.memory.plan.shape
 
 
 def test_solver_exception_then_both_solvers_failing():

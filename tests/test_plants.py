@@ -212,7 +212,7 @@ def test_the_observer_is_clipped_at_its_limit():
 
 
 def test_on_the_exact_model_the_observer_sees_almost_nothing_and_changes_little():
-    """A free fall under the exact plant: the estimate stays at the integration error."""
+    """Fig 4.12 on the exact plant: the observer on or off, the same run to 0.1 mm."""
     on = run("fig4_12", "reactive")
     off = run("fig4_12", "reactive", settings=ReactiveSettings(disturbance_bandwidth=0.0))
     assert abs(on.metrics["max_deviation"] - off.metrics["max_deviation"]) < 1e-4
@@ -232,6 +232,9 @@ def test_the_observer_removes_the_steady_offset_of_a_heavier_arm():
 
 
 def test_the_controller_reports_its_estimate():
+    """``diagnostics["disturbance"]`` is the largest |estimate| (0 before two ticks); on the
+    exact plant it is the integration error (measured 4e-6 N m), on the heavier arm the
+    torque its model misses (1.7 N m)."""
     robot = robots.load("planar_2link")
     from avoidance import Wall
 
@@ -239,7 +242,13 @@ def test_the_controller_reports_its_estimate():
     q = robot.q0 + 0.2
     ctl.torque(q, np.zeros(2), np.array([1.0, 1.0, 0.0]))
     assert np.all(ctl.observer.estimate == 0.0)  # nothing seen yet
-    assert ctl.diagnostics["disturbance"] == pytest.approx(0.0)
+    assert ctl.diagnostics["disturbance"] == 0.0
+    exact = run("fig4_12", "reactive")
+    heavy = run("fig4_12", "reactive", plant="mismatch")
+    assert exact.metrics["max_disturbance_estimate"] < 1e-3
+    assert heavy.metrics["max_disturbance_estimate"] > 0.5
+    recorded = heavy.diagnostics["disturbance"]
+    assert heavy.metrics["max_disturbance_estimate"] == recorded.max()
 
 
 def test_without_mujoco_the_plant_says_what_to_install(monkeypatch):

@@ -87,6 +87,7 @@ from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
 from controllers.online.horizon import Horizon, HorizonState
 from controllers.online.plan import JointPlan
+from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
@@ -174,7 +175,6 @@ class HorizonAvoidance(OnlineController):
         setup = Setup.check(robot, **common, strict=strict)
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
         self.rung = SingleStepRung(robot, common, self.s, workspace) if single_step else None
-        self.single_step = None if self.rung is None else self.rung.controller
         self.horizon = Horizon(setup, self.s)
         self.model, self.data = robot.model, robot.model.createData()
         costs, rows = self.pieces()
@@ -185,6 +185,11 @@ class HorizonAvoidance(OnlineController):
         self.relaxed = _relaxed_problem(self.assembly, a0, workspace, self.s, options)
         self.memory = PlanMemory()
         self._y: np.ndarray | None = None
+
+    @property
+    def single_step(self) -> ReactiveAvoidance | None:
+        """The ``"single-step"`` rung's controller, or None (``single_step=False``)."""
+        return None if self.rung is None else self.rung.controller
 
     def pieces(self) -> tuple[list, list]:
         """The cost terms and row families of the horizon QP (:func:`horizon_pieces`)."""
@@ -200,8 +205,8 @@ class HorizonAvoidance(OnlineController):
     def reset(self) -> None:
         """Forget the previous tick (the next one starts from a straight-line linearisation)."""
         self.memory = PlanMemory()
-        if self.rung is not None:
-            self.rung.controller.reset()
+        if self.single_step is not None:
+            self.single_step.reset()
 
     # ------------------------------------------------------------------ the tick
     def torque(

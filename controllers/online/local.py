@@ -43,14 +43,17 @@ from controllers.online.plan import JointPlan, PlanRequest
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import TickReport
-from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
+from controllers.online.settings import (
+    SINGLE_STEP_BRAKING,
+    LocalSettings,
+    ReactiveSettings,
+    tick_settings,
+)
 from controllers.online.setup import Setup
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 
 __all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces", "tick_settings"]
-
-_REACTIVE_BRAKING = ReactiveSettings().braking_deceleration  # m/s^2, without a plan
 
 
 class LocalAvoidance(OnlineController):
@@ -313,7 +316,7 @@ class LocalAvoidance(OnlineController):
         if plan == self._on_plan:
             return
         self._on_plan = plan
-        self.tick.set_braking_deceleration(self._plan_braking if plan else _REACTIVE_BRAKING)
+        self.tick.set_braking_deceleration(self._plan_braking if plan else SINGLE_STEP_BRAKING)
 
     # ------------------------------------------------------------------ introspection
     @property

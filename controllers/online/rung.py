@@ -24,12 +24,10 @@ import pinocchio as pin
 from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
 from controllers.online.reactive import ReactiveAvoidance
-from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
+from controllers.online.settings import SINGLE_STEP_BRAKING, LocalSettings, tick_settings
 from robots.robot import Robot
 
 __all__ = ["SingleStepRung"]
-
-_REACTIVE_BRAKING = ReactiveSettings().braking_deceleration  # m/s^2: the single-step form's
 
 
 class SingleStepRung:
@@ -80,7 +78,7 @@ class SingleStepRung:
             a_plan = state.plan[: len(v)]
             tau = ctl.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_plan, check=False)
         else:
-            ctl.set_braking_deceleration(_REACTIVE_BRAKING)
+            ctl.set_braking_deceleration(SINGLE_STEP_BRAKING)
             joint, cart, (q_ref, v_ref, a_ref) = task
             if joint:
                 tau = ctl.torque(q, v, t=t, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, check=False)

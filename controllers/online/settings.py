@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from robots.errors import InvalidParameter
 from robots.settings import aliases, check_settings, setting
 
-__all__ = ["LocalSettings", "ReactiveSettings", "tick_settings"]
+__all__ = ["SINGLE_STEP_BRAKING", "LocalSettings", "ReactiveSettings", "tick_settings"]
 
 
 @dataclass(frozen=True)
@@ -227,6 +227,11 @@ class ReactiveSettings:
 
     def __post_init__(self) -> None:
         check_settings(self)
+
+
+#: The single-step form's braking deceleration (m/s^2): the braking row of a tick that tracks
+#: the reference itself (no plan to brake in time for what is ahead).
+SINGLE_STEP_BRAKING = ReactiveSettings().braking_deceleration
 
 
 def tick_settings(s: LocalSettings) -> ReactiveSettings:
