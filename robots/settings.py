@@ -27,8 +27,9 @@ from robots.validate import as_scalar, as_vector
 __all__ = ["KINDS", "aliases", "check_settings", "setting"]
 
 #: What a field may hold: ``"positive"`` (a finite number > 0), ``"nonnegative"`` (>= 0),
-#: ``"count"`` (an integer >= ``low``, default 1), ``"gains"`` (two positive rates), ``"flag"``.
-KINDS = ("positive", "nonnegative", "count", "gains", "flag")
+#: ``"count"`` (an integer >= ``low``, default 1), ``"gains"`` (two positive rates), ``"flag"``,
+#: ``"fraction"`` (a number in (0, 1]).
+KINDS = ("positive", "nonnegative", "count", "gains", "flag", "fraction")
 
 T = TypeVar("T")
 
@@ -71,6 +72,10 @@ def _nonnegative(name: str, value: Any, meta: dict) -> float:
     return as_scalar(name, value, low=0.0)
 
 
+def _fraction(name: str, value: Any, meta: dict) -> float:
+    return as_scalar(name, value, low=0.0, high=1.0, low_open=True)
+
+
 def _count(name: str, value: Any, meta: dict) -> int:
     low = meta["low"]
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
@@ -97,6 +102,7 @@ _CHECKS: dict[str, Callable[[str, Any, dict], Any]] = {
     "count": _count,
     "gains": _gains,
     "flag": _flag,
+    "fraction": _fraction,
 }
 
 

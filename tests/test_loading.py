@@ -1,4 +1,4 @@
-"""robots.load: every catalogue robot loads offline and steps without NaN; Pinocchio identities;
+"""robots.load: every catalogue robot loads offline and falls conserving energy; identities;
 clear errors for unknown names, frames and broken URDF files."""
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ def _load(name: str) -> robots.Robot:
 
 
 @pytest.mark.parametrize("name", robots.available())
-def test_model_loads_and_steps_without_nan(name):
+def test_model_loads_and_falls_conserving_energy(name):
     robot = _load(name)
     assert robot.name == name
     assert robot.nv >= 2 and robot.q0.shape == (robot.nq,)
@@ -29,12 +29,27 @@ def test_model_loads_and_steps_without_nan(name):
     q, v = robot.random_configuration(rng), np.zeros(robot.nv)
     assert np.all(q >= robot.lower_position_limit - 1e-12)
     assert np.all(q <= robot.upper_position_limit + 1e-12)
-    dt = 1e-3
-    for _ in range(200):  # 0.2 s of free fall under gravity, semi-implicit Euler
+    # 0.2 s of free fall under gravity (semi-implicit Euler, symplectic, 0.25 ms steps): the
+    # energy stays within 1.5 % of what the fall exchanges (measured at most 0.99 %, the
+    # pendulum of continuous joints; 0.03-0.15 % the arms); dropping the Coriolis terms from
+    # the dynamics makes it 1.9-57 %
+    data = robot.model.createData()
+
+    def energy(q, v):
+        kinetic = pin.computeKineticEnergy(robot.model, data, q, v)
+        return kinetic + pin.computePotentialEnergy(robot.model, data, q)
+
+    dt, start, potential = 2.5e-4, energy(q, v), pin.computePotentialEnergy(robot.model, data, q)
+    drift = exchanged = 0.0
+    for _ in range(800):
         a = robot.forward_dynamics(q, v, np.zeros(robot.nv))
         v = v + dt * a
         q = robot.integrate(q, v, dt)
+        drift = max(drift, abs(energy(q, v) - start))
+        fallen = pin.computePotentialEnergy(robot.model, data, q) - potential
+        exchanged = max(exchanged, abs(fallen))
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(v))
+    assert drift <= 0.015 * exchanged + 1e-9  # J
     p, J = robot.ee_position(q), robot.ee_jacobian(q)
     assert p.shape == (3,) and J.shape == (3, robot.nv)
     assert np.all(np.isfinite(p)) and np.all(np.isfinite(J))

@@ -27,6 +27,7 @@ import functools
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.optimize import linprog
 
 import robots
 from avoidance import Point, PointSet, Sphere, Wall
@@ -51,7 +52,7 @@ from avoidance.terms import (
     TorqueLimits,
     clearance_criterion,
 )
-from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance
+from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
 from controllers.online.fused import numpy_state
 
@@ -176,8 +177,38 @@ def _pair_bounds(piece, tick) -> np.ndarray:
         return -d_ddot - piece.c1 * d_dot - piece.c0 * gap
     if isinstance(piece, NextTickDistance):
         return -d_ddot - 2.0 / piece.dt**2 * (gap + piece.dt * d_dot)
-    root = np.sqrt(2.0 * piece.b * np.maximum(gap, 1e-9))
-    return -d_ddot - d_dot * (piece.b / root + piece.k) - piece.k * root
+    b = braking_oracle(tick, piece.b)
+    root = np.sqrt(2.0 * b * np.maximum(gap, 1e-9))
+    return -d_ddot - d_dot * (b / root + piece.k) - piece.k * root
+
+
+def braking_oracle(tick, b_max: float) -> np.ndarray:
+    """Each pair's braking deceleration: a linear program's most ``d_ddot`` within the limits.
+
+    ``max g J a + d_ddot0`` subject to ``|M a + h| <= tau_limit`` (scipy's HiGHS, on
+    finite-difference pair terms and Pinocchio's CRBA and RNEA), then the settings' share of it
+    over the barrier's peak on the braking curve (``c1^2 / (2 c0)``), within [0.1, b_max].
+    """
+    ctl, model = tick.ctl, tick.robot.model
+    data = model.createData()
+    M = pin.crba(model, data, tick.q)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.rnea(model, data, tick.q, tick.v, np.zeros(model.nv))
+    limit = ctl.setup.torque_limit
+    _, _, d_ddot0 = tick.motion_terms()
+    a0, a1 = ctl.s.barrier_gains
+    share = ctl.s.braking_share / max(1.0, (a0 + a1) ** 2 / (2.0 * a0 * a1))
+    out = []
+    for row, acc in zip(tick.distance_gradient(tick.q, tick.t), d_ddot0, strict=True):
+        lp = linprog(
+            -row,
+            A_ub=np.vstack([M, -M]),
+            b_ub=np.r_[limit - h, limit + h],
+            bounds=[(None, None)] * model.nv,
+        )
+        best = np.inf if lp.status == 3 else acc - lp.fun  # status 3: unbounded (no limit)
+        out.append(min(b_max, max(0.1, share * best)))
+    return np.array(out)
 
 
 @oracle(DistanceBarrier, NextTickDistance, BrakingApproach)
@@ -474,3 +505,24 @@ def test_every_piece_class_has_an_oracle():
                 used.update(type(f) for f in getattr(piece, "families", ()))
     missing = sorted(cls.__name__ for cls in used if cls not in ORACLES)
     assert not missing, f"pieces without an oracle here: {missing}"
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_pair_brakes_with_what_the_torque_limits_give(name):
+    """Per pair, the braking row's ``b`` is the linear program's, in the pieces and the kernels.
+
+    With a cap no torque limit reaches (1000 m/s^2) the limits decide every pair's ``b``.
+    """
+    points, obstacles = CASES[name]
+    settings = ReactiveSettings(braking_deceleration=1e3)
+    ctl = ReactiveAvoidance(
+        _robot(name), obstacles=obstacles, points=points, kp=60.0, settings=settings
+    )
+    rng = np.random.default_rng(3)
+    for _ in range(STATES):
+        tick = Tick(ctl, rng)
+        expected = braking_oracle(tick, 1e3)
+        assert np.all(expected < 1e3)  # the limits, not the cap
+        np.testing.assert_allclose(tick.state.pairs.braking, expected, rtol=1e-4, atol=1e-3)
+        ctl.torque(tick.q, tick.v, *tick.cart, t=tick.t)
+        np.testing.assert_allclose(ctl.fill.brake, tick.state.pairs.braking, rtol=1e-10)

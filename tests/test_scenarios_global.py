@@ -51,7 +51,7 @@ def test_approach_from_q0_is_a_straight_line_along_the_x_axis(runs):
     res = runs[("fig4_5", "global-clip")]
     np.testing.assert_allclose(res.ee[0], [2.0, 0.0, 0.0], atol=1e-12)
     hold = res.t < scenarios.get("fig4_5").hold
-    assert np.abs(res.ee[hold, 1]).max() < 1e-3  # SPEC measured < 0.5 mm; here 0.51 mm
+    assert np.abs(res.ee[hold, 1]).max() < 0.55e-3  # SPEC measured < 0.5 mm; here 0.51 mm
     np.testing.assert_allclose(res.ee[hold][-1], [0.75, 0, 0], atol=1e-5)
 
 

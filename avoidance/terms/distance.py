@@ -121,7 +121,11 @@ class NextTickDistance(PairRows):
 
 
 class BrakingApproach(PairRows):
-    """An approach no faster than a stop at ``deceleration`` (m/s^2) allows, barrier gain (1/s)."""
+    """An approach no faster than a stop at ``deceleration`` (m/s^2) allows, barrier gain (1/s).
+
+    Where the tick's pairs carry their own deceleration from the torque limits
+    (:attr:`~avoidance.terms.pairs.PairTerms.braking`), each pair's is used instead.
+    """
 
     def __init__(
         self, names: PairNames, block: Block, deceleration: float, gain: float, **kw: Any
@@ -132,7 +136,8 @@ class BrakingApproach(PairRows):
     def bound(self, state: Any) -> np.ndarray:
         """See :func:`~avoidance.terms.formulas.braking_bound`."""
         p = state.pairs
-        return formulas.braking_bound(p.d - self.safety, p.d_dot, p.d_ddot0, self.b, self.k)
+        b = self.b if p.braking is None else p.braking
+        return formulas.braking_bound(p.d - self.safety, p.d_dot, p.d_ddot0, b, self.k)
 
 
 class KnotDistance(Rows):

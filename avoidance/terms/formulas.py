@@ -19,6 +19,10 @@ distance's acceleration at ``a = 0`` (m/s^2); ``gap = d - d_s``.
 - :func:`approach_distance`: the distance a pair may reach before its rows can act: ``d`` less
   what it closes in ``look_ahead`` s and, with ``half_inverse_b = 1 / (2 b)``, its stopping
   distance at ``b``; a pair's rows are on when this is below the activation distance.
+- :func:`braking_decelerations` (a compiled function on arrays, not a ufunc): each pair's
+  ``b`` from the torque limits at the tick's state: ``share`` of the largest
+  :math:`\ddot d = g J a + \ddot d_0` that torques within
+  :math:`\tau_{min} \le M a + h \le \tau_{max}` give, within ``[BRAKING_MIN, b_max]``.
 
 With ``NUMBA_DISABLE_JIT=1`` they are plain numpy ufuncs (``numpy.vectorize``) with the same
 values.
@@ -28,12 +32,15 @@ from __future__ import annotations
 
 import math
 
-from numba import float64, vectorize
+import numpy as np
+from numba import float64, njit, vectorize
 
 __all__ = [
     "approach_distance",
     "barrier_bound",
     "braking_bound",
+    "braking_decelerations",
+    "braking_peak",
     "clearance_weight",
     "joint_barrier_lower",
     "joint_barrier_upper",
@@ -47,6 +54,9 @@ _F5 = [float64(float64, float64, float64, float64, float64)]
 
 #: The smallest gap (m) under the braking bound's root: the bound stays finite at the wall.
 BRAKING_FLOOR = 1e-9
+#: The smallest braking deceleration (m/s^2) a pair is given, where the torque limits leave it
+#: (almost) none at the tick's state: the row then asks a slow approach, not an infinite one.
+BRAKING_MIN = 0.1
 
 
 @vectorize(_F5, **_OPTIONS)
@@ -92,3 +102,43 @@ def approach_distance(d, d_dot, look_ahead, half_inverse_b):
     """``d`` less the distance closed in ``look_ahead`` s and the stopping distance (m)."""
     closing = d_dot if d_dot < 0.0 else 0.0
     return d + look_ahead * closing - closing * closing * half_inverse_b
+
+
+def braking_peak(c0: float, c1: float) -> float:
+    r"""The most the rows ask along the braking curve, in units of its ``b`` (dimensionless).
+
+    On the curve :math:`\dot d = -\sqrt{2 b\,gap}` the braking row asks :math:`\ddot d = b`
+    and the barrier :math:`c_1 \sqrt{2 b\,gap} - c_0\,gap`, at most :math:`c_1^2 b / (2
+    c_0)` (``2 b`` for equal gains): a pair's ``b`` is its share of the torque limits'
+    deceleration divided by this, so that no row on the curve asks more than that share.
+    """
+    return max(1.0, c1 * c1 / (2.0 * c0))
+
+
+@njit(cache=True, nogil=True)
+def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, out):
+    """Each pair's braking deceleration ``b`` (m/s^2) from the torque limits, into ``out``.
+
+    The largest ``d_ddot = rows[p] . a + d_ddot0[p]`` over the accelerations that torques
+    within ``tau_min <= M a + h <= tau_max`` (N m, (nv,)) give is ``d_ddot0[p] + sum_i
+    max(w_i (tau_min - h)_i, w_i (tau_max - h)_i)`` with ``w = M^-1 rows[p]`` (``M``: the
+    mass matrix, only its upper triangle read, as Pinocchio's ``crba`` fills it; ``h``: the
+    bias torque, N m). ``out[p]`` is ``share`` of it, within ``[BRAKING_MIN, b_max]``: the
+    deceleration the pair can count on at this state, the other rows needing torque too.
+    """
+    n, pairs = h.shape[0], rows.shape[0]
+    full = np.empty((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            full[i, j] = full[j, i] = M[i, j]
+    rhs = np.empty((n, pairs))
+    for p in range(pairs):
+        for i in range(n):
+            rhs[i, p] = rows[p, i]
+    W = np.linalg.solve(full, rhs)
+    for p in range(pairs):
+        best = d_ddot0[p]
+        for i in range(n):
+            w = W[i, p]
+            best += max(w * (tau_min[i] - h[i]), w * (tau_max[i] - h[i]))
+        out[p] = min(b_max, max(share * best, BRAKING_MIN))

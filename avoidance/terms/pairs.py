@@ -19,7 +19,7 @@ import numpy as np
 from avoidance.geometry import Obstacle, Point
 from avoidance.terms import formulas
 
-__all__ = ["KnotPairs", "PairNames", "PairTerms", "knot_pairs", "pair_terms"]
+__all__ = ["Braking", "KnotPairs", "PairNames", "PairTerms", "knot_pairs", "pair_terms"]
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,8 @@ class PairTerms:
         d_ddot0: Its second derivative at zero joint acceleration (m/s^2).
         rows: ``g J``: the distance's gradient through the point's Jacobian (m/rad).
         near: Whether the pair's rows are on.
+        braking: Each pair's braking deceleration from the torque limits (m/s^2), or None
+            (every pair then has its row's own).
     """
 
     d: np.ndarray
@@ -62,11 +64,42 @@ class PairTerms:
     d_ddot0: np.ndarray
     rows: np.ndarray
     near: np.ndarray
+    braking: np.ndarray | None = None
 
     @property
     def nearest(self) -> float:
         """The smallest distance (m; inf without pairs)."""
         return float(self.d.min()) if self.d.size else np.inf
+
+
+@dataclass(frozen=True)
+class Braking:
+    """What gives each pair its braking deceleration from the torque limits.
+
+    See :func:`~avoidance.terms.formulas.braking_decelerations`.
+
+    Attributes:
+        M: The mass matrix at the tick's state (kg m^2), (nv, nv); its upper triangle is read.
+        h: The bias torque (N m), (nv,).
+        tau_min: The torque's lower limits (N m), (nv,).
+        tau_max: Its upper limits (N m), (nv,).
+        b_max: The largest deceleration a pair is given (m/s^2).
+        share: The share of the torque limits' deceleration a pair counts on (0, 1].
+    """
+
+    M: np.ndarray
+    h: np.ndarray
+    tau_min: np.ndarray
+    tau_max: np.ndarray
+    b_max: float
+    share: float
+
+    def of(self, rows: np.ndarray, d_ddot0: np.ndarray) -> np.ndarray:
+        """Each pair's deceleration (m/s^2), (P,), for its row ``g J`` and ``d_ddot0``."""
+        out = np.empty(len(d_ddot0))
+        args = (self.M, self.h, self.tau_min, self.tau_max)
+        formulas.braking_decelerations(*args, rows, d_ddot0, self.b_max, self.share, out)
+        return out
 
 
 def pair_terms(
@@ -81,6 +114,7 @@ def pair_terms(
     activation: float,
     look_ahead: float,
     half_inverse_b: float = 0.0,
+    braking: Braking | None = None,
 ) -> PairTerms:
     """The pairs of points ``(positions (m, 3), jacobians (m, 3, nv), biases (m, 3))``.
 
@@ -96,6 +130,7 @@ def pair_terms(
             is below this (m) ...
         look_ahead: ... with this look-ahead (s) ...
         half_inverse_b: ... and this ``1 / (2 b)`` (s^2/m; 0: no stopping distance).
+        braking: Each pair's own ``b`` from the torque limits, for the record; None: none.
     """
     m, o, n = len(positions), len(obstacles), v.shape[0]
     d, rate, acc = np.zeros((m, o)), np.zeros((m, o)), np.zeros((m, o))
@@ -106,9 +141,10 @@ def pair_terms(
             dij, grad, dd, ddd = ob.distance_terms(positions[i], p_dot, biases[i], t, radii[i])
             d[i, j], rate[i, j], acc[i, j] = dij, dd, ddd
             rows[i, j] = grad @ jacobians[i]
-    reach = formulas.approach_distance(d, rate, look_ahead, half_inverse_b)
-    near = reach < activation
-    return PairTerms(d.ravel(), rate.ravel(), acc.ravel(), rows.reshape(m * o, n), near.ravel())
+    rows = rows.reshape(m * o, n)
+    b = None if braking is None else braking.of(rows, acc.ravel())
+    near = formulas.approach_distance(d, rate, look_ahead, half_inverse_b) < activation
+    return PairTerms(d.ravel(), rate.ravel(), acc.ravel(), rows, near.ravel(), b)
 
 
 @dataclass(frozen=True)

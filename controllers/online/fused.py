@@ -18,8 +18,9 @@ import pinocchio as pin
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.workspace import OSQP_INFINITY
+from avoidance.terms.formulas import braking_decelerations, braking_peak
 from avoidance.terms.nullspace import clearance_gradient
-from avoidance.terms.pairs import pair_terms
+from avoidance.terms.pairs import Braking, pair_terms
 from avoidance.terms.tasks import TaskTargets
 from controllers.online import kernels
 from controllers.online.frames import PointFrames
@@ -71,6 +72,7 @@ class FusedFill:
         self.Px_joint = (1.0 + s.nullspace_weight + s.regularization) * diag
         self.state = np.zeros(Pn, dtype=np.int8)
         self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
+        self.brake = np.zeros(Pn)  # each pair's braking deceleration, m/s^2
         self._constants(s)
         bound = np.minimum(setup.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
         self.torque_bounds = np.array([-bound, bound])
@@ -138,10 +140,10 @@ class FusedFill:
             dt=dt,
             safety=s.safety_distance,
             brake_b=b,
+            brake_share=s.braking_share / braking_peak(a0 * a1, a0 + a1),
             brake_k=s.braking_gain,
             look_ahead=s.activation_time,
             activation=s.activation_distance,
-            half_inverse_b=0.5 / b,
         )
         self.qc = _record(
             kernels.QP_CONSTANTS,
@@ -156,13 +158,14 @@ class FusedFill:
         )
 
     def set_braking(self, b: float) -> None:
-        """The braking row's deceleration ``b`` (m/s^2, > 0) from the next fill on.
+        """The braking row's largest deceleration ``b`` (m/s^2, > 0) from the next fill on.
 
-        ``b`` is the deceleration a pair is assumed able to stop with. A tick that tracks a
-        plan which brakes in time for what is ahead uses a larger one than a tick that tracks
-        the reference itself (:class:`~controllers.LocalAvoidance`).
+        ``b`` is the most a pair is assumed able to stop with (its own is less where the
+        torque limits give less: :func:`~avoidance.terms.formulas.braking_decelerations`). A
+        tick that tracks a plan which brakes in time for what is ahead uses a larger one than
+        a tick that tracks the reference itself (:class:`~controllers.LocalAvoidance`).
         """
-        self.pc["brake_b"], self.pc["half_inverse_b"] = b, 0.5 / b
+        self.pc["brake_b"] = b
 
     def _static_walls(self, setup: Setup) -> None:
         """Static walls only: the pair terms are a few products (the common case)."""
@@ -173,8 +176,11 @@ class FusedFill:
             offsets = np.array([ob.offset for ob in obstacles])
             self.wall_offsets = offsets[None, :] + self.frames.radii[:, None]
 
-    def pairs(self, t: float) -> tuple[int, float]:
-        """Every pair's terms and row bound; returns (rows on, nearest in m)."""
+    def pairs(self, t: float, M: np.ndarray, h: np.ndarray) -> tuple[int, float]:
+        """Every pair's terms and row bound; returns (rows on, nearest in m).
+
+        ``M`` (upper triangle read) and ``h`` (N m) give each pair's braking deceleration.
+        """
         if not self.n_pairs:
             return 0, np.inf
         fr, d, dd, ddd, gJ = self.frames, self.d, self.dd, self.ddd, self.gJ
@@ -202,7 +208,11 @@ class FusedFill:
                     P, Pd, B, t, fr.radii
                 )
             gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-        return kernels.pair_bounds(d, dd, ddd, self.pc, self.asm.lower, self.asm.upper, self.state)
+        pc, brake = self.pc[0], self.brake
+        lo, hi = self.torque_bounds
+        braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], brake)
+        asm = self.asm
+        return kernels.pair_bounds(d, dd, ddd, brake, self.pc, asm.lower, asm.upper, self.state)
 
     def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
         """The QP's data in place; returns the task error (m, or rad for a joint task).
@@ -268,7 +278,7 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Sim
     compare with the kernels' data. ``ctl`` is a :class:`~controllers.ReactiveAvoidance`;
     ``cart`` the tool reference ``(x_ref, xd_ref, xdd_ref)`` (m, m/s, m/s^2).
     """
-    s, fr, setup = ctl.s, ctl.frames, ctl.setup
+    s, fr, setup, fill = ctl.s, ctl.frames, ctl.setup, ctl.fill
     model, data = ctl.model, ctl.data
     fr.update(q, v, kernels)
     M = pin.crba(model, data, q).copy()
@@ -285,7 +295,8 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Sim
         t,
         activation=s.activation_distance,
         look_ahead=s.activation_time,
-        half_inverse_b=0.5 / s.braking_deceleration,
+        half_inverse_b=0.5 / fill.pc["brake_b"][0],
+        braking=Braking(M, h, *fill.torque_bounds, *fill.pc[["brake_b", "brake_share"]][0]),
     )
     x_ref, xd_ref, xdd_ref = cart
     J0, tool = fr.Jp[0], fr.P[0]

@@ -55,9 +55,10 @@ _INF = 1e30  # OSQP's infinity
 _OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: The pair rows' constants: barrier ``c0 = a0 a1`` and ``c1 = a0 + a1`` (1/s^2, 1/s), the
-#: period ``dt`` (s), ``safety`` (m), the braking row's ``b`` (m/s^2) and ``k`` (1/s), the
-#: activation's look-ahead (s), distance (m) and ``1 / (2 b)``.
-_PAIR_NAMES = "c0 c1 dt safety brake_b brake_k look_ahead activation half_inverse_b"
+#: period ``dt`` (s), ``safety`` (m), the braking row's largest ``b`` (m/s^2), the share of
+#: the torque limits' deceleration it counts on and its ``k`` (1/s), the activation's
+#: look-ahead (s) and distance (m).
+_PAIR_NAMES = "c0 c1 dt safety brake_b brake_share brake_k look_ahead activation"
 PAIR_CONSTANTS = np.dtype([(name, np.float64) for name in _PAIR_NAMES.split()])
 #: The QP's constants: the null-space term's weights ``w k_d``, ``w k_g``, ``w k_p``, the
 #: influence distance (m), the joint barrier's ``b0``, ``b1`` (1/s), ``1 / dt`` and the
@@ -135,25 +136,28 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 
 @njit(**_OPTIONS)
-def pair_bounds(d, dd, ddd, constants, lower, upper, state):
+def pair_bounds(d, dd, ddd, brake, constants, lower, upper, state):
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
 
-    A pair's row is on (``state`` 1, else 0) when its approach distance is below the activation
-    distance; its bound on ``g J a`` is then the tightest of the barrier, next-tick and braking
-    bounds (``lower[:pairs]``, m/s^2), else no bound (``-1e30``); no upper bound (``1e30``).
+    A pair's row is on (``state`` 1, else 0) when its approach distance (with its stopping
+    distance at the largest braking deceleration) is below the activation distance; its bound
+    on ``g J a`` is then the tightest of the barrier, next-tick and braking bounds
+    (``lower[:pairs]``, m/s^2; the braking row at the pair's own deceleration ``brake``,
+    m/s^2), else no bound (``-1e30``); no upper bound (``1e30``).
     """
     pc = constants[0]
+    half_inverse_b = 0.5 / pc["brake_b"]
     on = 0
     smallest = math.inf
     for i in range(d.shape[0]):
         upper[i] = _INF
-        di, ri = d[i], dd[i]
+        di, ri, bi = d[i], dd[i], brake[i]
         smallest = min(smallest, di)
-        if approach_distance(di, ri, pc["look_ahead"], pc["half_inverse_b"]) < pc["activation"]:
+        if approach_distance(di, ri, pc["look_ahead"], half_inverse_b) < pc["activation"]:
             gap = di - pc["safety"]
             barrier = barrier_bound(gap, ri, ddd[i], pc["c0"], pc["c1"])
             next_tick = next_tick_bound(gap, ri, ddd[i], pc["dt"])
-            braking = braking_bound(gap, ri, ddd[i], pc["brake_b"], pc["brake_k"])
+            braking = braking_bound(gap, ri, ddd[i], bi, pc["brake_k"])
             lower[i] = max(barrier, next_tick, braking)
             state[i] = 1
             on += 1

@@ -187,7 +187,7 @@ class ReactiveAvoidance(OnlineController):
         """
         q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
         M, h = self._kinematics(q, zero)
-        self.fill.pairs(0.0)
+        self.fill.pairs(0.0, M, h)
         self.fill.qp(q, zero, M, h, ("tool", (zero3, zero3, zero3)), np.inf, zero)
         self.fill.qp(q, zero, M, h, ("joint", (q, zero, zero)), np.inf, zero)
         self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
@@ -254,7 +254,7 @@ class ReactiveAvoidance(OnlineController):
         M, h = self._kinematics(q, v)
         h = h if self.observer is None else self.observer.correct(M, h, v, t)
         t1 = perf_counter()
-        rows_on, nearest = self.fill.pairs(t)
+        rows_on, nearest = self.fill.pairs(t, M, h)
         t2 = perf_counter()
         posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
         task = ("joint", jref) if joint else ("tool", cart)

@@ -98,6 +98,10 @@ class LocalSettings:
             so the tick's row only catches what the plan did not foresee; the single-step
             form's own 5 m/s^2 would hold the arm back from a plan it can follow. Without a
             plan the tick's rows are the single-step form's.
+        braking_share: The share of the torque limits' deceleration the tick's braking row
+            counts on (:class:`ReactiveSettings`'s): all of it, since the plan brakes in time
+            (0.5, the single-step form's, holds the tick back from the plan: Fig 4.8 0.52 mm,
+            and a folding planar arm, 53737/line, 0.19 mm into the wall).
         planner_polish: OSQP's polishing in :class:`~controllers.LocalAvoidance`'s plans (``polish``
             is :class:`~controllers.HorizonAvoidance`'s own). Off by default: the tick's hard
             rows hold the plan's safety, the deviations are the same to the micrometre on every
@@ -147,6 +151,7 @@ class LocalSettings:
     tracking_kp: float = setting(400.0, "positive", "1/s^2")
     tracking_kv: float = setting(40.0, "nonnegative", "1/s")
     tick_braking_deceleration: float = setting(100.0, "positive", "m/s^2")
+    braking_share: float = setting(1.0, "fraction")
     planner_polish: bool = setting(False, "flag")
     disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
@@ -182,7 +187,12 @@ class ReactiveSettings:
             stopping distance at ``braking_deceleration`` (was ``braking_time``).
         braking_deceleration: ``b`` (m/s^2): a pair approaches no faster than it can stop at
             this deceleration (``d_dot >= -sqrt(2 b (d - d_s))``, held as a barrier of gain
-            ``braking_gain``); keep it below what the torque limits allow.
+            ``braking_gain``), or at less where the torque limits give less ...
+        braking_share: ... than lets no row ask more than this share of the deceleration that
+            torques within the limits give the pair at the tick's state (the model's: a plant
+            heavier than the model has less; see
+            :func:`~avoidance.terms.formulas.braking_decelerations` and
+            :func:`~avoidance.terms.formulas.braking_peak`).
         braking_gain: ``k`` (1/s) of that barrier.
         brake_gain: Damping of the last fallback (1/s).
         acceleration_slack_weight: Weight of the relaxed fallback's distance slacks (per
@@ -214,6 +224,7 @@ class ReactiveSettings:
     activation_distance: float = setting(0.15, "positive", "m")
     activation_time: float = setting(0.1, "positive", "s")
     braking_deceleration: float = setting(5.0, "positive", "m/s^2")
+    braking_share: float = setting(0.5, "fraction")
     braking_gain: float = setting(50.0, "positive", "1/s")
     brake_gain: float = setting(20.0, "positive", "1/s")
     acceleration_slack_weight: float = setting(1e6, "positive", "(m/s^2)^-2")
@@ -251,6 +262,7 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         influence_distance=s.influence_distance,
         brake_gain=s.brake_gain,
         braking_deceleration=s.tick_braking_deceleration,
+        braking_share=s.braking_share,
         disturbance_bandwidth=s.disturbance_bandwidth,
         disturbance_limit=s.disturbance_limit,
     )
