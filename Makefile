@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.armguard-installed
 
-.PHONY: demo test lint setup clean bench figures validation
+.PHONY: demo test lint setup clean bench figures validation docs
 
 setup: $(STAMP)
 
@@ -48,6 +48,11 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -n 2
+
+# the documentation (Sphinx, MyST pages, API from the docstrings): warnings are errors
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -E -W --keep-going -q -b html docs docs/_build/html
+	@echo "open docs/_build/html/index.html"
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache *.egg-info

@@ -1,34 +1,9 @@
-"""The ``armguard`` command.
+"""The ``armguard`` command: ``check``, ``robots``, ``list``, ``run``, ``compare``, ``sweep``.
 
-Subcommands:
-
-- ``armguard check``: the thesis arms' Pinocchio models against their closed forms, at the
-  thesis's configurations and at seeded random states; exit code 1 if any quantity disagrees
-  by more than the tolerance.
-- ``armguard robots``: the robot catalogue.
-- ``armguard list``: the registered scenarios.
-- ``armguard run NAME [--method M] [--kp KP] [--kv KV] [--dt DT] [--out DIR]``: run a scenario
-  with a global (``global-clip``, ``global-optimize``) or local (``local``, ``reactive``,
-  ``thesis-local``) method, print its figures, write ``metrics.json``, ``trajectory.npz`` and
-  the PNG figures of :mod:`controllers.viz.plots` to ``out/NAME/`` (``--no-plot``: no figures); a
-  progress bar on stderr for runs longer than a second; ``--html`` writes ``playback.html``
-  (the run in meshcat, self-contained, offline); ``--meshcat`` plays it in a live viewer on
-  127.0.0.1 (``--host`` to expose it, ``--port``, ``--loop``, ``--serve-for S``) until Ctrl-C,
-  then stops the server. Ctrl-C during the simulation saves the partial result and exits 130.
-
-- ``armguard compare NAME [--out DIR] [--sweep auto|yes|no]``: the thesis's global and local
-  pipelines and armguard's global planner and local QP on one scenario (and the thesis law's
-  step-size sweep for the planar circle): a table printed and written as ``compare.md`` and
-  ``compare.json``, and ``compare.png``, the executed paths overlaid.
-- ``armguard sweep NAME [--grid PARAM=V1,V2,...]... [--random N --seed S] [--method M]
-  [--workers K | --scheduler tcp://host:port] [--out DIR] [--resume | --overwrite]``: every
-  variant of a scenario (a grid, seeded random layouts, or both) on a Dask cluster (local by
-  default, one worker process per core; ``--workers 0``: serially, no Dask), results streamed
-  to ``out/NAME/sweep/results.jsonl`` as they finish, then ``results.csv``,
-  ``results.parquet`` (with pyarrow), ``results.md`` and ``sweep.png``; ``--parameters`` lists
-  what a grid may set. Ctrl-C keeps what finished and exits 130; ``--resume`` runs the rest.
-
-Bad arguments and armguard errors print one line to stderr and exit with code 2.
+Each subcommand's ``--help`` says what it does and ends with examples
+(:mod:`controllers.cli_help`); ``docs/getting-started.md`` has the table. Errors are one line on
+stderr and exit code 2; Ctrl-C during ``run`` saves the partial result and exits 130, during
+``sweep`` keeps every finished variant and exits 130.
 """
 
 from __future__ import annotations
@@ -38,6 +13,7 @@ import json
 import signal
 import sys
 import time
+from argparse import RawDescriptionHelpFormatter
 from collections.abc import Sequence
 from importlib import metadata
 from pathlib import Path
@@ -46,6 +22,7 @@ import numpy as np
 
 import robots
 from controllers import scenarios
+from controllers.cli_help import DESCRIPTION, subcommand
 from controllers.experiments.compare import compare, markdown_table, write_comparison
 from controllers.experiments.methods import method_names
 from controllers.experiments.runner import run
@@ -80,14 +57,16 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="armguard", description=__doc__.splitlines()[0])
+    parser = _Parser(
+        prog="armguard", description=DESCRIPTION, formatter_class=RawDescriptionHelpFormatter
+    )
     parser.add_argument(
         "--version", action="version", version=f"armguard {metadata.version('armguard')}"
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_check(sub)
-    sub.add_parser("robots", help="list the robots robots.load() offers")
-    sub.add_parser("list", help="list the registered scenarios")
+    subcommand(sub, "robots", "list the robots robots.load() offers")
+    subcommand(sub, "list", "list the registered scenarios")
     _add_run(sub)
     _add_compare(sub)
     _add_sweep(sub)
@@ -95,14 +74,14 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _add_check(sub: argparse._SubParsersAction) -> None:
-    check = sub.add_parser("check", help="cross-check the thesis arms against closed forms")
+    check = subcommand(sub, "check", "cross-check the thesis arms against closed forms")
     check.add_argument("--states", type=int, default=200, help="random states per arm (200)")
     check.add_argument("--seed", type=int, default=0, help="random seed (0)")
     check.add_argument("--tol", type=float, default=1e-9, help="pass tolerance (1e-9)")
 
 
 def _add_run(sub: argparse._SubParsersAction) -> None:
-    run = sub.add_parser("run", help="run a scenario and report its figures")
+    run = subcommand(sub, "run", "run a scenario and report its figures")
     run.add_argument("name", help="scenario name (armguard list)")
     run.add_argument("--method", choices=method_names(), help="default: the scenario's")
     run.add_argument("--kp", type=float, help="position gain (1/s^2)")
@@ -148,7 +127,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_compare(sub: argparse._SubParsersAction) -> None:
-    cmp = sub.add_parser("compare", help="the thesis's pipelines and armguard's side by side")
+    cmp = subcommand(sub, "compare", "the thesis's pipelines and armguard's side by side")
     cmp.add_argument("name", help="scenario name (armguard list)")
     cmp.add_argument("--out", default="out", help="output folder (out/)")
     cmp.add_argument(
@@ -165,7 +144,7 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
-    swp = sub.add_parser("sweep", help="many variants of a scenario, in parallel on Dask")
+    swp = subcommand(sub, "sweep", "many variants of a scenario, in parallel on Dask")
     swp.add_argument("name", help="scenario name (armguard list)")
     swp.add_argument(
         "--grid",
