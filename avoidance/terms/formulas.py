@@ -126,19 +126,26 @@ def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, o
     bias torque, N m). ``out[p]`` is ``share`` of it, within ``[BRAKING_MIN, b_max]``: the
     deceleration the pair can count on at this state, the other rows needing torque too.
     """
-    n, pairs = h.shape[0], rows.shape[0]
-    full = np.empty((n, n))
-    for i in range(n):
-        for j in range(i, n):
-            full[i, j] = full[j, i] = M[i, j]
-    rhs = np.empty((n, pairs))
-    for p in range(pairs):
-        for i in range(n):
-            rhs[i, p] = rows[p, i]
-    W = np.linalg.solve(full, rhs)
-    for p in range(pairs):
+    n = h.shape[0]
+    L, w = np.empty((n, n)), np.empty(n)
+    for j in range(n):  # Cholesky M = L L^T, from the upper triangle (n <= 7: a few flops)
+        for i in range(j, n):
+            acc = M[j, i]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(acc) if i == j else acc / L[j, j]
+    for p in range(rows.shape[0]):
+        for i in range(n):  # L y = rows[p]
+            acc = rows[p, i]
+            for k in range(i):
+                acc -= L[i, k] * w[k]
+            w[i] = acc / L[i, i]
+        for i in range(n - 1, -1, -1):  # L^T w = y
+            acc = w[i]
+            for k in range(i + 1, n):
+                acc -= L[k, i] * w[k]
+            w[i] = acc / L[i, i]
         best = d_ddot0[p]
         for i in range(n):
-            w = W[i, p]
-            best += max(w * (tau_min[i] - h[i]), w * (tau_max[i] - h[i]))
+            best += max(w[i] * (tau_min[i] - h[i]), w[i] * (tau_max[i] - h[i]))
         out[p] = min(b_max, max(share * best, BRAKING_MIN))

@@ -18,7 +18,7 @@ import pinocchio as pin
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.workspace import OSQP_INFINITY
-from avoidance.terms.formulas import braking_decelerations, braking_peak
+from avoidance.terms.formulas import braking_peak
 from avoidance.terms.nullspace import clearance_gradient
 from avoidance.terms.pairs import Braking, pair_terms
 from avoidance.terms.tasks import TaskTargets
@@ -208,11 +208,10 @@ class FusedFill:
                     P, Pd, B, t, fr.radii
                 )
             gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-        pc, brake = self.pc[0], self.brake
-        lo, hi = self.torque_bounds
-        braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], brake)
-        asm = self.asm
-        return kernels.pair_bounds(d, dd, ddd, brake, self.pc, asm.lower, asm.upper, self.state)
+        asm, bounds = self.asm, self.torque_bounds
+        return kernels.pair_bounds(
+            d, dd, ddd, gJ, M, h, bounds, self.brake, self.pc, asm.lower, asm.upper, self.state
+        )
 
     def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
         """The QP's data in place; returns the task error (m, or rad for a joint task).

@@ -32,6 +32,7 @@ from avoidance.terms.formulas import (
     approach_distance,
     barrier_bound,
     braking_bound,
+    braking_decelerations,
     clearance_weight,
     joint_barrier_lower,
     joint_barrier_upper,
@@ -136,8 +137,12 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 
 @njit(**_OPTIONS)
-def pair_bounds(d, dd, ddd, brake, constants, lower, upper, state):
+def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, brake, constants, lower, upper, state):
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
+
+    First each pair's braking deceleration ``brake`` (m/s^2) from the torque limits
+    (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m):
+    :func:`~avoidance.terms.formulas.braking_decelerations`.
 
     A pair's row is on (``state`` 1, else 0) when its approach distance (with its stopping
     distance at the largest braking deceleration) is below the activation distance; its bound
@@ -146,6 +151,8 @@ def pair_bounds(d, dd, ddd, brake, constants, lower, upper, state):
     m/s^2), else no bound (``-1e30``); no upper bound (``1e30``).
     """
     pc = constants[0]
+    lo, hi = torque_bounds[0], torque_bounds[1]
+    braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], brake)
     half_inverse_b = 0.5 / pc["brake_b"]
     on = 0
     smallest = math.inf
