@@ -217,3 +217,14 @@ def test_version_is_the_distribution_s():
 
     run = _armguard("--version")
     assert run.returncode == 0 and run.stdout.strip() == f"armguard {version('armguard')}"
+
+
+@pytest.mark.parametrize("command", ["", "check", "robots", "list", "run", "compare", "sweep"])
+def test_help_is_plain_text_and_ends_with_examples(command):
+    """No reStructuredText markup; every help ends with examples of that very command."""
+    done = _armguard(*([command] if command else []), "--help")
+    assert done.returncode == 0, done.stderr
+    text = done.stdout
+    assert "``" not in text and ":mod:" not in text and ":func:" not in text
+    examples = text[text.index("examples:") :]
+    assert f"armguard {command}".rstrip() in examples
