@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import float64, njit, vectorize
 
 __all__ = [
@@ -116,7 +115,7 @@ def braking_peak(c0: float, c1: float) -> float:
 
 
 @njit(cache=True, nogil=True)
-def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, out):
+def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, work, out):
     """Each pair's braking deceleration ``b`` (m/s^2) from the torque limits, into ``out``.
 
     The largest ``d_ddot = rows[p] . a + d_ddot0[p]`` over the accelerations that torques
@@ -125,9 +124,10 @@ def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, o
     mass matrix, only its upper triangle read, as Pinocchio's ``crba`` fills it; ``h``: the
     bias torque, N m). ``out[p]`` is ``share`` of it, within ``[BRAKING_MIN, b_max]``: the
     deceleration the pair can count on at this state, the other rows needing torque too.
+    ``work`` ((nv + 1, nv), preallocated) holds the Cholesky factor of ``M`` and one vector.
     """
     n = h.shape[0]
-    L, w = np.empty((n, n)), np.empty(n)
+    L, w = work[:n], work[n]
     for j in range(n):  # Cholesky M = L L^T, from the upper triangle (n <= 7: a few flops)
         for i in range(j, n):
             acc = M[j, i]

@@ -96,9 +96,9 @@ class Braking:
 
     def of(self, rows: np.ndarray, d_ddot0: np.ndarray) -> np.ndarray:
         """Each pair's deceleration (m/s^2), (P,), for its row ``g J`` and ``d_ddot0``."""
-        out = np.empty(len(d_ddot0))
-        args = (self.M, self.h, self.tau_min, self.tau_max)
-        formulas.braking_decelerations(*args, rows, d_ddot0, self.b_max, self.share, out)
+        out, work = np.empty(len(d_ddot0)), np.empty((len(self.h) + 1, len(self.h)))
+        args = (self.M, self.h, self.tau_min, self.tau_max, rows, d_ddot0)
+        formulas.braking_decelerations(*args, self.b_max, self.share, work, out)
         return out
 
 

@@ -73,6 +73,7 @@ class FusedFill:
         self.state = np.zeros(Pn, dtype=np.int8)
         self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
         self.brake = np.zeros(Pn)  # each pair's braking deceleration, m/s^2
+        self.brake_work = np.zeros((n + 1, n))  # its Cholesky factor of M and one vector
         self._constants(s)
         bound = np.minimum(setup.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
         self.torque_bounds = np.array([-bound, bound])
@@ -208,9 +209,21 @@ class FusedFill:
                     P, Pd, B, t, fr.radii
                 )
             gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-        asm, bounds = self.asm, self.torque_bounds
+        asm, bounds, work = self.asm, self.torque_bounds, self.brake_work
         return kernels.pair_bounds(
-            d, dd, ddd, gJ, M, h, bounds, self.brake, self.pc, asm.lower, asm.upper, self.state
+            d,
+            dd,
+            ddd,
+            gJ,
+            M,
+            h,
+            bounds,
+            work,
+            self.brake,
+            self.pc,
+            asm.lower,
+            asm.upper,
+            self.state,
         )
 
     def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:

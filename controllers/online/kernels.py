@@ -137,12 +137,12 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 
 @njit(**_OPTIONS)
-def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, brake, constants, lower, upper, state):
+def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, work, brake, constants, lower, upper, state):
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
 
     First each pair's braking deceleration ``brake`` (m/s^2) from the torque limits
-    (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m):
-    :func:`~avoidance.terms.formulas.braking_decelerations`.
+    (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m; ``work`` (nv + 1,
+    nv) scratch): :func:`~avoidance.terms.formulas.braking_decelerations`.
 
     A pair's row is on (``state`` 1, else 0) when its approach distance (with its stopping
     distance at the largest braking deceleration) is below the activation distance; its bound
@@ -152,7 +152,7 @@ def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, brake, constants, lower, up
     """
     pc = constants[0]
     lo, hi = torque_bounds[0], torque_bounds[1]
-    braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], brake)
+    braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], work, brake)
     half_inverse_b = 0.5 / pc["brake_b"]
     on = 0
     smallest = math.inf
