@@ -57,7 +57,8 @@ _OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 #: The pair rows' constants: barrier ``c0 = a0 a1`` and ``c1 = a0 + a1`` (1/s^2, 1/s), the
 #: period ``dt`` (s), ``safety`` (m), the braking row's largest ``b`` (m/s^2), the share of
-#: the torque limits' deceleration it counts on and its ``k`` (1/s), the activation's
+#: the torque limits' deceleration a pair's ``b`` is (``braking_share`` over
+#: :func:`~avoidance.terms.formulas.braking_peak`) and its ``k`` (1/s), the activation's
 #: look-ahead (s) and distance (m).
 _PAIR_NAMES = "c0 c1 dt safety brake_b brake_share brake_k look_ahead activation"
 PAIR_CONSTANTS = np.dtype([(name, np.float64) for name in _PAIR_NAMES.split()])

@@ -185,14 +185,15 @@ class ReactiveSettings:
         activation_distance: A pair's row is on when it is nearer than this (m) ...
         activation_time: ... or would be within this time (s) at its approach speed, plus its
             stopping distance at ``braking_deceleration`` (was ``braking_time``).
-        braking_deceleration: ``b`` (m/s^2): a pair approaches no faster than it can stop at
-            this deceleration (``d_dot >= -sqrt(2 b (d - d_s))``, held as a barrier of gain
-            ``braking_gain``), or at less where the torque limits give less ...
-        braking_share: ... than lets no row ask more than this share of the deceleration that
-            torques within the limits give the pair at the tick's state (the model's: a plant
-            heavier than the model has less; see
+        braking_deceleration: The largest ``b`` (m/s^2): a pair approaches no faster than it
+            can stop at its own ``b`` (``d_dot >= -sqrt(2 b (d - d_s))``, held as a barrier of
+            gain ``braking_gain``), which is this or less where the torque limits give less.
+        braking_share: A pair's ``b`` is at most this share of the deceleration that torques
+            within the limits give it at the tick's state, divided by the barrier's peak on
+            the braking curve, so that no row on the curve asks more than that share (of the
+            model's deceleration: a plant heavier than the model has less). See
             :func:`~avoidance.terms.formulas.braking_decelerations` and
-            :func:`~avoidance.terms.formulas.braking_peak`).
+            :func:`~avoidance.terms.formulas.braking_peak`.
         braking_gain: ``k`` (1/s) of that barrier.
         brake_gain: Damping of the last fallback (1/s).
         acceleration_slack_weight: Weight of the relaxed fallback's distance slacks (per
