@@ -208,6 +208,16 @@ def test_without_the_single_step_rung_the_counterexample_goes_in():
         _check("planar_2link", _Fixed(171, "line", 0), old_ladder)
 
 
+# Found by targeted searches on the mismatched plant (other hypothesis seeds): the CRS elbow
+# brakes late on a plant 20 % heavier than the model, 0.23 and 0.10 mm in, when the tick counted
+# on all of the torque limits' deceleration (braking_share 1.0) at the state it was in, where the
+# arm was moving into poses that give less. The tick now counts on 0.8 of what falls to by the
+# end of the stop (formulas.braking_along_stop).
+@pytest.mark.parametrize("case", [(5729054, "line", 1), (5904, "hold", 0)])
+def test_the_elbow_brakes_in_time_on_a_heavier_plant(case):
+    _check("crs_3dof", _Fixed(*case), LocalAvoidance, plant="mismatch")
+
+
 @_settings(70)
 @given(data=st.data())
 def test_crs_arm_never_enters_the_wall(data):

@@ -22,7 +22,9 @@ distance's acceleration at ``a = 0`` (m/s^2); ``gap = d - d_s``.
 - :func:`braking_decelerations` (a compiled function on arrays, not a ufunc): each pair's
   ``b`` from the torque limits at the tick's state: ``share`` of the largest
   :math:`\ddot d = g J a + \ddot d_0` that torques within
-  :math:`\tau_{min} \le M a + h \le \tau_{max}` give, within ``[BRAKING_MIN, b_max]``.
+  :math:`\tau_{min} \le M a + h \le \tau_{max}` give, within ``[BRAKING_MIN, b_max]``;
+  :func:`braking_along_stop` lowers it to its first-order value at the end of the pair's stop
+  where it falls from tick to tick (the arm moving into poses that give less).
 
 With ``NUMBA_DISABLE_JIT=1`` they are plain numpy ufuncs (``numpy.vectorize``) with the same
 values.
@@ -37,6 +39,7 @@ from numba import float64, njit, vectorize
 __all__ = [
     "approach_distance",
     "barrier_bound",
+    "braking_along_stop",
     "braking_bound",
     "braking_decelerations",
     "braking_peak",
@@ -149,3 +152,23 @@ def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, w
         for i in range(n):
             best += max(w[i] * (tau_min[i] - h[i]), w[i] * (tau_max[i] - h[i]))
         out[p] = min(b_max, max(share * best, BRAKING_MIN))
+
+
+@njit(cache=True, nogil=True)
+def braking_along_stop(b, last, d_dot, dt, b_max):
+    """Each pair's ``b`` (m/s^2, in place) lowered to what it falls to by the end of its stop.
+
+    ``b`` holds the deceleration at this state, ``last`` the one at the last tick (0: none yet;
+    overwritten with ``b``), ``d_dot`` (m/s) the pairs' distance rates and ``dt`` (s) the
+    period. Where ``b`` falls (the arm moving into a pose whose torque limits give less along
+    the pair) while the pair closes, ``b`` becomes its first-order value at the end of the stop
+    it brakes for, ``b + (db/dt) |d_dot| / b``, at least :data:`BRAKING_MIN`; then at most
+    ``b_max``. A fall to less than half in one tick is a jump of state (a new motion), not a
+    motion, and is let be.
+    """
+    for p in range(b.shape[0]):
+        now, before = b[p], last[p]
+        last[p] = now
+        if 0.5 * before < now < before and d_dot[p] < 0.0:  # more: a jump of state
+            now = max(now + (now - before) / dt * (-d_dot[p] / now), BRAKING_MIN)
+        b[p] = min(now, b_max)

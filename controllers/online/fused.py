@@ -74,6 +74,8 @@ class FusedFill:
         self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
         self.brake = np.zeros(Pn)  # each pair's braking deceleration, m/s^2
         self.brake_work = np.zeros((n + 1, n))  # its Cholesky factor of M and one vector
+        self.brake_last = np.zeros(Pn)  # the last tick's b (m/s^2; 0: none yet)
+        self.last_time = -np.inf  # the last tick's time (s)
         self._constants(s)
         bound = np.minimum(setup.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
         self.torque_bounds = np.array([-bound, bound])
@@ -180,10 +182,15 @@ class FusedFill:
     def pairs(self, t: float, M: np.ndarray, h: np.ndarray) -> tuple[int, float]:
         """Every pair's terms and row bound; returns (rows on, nearest in m).
 
-        ``M`` (upper triangle read) and ``h`` (N m) give each pair's braking deceleration.
+        ``M`` (upper triangle read) and ``h`` (N m) give each pair's braking deceleration;
+        a tick that does not follow the last one by the period (a new motion) forgets the last
+        tick's decelerations.
         """
         if not self.n_pairs:
             return 0, np.inf
+        if abs(t - self.last_time - self.setup.dt) > 1e-3 * self.setup.dt:
+            self.brake_last[:] = 0.0
+        self.last_time = t
         fr, d, dd, ddd, gJ = self.frames, self.d, self.dd, self.ddd, self.gJ
         if self.walls is not None:
             kernels.wall_pairs(
@@ -220,6 +227,7 @@ class FusedFill:
             bounds,
             work,
             self.brake,
+            self.brake_last,
             self.pc,
             asm.lower,
             asm.upper,

@@ -31,6 +31,7 @@ from numba import njit
 from avoidance.terms.formulas import (
     approach_distance,
     barrier_bound,
+    braking_along_stop,
     braking_bound,
     braking_decelerations,
     clearance_weight,
@@ -138,12 +139,16 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 
 @njit(**_OPTIONS)
-def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, work, brake, constants, lower, upper, state):
+def pair_bounds(
+    d, dd, ddd, gJ, M, h, torque_bounds, work, brake, last, constants, lower, upper, state
+):
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
 
     First each pair's braking deceleration ``brake`` (m/s^2) from the torque limits
     (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m; ``work`` (nv + 1,
-    nv) scratch): :func:`~avoidance.terms.formulas.braking_decelerations`.
+    nv) scratch): :func:`~avoidance.terms.formulas.braking_decelerations`, lowered to what it
+    falls to by the end of the pair's stop (``last``: the last tick's, (P,), m/s^2;
+    :func:`~avoidance.terms.formulas.braking_along_stop`).
 
     A pair's row is on (``state`` 1, else 0) when its approach distance (with its stopping
     distance at the largest braking deceleration) is below the activation distance; its bound
@@ -153,7 +158,8 @@ def pair_bounds(d, dd, ddd, gJ, M, h, torque_bounds, work, brake, constants, low
     """
     pc = constants[0]
     lo, hi = torque_bounds[0], torque_bounds[1]
-    braking_decelerations(M, h, lo, hi, gJ, ddd, pc["brake_b"], pc["brake_share"], work, brake)
+    braking_decelerations(M, h, lo, hi, gJ, ddd, _INF, pc["brake_share"], work, brake)
+    braking_along_stop(brake, last, dd, pc["dt"], pc["brake_b"])
     half_inverse_b = 0.5 / pc["brake_b"]
     on = 0
     smallest = math.inf

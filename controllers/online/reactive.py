@@ -193,6 +193,7 @@ class ReactiveAvoidance(OnlineController):
         self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
         self.assembly.lower[: self.n_pairs] = -OSQP_INFINITY
         self.fill.state[:] = 0
+        self.fill.brake_last[:], self.fill.last_time = 0.0, -np.inf
 
     def __repr__(self) -> str:
         return (
@@ -205,6 +206,7 @@ class ReactiveAvoidance(OnlineController):
         self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
         self.posture = self._posture_given
         self.ticks = 0
+        self.fill.brake_last[:], self.fill.last_time = 0.0, -np.inf
         if self.observer is not None:
             self.observer.reset()
 

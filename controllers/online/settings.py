@@ -99,9 +99,12 @@ class LocalSettings:
             form's own 5 m/s^2 would hold the arm back from a plan it can follow. Without a
             plan the tick's rows are the single-step form's.
         braking_share: The share of the torque limits' deceleration the tick's braking row
-            counts on (:class:`ReactiveSettings`'s): all of it, since the plan brakes in time
-            (0.5, the single-step form's, holds the tick back from the plan: Fig 4.8 0.52 mm,
-            and a folding planar arm, 53737/line, 0.19 mm into the wall).
+            counts on (:class:`ReactiveSettings`'s). 0.8: the plan brakes in time, so the tick
+            may count on more than the single-step form's 0.5 (which holds the tick back from
+            the plan: Fig 4.8 0.52 mm, and a folding planar arm, 53737/line, 0.19 mm into the
+            wall), and the fifth it leaves over is the margin for a plant heavier than the
+            model (1.0 lets a CRS arm 20 % heavier than its model 0.23 mm into the wall,
+            5729054/line; on a plant up to a fraction ``e`` heavier, use at most ``1/(1+e)``).
         planner_polish: OSQP's polishing in :class:`~controllers.LocalAvoidance`'s plans (``polish``
             is :class:`~controllers.HorizonAvoidance`'s own). Off by default: the tick's hard
             rows hold the plan's safety, the deviations are the same to the micrometre on every
@@ -151,7 +154,7 @@ class LocalSettings:
     tracking_kp: float = setting(400.0, "positive", "1/s^2")
     tracking_kv: float = setting(40.0, "nonnegative", "1/s")
     tick_braking_deceleration: float = setting(100.0, "positive", "m/s^2")
-    braking_share: float = setting(1.0, "fraction")
+    braking_share: float = setting(0.8, "fraction")
     planner_polish: bool = setting(False, "flag")
     disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
