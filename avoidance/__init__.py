@@ -26,6 +26,7 @@ from avoidance.planning import (
     trajectory_clearance,
 )
 from avoidance.points import PointSet, obstacle_distances, wall_distances
+from avoidance.shapes import Box, Capsule, ConvexMesh, ConvexSolid, Cylinder
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 from robots.moved import keep
@@ -36,8 +37,13 @@ keep({"avoidance.planner": "avoidance.planning", "avoidance.sparse": "avoidance.
 __all__ = [
     "METHODS",
     "ArmguardError",
+    "Box",
+    "Capsule",
     "Circle",
     "Clipped",
+    "ConvexMesh",
+    "ConvexSolid",
+    "Cylinder",
     "Hold",
     "InvalidParameter",
     "JointReference",

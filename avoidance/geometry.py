@@ -33,7 +33,7 @@ import numpy as np
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
-__all__ = ["FD_STEP", "Obstacle", "Point", "Sphere", "Wall", "tool_point"]
+__all__ = ["FD_STEP", "Obstacle", "Point", "Sphere", "Translation", "Wall", "tool_point"]
 
 #: Time step (s) of the central differences that give a moving obstacle's rate and acceleration
 #: when no rate function is given.
@@ -130,6 +130,42 @@ class Obstacle(ABC):
             np.array(dd, dtype=float),
             np.array(ddd, dtype=float),
         )
+
+
+class Translation:
+    """A position in time, ``t -> (3,)`` (m), with its rate and acceleration.
+
+    Args:
+        name: The argument's name, for errors.
+        position: ``t -> position`` (m, (3,)).
+        rate: ``t -> d position / dt`` (m/s, (3,)); None: central differences of ``position``
+            (step :data:`FD_STEP`), as is the acceleration (of ``rate`` when it is given).
+    """
+
+    def __init__(
+        self, name: str, position: Callable[[float], Any], rate: Callable[[float], Any] | None
+    ) -> None:
+        self._at = _time_function(name, position, 3)
+        self._rate = None if rate is None else _time_function(f"{name}_rate", rate, 3)
+
+    def at(self, t: float) -> np.ndarray:
+        """Position (m) at time ``t`` (s), (3,)."""
+        return self._at(t)
+
+    def rate(self, t: float) -> np.ndarray:
+        """Rate (m/s) at time ``t`` (s), (3,)."""
+        if self._rate is not None:
+            return self._rate(t)
+        h = FD_STEP
+        return (self._at(t + h) - self._at(t - h)) / (2.0 * h)
+
+    def acceleration(self, t: float) -> np.ndarray:
+        """Acceleration (m/s^2) at time ``t`` (s), (3,)."""
+        h = FD_STEP
+        if self._rate is not None:
+            return (self._rate(t + h) - self._rate(t - h)) / (2.0 * h)
+        f = self._at
+        return (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h)
 
 
 class Wall(Obstacle):
@@ -292,23 +328,19 @@ class Sphere(Obstacle):
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
         self.name = str(name)
         if callable(center):
-            self._center_fn = _time_function("center", center, 3)
-            self._velocity_fn = (
-                None if velocity is None else _time_function("velocity", velocity, 3)
-            )
-            self.center = self._center_fn(0.0)
+            self._motion: Translation | None = Translation("center", center, velocity)
+            self.center = self._motion.at(0.0)
         else:
             if velocity is not None:
                 raise InvalidParameter("velocity", velocity, "None for a constant centre")
-            self._center_fn = None
-            self._velocity_fn = None
+            self._motion = None
             self.center = as_vector("center", center, 3)
         self.center.setflags(write=False)
 
     @property
     def moving(self) -> bool:
         """Whether the centre is a function of time."""
-        return self._center_fn is not None
+        return self._motion is not None
 
     def __repr__(self) -> str:
         c = "<moving>" if self.moving else "(" + ", ".join(f"{x:g}" for x in self.center) + ")"
@@ -316,26 +348,15 @@ class Sphere(Obstacle):
 
     def center_at(self, t: float) -> np.ndarray:
         """Centre (m) at time ``t`` (s), shape (3,)."""
-        return self.center if self._center_fn is None else self._center_fn(t)
+        return self.center if self._motion is None else self._motion.at(t)
 
     def velocity_at(self, t: float) -> np.ndarray:
         """Centre velocity (m/s) at time ``t`` (s), shape (3,)."""
-        if self._center_fn is None:
-            return np.zeros(3)
-        if self._velocity_fn is not None:
-            return self._velocity_fn(t)
-        h = FD_STEP
-        return (self._center_fn(t + h) - self._center_fn(t - h)) / (2.0 * h)
+        return np.zeros(3) if self._motion is None else self._motion.rate(t)
 
     def acceleration_at(self, t: float) -> np.ndarray:
         """Centre acceleration (m/s^2) at time ``t`` (s), shape (3,)."""
-        if self._center_fn is None:
-            return np.zeros(3)
-        h = FD_STEP
-        if self._velocity_fn is not None:
-            return (self._velocity_fn(t + h) - self._velocity_fn(t - h)) / (2.0 * h)
-        f = self._center_fn
-        return (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h)
+        return np.zeros(3) if self._motion is None else self._motion.acceleration(t)
 
     def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
         """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)); negative inside."""
@@ -343,10 +364,10 @@ class Sphere(Obstacle):
 
     def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`Obstacle.distance_field`."""
-        if self._center_fn is None:
+        if self._motion is None:
             r = p - self.center
         else:
-            r = p - np.array([self._center_fn(tk) for tk in t])[:, None, :]
+            r = p - np.array([self._motion.at(tk) for tk in t])[:, None, :]
         rho = np.linalg.norm(r, axis=-1)
         safe = np.where(rho > 1e-12, rho, 1.0)
         g = np.where((rho > 1e-12)[..., None], r / safe[..., None], np.array([1.0, 0.0, 0.0]))

@@ -26,6 +26,7 @@ from conftest import interruptible
 
 import robots
 from avoidance.geometry import Point, Sphere, Wall
+from avoidance.shapes import Box, Capsule, ConvexMesh, Cylinder
 from controllers import scenarios
 from controllers.experiments.runner import run
 from controllers.online import LocalSettings
@@ -184,6 +185,41 @@ def test_a_wall_is_a_slab_on_its_forbidden_side_and_a_moving_wall_moves(planar):
     keys = _track(pb, f"{ROOT}/obstacles/2_ball", "position")
     for (_, p), tick in zip(keys, pb.frame_ticks, strict=True):
         np.testing.assert_allclose(p, ball.center_at(pb.result.t[tick]), atol=1e-6)
+
+
+def test_boxes_cylinders_capsules_and_meshes_are_drawn_where_they_are(planar):
+    turn = pin.utils.rpyToMatrix(0.3, -0.2, 0.5)
+    solids = [
+        Box((0.6, 0.1, 0.0), (0.05, 0.1, 0.02), turn, name="box"),
+        Cylinder((0.5, -0.3, 0.0), (0.0, 1.0, 1.0), 0.03, 0.1, name="post"),
+        Capsule((0.4, 0.4, 0.0), (0.5, 0.45, 0.05), 0.03, motion=lambda t: (0.0, -0.1 * t, 0.0)),
+        ConvexMesh(
+            np.random.default_rng(1).normal(scale=0.05, size=(12, 3)) + np.r_[0.7, -0.2, 0.0]
+        ),
+    ]
+    pb = Playback(_swing(planar, 1.0), robot=planar, obstacles=solids)
+    tree = _unpack_tree(pb)
+    for i, solid in enumerate(solids):
+        node = tree["meshcat/" + f"{ROOT}/obstacles/{i}_{solid.name}"]
+        T = np.array(node["set_transform"][-1]["matrix"]).reshape(4, 4).T
+        geometry = node["set_object"][-1]["object"]["geometries"][0]
+        if geometry["type"] == "BufferGeometry":  # a hull's triangles: every vertex on the skin
+            packed = geometry["data"]["attributes"]["position"]["array"]  # float32, packed
+            V = np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3).astype(float)
+            skin = solid.distance(V @ T[:3, :3].T + T[:3, 3])
+            np.testing.assert_allclose(skin, 0.0, atol=1e-6)
+        elif geometry["type"] == "BoxGeometry":
+            np.testing.assert_allclose(T[:3, :3], solid.rotation, atol=1e-12)
+            np.testing.assert_allclose(T[:3, 3], solid.center, atol=1e-12)
+            sides = [geometry["width"], geometry["height"], geometry["depth"]]
+            np.testing.assert_allclose(sides, 2 * solid.half_extents)
+        else:  # meshcat's cylinder lies along its y axis
+            assert geometry["type"] == "CylinderGeometry"
+            np.testing.assert_allclose(T[:3, 1], solid.axis, atol=1e-12)
+            assert geometry["height"] == pytest.approx(2 * solid.half_length)
+    keys = _track(pb, f"{ROOT}/obstacles/2_capsule", "position")
+    for (_, p), tick in zip(keys, pb.frame_ticks, strict=True):
+        np.testing.assert_allclose(p, solids[2].center_at(pb.result.t[tick]), atol=1e-6)
 
 
 def test_point_halos_show_the_controllers_rows(planar_local):

@@ -160,6 +160,12 @@ class FusedFill:
             binding=BINDING,
         )
 
+    def forget(self) -> None:
+        """Forget the pairs' rows and the last tick's decelerations (a new motion)."""
+        self.asm.lower[: self.n_pairs] = -OSQP_INFINITY
+        self.state[:] = 0
+        self.brake_last[:], self.last_time = 0.0, -np.inf
+
     def set_braking(self, b: float) -> None:
         """The braking row's largest deceleration ``b`` (m/s^2, > 0) from the next fill on.
 

@@ -41,7 +41,7 @@ import pinocchio as pin
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import Assembly, Block, OsqpWorkspace, RelaxedProblem, Soft, Tightest, Variables
-from avoidance.qp.workspace import OSQP_INFINITY, SOLVED, SOLVED_INACCURATE, WorkspaceFactory
+from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, WorkspaceFactory
 from avoidance.terms import (
     AccelerationTask,
     BrakingApproach,
@@ -191,9 +191,7 @@ class ReactiveAvoidance(OnlineController):
         self.fill.qp(q, zero, M, h, ("tool", (zero3, zero3, zero3)), np.inf, zero)
         self.fill.qp(q, zero, M, h, ("joint", (q, zero, zero)), np.inf, zero)
         self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
-        self.assembly.lower[: self.n_pairs] = -OSQP_INFINITY
-        self.fill.state[:] = 0
-        self.fill.brake_last[:], self.fill.last_time = 0.0, -np.inf
+        self.fill.forget()
 
     def __repr__(self) -> str:
         return (
@@ -206,7 +204,7 @@ class ReactiveAvoidance(OnlineController):
         self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
         self.posture = self._posture_given
         self.ticks = 0
-        self.fill.brake_last[:], self.fill.last_time = 0.0, -np.inf
+        self.fill.forget()
         if self.observer is not None:
             self.observer.reset()
 

@@ -39,9 +39,11 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point, Sphere, Wall, tool_point
 from avoidance.points import PointSet
+from avoidance.shapes import ConvexSolid
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult
 from controllers.viz.meshcat_import import Animation, mg
+from controllers.viz.solids import solid_geometry, solid_placement
 from controllers.viz.static_html import SceneRecorder
 from controllers.viz.viewer_server import LOOPBACK, ViewerServer
 from robots.errors import InvalidParameter
@@ -60,6 +62,7 @@ COLORS = {
     "executed": 0xD02020,
     "wall": 0xE08A1E,
     "sphere": 0xE08A1E,
+    "solid": 0xE08A1E,
     "point": 0x2E9E44,
     "rows_on": 0xF2B705,
     "binding": 0xE0115F,
@@ -215,7 +218,9 @@ class Playback:
             joints.append([m.translation.copy() for m in data.oMi])
         joints = np.asarray(joints).reshape(-1, 3)
         extra = [self.result.ee_ref[np.all(np.isfinite(self.result.ee_ref), axis=1)]]
-        extra += [ob.center.reshape(1, 3) for ob in self.obstacles if isinstance(ob, Sphere)]
+        extra += [
+            ob.center.reshape(1, 3) for ob in self.obstacles if isinstance(ob, Sphere | ConvexSolid)
+        ]
         cloud = np.vstack([joints, *extra])
         lo, hi = cloud.min(axis=0), cloud.max(axis=0)
         centre = 0.5 * (lo + hi)
@@ -417,6 +422,11 @@ def _obstacle_node(node: Any, ob: Any, R: np.ndarray | None, centre: np.ndarray,
             return T
 
         return sphere_at
+    if isinstance(ob, ConvexSolid):
+        geometry, fixed = solid_geometry(ob)
+        material = mg.MeshLambertMaterial(color=COLORS["solid"], opacity=0.45, transparent=True)
+        node.set_object(geometry, material)
+        return lambda t: solid_placement(ob, t, fixed)
     return None
 
 

@@ -1,0 +1,97 @@
+"""Property: no checked Panda point goes into a box or a capsule by more than 0.05 mm, and no NaN.
+
+Hypothesis draws (derandomized) a start configuration, a solid ahead of the tool (a box of
+random size and turn, or a capsule of random axis, 2-8 cm off), and a straight reference through
+it; 0.4 s closed-loop at 1 ms on the Pinocchio plant, for both on-line forms. The clearances are
+recomputed from the recorded joint positions by :mod:`avoidance.shapes`, whose distances
+``tests/test_shapes.py`` checks against coal.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import robots
+from avoidance import Box, Capsule, Line, Point
+from controllers import LocalAvoidance, ReactiveAvoidance, simulate
+from controllers.experiments.metrics import point_clearances
+
+PENETRATION = 0.05e-3  # m
+POINTS = [Point("panda_hand_tcp"), Point("panda_link4"), Point("panda_link6")]
+DURATION = 0.4  # s
+
+
+@functools.cache
+def _panda() -> robots.Robot:
+    return robots.load("panda")
+
+
+def _turn(rng: np.random.Generator) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    return q if np.linalg.det(q) > 0 else -q
+
+
+def _case(seed: int, kind: str):
+    robot, rng = _panda(), np.random.default_rng(seed)
+    q0 = robot.random_configuration(rng)
+    tool = robot.frame_position(q0, "panda_hand_tcp")
+    ahead = rng.normal(size=3)
+    ahead /= np.linalg.norm(ahead)
+    margin = rng.uniform(0.02, 0.08)
+    if kind == "box":
+        half = rng.uniform(0.02, 0.12, 3)
+        solid = Box(tool, half, _turn(rng))
+    else:
+        axis = rng.normal(size=3)
+        axis -= (axis @ ahead) * ahead  # across the way ahead
+        axis *= rng.uniform(0.05, 0.2) / np.linalg.norm(axis)
+        solid = Capsule(tool - axis, tool + axis, rng.uniform(0.02, 0.06))
+    # slide the solid along the way ahead until the tool is `margin` off it
+    depth = -float(solid.distance(tool))
+    shift = (depth + margin) * ahead
+    solid = (
+        Box(solid.center + shift, solid.half_extents, solid.rotation)
+        if kind == "box"
+        else Capsule(solid.ends[0] + shift, solid.ends[1] + shift, solid.radius)
+    )
+    reference = Line(tool, tool + (depth + margin + 0.15) * ahead, rng.uniform(0.1, 0.4))
+    return robot, q0, solid, reference
+
+
+def _check(seed: int, kind: str, form: type) -> None:
+    robot, q0, solid, reference = _case(seed, kind)
+    start = point_clearances(robot, q0[None], [solid], POINTS)
+    assume(start.min() > 0.01)  # every point starts clear
+    ctl = form(robot, obstacles=[solid], points=POINTS, kp=100.0, reference=reference)
+    res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=np.zeros(robot.nv))
+    assert np.all(np.isfinite(res.tau))
+    clear = point_clearances(robot, res.q, [solid], POINTS)
+    assert clear.min() >= -PENETRATION, (
+        f"{solid!r}: penetration {-clear.min() * 1e3:.4f} mm; fallbacks {ctl.failures}"
+    )
+
+
+_SETTINGS = settings(
+    max_examples=12,
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+
+
+@_SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_single_step_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
+    _check(seed, kind, ReactiveAvoidance)
+
+
+@_SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_look_ahead_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
+    _check(seed, kind, LocalAvoidance)
