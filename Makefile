@@ -30,7 +30,7 @@ $(BENCH_STAMP): $(STAMP)
 # every committed benchmarks/results/*.md but the validation, regenerated (about 25 minutes on
 # 2 cores)
 bench: $(BENCH_STAMP)
-	cd benchmarks && for s in tick realtime scaling peers local_scenarios robustness global_planning playback long_run; do \
+	cd benchmarks && for s in tick realtime scaling collision peers local_scenarios robustness global_planning playback long_run; do \
 	  ../$(BIN)/python $$s.py || exit 1; done
 	cd benchmarks && ../$(BIN)/python sweeps.py step-size && ../$(BIN)/python sweeps.py scaling
 

@@ -91,6 +91,11 @@ class ConvexSolid(Obstacle):
         elif motion_rate is not None:
             raise InvalidParameter("motion_rate", motion_rate, "None for a solid that stays")
 
+    @property
+    def bounding_radius(self) -> float:
+        """The radius (m) of a ball about the centre that holds the solid."""
+        raise NotImplementedError
+
     def body_distance(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Distances (m, (N,)), gradients ((N, 3)) and Hessians (1/m, (N, 3, 3)) of points.
 
@@ -187,6 +192,11 @@ class Box(ConvexSolid):
             raise InvalidParameter("half_extents", half_extents, "three lengths > 0 (m)")
         self.half_extents.setflags(write=False)
 
+    @property
+    def bounding_radius(self) -> float:
+        """See :attr:`ConvexSolid.bounding_radius`."""
+        return float(np.linalg.norm(self.half_extents))
+
     def __repr__(self) -> str:
         c, e = (", ".join(f"{x:g}" for x in v) for v in (self.center, self.half_extents))
         return f"Box(center=({c}), half_extents=({e}){self._motion_text()}, name={self.name!r})"
@@ -245,6 +255,11 @@ class Capsule(ConvexSolid):
         self.half_length = 0.5 * float(np.linalg.norm(axis))
         self.axis = axis / (2.0 * self.half_length) if self.half_length > 0.0 else _EYE[2]
         self.axis.setflags(write=False)
+
+    @property
+    def bounding_radius(self) -> float:
+        """See :attr:`ConvexSolid.bounding_radius`."""
+        return self.half_length + self.radius
 
     @property
     def ends(self) -> tuple[np.ndarray, np.ndarray]:
@@ -318,6 +333,11 @@ class Cylinder(ConvexSolid):
         self.axis.setflags(write=False)
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
         self.half_length = as_scalar("half_length", half_length, low=0.0, low_open=True)
+
+    @property
+    def bounding_radius(self) -> float:
+        """See :attr:`ConvexSolid.bounding_radius`."""
+        return float(np.hypot(self.radius, self.half_length))
 
     def __repr__(self) -> str:
         c, u = (", ".join(f"{x:g}" for x in v) for v in (self.center, self.axis))
@@ -403,6 +423,11 @@ class ConvexMesh(ConvexSolid):
         self._probe = coal.Sphere(0.0)
         self._request = coal.DistanceRequest()
         self._origin = coal.Transform3s()
+
+    @property
+    def bounding_radius(self) -> float:
+        """See :attr:`ConvexSolid.bounding_radius`."""
+        return float(np.linalg.norm(self.vertices, axis=1).max())
 
     def __repr__(self) -> str:
         return (

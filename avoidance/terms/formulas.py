@@ -26,6 +26,10 @@ distance's acceleration at ``a = 0`` (m/s^2); ``gap = d - d_s``.
   :func:`braking_along_stop` lowers it to its first-order value at the end of the pair's stop
   where it falls from tick to tick (the arm moving into poses that give less).
 
+- :func:`material_point` (compiled, on arrays): a point fixed to a body, its Jacobian,
+  velocity and classical bias acceleration from Pinocchio's world joint Jacobians (the
+  single-step tick's points and the collision pairs' witness points).
+
 With ``NUMBA_DISABLE_JIT=1`` they are plain numpy ufuncs (``numpy.vectorize``) with the same
 values.
 """
@@ -46,6 +50,7 @@ __all__ = [
     "clearance_weight",
     "joint_barrier_lower",
     "joint_barrier_upper",
+    "material_point",
     "next_tick_bound",
 ]
 
@@ -162,13 +167,58 @@ def braking_along_stop(b, last, d_dot, dt, b_max):
     overwritten with ``b``), ``d_dot`` (m/s) the pairs' distance rates and ``dt`` (s) the
     period. Where ``b`` falls (the arm moving into a pose whose torque limits give less along
     the pair) while the pair closes, ``b`` becomes its first-order value at the end of the stop
-    it brakes for, ``b + (db/dt) |d_dot| / b``, at least :data:`BRAKING_MIN`; then at most
-    ``b_max``. A fall to less than half in one tick is a jump of state (a new motion), not a
-    motion, and is let be.
+    it brakes for, ``b + (db/dt) |d_dot| / b``, but no less than half of ``b`` (a pair whose
+    terms jump, as a collision pair's when its closest points move to another vertex, would
+    otherwise extrapolate the jump); then at most ``b_max``. A fall to less than half in one
+    tick is a jump of state (a new motion), not a motion, and is let be.
     """
     for p in range(b.shape[0]):
         now, before = b[p], last[p]
         last[p] = now
         if 0.5 * before < now < before and d_dot[p] < 0.0:  # more: a jump of state
-            now = max(now + (now - before) / dt * (-d_dot[p] / now), BRAKING_MIN)
+            now = max(now + (now - before) / dt * (-d_dot[p] / now), 0.5 * now)
         b[p] = min(now, b_max)
+
+
+@njit(cache=True, nogil=True)
+def material_point(J6, dJ6, v, px, py, pz, support, J, motion):
+    """A point fixed to a body: its Jacobian into ``J``, its velocity and bias into ``motion``.
+
+    ``J6``, ``dJ6``: Pinocchio's world joint Jacobian and its time variation (6, nv) (at the
+    world origin, linear then angular); ``v`` (nv,) (rad/s); ``(px, py, pz)`` the point (m,
+    world); ``support[c]`` whether column ``c`` moves its body. ``J`` (3, nv) gets the point's
+    LOCAL_WORLD_ALIGNED linear Jacobian; ``motion`` (6,) its velocity ``J v`` (m/s), then its
+    classical acceleration at zero joint acceleration ``a_o + alpha x p + omega x p_dot``
+    (m/s^2), with ``(a_o, alpha) = dJ6 v`` and ``omega`` the angular part of ``J6 v``, both over
+    the support.
+    """
+    wx = wy = wz = 0.0  # angular velocity of the point's body
+    ax = ay = az = 0.0  # dJ v: linear part at the origin
+    bx = by = bz = 0.0  # dJ v: angular part
+    vx = vy = vz = 0.0  # the point's velocity
+    for c in range(v.shape[0]):
+        if support[c]:
+            ox, oy, oz = J6[3, c], J6[4, c], J6[5, c]
+            jx = J6[0, c] + oy * pz - oz * py
+            jy = J6[1, c] + oz * px - ox * pz
+            jz = J6[2, c] + ox * py - oy * px
+            vc = v[c]
+            vx += jx * vc
+            vy += jy * vc
+            vz += jz * vc
+            wx += ox * vc
+            wy += oy * vc
+            wz += oz * vc
+            ax += dJ6[0, c] * vc
+            ay += dJ6[1, c] * vc
+            az += dJ6[2, c] * vc
+            bx += dJ6[3, c] * vc
+            by += dJ6[4, c] * vc
+            bz += dJ6[5, c] * vc
+        else:
+            jx = jy = jz = 0.0
+        J[0, c], J[1, c], J[2, c] = jx, jy, jz
+    motion[0], motion[1], motion[2] = vx, vy, vz
+    motion[3] = ax + (by * pz - bz * py) + (wy * vz - wz * vy)
+    motion[4] = ay + (bz * px - bx * pz) + (wz * vx - wx * vz)
+    motion[5] = az + (bx * py - by * px) + (wx * vy - wy * vx)

@@ -24,23 +24,38 @@ __all__ = ["Braking", "KnotPairs", "PairNames", "PairTerms", "knot_pairs", "pair
 
 @dataclass(frozen=True)
 class PairNames:
-    """The labels of the pairs: ``"tool, wall x = 0.3 m"``."""
+    """The labels of the pairs: ``"tool, wall x = 0.3 m"``; then the collision geometry's.
+
+    Attributes:
+        points: The points' labels.
+        obstacles: The obstacles' names.
+        geometry: The labels of the collision-geometry pairs that follow the point pairs
+            (:meth:`~avoidance.collision.CollisionPairs.labels`, ``"link | obstacle"``).
+    """
 
     points: tuple[str, ...]
     obstacles: tuple[str, ...]
+    geometry: tuple[str, ...] = ()
 
     @classmethod
-    def of(cls, points: Sequence[Point], obstacles: Sequence[Obstacle]) -> PairNames:
-        """The names of ``points`` against ``obstacles``."""
-        return cls(tuple(p.label for p in points), tuple(o.name for o in obstacles))
+    def of(
+        cls, points: Sequence[Point], obstacles: Sequence[Obstacle], geometry: Sequence[str] = ()
+    ) -> PairNames:
+        """The names of ``points`` against ``obstacles``, then the ``geometry`` pairs' labels."""
+        return cls(
+            tuple(p.label for p in points), tuple(o.name for o in obstacles), tuple(geometry)
+        )
 
     @property
     def count(self) -> int:
         """Number of pairs."""
-        return len(self.points) * len(self.obstacles)
+        return len(self.points) * len(self.obstacles) + len(self.geometry)
 
     def label(self, pair: int) -> str:
         """The label of pair ``pair``."""
+        first = len(self.points) * len(self.obstacles)
+        if pair >= first:
+            return self.geometry[pair - first]
         i, j = divmod(pair, max(len(self.obstacles), 1))
         return f"{self.points[i]}, {self.obstacles[j]}"
 

@@ -53,7 +53,9 @@ class OnlineController:
         self.torque_limit, self.q_min, self.q_max = setup.torque_limit, setup.q_min, setup.q_max
         self.v_max, self.strict = setup.v_max, setup.strict
         self.n = setup.robot.nv
-        self.n_pairs = len(self.points) * len(self.obstacles)
+        self.collision = setup.collision  # the collision geometry's pairs, after the points'
+        extra = 0 if self.collision is None else self.collision.count
+        self.n_pairs = len(self.points) * len(self.obstacles) + extra
         self.failures = dict.fromkeys(FALLBACKS, 0)
         self.ticks = 0
         self._tick: tuple | None = None

@@ -81,6 +81,7 @@ class PointFrames:
     def update(self, q: np.ndarray, v: np.ndarray, kernels) -> None:
         """One Pinocchio pass and every frame's terms (``kernels``: the compiled module)."""
         model, data, P = self.model, self.data, self.P
+        self.q, self.v = q, v  # the state of the last update
         pin.computeJointJacobiansTimeVariation(model, data, q, v)  # kinematics, J, dJ
         pin.updateFramePlacements(model, data)
         oMf = self._oMf

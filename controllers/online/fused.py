@@ -54,7 +54,8 @@ class FusedFill:
 
     def __init__(self, assembly: Assembly, frames: PointFrames, setup: Setup, s: ReactiveSettings):
         self.asm, self.frames, self.setup = assembly, frames, setup
-        n, Pn = setup.robot.nv, len(setup.points) * len(setup.obstacles)
+        n, self.point_pairs = setup.robot.nv, len(setup.points) * len(setup.obstacles)
+        Pn = self.point_pairs + (0 if setup.collision is None else setup.collision.count)
         self.n, self.n_pairs = n, Pn
         self._layout(assembly, n, Pn)
         self.data = (
@@ -160,6 +161,46 @@ class FusedFill:
             binding=BINDING,
         )
 
+    def _point_pairs(self, t: float) -> None:
+        """The (point, obstacle) pairs' terms, the first ``point_pairs`` entries."""
+        k = self.point_pairs
+        if not k:
+            return
+        fr, d, dd, ddd, gJ = self.frames, self.d[:k], self.dd[:k], self.ddd[:k], self.gJ[:k]
+        if self.walls is not None:
+            args = (fr.Jp, fr.B, fr.P, fr.Pd, fr.point_frames, self.walls, self.wall_offsets)
+            kernels.wall_pairs(*args, gJ, d, dd, ddd)
+            return
+        rows, obstacles = fr.point_frames, self.setup.obstacles
+        m, o = len(rows), len(obstacles)
+        G = np.empty((m, o, 3))
+        P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
+        for j, ob in enumerate(obstacles):
+            d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(P, Pd, B, t, fr.radii)
+        gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
+
+    def _geometry_pairs(self, t: float) -> None:
+        """The collision geometry's pairs' terms, after the point pairs (coal).
+
+        Returns the look-ahead rows to merge into the pairs before them, and their scales.
+        """
+        k, fr = self.point_pairs, self.frames
+        terms = self.setup.collision.terms(fr.q, fr.v, t, data=fr.data)
+        self.d[k:], self.gJ[k:], self.dd[k:], self.ddd[k:] = (
+            terms.d,
+            terms.rows,
+            terms.d_dot,
+            terms.d_ddot0,
+        )
+        return k + terms.merge, terms.scale
+
+    def _merge(self, ahead: np.ndarray, scale: np.ndarray) -> None:
+        """Nearly parallel look-ahead rows into their pairs' rows (the tighter bound)."""
+        lower, state = self.asm.lower, self.state
+        lower[ahead - 1] = np.maximum(lower[ahead - 1], lower[ahead] * scale)
+        state[ahead - 1] = np.maximum(state[ahead - 1], state[ahead])
+        lower[ahead], state[ahead] = -OSQP_INFINITY, 0
+
     def forget(self) -> None:
         """Forget the pairs' rows and the last tick's decelerations (a new motion)."""
         self.asm.lower[: self.n_pairs] = -OSQP_INFINITY
@@ -197,37 +238,14 @@ class FusedFill:
         if abs(t - self.last_time - self.setup.dt) > 1e-3 * self.setup.dt:
             self.brake_last[:] = 0.0
         self.last_time = t
-        fr, d, dd, ddd, gJ = self.frames, self.d, self.dd, self.ddd, self.gJ
-        if self.walls is not None:
-            kernels.wall_pairs(
-                fr.Jp,
-                fr.B,
-                fr.P,
-                fr.Pd,
-                fr.point_frames,
-                self.walls,
-                self.wall_offsets,
-                gJ,
-                d,
-                dd,
-                ddd,
-            )
-        else:
-            rows, obstacles = fr.point_frames, self.setup.obstacles
-            m, o = len(rows), len(obstacles)
-            G = np.empty((m, o, 3))
-            P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
-            for j, ob in enumerate(obstacles):
-                d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(
-                    P, Pd, B, t, fr.radii
-                )
-            gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
+        self._point_pairs(t)
+        merge = None if self.setup.collision is None else self._geometry_pairs(t)
         asm, bounds, work = self.asm, self.torque_bounds, self.brake_work
-        return kernels.pair_bounds(
-            d,
-            dd,
-            ddd,
-            gJ,
+        on, nearest = kernels.pair_bounds(
+            self.d,
+            self.dd,
+            self.ddd,
+            self.gJ,
             M,
             h,
             bounds,
@@ -239,6 +257,10 @@ class FusedFill:
             asm.upper,
             self.state,
         )
+        if merge is not None and len(merge[0]):
+            self._merge(*merge)
+            on = int(np.count_nonzero(self.state))
+        return on, nearest
 
     def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
         """The QP's data in place; returns the task error (m, or rad for a joint task).

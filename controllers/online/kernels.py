@@ -37,6 +37,7 @@ from avoidance.terms.formulas import (
     clearance_weight,
     joint_barrier_lower,
     joint_barrier_upper,
+    material_point,
     next_tick_bound,
 )
 
@@ -79,41 +80,11 @@ def frame_terms(J6, dJ6, v, P, support, Jp, B, Pd):
     acceleration (m/s^2): ``a_o + alpha x p + omega x p_dot`` with ``(a_o, alpha) = dJ6 v`` and
     ``omega`` the angular part of ``J6 v``, both over the point's support.
     """
-    nf, n = P.shape[0], v.shape[0]
-    for k in range(nf):
-        px, py, pz = P[k, 0], P[k, 1], P[k, 2]
-        wx = wy = wz = 0.0  # angular velocity of the point's body
-        ax = ay = az = 0.0  # dJ v: linear part at the origin
-        bx = by = bz = 0.0  # dJ v: angular part
-        vx = vy = vz = 0.0  # the point's velocity
-        for c in range(n):
-            if support[k, c]:
-                ox, oy, oz = J6[3, c], J6[4, c], J6[5, c]
-                jx = J6[0, c] + oy * pz - oz * py
-                jy = J6[1, c] + oz * px - ox * pz
-                jz = J6[2, c] + ox * py - oy * px
-                vc = v[c]
-                vx += jx * vc
-                vy += jy * vc
-                vz += jz * vc
-                wx += ox * vc
-                wy += oy * vc
-                wz += oz * vc
-                ax += dJ6[0, c] * vc
-                ay += dJ6[1, c] * vc
-                az += dJ6[2, c] * vc
-                bx += dJ6[3, c] * vc
-                by += dJ6[4, c] * vc
-                bz += dJ6[5, c] * vc
-            else:
-                jx = jy = jz = 0.0
-            Jp[k, 0, c] = jx
-            Jp[k, 1, c] = jy
-            Jp[k, 2, c] = jz
-        Pd[k, 0], Pd[k, 1], Pd[k, 2] = vx, vy, vz
-        B[k, 0] = ax + (by * pz - bz * py) + (wy * vz - wz * vy)
-        B[k, 1] = ay + (bz * px - bx * pz) + (wz * vx - wx * vz)
-        B[k, 2] = az + (bx * py - by * px) + (wx * vy - wy * vx)
+    motion = np.empty(6)
+    for k in range(P.shape[0]):
+        material_point(J6, dJ6, v, P[k, 0], P[k, 1], P[k, 2], support[k], Jp[k], motion)
+        Pd[k, 0], Pd[k, 1], Pd[k, 2] = motion[0], motion[1], motion[2]
+        B[k, 0], B[k, 1], B[k, 2] = motion[3], motion[4], motion[5]
 
 
 @njit(**_OPTIONS)

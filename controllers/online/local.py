@@ -83,6 +83,10 @@ class LocalAvoidance(OnlineController):
         planner_class: The planner's class: :class:`HorizonAvoidance` or a subclass (its own
             pieces, e.g. a row family added to the plan).
         tick_class: The tick's class: :class:`ReactiveAvoidance` or a subclass.
+        geometry: The URDF's collision geometry kept clear by the tick's hard rows
+            (``"collision"`` or a list of names; :class:`ReactiveAvoidance`'s); the plan sees
+            the ``points`` only.
+        self_collision: The tick keeps those geometries clear of each other too.
 
     Attributes:
         planner: The look-ahead QP (:class:`~controllers.online.horizon_qp.HorizonAvoidance`).
@@ -113,19 +117,12 @@ class LocalAvoidance(OnlineController):
         workspace: WorkspaceFactory = OsqpWorkspace,
         planner_class: type[HorizonAvoidance] = HorizonAvoidance,
         tick_class: type[ReactiveAvoidance] = ReactiveAvoidance,
+        geometry: str | Sequence[str] | None = None,
+        self_collision: bool = False,
     ) -> None:
-        common = dict(
-            obstacles=obstacles,
-            points=points,
-            kp=kp,
-            kv=kv,
-            dt=dt,
-            reference=reference,
-            task_axes=task_axes,
-            torque_limit=torque_limit,
-            joint_kp=joint_kp,
-            joint_kv=joint_kv,
-        )
+        common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
+        common.update(task_axes=task_axes, torque_limit=torque_limit)
+        common.update(joint_kp=joint_kp, joint_kv=joint_kv)
         setup = Setup.check(robot, **common, strict=strict)
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
         if planner not in MODES:
@@ -143,7 +140,11 @@ class LocalAvoidance(OnlineController):
             single_step=False,
         )
         ticks = _tick_settings(self.s, tick_settings)
-        self.tick = tick_class(robot, **common, settings=ticks, strict=strict, workspace=workspace)
+        shapes = dict(geometry=geometry, self_collision=self_collision)
+        self.tick = tick_class(
+            robot, **common, settings=ticks, strict=strict, workspace=workspace, **shapes
+        )
+        self.collision = self.tick.collision
         self._plan_braking = ticks.braking_deceleration
         self._on_plan: bool | None = None
         self.assembly, self.model = self.tick.assembly, self.tick.model

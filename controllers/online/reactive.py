@@ -75,8 +75,8 @@ class ReactiveAvoidance(OnlineController):
 
     Args:
         robot: The arm.
-        obstacles: Walls and spheres (any :class:`~avoidance.geometry.Obstacle`).
-        points: Robot points kept clear (default: the tool point).
+        obstacles: Walls, spheres, boxes... (any :class:`~avoidance.geometry.Obstacle`).
+        points: Robot points kept clear (default: the tool point; ``[]`` with ``geometry``).
         kp: Cartesian position gain (1/s^2), scalar or per axis (3,).
         kv: Velocity gain (1/s); default ``2 sqrt(kp)``.
         dt: Control period (s): the next-tick rows use it.
@@ -89,6 +89,9 @@ class ReactiveAvoidance(OnlineController):
         settings: :class:`ReactiveSettings`.
         strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
         workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+        geometry: ``"collision"`` (every collision geometry of the URDF) or a list of their
+            names, kept clear too (:class:`~avoidance.collision.CollisionPairs`); None: points.
+        self_collision: Keep those geometries clear of each other too.
 
     Attributes:
         diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
@@ -118,11 +121,18 @@ class ReactiveAvoidance(OnlineController):
         settings: ReactiveSettings | None = None,
         strict: bool = False,
         workspace: WorkspaceFactory = OsqpWorkspace,
+        geometry: str | Sequence[str] | None = None,
+        self_collision: bool = False,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit, strict=strict)
-        setup = Setup.check(robot, **common, joint_kp=joint_kp, joint_kv=joint_kv)
         settings = ReactiveSettings() if settings is None else settings
+        reach, look = (
+            getattr(settings, k, 0.0) for k in ("activation_distance", "activation_time")
+        )
+        ahead = dict(reach=reach, look_ahead=look)  # a bad settings type: refused below
+        geometry = dict(geometry=geometry, self_collision=self_collision, **ahead)
+        setup = Setup.check(robot, **common, joint_kp=joint_kp, joint_kv=joint_kv, **geometry)
         super().__init__(setup, settings, ReactiveSettings)
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
         self._posture_given = self.posture
@@ -136,44 +146,10 @@ class ReactiveAvoidance(OnlineController):
         s = self.s
         args = (s.disturbance_bandwidth, s.disturbance_limit, self.n, self.dt, self.torque_limit)
         self.observer = make_observer(*args)
-        self.workspace, self.relaxed = self._workspaces(workspace)
+        self.workspace, self.relaxed = _workspaces(workspace, self.assembly, self.a, self.s)
         self.phase_times = np.zeros(len(self.PHASES))
         self.acceleration = np.zeros(self.n)
         self._compile()
-
-    def _workspaces(self, workspace: WorkspaceFactory) -> tuple:
-        """The QP's workspace and the relaxed fallback, set up once."""
-        s, asm = self.s, self.assembly
-        main = workspace(
-            asm.P,
-            asm.A,
-            role="main",
-            clip_bounds=False,
-            eps_abs=s.eps,
-            eps_rel=s.eps,
-            max_iter=s.max_iter,
-            rho=s.rho,
-            polishing=False,
-            warm_starting=True,
-            adaptive_rho_interval=25,
-            check_termination=s.check_termination,
-        )
-        relaxed = RelaxedProblem(
-            asm,
-            self.a,
-            workspace=workspace,
-            slack_unit=1.0,
-            usable=(SOLVED, *_CHECKED),
-            conflict_tolerance=s.violation_tolerance,
-            eps_abs=s.eps,
-            eps_rel=s.eps,
-            max_iter=4 * s.max_iter,
-            rho=s.rho,
-            polishing=True,
-            eps_prim_inf=1e-12,
-            eps_dual_inf=1e-12,
-        )
-        return main, relaxed
 
     def pieces(self) -> tuple[list, list]:
         """The cost terms and row families of the single-step QP (:func:`single_step_pieces`)."""
@@ -372,13 +348,48 @@ class ReactiveAvoidance(OnlineController):
         return np.clip(tau, -self.torque_limit, self.torque_limit), step, why
 
 
+def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: ReactiveSettings) -> tuple:
+    """The single-step QP's workspace and its relaxed fallback, set up once."""
+    main = workspace(
+        asm.P,
+        asm.A,
+        role="main",
+        clip_bounds=False,
+        eps_abs=s.eps,
+        eps_rel=s.eps,
+        max_iter=s.max_iter,
+        rho=s.rho,
+        polishing=False,
+        warm_starting=True,
+        adaptive_rho_interval=25,
+        check_termination=s.check_termination,
+    )
+    relaxed = RelaxedProblem(
+        asm,
+        a,
+        workspace=workspace,
+        slack_unit=1.0,
+        usable=(SOLVED, *_CHECKED),
+        conflict_tolerance=s.violation_tolerance,
+        eps_abs=s.eps,
+        eps_rel=s.eps,
+        max_iter=4 * s.max_iter,
+        rho=s.rho,
+        polishing=True,
+        eps_prim_inf=1e-12,
+        eps_dual_inf=1e-12,
+    )
+    return main, relaxed
+
+
 def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> tuple[list, list]:
     """The cost terms and row families of the single-step QP on the acceleration ``a``, in order.
 
     The weights follow the cost ``1/2 x' P x``: the task's is 1/2 (``1/2 |J a - x*|^2``).
     """
     dt, joints = setup.dt, setup.robot.joint_names
-    pairs = PairNames.of(setup.points, setup.obstacles)
+    extra = () if setup.collision is None else setup.collision.labels()
+    pairs = PairNames.of(setup.points, setup.obstacles, extra)
     tol, w = s.violation_tolerance, s.acceleration_slack_weight
     limit = setup.torque_limit
     torque_tol = tol * (1.0 + np.where(np.isfinite(limit), limit, 0.0))  # relative, N m

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from avoidance.collision import CollisionPairs
 from avoidance.geometry import Obstacle, Point, tool_point
 from avoidance.paths import Path
 from robots.errors import InvalidParameter
@@ -44,6 +45,8 @@ class Setup:
         q_max: Likewise.
         v_max: Joint velocity limits (rad/s), (nv,).
         strict: Raise instead of falling back.
+        collision: The robot's collision geometry against the obstacles (and itself), whose
+            pairs follow the points' (:class:`~avoidance.collision.CollisionPairs`), or None.
     """
 
     robot: Robot
@@ -62,6 +65,7 @@ class Setup:
     q_max: np.ndarray
     v_max: np.ndarray
     strict: bool
+    collision: CollisionPairs | None = None
 
     @classmethod
     def check(
@@ -79,8 +83,16 @@ class Setup:
         joint_kp: Any,
         joint_kv: Any,
         strict: bool,
+        geometry: str | Sequence[str] | None = None,
+        self_collision: bool = False,
+        reach: float = 0.15,
+        look_ahead: float = 0.1,
     ) -> Setup:
         """Check the arguments (see :class:`~controllers.LocalAvoidance` for their meaning).
+
+        ``geometry`` (``"collision"`` or a list of the URDF's collision geometry names) and
+        ``self_collision`` give :attr:`collision`, its broad phase at ``reach`` (m), its
+        look-ahead witnesses ``look_ahead`` (s) ahead.
 
         Raises:
             InvalidParameter: the first bad argument, named.
@@ -88,7 +100,9 @@ class Setup:
         obstacles = tuple(obstacles)
         for i, ob in enumerate(obstacles):
             if not isinstance(ob, Obstacle):
-                raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance.Wall or Sphere")
+                raise InvalidParameter(
+                    f"obstacles[{i}]", ob, "an avoidance obstacle (Wall, Box...)"
+                )
         if reference is not None and not isinstance(reference, Path):
             raise InvalidParameter("reference", reference, "an avoidance.Path or None")
         dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
@@ -112,7 +126,14 @@ class Setup:
         pts = tuple(points) if points is not None else (tool_point(robot),)
         limits = arm_limits(robot, torque_limit)
         gains = (kp, kv, dt, reference, axes, weights, jkp, jkv)
-        return cls(robot, obstacles, pts, *gains, *limits, bool(strict))
+        collision = None
+        if geometry is not None:
+            own = bool(self_collision)
+            args = dict(self_collision=own, reach=reach, look_ahead=look_ahead)
+            collision = CollisionPairs(robot, obstacles, geometry, **args)
+        elif self_collision:
+            raise InvalidParameter("self_collision", self_collision, "False without geometry=")
+        return cls(robot, obstacles, pts, *gains, *limits, bool(strict), collision)
 
 
 _CARTESIAN = "a positive finite scalar or a (3,) vector (Cartesian axes)"

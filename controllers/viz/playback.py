@@ -364,9 +364,10 @@ class Playback:
         """Per tick and point: 0 free, 1 rows on, 2 binding (worst over the obstacles)."""
         diag = self.result.diagnostics.get("pair_state")
         n_ob = len(self.obstacles)
-        if diag is None or n_ob == 0 or diag.ndim != 2 or diag.shape[1] != m * n_ob:
+        if diag is None or n_ob == 0 or diag.ndim != 2 or diag.shape[1] < m * n_ob:
             return None
-        return diag.reshape(len(diag), m, n_ob).max(axis=2).astype(int)
+        points = diag[:, : m * n_ob]  # the collision geometry's pairs follow the points'
+        return points.reshape(len(diag), m, n_ob).max(axis=2).astype(int)
 
 
 def _title(result: SimulationResult, robot: Robot) -> str:
