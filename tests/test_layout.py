@@ -27,6 +27,7 @@ RANKS = {
     "avoidance.qp": 11,
     "avoidance.terms": 12,
     "avoidance.planning": 12,
+    "avoidance.collision": 13,
     "controllers": 20,
     "controllers.laws": 20,
     "controllers.online": 21,

@@ -21,6 +21,7 @@ from avoidance.terms.joints import (
     NextTickVelocity,
 )
 from avoidance.terms.nullspace import GradientProjection, clearance_criterion, clearance_gradient
+from avoidance.terms.orientation import Orientation, OrientationTask, orientation_error
 from avoidance.terms.pairs import KnotPairs, PairNames, PairTerms, knot_pairs, pair_terms
 from avoidance.terms.regularization import Regularization, Smoothing
 from avoidance.terms.tasks import AccelerationTask, KnotTracking, TaskTargets
@@ -39,6 +40,8 @@ __all__ = [
     "KnotTracking",
     "NextTickDistance",
     "NextTickVelocity",
+    "Orientation",
+    "OrientationTask",
     "PairNames",
     "PairRows",
     "PairTerms",
@@ -51,5 +54,6 @@ __all__ = [
     "clearance_criterion",
     "clearance_gradient",
     "knot_pairs",
+    "orientation_error",
     "pair_terms",
 ]

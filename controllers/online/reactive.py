@@ -54,6 +54,7 @@ from avoidance.terms import (
     Regularization,
     TorqueLimits,
 )
+from avoidance.terms.orientation import Orientation, OrientationTask
 from controllers.online import kernels
 from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
@@ -62,6 +63,7 @@ from controllers.online.fused import FusedFill
 from controllers.online.observer import make_observer
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from robots.errors import InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
 
@@ -92,6 +94,7 @@ class ReactiveAvoidance(OnlineController):
         geometry: ``"collision"`` (every collision geometry of the URDF) or a list of their
             names, kept clear too (:class:`~avoidance.collision.CollisionPairs`); None: points.
         self_collision: Keep those geometries clear of each other too.
+        orientation: The tool frame's orientation held too (:class:`~avoidance.terms.Orientation`).
 
     Attributes:
         diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
@@ -123,6 +126,7 @@ class ReactiveAvoidance(OnlineController):
         workspace: WorkspaceFactory = OsqpWorkspace,
         geometry: str | Sequence[str] | None = None,
         self_collision: bool = False,
+        orientation: Orientation | None = None,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit, strict=strict)
@@ -139,6 +143,7 @@ class ReactiveAvoidance(OnlineController):
         self._pull = bool(self.s.posture_gain)  # a posture pull: its error is needed
         self.frames = PointFrames(robot, self.points)
         self.model, self.data = self.frames.model, self.frames.data
+        self.orientation = _checked_orientation(orientation)
         self.variables = Variables()
         self.a = self.variables.add("a0", self.n)
         self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
@@ -153,7 +158,8 @@ class ReactiveAvoidance(OnlineController):
 
     def pieces(self) -> tuple[list, list]:
         """The cost terms and row families of the single-step QP (:func:`single_step_pieces`)."""
-        return single_step_pieces(self.setup, self.s, self.a)
+        costs, rows = single_step_pieces(self.setup, self.s, self.a)
+        return costs + _orientation_costs(self, self.orientation), rows
 
     def _compile(self) -> None:
         """Run every kernel once, so that no tick pays for numba's compilation.
@@ -346,6 +352,20 @@ class ReactiveAvoidance(OnlineController):
             tau = brake_torque(M, h, v, self.s.brake_gain, np.full(self.n, np.inf))
         self.acceleration = np.linalg.solve(M, tau - h)
         return np.clip(tau, -self.torque_limit, self.torque_limit), step, why
+
+
+def _checked_orientation(orientation: Any) -> Orientation | None:
+    if orientation is not None and not isinstance(orientation, Orientation):
+        raise InvalidParameter("orientation", orientation, "an avoidance.terms.Orientation or None")
+    return orientation
+
+
+def _orientation_costs(ctl: ReactiveAvoidance, orientation: Orientation | None) -> list:
+    """The tool orientation cost, after the kernels' own (it fills itself with numpy)."""
+    if orientation is None:
+        return []
+    tool = ctl.robot.frame_id(ctl.robot.ee_frame)
+    return [OrientationTask(ctl.a, ctl.model, tool, orientation)]
 
 
 def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: ReactiveSettings) -> tuple:
