@@ -240,6 +240,13 @@ def _online(cls: type) -> Callable[[RunSetup], Built]:
     def build(run: RunSetup) -> Built:
         sc, robot = run.scenario, run.robot
         extra = {"planner": run.planner} if cls is LocalAvoidance else {}
+        if sc.geometry is not None:
+            if cls is HorizonAvoidance:
+                why = "local or reactive: the look-ahead QP alone has no collision geometry"
+                raise InvalidParameter("method", "horizon", why)
+            extra.update(geometry=sc.geometry, self_collision=sc.self_collision)
+        if sc.orientation is not None and cls is ReactiveAvoidance:
+            extra.update(orientation=sc.orientation)  # the look-ahead form has none yet
         controller = cls(
             robot,
             **extra,

@@ -11,21 +11,32 @@
   step of the reference and needs far more).
 
 Distances are sampled at every control tick, moving obstacles at the tick's time.
+
+A scenario with the URDF's collision geometry adds (:func:`geometry_metrics`, recomputed by
+:class:`~avoidance.collision.CollisionPairs` on each geometry of its own, exact at every 5th
+tick): ``min_geometry_clearance`` (m), the smallest distance of any geometry to an obstacle
+(or, with self-collision, to another link), and ``max_geometry_penetration`` (m, >= 0); one
+with a tool orientation adds ``max_orientation_error`` (rad), the largest weighted error
+during the path.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
+from avoidance.collision import CollisionPairs
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.points import point_clearances
+from avoidance.terms.orientation import orientation_error
 from controllers.simulation import SimulationResult
 from robots.robot import Robot
 
-__all__ = ["compute_metrics", "point_clearances"]
+__all__ = ["compute_metrics", "geometry_metrics", "point_clearances"]
 
 
 def compute_metrics(
@@ -55,3 +66,36 @@ def compute_metrics(
         "peak_torque": float(np.abs(result.tau).max()) if result.tau.size else 0.0,
         "peak_torque_path": float(np.abs(result.tau[in_path]).max()) if err.size else 0.0,
     }
+
+
+def geometry_metrics(
+    robot: Robot,
+    result: SimulationResult,
+    obstacles: Sequence[Obstacle],
+    geometry: Any,
+    self_collision: bool,
+    orientation: Any,
+    path_window: tuple[float, float],
+) -> dict[str, float]:
+    """The collision geometry's and the tool orientation's figures (the module docstring)."""
+    out: dict[str, float] = {}
+    if geometry is not None:
+        check = CollisionPairs(
+            robot, obstacles, geometry, self_collision=self_collision, reach=1e9, per_link=False
+        )
+        zero = np.zeros(robot.nv)
+        ticks = range(0, len(result.t), 5)
+        closest = min(float(check.terms(result.q[k], zero, result.t[k]).d.min()) for k in ticks)
+        out.update(min_geometry_clearance=closest, max_geometry_penetration=max(0.0, -closest))
+    if orientation is not None:
+        t0, t1 = path_window
+        fid = robot.frame_id(robot.ee_frame)
+        data = robot.model.createData()
+        worst = 0.0
+        for t, q in zip(result.t, result.q, strict=True):
+            if t0 - 1e-12 <= t <= t1 + 1e-12:
+                pin.framesForwardKinematics(robot.model, data, q)
+                e = orientation_error(data.oMf[fid].rotation, orientation.at(t))
+                worst = max(worst, float(np.sqrt(orientation.weights**2 @ (e * e))))
+        out["max_orientation_error"] = worst
+    return out

@@ -36,7 +36,7 @@ from controllers.experiments.methods import (
     start_configuration,
 )
 from controllers.experiments.methods import method as registered
-from controllers.experiments.metrics import compute_metrics
+from controllers.experiments.metrics import compute_metrics, geometry_metrics
 from controllers.online.report import LEVEL
 from controllers.plants import Mismatch, Plant
 from controllers.scenarios import Scenario, get
@@ -156,6 +156,9 @@ def _record(result: SimulationResult, m: Method, sc: Scenario, robot, built, ela
     result.metrics = compute_metrics(
         robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop, task_axes=axes
     )
+    if m.kind == "online":
+        args = (sc.geometry, sc.self_collision, sc.orientation, sc.loop)
+        result.metrics.update(geometry_metrics(robot, result, sc.walls, *args))
     result.metrics.update({**built.figures, "simulation_time": elapsed})
     if m.levels:
         result.metrics.update(_solver_figures(result, m.levels))

@@ -44,6 +44,11 @@ class Scenario:
             None (every method's defaults); a method takes the one of its settings type
             (:meth:`settings_for`).
         update_step: Update step of the thesis-style local law (s).
+        geometry: The URDF's collision geometry the on-line forms keep clear (``"collision"``
+            or a tuple of names; their ``geometry=``), or None (the points only).
+        self_collision: They keep it clear of itself too.
+        orientation: The tool orientation the single-step form holds
+            (:class:`~avoidance.terms.Orientation`), or None.
     """
 
     name: str
@@ -65,6 +70,9 @@ class Scenario:
     task_axes: tuple[int, ...] | None = None
     settings: Any = None
     update_step: float = 0.01
+    geometry: str | tuple[str, ...] | None = None
+    self_collision: bool = False
+    orientation: Any = None
 
     @property
     def duration(self) -> float:
