@@ -14,27 +14,44 @@ import pytest
 
 import controllers
 import robots
-from avoidance import InvalidParameter
+from avoidance import Capsule, InvalidParameter
 from avoidance.terms import orientation_error
 from controllers import scenarios
 
 
-def _distances(robot, solids, q_rows) -> np.ndarray:
-    """Per row of ``q_rows``, the smallest distance (m) of any URDF collision geometry of a
-    moving link to any of ``solids`` (boxes), from Pinocchio's computeDistances."""
+def _coal(solid):
+    """The solid as a coal shape and its placement at ``t`` (boxes and capsules)."""
+    if isinstance(solid, Capsule):
+        u = solid.axis
+        x = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+        R = np.column_stack([x / np.linalg.norm(x), np.cross(u, x / np.linalg.norm(x)), u])
+        return coal.Capsule(solid.radius, 2 * solid.half_length), lambda t: pin.SE3(
+            R, solid.center_at(t)
+        )
+    return coal.Box(*(2 * solid.half_extents)), lambda t: pin.SE3(
+        np.asarray(solid.rotation), solid.center_at(t)
+    )
+
+
+def _distances(robot, solids, q_rows, times) -> np.ndarray:
+    """Per recorded state, the smallest distance (m) of any URDF collision geometry of a moving
+    link to any of ``solids``, from Pinocchio's computeDistances."""
     gm = robot.collision_model.copy()
     added = []
-    for box in solids:
-        shape = coal.Box(*(2 * box.half_extents))
-        placement = pin.SE3(np.asarray(box.rotation), np.asarray(box.center))
-        added.append(gm.addGeometryObject(pin.GeometryObject(box.name, 0, placement, shape)))
+    for solid in solids:
+        shape, placed = _coal(solid)
+        index = gm.addGeometryObject(pin.GeometryObject(solid.name, 0, placed(0.0), shape))
+        added.append((index, placed))
     for g in range(len(gm.geometryObjects) - len(added)):
         if gm.geometryObjects[g].parentJoint != 0:
-            for s in added:
-                gm.addCollisionPair(pin.CollisionPair(g, s))
-    data, gdata = robot.model.createData(), gm.createData()
+            for index, _ in added:
+                gm.addCollisionPair(pin.CollisionPair(g, index))
+    data = robot.model.createData()
     out = []
-    for q in q_rows:
+    for q, t in zip(q_rows, times, strict=True):
+        for index, placed in added:
+            gm.geometryObjects[index].placement = placed(t)
+        gdata = gm.createData()
         pin.computeDistances(robot.model, data, gm, gdata, q)
         out.append(min(r.min_distance for r in gdata.distanceResults))
     return np.array(out)
@@ -49,7 +66,7 @@ def test_panda_table_keeps_every_geometry_off_the_table_and_the_box(panda_table)
     sc, result = panda_table
     robot = robots.load(sc.robot)
     assert np.all(np.isfinite(result.tau))
-    closest = _distances(robot, sc.walls, result.q[::4]).min()
+    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
     safety = sc.settings.safety_distance
     assert closest >= safety - 0.05e-3, f"{closest * 1e3:.3f} mm"
     assert result.metrics["min_geometry_clearance"] >= safety - 0.05e-3  # its own recomputation
@@ -85,3 +102,16 @@ def test_a_cell_with_geometry_is_refused_by_the_look_ahead_qp_alone():
     with pytest.raises(InvalidParameter) as err:
         controllers.run("panda_table", "horizon")
     assert err.value.name == "method"
+
+
+def test_ur5_person_keeps_the_arm_off_a_forearm_coming_in():
+    sc = scenarios.get("ur5_person")
+    result = controllers.run("ur5_person")
+    robot = robots.load(sc.robot)
+    assert np.all(np.isfinite(result.tau))
+    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
+    assert closest >= sc.settings.safety_distance - 0.05e-3, f"{closest * 1e3:.3f} mm"
+    assert result.metrics["ticks_relaxed"] == 0 and result.metrics["ticks_brake"] == 0
+    # the forearm did come into the tool's way: the tool stopped short of its reference
+    end = sc.path.end
+    assert end[1] - result.ee[-1, 1] > 0.05

@@ -4,6 +4,10 @@
   behind the box, its gripper pointing down; every collision geometry of the URDF (the links'
   meshes, the hand, the finger boxes) is kept 5 mm off the table and the box, and off the arm's
   own links, by the single-step form.
+- ``ur5_person``: the UR5's tool slides sideways while a person's forearm (a capsule) comes
+  into its way at 0.5 m/s and stays there; the reference goes on through it, and every collision
+  geometry of the arm is kept 1 cm off the forearm (and off the arm's own links) by the
+  look-ahead form's tick.
 """
 
 from __future__ import annotations
@@ -11,12 +15,12 @@ from __future__ import annotations
 import numpy as np
 
 from avoidance.paths import Line
-from avoidance.shapes import Box
+from avoidance.shapes import Box, Capsule
 from avoidance.terms.orientation import Orientation
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.scenarios.registry import Scenario, register
 
-__all__ = ["BOX_ON_TABLE", "GRIPPER_DOWN", "TABLE"]
+__all__ = ["BOX_ON_TABLE", "FOREARM", "GRIPPER_DOWN", "TABLE", "forearm_rate", "forearm_shift"]
 
 #: A table in front of the Panda, its top at z = 0.17 m.
 TABLE = Box((0.5, 0.0, 0.15), (0.35, 0.45, 0.02), name="table")
@@ -42,5 +46,54 @@ register(
         tags=("cell", "geometry"),
         description="Panda reaching across a table over a box to a point behind it, gripper "
         "down, every URDF collision geometry kept 5 mm off",
+    )
+)
+
+#: The UR5's start (rad) and its tool there (m).
+UR5_START = (0.0, -1.2, 1.6, -1.97, -1.57, 0.0)
+UR5_TOOL = np.array([0.60987265, 0.10921554, 0.25015095])
+
+
+def forearm_shift(t: float) -> np.ndarray:
+    """The forearm's displacement (m) at ``t`` (s).
+
+    0.6 m to the side, then in at 0.5 m/s from 1.2 s to 1.8 s, then still.
+    """
+    s = min(max(t - 1.2, 0.0), 0.6)
+    return np.array([0.0, 0.6 - 0.5 * s, 0.0])
+
+
+def forearm_rate(t: float) -> np.ndarray:
+    """Its velocity (m/s)."""
+    return np.array([0.0, -0.5 if 1.2 < t < 1.8 else 0.0, 0.0])
+
+
+#: A person's forearm: a vertical capsule 40 cm long, 5 cm thick, in front of the UR5's tool.
+FOREARM = Capsule(
+    UR5_TOOL + np.array([0.05, 0.0, -0.2]),
+    UR5_TOOL + np.array([0.05, 0.0, 0.2]),
+    0.05,
+    motion=forearm_shift,
+    motion_rate=forearm_rate,
+    name="forearm",
+)
+
+register(
+    Scenario(
+        "ur5_person",
+        "ur5",
+        Line(UR5_TOOL, UR5_TOOL + np.array([0.0, 0.35, 0.0]), 2.0),
+        (FOREARM,),
+        kp=100.0,
+        method="local",
+        hold=1.0,
+        q0=UR5_START,
+        points=(),
+        geometry="collision",
+        self_collision=True,
+        settings=LocalSettings(safety_distance=0.01),
+        tags=("cell", "geometry", "moving"),
+        description="UR5 sliding its tool sideways while a forearm comes into its way at 0.5 m/s, "
+        "every URDF collision geometry kept 1 cm off",
     )
 )
