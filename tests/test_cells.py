@@ -7,6 +7,8 @@ the tool's orientation, from the recorded joint positions.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import coal
 import numpy as np
 import pinocchio as pin
@@ -115,3 +117,42 @@ def test_ur5_person_keeps_the_arm_off_a_forearm_coming_in():
     # the forearm did come into the tool's way: the tool stopped short of its reference
     end = sc.path.end
     assert end[1] - result.ee[-1, 1] > 0.05
+
+
+def _self_distances(robot, q_rows) -> np.ndarray:
+    """Per row, the smallest distance (m) between URDF geometries on links that are neither the
+    same nor parent and child and that do not touch at the neutral configuration, from
+    Pinocchio's computeDistances."""
+    gm = robot.collision_model.copy()
+    parents = robot.model.parents
+    objects = gm.geometryObjects
+    for i in range(len(objects)):
+        for k in range(i + 1, len(objects)):
+            a, b = objects[i].parentJoint, objects[k].parentJoint
+            if a != b and parents[a] != b and parents[b] != a:
+                gm.addCollisionPair(pin.CollisionPair(i, k))
+    data, gdata = robot.model.createData(), gm.createData()
+    pin.computeDistances(robot.model, data, gm, gdata, pin.neutral(robot.model))
+    apart = np.array([r.min_distance > 0.0 for r in gdata.distanceResults])
+    out = []
+    for q in q_rows:
+        pin.computeDistances(robot.model, data, gm, gdata, q)
+        out.append(
+            min(
+                r.min_distance for r, keep in zip(gdata.distanceResults, apart, strict=True) if keep
+            )
+        )
+    return np.array(out)
+
+
+def test_panda_fold_keeps_the_links_off_each_other():
+    sc = scenarios.get("panda_fold")
+    robot = robots.load(sc.robot)
+    result = controllers.run("panda_fold")
+    assert np.all(np.isfinite(result.tau))
+    closest = _self_distances(robot, result.q[::4]).min()
+    assert closest >= sc.settings.safety_distance - 0.05e-3, f"{closest * 1e3:.3f} mm"
+    assert result.metrics["ticks_relaxed"] == 0 and result.metrics["ticks_brake"] == 0
+    # without the self-collision pairs the hand goes into the arm
+    blind = controllers.run(replace(sc, geometry=None, self_collision=False, settings=None))
+    assert _self_distances(robot, blind.q[::8]).min() < 0.0

@@ -8,6 +8,9 @@
   into its way at 0.5 m/s and stays there; the reference goes on through it, and every collision
   geometry of the arm is kept 1 cm off the forearm (and off the arm's own links) by the
   look-ahead form's tick.
+- ``panda_fold``: the Panda's reference leads the tool back into its own shoulder; the
+  self-collision pairs keep every link 1 cm off the others (a controller without them folds the
+  hand 14 mm into the arm).
 """
 
 from __future__ import annotations
@@ -21,6 +24,9 @@ from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.scenarios.registry import Scenario, register
 
 __all__ = ["BOX_ON_TABLE", "FOREARM", "GRIPPER_DOWN", "TABLE", "forearm_rate", "forearm_shift"]
+
+#: The Panda's tool at its home configuration (m).
+PANDA_HOME_TOOL = np.array([0.30687090, 0.0, 0.48687565])
 
 #: A table in front of the Panda, its top at z = 0.17 m.
 TABLE = Box((0.5, 0.0, 0.15), (0.35, 0.45, 0.02), name="table")
@@ -95,5 +101,24 @@ register(
         tags=("cell", "geometry", "moving"),
         description="UR5 sliding its tool sideways while a forearm comes into its way at 0.5 m/s, "
         "every URDF collision geometry kept 1 cm off",
+    )
+)
+
+register(
+    Scenario(
+        "panda_fold",
+        "panda",
+        Line(PANDA_HOME_TOOL, (0.05, 0.0, 0.35), 1.5),
+        (),
+        kp=100.0,
+        method="local",
+        hold=0.5,
+        points=(),
+        geometry="collision",
+        self_collision=True,
+        settings=LocalSettings(safety_distance=0.01),
+        tags=("cell", "geometry", "self-collision"),
+        description="Panda, the reference leads the tool back into its own shoulder, every link "
+        "kept 1 cm off the others",
     )
 )
