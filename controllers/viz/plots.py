@@ -28,12 +28,16 @@ matplotlib.use("Agg")  # never a window: the figures are files
 
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.spatial import ConvexHull
 
+from avoidance.collision import CollisionPairs
 from avoidance.geometry import Sphere, Wall
 from avoidance.points import point_clearances
+from avoidance.shapes import ConvexSolid
 from controllers.online.report import FALLBACKS
 from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult
+from controllers.viz.solids import solid_outline
 from robots.analytic import INCH
 from robots.robot import Robot
 
@@ -110,6 +114,10 @@ def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, sty
     elif isinstance(ob, Sphere):
         c = ob.center_at(t)[[i, j]] * scale
         ax.add_patch(plt.Circle(c, ob.radius * scale, fill=False, **style))
+    elif isinstance(ob, ConvexSolid):  # its outline seen along the view's normal
+        points = (solid_outline(ob) + ob.center_at(t))[:, [i, j]] * scale
+        hull = ConvexHull(points)
+        ax.add_patch(plt.Polygon(points[hull.vertices], closed=True, fill=False, **style))
 
 
 def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) -> FilePath:
@@ -168,14 +176,17 @@ def _path_figure(scenario: Scenario, result: SimulationResult, out: FilePath) ->
 def _clearance_figure(
     robot: Robot, scenario: Scenario, result: SimulationResult, out: FilePath
 ) -> FilePath:
-    clear = point_clearances(robot, result.q, scenario.walls, scenario.points, result.t)
-    points = scenario.points or (None,)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=_DPI)
-    for p in range(clear.shape[1]):
-        for o, ob in enumerate(scenario.walls):
-            label = f"{points[p].label if points[p] else 'tool'} - {ob.name}"
-            ax.plot(result.t, clear[:, p, o] * 1e3, lw=1.2, label=label)
-    ax.axhline(0.0, color="tab:red", lw=1.0, ls="--", label="safety distance (0)")
+    if scenario.points != ():
+        clear = point_clearances(robot, result.q, scenario.walls, scenario.points, result.t)
+        points = scenario.points or (None,)
+        for p in range(clear.shape[1]):
+            for o, ob in enumerate(scenario.walls):
+                label = f"{points[p].label if points[p] else 'tool'} - {ob.name}"
+                ax.plot(result.t, clear[:, p, o] * 1e3, lw=1.2, label=label)
+    if scenario.geometry is not None:
+        _geometry_clearances(ax, robot, scenario, result)
+    ax.axhline(0.0, color="tab:red", lw=1.0, ls="--", label="contact (0)")
     ax.axvspan(*scenario.loop, color="0.9", zorder=0, label="the loop")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("clearance (mm)")
@@ -186,6 +197,23 @@ def _clearance_figure(
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def _geometry_clearances(ax, robot: Robot, scenario: Scenario, result: SimulationResult) -> None:
+    """The URDF collision geometry's smallest distance to each obstacle (and itself), in mm."""
+    args = dict(self_collision=scenario.self_collision, reach=1e9, per_link=False)
+    pairs = CollisionPairs(robot, scenario.walls, scenario.geometry, **args)
+    ticks = np.arange(0, len(result.t), 5)
+    zero = np.zeros(robot.nv)
+    d = np.array([pairs.terms(result.q[k], zero, result.t[k]).d for k in ticks])
+    groups = {ob.name: ~pairs.own & (pairs.second == j) for j, ob in enumerate(scenario.walls)}
+    if scenario.self_collision:
+        groups["its own links"] = pairs.own
+    for name, mine in groups.items():
+        if np.any(mine):
+            ax.plot(
+                result.t[ticks], d[:, mine].min(axis=1) * 1e3, lw=1.2, label=f"geometry - {name}"
+            )
 
 
 def _joints_figure(robot: Robot, result: SimulationResult, out: FilePath) -> FilePath:

@@ -16,7 +16,7 @@ from scipy.spatial import ConvexHull
 from avoidance.shapes import Box, Capsule, ConvexMesh, ConvexSolid, Cylinder
 from controllers.viz.meshcat_import import mg
 
-__all__ = ["solid_geometry", "solid_placement"]
+__all__ = ["solid_geometry", "solid_outline", "solid_placement"]
 
 #: meshcat's cylinder axis (y) onto the body's z: a quarter turn about x.
 _Y_TO_Z = np.array(
@@ -35,6 +35,21 @@ def solid_geometry(solid: ConvexSolid) -> tuple[Any, np.ndarray]:
     if isinstance(solid, ConvexMesh):
         return _hull_mesh(np.asarray(solid.vertices)), np.eye(4)
     raise TypeError(f"no drawing for {type(solid).__name__}")
+
+
+def solid_outline(solid: ConvexSolid) -> np.ndarray:
+    """Points (m, world axes, about the solid's centre) whose hull is the solid's, (k, 3)."""
+    if isinstance(solid, Box):
+        corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        return (corners * solid.half_extents) @ solid.rotation.T
+    if isinstance(solid, Capsule):
+        return _capsule_points(solid)
+    if isinstance(solid, Cylinder):
+        angle = np.linspace(0.0, 2.0 * np.pi, 48, endpoint=False)
+        ring = np.column_stack([np.cos(angle), np.sin(angle), np.zeros(48)]) * solid.radius
+        h = np.array([0.0, 0.0, solid.half_length])
+        return np.vstack([ring + h, ring - h]) @ solid.rotation.T
+    return np.asarray(solid.vertices)
 
 
 def solid_placement(solid: ConvexSolid, t: float, fixed: np.ndarray) -> np.ndarray:
