@@ -19,6 +19,7 @@ import robots
 from avoidance import Capsule, InvalidParameter
 from avoidance.terms import orientation_error
 from controllers import scenarios
+from controllers.viz import plots
 
 
 def _coal(solid):
@@ -156,3 +157,26 @@ def test_panda_fold_keeps_the_links_off_each_other():
     # without the self-collision pairs the hand goes into the arm
     blind = controllers.run(replace(sc, geometry=None, self_collision=False, settings=None))
     assert _self_distances(robot, blind.q[::8]).min() < 0.0
+
+
+def test_a_cells_figures_show_the_geometrys_clearance(panda_table, tmp_path):
+    sc, result = panda_table
+    drawn = []
+    original = plots._geometry_clearances
+
+    def spy(ax, robot, scenario, res):
+        original(ax, robot, scenario, res)
+        drawn.extend(line.get_label() for line in ax.get_lines())
+        lowest = min(
+            line.get_ydata().min() for line in ax.get_lines() if "geometry" in line.get_label()
+        )
+        drawn.append(lowest)
+
+    plots._geometry_clearances = spy
+    try:
+        paths = plots.save_figures(robots.load(sc.robot), sc, result, tmp_path)
+    finally:
+        plots._geometry_clearances = original
+    assert all(p.stat().st_size > 10_000 for p in paths)
+    assert "geometry - box on the table" in drawn and "geometry - its own links" in drawn
+    assert drawn[-1] == pytest.approx(result.metrics["min_geometry_clearance"] * 1e3, abs=1e-6)
