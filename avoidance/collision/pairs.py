@@ -60,7 +60,6 @@ from robots.errors import InvalidParameter
 
 __all__ = ["COAL_TOLERANCE", "CollisionPairs", "Contact", "PairTerms"]
 
-_EYE = np.eye(3)
 #: coal's GJK and EPA tolerance (m): its default, 1e-6, is too coarse for the rates' finite
 #: differences and for rows that hold a safety distance to 0.05 mm.
 COAL_TOLERANCE = 1e-9
@@ -448,8 +447,3 @@ def _supports(model: Any) -> np.ndarray:
 
 def _transform(T: Any) -> Any:
     return T if isinstance(T, coal.Transform3s) else coal.Transform3s(T.rotation, T.translation)
-
-
-def _unit(u: np.ndarray) -> np.ndarray:
-    norm = float(np.linalg.norm(u))
-    return u / norm if norm > 1e-12 else _EYE[0].copy()
