@@ -36,6 +36,12 @@ def _rotation(q: np.ndarray) -> np.ndarray:
     return data.oMf[panda.frame_id(panda.ee_frame)].rotation.copy()
 
 
+def _angular_velocity(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The tool's angular velocity (rad/s, its axes) at ``(q, v)``, by finite differences."""
+    h, R = 1e-6, _rotation(q)
+    return np.column_stack([pin.log3(R.T @ _rotation(q + h * e)) / h for e in np.eye(7)]) @ v
+
+
 def test_the_cost_is_built_from_the_tool_frames_angular_motion():
     """H and q of the piece against J_omega and the drift by finite differences."""
     panda = _panda()
@@ -49,18 +55,9 @@ def test_the_cost_is_built_from_the_tool_frames_angular_motion():
     task.fill(SimpleNamespace(q=q, v=v, t=0.0), H, lin)
     h, R = 1e-6, _rotation(q)
     J = np.column_stack([pin.log3(R.T @ _rotation(q + h * e)) / h for e in np.eye(7)])
-    omega = lambda s: pin.log3(R.T @ _rotation(q + v * s + 0)) / s  # noqa: E731
-    w_of = lambda s: (  # the tool's angular velocity in its axes along q + v s  # noqa: E731
-        np.column_stack(
-            [
-                pin.log3(_rotation(q + v * s).T @ _rotation(q + v * s + 1e-6 * e)) / 1e-6
-                for e in np.eye(7)
-            ]
-        )
-        @ v
-    )
-    drift = (w_of(1e-4) - w_of(-1e-4)) / 2e-4
-    assert np.allclose(omega(1e-6), J @ v, atol=1e-4)
+    drift = (_angular_velocity(q + v * 1e-4, v) - _angular_velocity(q - v * 1e-4, v)) / 2e-4
+    omega = pin.log3(R.T @ _rotation(q + v * 1e-6)) / 1e-6
+    assert np.allclose(omega, J @ v, atol=1e-4)
     w2, weight = o.weights**2, 0.5 * o.scale**2
     e = orientation_error(R, target)
     alpha = o.kp * e - o.kv * (J @ v)

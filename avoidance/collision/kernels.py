@@ -22,7 +22,7 @@ def witness_rows(J6, dJ6, v, normals, points, support, velocity, acceleration, r
     :func:`~avoidance.terms.formulas.material_point`.
     """
     n_pairs, n = normals.shape[0], v.shape[0]
-    J, motion = np.empty((3, n)), np.empty(6)
+    J = np.empty((3, n))  # one side's point Jacobian, reused
     for p in range(n_pairs):
         nx, ny, nz = normals[p, 0], normals[p, 1], normals[p, 2]
         rate = 0.0
@@ -36,17 +36,9 @@ def witness_rows(J6, dJ6, v, normals, points, support, velocity, acceleration, r
                 moved = moved or support[p, side, c]
             if moved:
                 x, y, z = points[p, side, 0], points[p, side, 1], points[p, side, 2]
-                material_point(J6, dJ6, v, x, y, z, support[p, side], J, motion)
+                vx, vy, vz, Bx, By, Bz = material_point(J6, dJ6, v, x, y, z, support[p, side], J)
                 for c in range(n):
                     rows[p, c] += sign * (nx * J[0, c] + ny * J[1, c] + nz * J[2, c])
-                vx, vy, vz, Bx, By, Bz = (
-                    motion[0],
-                    motion[1],
-                    motion[2],
-                    motion[3],
-                    motion[4],
-                    motion[5],
-                )
             elif side == 1:  # an obstacle's witness: its own motion
                 vx, vy, vz = velocity[p, 0], velocity[p, 1], velocity[p, 2]
                 Bx, By, Bz = acceleration[p, 0], acceleration[p, 1], acceleration[p, 2]

@@ -397,10 +397,9 @@ class CollisionPairs:
         ``dd/dq = -n . (J_a - J_b)``, and likewise for the rates (:func:`witness_rows`).
         """
         velocity, acceleration = self._obstacle_velocity, self._obstacle_acceleration
-        for j, ob in enumerate(self.obstacles):
+        for ob, (pairs, _) in zip(self.obstacles, self._per_obstacle, strict=True):
             if ob.moving:  # an obstacle's witness moves with the obstacle
-                sel = ~self.own & (self.second == j)
-                velocity[sel], acceleration[sel] = obstacle_motion(ob, t)
+                velocity[pairs], acceleration[pairs] = obstacle_motion(ob, t)
         P = len(self.pairs)
         rows, d_dot, d_ddot = np.empty((P, self.model.nv)), *np.empty((2, P))
         J6, dJ6 = self._now.J, self._now.dJ

@@ -181,16 +181,16 @@ def braking_along_stop(b, last, d_dot, dt, b_max):
 
 
 @njit(cache=True, nogil=True)
-def material_point(J6, dJ6, v, px, py, pz, support, J, motion):
-    """A point fixed to a body: its Jacobian into ``J``, its velocity and bias into ``motion``.
+def material_point(J6, dJ6, v, px, py, pz, support, J):
+    """A point fixed to a body: its Jacobian into ``J``; returns its velocity and bias.
 
     ``J6``, ``dJ6``: Pinocchio's world joint Jacobian and its time variation (6, nv) (at the
     world origin, linear then angular); ``v`` (nv,) (rad/s); ``(px, py, pz)`` the point (m,
     world); ``support[c]`` whether column ``c`` moves its body. ``J`` (3, nv) gets the point's
-    LOCAL_WORLD_ALIGNED linear Jacobian; ``motion`` (6,) its velocity ``J v`` (m/s), then its
-    classical acceleration at zero joint acceleration ``a_o + alpha x p + omega x p_dot``
-    (m/s^2), with ``(a_o, alpha) = dJ6 v`` and ``omega`` the angular part of ``J6 v``, both over
-    the support.
+    LOCAL_WORLD_ALIGNED linear Jacobian. Returns ``(vx, vy, vz, bx, by, bz)``: its velocity
+    ``J v`` (m/s) and its classical acceleration at zero joint acceleration ``a_o + alpha x p +
+    omega x p_dot`` (m/s^2), with ``(a_o, alpha) = dJ6 v`` and ``omega`` the angular part of
+    ``J6 v``, both over the support (a tuple: nothing is allocated).
     """
     wx = wy = wz = 0.0  # angular velocity of the point's body
     ax = ay = az = 0.0  # dJ v: linear part at the origin
@@ -218,7 +218,11 @@ def material_point(J6, dJ6, v, px, py, pz, support, J, motion):
         else:
             jx = jy = jz = 0.0
         J[0, c], J[1, c], J[2, c] = jx, jy, jz
-    motion[0], motion[1], motion[2] = vx, vy, vz
-    motion[3] = ax + (by * pz - bz * py) + (wy * vz - wz * vy)
-    motion[4] = ay + (bz * px - bx * pz) + (wz * vx - wx * vz)
-    motion[5] = az + (bx * py - by * px) + (wx * vy - wy * vx)
+    return (
+        vx,
+        vy,
+        vz,
+        ax + (by * pz - bz * py) + (wy * vz - wz * vy),
+        ay + (bz * px - bx * pz) + (wz * vx - wx * vz),
+        az + (bx * py - by * px) + (wx * vy - wy * vx),
+    )

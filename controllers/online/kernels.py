@@ -80,11 +80,9 @@ def frame_terms(J6, dJ6, v, P, support, Jp, B, Pd):
     acceleration (m/s^2): ``a_o + alpha x p + omega x p_dot`` with ``(a_o, alpha) = dJ6 v`` and
     ``omega`` the angular part of ``J6 v``, both over the point's support.
     """
-    motion = np.empty(6)
     for k in range(P.shape[0]):
-        material_point(J6, dJ6, v, P[k, 0], P[k, 1], P[k, 2], support[k], Jp[k], motion)
-        Pd[k, 0], Pd[k, 1], Pd[k, 2] = motion[0], motion[1], motion[2]
-        B[k, 0], B[k, 1], B[k, 2] = motion[3], motion[4], motion[5]
+        m = material_point(J6, dJ6, v, P[k, 0], P[k, 1], P[k, 2], support[k], Jp[k])
+        Pd[k, 0], Pd[k, 1], Pd[k, 2], B[k, 0], B[k, 1], B[k, 2] = m
 
 
 @njit(**_OPTIONS)
