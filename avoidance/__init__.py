@@ -5,6 +5,7 @@ It builds on :mod:`robots`; :mod:`controllers` builds on it.
 
 from avoidance.geometry import Obstacle, Point, Sphere, Wall, tool_point
 from avoidance.joint_reference import JointReference, ik_along, solve_ik
+from avoidance.motions import ConstantVelocity, Motion, Ramp, Sinusoid
 from avoidance.paths import (
     Circle,
     Clipped,
@@ -41,6 +42,7 @@ __all__ = [
     "Capsule",
     "Circle",
     "Clipped",
+    "ConstantVelocity",
     "ConvexMesh",
     "ConvexSolid",
     "Cylinder",
@@ -49,6 +51,7 @@ __all__ = [
     "JointReference",
     "JointTrajectory",
     "Line",
+    "Motion",
     "Obstacle",
     "OptimizeSettings",
     "Path",
@@ -57,8 +60,10 @@ __all__ = [
     "Point",
     "PointSet",
     "Polygon",
+    "Ramp",
     "Sequence",
     "Shifted",
+    "Sinusoid",
     "SolverFailure",
     "Sphere",
     "Wall",

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from avoidance.motions import own_rate
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
@@ -204,12 +205,14 @@ class Wall(Obstacle):
         self.normal = n / length
         self.normal.setflags(write=False)
         self.name = str(name)
+        self._arguments = dict(normal=n, offset=offset, rate=rate, name=self.name)
         if callable(offset):
             if abs(length - 1.0) > 1e-9:
                 raise InvalidParameter(
                     "normal", normal, "a unit vector when the offset is a function of time"
                 )
             self._offset_fn = _time_function("offset", offset, None)
+            rate = own_rate(offset, rate)
             self._rate_fn = None if rate is None else _time_function("rate", rate, None)
             self.offset = self._offset_fn(0.0)
         else:
@@ -218,6 +221,11 @@ class Wall(Obstacle):
             self._offset_fn = None
             self._rate_fn = None
             self.offset = as_scalar("offset", offset) / length
+            self._arguments["offset"] = as_scalar("offset", offset)
+
+    def arguments(self) -> dict[str, Any]:
+        """The keyword arguments that rebuild it exactly (``Wall(**w.arguments())``)."""
+        return dict(self._arguments)
 
     @property
     def moving(self) -> bool:
@@ -327,7 +335,9 @@ class Sphere(Obstacle):
     ) -> None:
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
         self.name = str(name)
+        self._arguments = dict(center=center, radius=self.radius, velocity=velocity, name=self.name)
         if callable(center):
+            velocity = own_rate(center, velocity)
             self._motion: Translation | None = Translation("center", center, velocity)
             self.center = self._motion.at(0.0)
         else:
@@ -335,7 +345,12 @@ class Sphere(Obstacle):
                 raise InvalidParameter("velocity", velocity, "None for a constant centre")
             self._motion = None
             self.center = as_vector("center", center, 3)
+            self._arguments["center"] = self.center
         self.center.setflags(write=False)
+
+    def arguments(self) -> dict[str, Any]:
+        """The keyword arguments that rebuild it exactly (``Sphere(**s.arguments())``)."""
+        return dict(self._arguments)
 
     @property
     def moving(self) -> bool:

@@ -78,6 +78,14 @@ class Path(ABC):
         p, v, a = zip(*rows, strict=True)
         return np.array(p), np.array(v), np.array(a)
 
+    def arguments(self) -> dict[str, Any]:
+        """The keyword arguments that rebuild it exactly (``type(p)(**p.arguments())``).
+
+        A cell file (:mod:`controllers.scenarios.cells_file`) writes them; a path of a class
+        that does not say them cannot be written.
+        """
+        raise NotImplementedError(f"{type(self).__name__} does not give its arguments")
+
     @property
     def start(self) -> np.ndarray:
         """The first point (m), shape (3,)."""
@@ -102,6 +110,10 @@ class Hold(Path):
 
     def _sample(self, t: float) -> Sample:
         return self.point.copy(), np.zeros(3), np.zeros(3)
+
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(point=self.point, duration=self.duration)
 
     def __repr__(self) -> str:
         return f"Hold(point={self.point.tolist()}, duration={self.duration:g})"
@@ -141,6 +153,7 @@ class Circle(Path):
         nu, nw = np.linalg.norm(u), np.linalg.norm(w)
         if nu < 1e-12 or nw < 1e-12 or abs(u @ w) > 1e-9 * nu * nw:
             raise InvalidParameter("axes", axes, "two non-zero orthogonal 3-vectors")
+        self.axes = (u, w)  # as given (the arguments)
         self.u, self.w = u / nu, w / nw
         self.start_angle = as_scalar("start_angle", start_angle)
         if direction not in (1, -1):
@@ -158,6 +171,18 @@ class Circle(Path):
         v = (self.direction * self.radius * self.omega) * tangent
         a = -(self.radius * self.omega**2) * radial
         return p, v, a
+
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(
+            center=self.center,
+            radius=self.radius,
+            omega=self.omega,
+            axes=self.axes,
+            start_angle=self.start_angle,
+            direction=self.direction,
+            turns=self.turns,
+        )
 
     def __repr__(self) -> str:
         return (
@@ -197,6 +222,10 @@ class Polygon(Path):
         self._arc = np.concatenate([[0.0], np.cumsum(lengths)])
         self.length = float(self._arc[-1])
         self.duration = self.length / self.speed
+
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(vertices=self.vertices, speed=self.speed, closed=self.closed)
 
     def _sample(self, t: float) -> Sample:
         s = min(self.speed * t, self.length)
@@ -238,6 +267,12 @@ class Line(Path):
             raise InvalidParameter("timing", timing, "'quintic', 'trapezoidal' or 'linear'")
         self.timing = timing
         self.blend = as_scalar("blend", blend, low=0.0, high=0.5, low_open=True)
+
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(
+            start=self.p0, end=self.p1, duration=self.duration, timing=self.timing, blend=self.blend
+        )
 
     def _timing(self, t: float) -> tuple[float, float, float]:
         """Normalised progress s(t) in [0, 1] and its first two time derivatives."""
@@ -299,6 +334,10 @@ class Sequence(Path):
         """When part ``index`` begins (s)."""
         return float(self._starts[index])
 
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(parts=self.parts)
+
     def __repr__(self) -> str:
         return "Sequence([" + ", ".join(repr(p) for p in self.parts) + "])"
 
@@ -319,6 +358,10 @@ class Shifted(Path):
     def _sample(self, t: float) -> Sample:
         p, v, a = self.path._sample(t)
         return p + self.offset, v, a
+
+    def arguments(self) -> dict[str, Any]:
+        """See :meth:`Path.arguments`."""
+        return dict(path=self.path, offset=self.offset)
 
     def __repr__(self) -> str:
         return f"Shifted({self.path!r}, offset={self.offset.tolist()})"

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from avoidance.geometry import DistanceTerms, Obstacle, Translation
+from avoidance.motions import own_rate
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
@@ -85,11 +86,17 @@ class ConvexSolid(Obstacle):
         self.rotation = _rotation(rotation)
         self.rotation.setflags(write=False)
         self.name = str(name)
+        self._shape_arguments: dict[str, Any] = {}
+        self._time_arguments = dict(motion=motion, motion_rate=motion_rate, name=self.name)
         self._motion = None
         if motion is not None:
-            self._motion = Translation("motion", motion, motion_rate)
+            self._motion = Translation("motion", motion, own_rate(motion, motion_rate))
         elif motion_rate is not None:
             raise InvalidParameter("motion_rate", motion_rate, "None for a solid that stays")
+
+    def arguments(self) -> dict[str, Any]:
+        """The keyword arguments that rebuild it exactly (``type(s)(**s.arguments())``)."""
+        return {**self._shape_arguments, **self._time_arguments}
 
     @property
     def bounding_radius(self) -> float:
@@ -191,6 +198,9 @@ class Box(ConvexSolid):
         if np.any(self.half_extents <= 0.0):
             raise InvalidParameter("half_extents", half_extents, "three lengths > 0 (m)")
         self.half_extents.setflags(write=False)
+        self._shape_arguments = dict(
+            center=self.center, half_extents=self.half_extents, rotation=rotation
+        )
 
     @property
     def bounding_radius(self) -> float:
@@ -255,6 +265,7 @@ class Capsule(ConvexSolid):
         self.half_length = 0.5 * float(np.linalg.norm(axis))
         self.axis = axis / (2.0 * self.half_length) if self.half_length > 0.0 else _EYE[2]
         self.axis.setflags(write=False)
+        self._shape_arguments = dict(a=a, b=b, radius=self.radius)
 
     @property
     def bounding_radius(self) -> float:
@@ -333,6 +344,12 @@ class Cylinder(ConvexSolid):
         self.axis.setflags(write=False)
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
         self.half_length = as_scalar("half_length", half_length, low=0.0, low_open=True)
+        self._shape_arguments = dict(
+            center=self.center,
+            axis=as_vector("axis", axis, 3),
+            radius=self.radius,
+            half_length=self.half_length,
+        )
 
     @property
     def bounding_radius(self) -> float:
@@ -413,6 +430,7 @@ class ConvexMesh(ConvexSolid):
         super().__init__(centre, None, motion=motion, motion_rate=motion_rate, name=name)
         self.vertices = V[hull.vertices] - centre  # body axes: about the centre
         self.vertices.setflags(write=False)
+        self._shape_arguments = dict(vertices=V.copy())
         planes = hull.equations.copy()
         planes[:, 3] += planes[:, :3] @ centre  # n . x + c <= 0 inside, x about the centre
         self.planes = planes

@@ -19,7 +19,6 @@ import dataclasses
 import numpy as np
 from common import write
 
-import robots
 from controllers import LocalSettings, run, scenarios
 from controllers.experiments.metrics import point_clearances
 
@@ -69,7 +68,7 @@ def main() -> None:
     ]
     for name, point in REDUNDANT.items():
         sc = scenarios.get(name)
-        robot = robots.load(sc.robot)
+        robot = sc.load_robot()
         base = sc.settings or LocalSettings()
         out = []
         for method, weight in [(m, w) for m in ("local", "horizon") for w in (0.0, 1.0)]:

@@ -174,7 +174,7 @@ class _Gravity:
 def loop(kind: str, name: str) -> dict:
     """One scenario run of ``kind`` (local, reactive or horizon) against the wall clock."""
     sc = scenarios.get(name)
-    robot = load(sc.robot)
+    robot = sc.load_robot()
     ticks = round(sc.duration / sc.dt) + 1
     q0 = np.array(robot.q0 if sc.q0 is None else sc.q0, dtype=float)
     spawn = mp.get_context("spawn")  # not forked: the loop's pages stay its own (no copy on write)

@@ -33,6 +33,12 @@ keep(
 
 from controllers import scenarios  # noqa: E402 (after the old paths are kept)
 from controllers.experiments import LOCAL_METHODS, METHODS, ApproachThenTrack, run  # noqa: E402
+from controllers.experiments.scenario_files import (  # noqa: E402
+    ScenarioFileError,
+    read_scenario,
+    scenario_text,
+    write_scenario,
+)
 from controllers.experiments.sweeps import SweepInterrupted, sweep  # noqa: E402
 from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker  # noqa: E402
 from controllers.online import (  # noqa: E402
@@ -81,6 +87,7 @@ __all__ = [
     "Playback",
     "ReactiveAvoidance",
     "ReactiveSettings",
+    "ScenarioFileError",
     "SimulationResult",
     "SolverFailure",
     "SweepInterrupted",
@@ -89,8 +96,11 @@ __all__ = [
     "TrajectoryTracker",
     "ViewerServer",
     "make_plant",
+    "read_scenario",
     "run",
+    "scenario_text",
     "scenarios",
     "simulate",
     "sweep",
+    "write_scenario",
 ]

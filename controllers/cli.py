@@ -1,4 +1,4 @@
-"""The ``armguard`` command: ``check``, ``robots``, ``list``, ``run``, ``compare``, ``sweep``.
+"""The ``armguard`` command: check, robots, list, run, compare, sweep, export.
 
 Each subcommand's ``--help`` says what it does and ends with examples
 (:mod:`controllers.cli_help`); ``docs/getting-started.md`` has the table. Errors are one line on
@@ -26,6 +26,7 @@ from controllers.cli_help import DESCRIPTION, subcommand
 from controllers.experiments.compare import compare, markdown_table, write_comparison
 from controllers.experiments.methods import method_names
 from controllers.experiments.runner import run
+from controllers.experiments.scenario_files import resolve_scenario, scenario_text
 from controllers.plants import PLANTS
 from controllers.viz.playback import Playback
 from controllers.viz.plots import save_figures
@@ -50,6 +51,9 @@ _THESIS_CONFIGURATIONS = {
 }
 
 
+_NAME = "scenario name (armguard list) or scenario file (.toml; armguard export)"
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2, no usage dump
         sys.stderr.write(f"armguard: error: {message}\n")
@@ -70,6 +74,8 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_compare(sub)
     _add_sweep(sub)
+    export = subcommand(sub, "export", "write a scenario as a scenario file (TOML) on stdout")
+    export.add_argument("name", help=_NAME)
     return parser
 
 
@@ -82,7 +88,7 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 
 def _add_run(sub: argparse._SubParsersAction) -> None:
     run = subcommand(sub, "run", "run a scenario and report its figures")
-    run.add_argument("name", help="scenario name (armguard list)")
+    run.add_argument("name", help=_NAME)
     run.add_argument("--method", choices=method_names(), help="default: the scenario's")
     run.add_argument("--kp", type=float, help="position gain (1/s^2)")
     run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
@@ -128,7 +134,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 def _add_compare(sub: argparse._SubParsersAction) -> None:
     cmp = subcommand(sub, "compare", "the thesis's pipelines and armguard's side by side")
-    cmp.add_argument("name", help="scenario name (armguard list)")
+    cmp.add_argument("name", help=_NAME)
     cmp.add_argument("--out", default="out", help="output folder (out/)")
     cmp.add_argument(
         "--sweep",
@@ -145,7 +151,7 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
 
 def _add_sweep(sub: argparse._SubParsersAction) -> None:
     swp = subcommand(sub, "sweep", "many variants of a scenario, in parallel on Dask")
-    swp.add_argument("name", help="scenario name (armguard list)")
+    swp.add_argument("name", help=_NAME)
     swp.add_argument(
         "--grid",
         action="append",
@@ -325,7 +331,7 @@ def _run(args: argparse.Namespace) -> int:
         raise robots.InvalidParameter("--fps", args.fps, "keyframes per second in [1, 240]")
     if args.serve_for is not None and not args.serve_for > 0:
         raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
-    sc = scenarios.get(args.name)
+    sc = resolve_scenario(args.name)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
     gains = dict(kp=args.kp, kv=args.kv, dt=args.dt, planner=args.planner, plant=args.plant)
     # Ctrl-C: the partial result is saved below
@@ -357,7 +363,7 @@ def _run(args: argparse.Namespace) -> int:
         )
         return 130
     if not args.no_plot:
-        written += save_figures(robots.load(sc.robot), sc, result, folder)
+        written += save_figures(sc.load_robot(), sc, result, folder)
     playback = Playback(result, scenario=sc, fps=args.fps) if args.html or args.meshcat else None
     if args.html:
         written.append(playback.save_html(folder / "playback.html"))
@@ -391,7 +397,7 @@ def _serve(playback: Playback, args: argparse.Namespace) -> None:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    sc = scenarios.get(args.name)
+    sc = resolve_scenario(args.name)
     sweep = {"auto": None, "yes": True, "no": False}[args.sweep]
     rows, results = compare(
         sc,
@@ -409,7 +415,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from controllers.experiments.sweeps import SweepInterrupted, cores, markdown_summary, sweep
     from controllers.experiments.variants import parameter_names
 
-    sc = scenarios.get(args.name)
+    sc = resolve_scenario(args.name)
     if args.parameters:
         print("\n".join(parameter_names(sc)))
         return 0
@@ -464,6 +470,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "export":
+            sys.stdout.write(scenario_text(resolve_scenario(args.name)))
+            return 0
         return _robots()
     except ArmguardError as exc:
         sys.stderr.write(f"armguard: error: {exc}\n")

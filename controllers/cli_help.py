@@ -43,11 +43,13 @@ examples:
   armguard run fig4_8 --method reactive --no-plot   # the single-step QP, no figures
   armguard run panda_wall --method local --plant mismatch --html
   armguard run fig4_12 --meshcat --loop             # a live viewer on 127.0.0.1 until Ctrl-C
+  armguard run cell.toml --html                     # a scenario file (armguard export)
 """,
     "compare": """\
 examples:
   armguard compare fig4_7                   # with the thesis law's step-size sweep
   armguard compare fig4_12 --plant mismatch # every pipeline, exact and mismatched plant
+  armguard compare cell.toml                # a scenario file
 """,
     "sweep": """\
 examples:
@@ -55,6 +57,12 @@ examples:
   armguard sweep fig4_7 --random 50 --seed 1 --method reactive --workers 2
   armguard sweep fig4_7 --random 50 --seed 1 --resume   # run only what is missing
   armguard sweep fig4_8 --parameters                    # what a grid may set
+  armguard sweep cell.toml --grid kp=50,100             # a scenario file
+""",
+    "export": """\
+examples:
+  armguard export panda_table > cell.toml   # edit it: obstacles, path, gains, method...
+  armguard run cell.toml                    # the same run as armguard run panda_table
 """,
 }
 

@@ -23,7 +23,8 @@ from typing import Any
 from avoidance.geometry import Wall
 from controllers.experiments.methods import method as registered
 from controllers.experiments.runner import run
-from controllers.scenarios import Scenario, get
+from controllers.experiments.scenario_files import resolve_scenario
+from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult
 from controllers.viz.plots import comparison_figure
 
@@ -86,7 +87,7 @@ def compare(
     Returns:
         The table rows (dicts, SI units in the keys) and the results by label.
     """
-    sc = get(scenario) if isinstance(scenario, str) else scenario
+    sc = resolve_scenario(scenario)
     walls_only = all(isinstance(w, Wall) for w in sc.walls)
     if sweep is None:
         sweep = sc.robot == "planar_2link" and sc.path.__class__.__name__ == "Circle"
@@ -120,7 +121,7 @@ def write_comparison(
     folder: str | FilePath,
 ) -> list[FilePath]:
     """Write ``compare.md``, ``compare.json`` and ``compare.png`` to ``folder``."""
-    sc = get(scenario) if isinstance(scenario, str) else scenario
+    sc = resolve_scenario(scenario)
     folder = FilePath(folder)
     folder.mkdir(parents=True, exist_ok=True)
     md = folder / "compare.md"

@@ -37,11 +37,11 @@ from controllers.experiments.methods import (
 )
 from controllers.experiments.methods import method as registered
 from controllers.experiments.metrics import compute_metrics, geometry_metrics
+from controllers.experiments.scenario_files import resolve_scenario
 from controllers.online.report import LEVEL
 from controllers.plants import Mismatch, Plant
-from controllers.scenarios import Scenario, get
+from controllers.scenarios import Scenario
 from controllers.simulation import SimulationResult, simulate
-from robots import load
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar
 
@@ -70,7 +70,8 @@ def run(
     """Run ``scenario`` with a method and return the recorded result with its metrics.
 
     Args:
-        scenario: A :class:`~controllers.scenarios.Scenario` or its registered name.
+        scenario: A :class:`~controllers.scenarios.Scenario`, its registered name, or the path
+            of a scenario file (``.toml``).
         method: One of :data:`METHODS` (default: the scenario's).
         kp: Override the scenario's position gain (1/s^2); ``kv`` then defaults to
             ``2 sqrt(kp)``.
@@ -103,9 +104,9 @@ def run(
         InvalidParameter: an unknown method, settings of another method, or a method that
             takes walls only on a scenario with spheres.
     """
-    sc = get(scenario) if isinstance(scenario, str) else scenario
+    sc = resolve_scenario(scenario)
     m = registered(method or sc.method)
-    robot = load(sc.robot)
+    robot = sc.load_robot()
     dt = sc.dt if dt is None else as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     if kv is None:
         kv = sc.kv if kp is None else None

@@ -35,6 +35,7 @@ import numpy as np
 
 from controllers.experiments.methods import method as registered
 from controllers.experiments.runner import run
+from controllers.experiments.scenario_files import resolve_scenario
 from controllers.experiments.sweep_report import (
     METRIC_COLUMNS,
     TIMING_COLUMNS,
@@ -47,7 +48,7 @@ from controllers.experiments.variants import (
     grid_variants,
     random_variants,
 )
-from controllers.scenarios import Scenario, get
+from controllers.scenarios import Scenario
 from robots.errors import InvalidParameter
 
 __all__ = [
@@ -166,7 +167,8 @@ def sweep(
     """Run every variant of ``scenario`` and return the table.
 
     Args:
-        scenario: A :class:`~controllers.scenarios.Scenario` or its registered name.
+        scenario: A :class:`~controllers.scenarios.Scenario`, its registered name, or the path
+            of a scenario file (``.toml``).
         grid: Parameter name to values (:func:`~.variants.parameter_names`), e.g.
             ``{"kp": [35, 95, 200], "dt": [0.001, 0.002]}``.
         random: Number of seeded random layouts (:func:`~.variants.random_variants`);
@@ -192,7 +194,7 @@ def sweep(
         InvalidParameter: a bad grid, count, seed, method, worker count or folder state.
         SweepInterrupted: Ctrl-C; the finished rows are on disk (it is a KeyboardInterrupt).
     """
-    sc = get(scenario) if isinstance(scenario, str) else scenario
+    sc = resolve_scenario(scenario)
     _check_arguments(sc, scenario, workers, scheduler, resume, out)
     variants = expand(sc, grid, random, seed, method)
     definition = {

@@ -50,7 +50,6 @@ from avoidance.points import PointSet, obstacle_distances
 from controllers.experiments.methods import METHODS
 from controllers.experiments.methods import method as registered
 from controllers.scenarios import Scenario
-from robots import load
 from robots.errors import ArmguardError, InvalidParameter
 from robots.robot import Robot
 
@@ -132,7 +131,7 @@ def _joint(name: str) -> int | None:
 
 def parameter_names(scenario: Scenario, robot: Robot | None = None) -> list[str]:
     """Every parameter a variant of ``scenario`` may set."""
-    robot = robot or load(scenario.robot)
+    robot = robot or scenario.load_robot()
     return [
         *RUN_PARAMETERS,
         *SCENARIO_PARAMETERS,
@@ -153,7 +152,7 @@ def _check_names(names: Sequence[str], scenario: Scenario, field: str) -> Robot 
         if name in static:
             continue
         if _joint(name) is not None:
-            robot = robot or load(scenario.robot)
+            robot = robot or scenario.load_robot()
             if _joint(name) <= robot.nq:
                 continue
         raise InvalidParameter(field, name, "one of " + ", ".join(parameter_names(scenario, robot)))
@@ -350,7 +349,7 @@ def random_variants(
         raise InvalidParameter("random", count, "a number of variants >= 0")
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise InvalidParameter("seed", seed, "an integer >= 0")
-    robot = load(scenario.robot)
+    robot = scenario.load_robot()
     if robot.analytic is None:
         raise InvalidParameter(
             "random",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from avoidance.geometry import Point, Sphere, Wall
+from avoidance.motions import Ramp
 from avoidance.paths import Circle
 from controllers.scenarios.registry import Scenario, register
 from controllers.scenarios.thesis import PLANAR_CIRCLE
@@ -54,30 +55,14 @@ register(
 )
 
 
-def _advancing_offset(t: float) -> float:
-    """The offset (m) of the moving wall at time ``t`` (s).
-
-    0.25 until the loop starts, then a smooth advance to 0.35 m over the loop (smoothstep, zero
-    speed at both ends), then 0.35.
-    """
-    u = min(max((t - 2.0) / PLANAR_CIRCLE.duration, 0.0), 1.0)
-    return 0.25 + 0.1 * u * u * (3.0 - 2.0 * u)
-
-
-def _advancing_rate(t: float) -> float:
-    """Its speed (m/s)."""
-    T = PLANAR_CIRCLE.duration
-    u = (t - 2.0) / T
-    return 0.0 if not 0.0 < u < 1.0 else 0.1 * 6.0 * u * (1.0 - u) / T
-
-
 #: The thesis's conclusion as a number: a wall that advances from x = 0.25 m to 0.35 m during the
 #: Fig 4.7 loop. The global plan, made for the wall where it is at t = 0, runs into it; the local
 #: QP, which sees the wall move (its velocity and acceleration are in the barrier rows), does not.
+#: Its offset (m) is 0.25 until the loop starts at 2 s, then advances along a smoothstep (zero
+#: speed at both ends) to 0.35 m at the loop's end.
 MOVING_WALL = Wall(
     (1.0, 0.0, 0.0),
-    _advancing_offset,
-    rate=_advancing_rate,
+    Ramp(0.25, 0.35, 2.0, 2.0 + PLANAR_CIRCLE.duration, smooth=True),
     name="wall advancing from x = 0.25 to 0.35 m",
 )
 register(

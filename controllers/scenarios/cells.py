@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from avoidance.motions import Ramp
 from avoidance.paths import Line
 from avoidance.shapes import Box, Capsule
 from avoidance.terms.orientation import Orientation
 from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.scenarios.registry import Scenario, register
 
-__all__ = ["BOX_ON_TABLE", "FOREARM", "GRIPPER_DOWN", "TABLE", "forearm_rate", "forearm_shift"]
+__all__ = ["BOX_ON_TABLE", "FOREARM", "FOREARM_MOTION", "GRIPPER_DOWN", "TABLE"]
 
 #: The Panda's tool at its home configuration (m).
 PANDA_HOME_TOOL = np.array([0.30687090, 0.0, 0.48687565])
@@ -60,18 +61,9 @@ UR5_START = (0.0, -1.2, 1.6, -1.97, -1.57, 0.0)
 UR5_TOOL = np.array([0.60987265, 0.10921554, 0.25015095])
 
 
-def forearm_shift(t: float) -> np.ndarray:
-    """The forearm's displacement (m) at ``t`` (s).
-
-    0.6 m to the side, then in at 0.5 m/s from 1.2 s to 1.8 s, then still.
-    """
-    s = min(max(t - 1.2, 0.0), 0.6)
-    return np.array([0.0, 0.6 - 0.5 * s, 0.0])
-
-
-def forearm_rate(t: float) -> np.ndarray:
-    """Its velocity (m/s)."""
-    return np.array([0.0, -0.5 if 1.2 < t < 1.8 else 0.0, 0.0])
+#: The forearm's displacement (m): 0.6 m to the side, then in at 0.5 m/s from 1.2 s to 1.8 s,
+#: then still.
+FOREARM_MOTION = Ramp((0.0, 0.6, 0.0), (0.0, 0.3, 0.0), 1.2, 1.8)
 
 
 #: A person's forearm: a vertical capsule 40 cm long, 5 cm thick, in front of the UR5's tool.
@@ -79,8 +71,7 @@ FOREARM = Capsule(
     UR5_TOOL + np.array([0.05, 0.0, -0.2]),
     UR5_TOOL + np.array([0.05, 0.0, 0.2]),
     0.05,
-    motion=forearm_shift,
-    motion_rate=forearm_rate,
+    motion=FOREARM_MOTION,
     name="forearm",
 )
 

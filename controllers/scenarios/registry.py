@@ -12,6 +12,7 @@ from typing import Any
 from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.paths import Clipped, Path, Sequence, thesis_reference
 from robots.errors import InvalidParameter, UnknownRobot
+from robots.loading import load
 
 __all__ = ["Scenario", "UnknownScenario", "get", "names", "register"]
 
@@ -49,6 +50,8 @@ class Scenario:
         self_collision: They keep it clear of itself too.
         orientation: The tool orientation the single-step form holds
             (:class:`~avoidance.terms.Orientation`), or None.
+        tool_frame: The robot's tool frame (None: the catalogue's; for a URDF path, its last
+            link).
     """
 
     name: str
@@ -73,6 +76,7 @@ class Scenario:
     geometry: str | tuple[str, ...] | None = None
     self_collision: bool = False
     orientation: Any = None
+    tool_frame: str | None = None
 
     @property
     def duration(self) -> float:
@@ -83,6 +87,10 @@ class Scenario:
     def loop(self) -> tuple[float, float]:
         """Start and end of the path after the hold (s)."""
         return self.hold, self.duration
+
+    def load_robot(self) -> Any:
+        """A fresh :class:`robots.Robot` of the scenario: ``robots.load(robot, ee_frame=...)``."""
+        return load(self.robot, ee_frame=self.tool_frame)
 
     def reference(self) -> Sequence:
         """The whole Cartesian reference: hold at the path start, then the path."""

@@ -69,6 +69,14 @@ COLORS = {
 }
 
 
+def _robot_of(result: SimulationResult) -> Robot:
+    """The robot a result's metadata names."""
+    name = result.metadata.get("robot")
+    if not name:
+        raise InvalidParameter("robot", None, "a Robot, or a result whose metadata names its robot")
+    return load(name)
+
+
 class Playback:
     """A recorded run as a meshcat scene with its animation.
 
@@ -109,12 +117,7 @@ class Playback:
             scenario = result.metadata["scenario"]
         self.scenario = get(scenario) if isinstance(scenario, str) else scenario
         if robot is None:
-            name = self.scenario.robot if self.scenario else result.metadata.get("robot")
-            if not name:
-                raise InvalidParameter(
-                    "robot", None, "a Robot, or a result whose metadata names its robot"
-                )
-            robot = load(name)
+            robot = self.scenario.load_robot() if self.scenario else _robot_of(result)
         if robot.nq != result.q.shape[1]:
             want = f"the robot of the result (nq = {result.q.shape[1]})"
             raise InvalidParameter("robot", robot.name, want)
