@@ -40,6 +40,7 @@ def _distances(robot, solids, q_rows, times) -> np.ndarray:
     """Per recorded state, the smallest distance (m) of any URDF collision geometry of a moving
     link to any of ``solids``, from Pinocchio's computeDistances."""
     gm = robot.collision_model.copy()
+    gm.removeAllCollisionPairs()  # the model's own (self-collision) pairs are not asked here
     added = []
     for solid in solids:
         shape, placed = _coal(solid)
@@ -125,6 +126,7 @@ def _self_distances(robot, q_rows) -> np.ndarray:
     same nor parent and child and that do not touch at the neutral configuration, from
     Pinocchio's computeDistances."""
     gm = robot.collision_model.copy()
+    gm.removeAllCollisionPairs()  # the model's own (self-collision) pairs are not asked here
     parents = robot.model.parents
     objects = gm.geometryObjects
     for i in range(len(objects)):
@@ -180,3 +182,34 @@ def test_a_cells_figures_show_the_geometrys_clearance(panda_table, tmp_path):
     assert all(p.stat().st_size > 10_000 for p in paths)
     assert "geometry - box on the table" in drawn and "geometry - its own links" in drawn
     assert drawn[-1] == pytest.approx(result.metrics["min_geometry_clearance"] * 1e3, abs=1e-6)
+
+
+def _orientation_errors(robot, result, orientation, window) -> np.ndarray:
+    """The weighted orientation error (rad) at every recorded state in ``window``, from
+    Pinocchio's forward kinematics."""
+    data, fid = robot.model.createData(), robot.frame_id(robot.ee_frame)
+    out = []
+    for t, q in zip(result.t, result.q, strict=True):
+        if window[0] <= t <= window[1]:
+            pin.framesForwardKinematics(robot.model, data, q)
+            R = data.oMf[fid].rotation
+            out.append(np.linalg.norm(orientation.weights * pin.log3(R.T @ orientation.at(t))))
+    return np.array(out)
+
+
+def test_panda_shelf_reaches_in_level_with_every_geometry_off_the_boards():
+    sc = scenarios.get("panda_shelf")
+    robot = robots.load(sc.robot)
+    result = controllers.run(sc)
+    assert np.all(np.isfinite(result.tau))
+    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
+    assert closest >= sc.settings.safety_distance - 0.05e-3, f"{closest * 1e3:.3f} mm"
+    assert result.metrics["solver_failures"] == 0
+    assert np.degrees(_orientation_errors(robot, result, sc.orientation, sc.loop).max()) < 1.0
+    # the tool ends inside the compartment, 22 cm deep, near its target
+    assert np.linalg.norm(result.ee[-1] - sc.path.end) < 0.02
+    back = next(b for b in sc.walls if b.name == "shelf back")
+    assert sc.path.end[0] > 0.45 + 0.2 and result.ee[-1, 0] < back.center[0]
+    # an arm that does not see the boards puts its wrist into one
+    blind = controllers.run(replace(sc, geometry=None, self_collision=False))
+    assert _distances(robot, sc.walls, blind.q[::8], blind.t[::8]).min() < 0.0

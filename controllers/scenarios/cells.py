@@ -8,6 +8,9 @@
   into its way at 0.5 m/s and stays there; the reference goes on through it, and every collision
   geometry of the arm is kept 1 cm off the forearm (and off the arm's own links) by the
   look-ahead form's tick.
+- ``panda_shelf``: the Panda turns its gripper level (pointing along world +x) and reaches into a
+  shelf compartment, boxes on five sides (bottom, top, both sides, back), every collision
+  geometry kept 5 mm off the boards by the single-step form.
 - ``panda_fold``: the Panda's reference leads the tool back into its own shoulder; the
   self-collision pairs keep every link 1 cm off the others (a controller without them folds the
   hand 14 mm into the arm).
@@ -24,7 +27,8 @@ from avoidance.terms.orientation import Orientation
 from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.scenarios.registry import Scenario, register
 
-__all__ = ["BOX_ON_TABLE", "FOREARM", "FOREARM_MOTION", "GRIPPER_DOWN", "TABLE"]
+__all__ = ["BOX_ON_TABLE", "FOREARM", "FOREARM_MOTION", "GRIPPER_DOWN", "GRIPPER_FORWARD", "SHELF"]
+__all__ += ["TABLE"]
 
 #: The Panda's tool at its home configuration (m).
 PANDA_HOME_TOOL = np.array([0.30687090, 0.0, 0.48687565])
@@ -53,6 +57,58 @@ register(
         tags=("cell", "geometry"),
         description="Panda reaching across a table over a box to a point behind it, gripper "
         "down, every URDF collision geometry kept 5 mm off",
+    )
+)
+
+#: The shelf compartment: its opening at x = 0.45 m, 0.28 m deep, 0.33 m wide, 0.30 m high from
+#: z = 0.33 m; boards 2 cm thick (an arm blind to the boards puts its link 5 7.6 mm into the
+#: left side).
+SHELF_OPENING, SHELF_DEPTH, SHELF_WIDTH, SHELF_FLOOR, SHELF_HEIGHT = 0.45, 0.28, 0.33, 0.33, 0.30
+_HALF_BOARD = 0.01
+
+
+def _shelf() -> tuple[Box, ...]:
+    """The compartment's five boards."""
+    t, d, w, h = _HALF_BOARD, SHELF_DEPTH / 2, SHELF_WIDTH / 2, SHELF_HEIGHT / 2
+    cx, cz = SHELF_OPENING + d, SHELF_FLOOR + h
+    return (
+        Box((cx, 0.0, SHELF_FLOOR - t), (d, w + 2 * t, t), name="shelf bottom"),
+        Box((cx, 0.0, SHELF_FLOOR + SHELF_HEIGHT + t), (d, w + 2 * t, t), name="shelf top"),
+        Box((cx, -w - t, cz), (d, t, h), name="shelf left side"),
+        Box((cx, w + t, cz), (d, t, h), name="shelf right side"),
+        Box(
+            (SHELF_OPENING + SHELF_DEPTH + t, 0.0, cz), (t, w + 2 * t, h + 2 * t), name="shelf back"
+        ),
+    )
+
+
+SHELF = _shelf()
+#: The gripper level, its z axis along world +x (its fingers' axis along world y).
+GRIPPER_FORWARD = Orientation(
+    np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]), scale=1.0
+)
+
+register(
+    Scenario(
+        "panda_shelf",
+        "panda",
+        Line(
+            PANDA_HOME_TOOL,
+            (SHELF_OPENING + SHELF_DEPTH - 0.06, 0.0, SHELF_FLOOR + SHELF_HEIGHT / 2),
+            3.0,
+        ),
+        SHELF,
+        kp=100.0,
+        method="reactive",
+        hold=2.0,
+        points=(),
+        geometry="collision",
+        self_collision=True,
+        orientation=GRIPPER_FORWARD,
+        settings=ReactiveSettings(safety_distance=0.005),
+        tags=("cell", "geometry"),
+        description="Panda turning its gripper level and reaching 22 cm into a shelf compartment "
+        "(boards on five sides), every URDF collision geometry kept 5 mm off",
     )
 )
 
