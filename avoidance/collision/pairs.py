@@ -28,7 +28,10 @@ classical bias accelerations, the obstacles' motion included.
   merged into it (the pair's row takes the tighter bound): two nearly parallel rows slow the
   solver down badly.
 - **Self-collision**: the pairs of geometries on joints that are neither the same nor parent and
-  child, and not in contact at the home configuration (``pinocchio.neutral``).
+  child, and not in contact at the home configuration (``pinocchio.neutral``); where the robot
+  ships an SRDF (its collision model comes with pairs, as example-robot-data's Panda and UR5
+  do), only the pairs of links its SRDF leaves enabled (the Panda: 9 link pairs of the 20;
+  :attr:`CollisionPairs.self_source` says which).
 
 ``d_ddot0`` is the witness points' bias acceleration along the normal; it leaves out the
 witness points' sliding over curved surfaces (zero where a face meets a face or a vertex a
@@ -224,15 +227,23 @@ class CollisionPairs:
         parents = self.model.parents
         q = pin.neutral(self.model)
         frames = self._geometry_frames(q)
+        enabled = _srdf_link_pairs(self.robot)
+        self.self_source = "neutral" if enabled is None else "srdf"
         out = []
         for i in range(len(self.names)):
             for k in range(i + 1, len(self.names)):
                 a, b = int(self.joints[i]), int(self.joints[k])
                 if a == b or parents[a] == b or parents[b] == a:
                     continue
+                if enabled is not None and (min(a, b), max(a, b)) not in enabled:
+                    continue
                 if self._distance(self.shapes[i], frames[i], self.shapes[k], frames[k])[0] > 0.0:
                     out.append((i, k))
         return out
+
+    #: Where the self-collision pairs come from: ``"srdf"``, ``"neutral"`` (the module
+    #: docstring), or None without them.
+    self_source: str | None = None
 
     def _geometry_frames(self, q: np.ndarray) -> list[pin.SE3]:
         """Each geometry's world placement at ``q`` (forward kinematics done here)."""
@@ -446,3 +457,18 @@ def _supports(model: Any) -> np.ndarray:
 
 def _transform(T: Any) -> Any:
     return T if isinstance(T, coal.Transform3s) else coal.Transform3s(T.rotation, T.translation)
+
+
+def _srdf_link_pairs(robot: Any) -> set[tuple[int, int]] | None:
+    """The (joint, joint) pairs the robot's collision model ships, or None if it ships none.
+
+    example-robot-data's loaders add every pair and remove the ones the robot's SRDF disables.
+    """
+    gm = robot.collision_model
+    if gm is None or len(gm.collisionPairs) == 0:
+        return None
+    joints = [g.parentJoint for g in gm.geometryObjects]
+    return {
+        (min(joints[p.first], joints[p.second]), max(joints[p.first], joints[p.second]))
+        for p in gm.collisionPairs
+    }

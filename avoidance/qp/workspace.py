@@ -150,6 +150,10 @@ def prefixed_roles(factory: WorkspaceFactory, prefix: str) -> WorkspaceFactory:
     return make
 
 
+#: OSQP adapts rho every this many iterations unless told otherwise (never by time).
+ADAPTIVE_RHO_INTERVAL = 25
+
+
 class OsqpWorkspace:
     """A persistent OSQP solver of one QP structure (see the module docstring).
 
@@ -160,7 +164,8 @@ class OsqpWorkspace:
         q, l, u: The first linear term and bounds (default 0 and no bound).
         clip_bounds: Clip bounds to OSQP's infinity in :meth:`update` (False for a caller that
             keeps them finite itself, on the hot path).
-        **settings: OSQP settings (``eps_abs``, ``max_iter``...; ``verbose`` is False).
+        **settings: OSQP settings (``eps_abs``, ``max_iter``...; ``verbose`` is False;
+            ``adaptive_rho_interval`` :data:`ADAPTIVE_RHO_INTERVAL` unless given).
     """
 
     def __init__(
@@ -176,6 +181,10 @@ class OsqpWorkspace:
         **settings: Any,
     ) -> None:
         m, n = A.shape
+        # OSQP's automatic rho interval is a fraction of the measured setup time: the same QP
+        # would take other iterations on a slower or busier machine. A fixed one keeps every
+        # run reproducible.
+        settings.setdefault("adaptive_rho_interval", ADAPTIVE_RHO_INTERVAL)
         self.role = role
         self.clip_bounds = clip_bounds
         self.solver = osqp.OSQP()

@@ -21,10 +21,11 @@ __all__ = ["dumps", "key_lines", "line_of"]
 
 Where = tuple[str | int, ...]
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-_ARRAY_HEADER = re.compile(r"^\s*\[\[\s*([^\]]+?)\s*\]\]")
-_TABLE_HEADER = re.compile(r"^\s*\[\s*([^\]\[]+?)\s*\]")
-_KEY = re.compile(r"^\s*([A-Za-z0-9_\-.\s\"]+?)\s*=")
+# patterns (``re`` caches them compiled)
+_BARE_KEY = r"^[A-Za-z0-9_-]+$"
+_ARRAY_HEADER = r"^\s*\[\[\s*([^\]]+?)\s*\]\]"
+_TABLE_HEADER = r"^\s*\[\s*([^\]\[]+?)\s*\]"
+_KEY = r"^\s*([A-Za-z0-9_\-.\s\"]+?)\s*="
 
 
 def dumps(data: Mapping[str, Any], header: str = "") -> str:
@@ -60,7 +61,7 @@ def _table(data: Mapping[str, Any], prefix: tuple[str, ...]) -> list[str]:
 
 
 def _key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else _string(key)
+    return key if re.match(_BARE_KEY, key) else _string(key)
 
 
 def _string(text: str) -> str:
@@ -109,14 +110,14 @@ def key_lines(text: str) -> dict[Where, int]:
         return path
 
     for number, line in enumerate(text.splitlines(), start=1):
-        if match := _ARRAY_HEADER.match(line):
+        if match := re.match(_ARRAY_HEADER, line):
             names = _names(match.group(1))
             array = (*resolve(names[:-1]), names[-1])
             counts[array] = counts.get(array, 0) + 1
             table = (*array, counts[array] - 1)
-        elif match := _TABLE_HEADER.match(line):
+        elif match := re.match(_TABLE_HEADER, line):
             table = resolve(_names(match.group(1)))
-        elif match := _KEY.match(line):
+        elif match := re.match(_KEY, line):
             lines.setdefault((*table, *_names(match.group(1))), number)
             continue
         else:

@@ -63,7 +63,8 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, OsqpWorkspace, RelaxedProblem, Soft, WorkspaceFactory
+from avoidance.qp import Assembly, RelaxedProblem, Soft, WorkspaceFactory
+from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
 from avoidance.terms import (
     AccelerationTask,
@@ -134,7 +135,8 @@ class HorizonAvoidance(OnlineController):
         joint_kv: Its damping (1/s); default ``2 sqrt(joint_kp)``, or the Cartesian one's mean.
         settings: :class:`LocalSettings`.
         strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
-        workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+        workspace: The QP solver factory (default
+            :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
         single_step: Keep the ``"single-step"`` rung of the ladder (a
             :class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with
             :func:`~controllers.tick_settings` and the single-step braking row). Off in
@@ -166,7 +168,7 @@ class HorizonAvoidance(OnlineController):
         joint_kv: Any = None,
         settings: LocalSettings | None = None,
         strict: bool = False,
-        workspace: WorkspaceFactory = OsqpWorkspace,
+        workspace: WorkspaceFactory = default_workspace,
         single_step: bool = True,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)

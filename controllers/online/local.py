@@ -35,7 +35,8 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import OsqpWorkspace, WorkspaceFactory
+from avoidance.qp import WorkspaceFactory
+from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
@@ -114,7 +115,7 @@ class LocalAvoidance(OnlineController):
         tick_settings: ReactiveSettings | None = None,
         planner: str = "inline",
         strict: bool = False,
-        workspace: WorkspaceFactory = OsqpWorkspace,
+        workspace: WorkspaceFactory = default_workspace,
         planner_class: type[HorizonAvoidance] = HorizonAvoidance,
         tick_class: type[ReactiveAvoidance] = ReactiveAvoidance,
         geometry: str | Sequence[str] | None = None,

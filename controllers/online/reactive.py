@@ -40,7 +40,8 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, Block, OsqpWorkspace, RelaxedProblem, Soft, Tightest, Variables
+from avoidance.qp import Assembly, Block, RelaxedProblem, Soft, Tightest, Variables
+from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, WorkspaceFactory
 from avoidance.terms import (
     AccelerationTask,
@@ -90,7 +91,8 @@ class ReactiveAvoidance(OnlineController):
         posture: Configuration of the posture pull (default the first q seen).
         settings: :class:`ReactiveSettings`.
         strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
-        workspace: The QP solver factory (default :class:`~avoidance.qp.OsqpWorkspace`).
+        workspace: The QP solver factory (default
+            :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
         geometry: ``"collision"`` (every collision geometry of the URDF) or a list of their
             names, kept clear too (:class:`~avoidance.collision.CollisionPairs`); None: points.
         self_collision: Keep those geometries clear of each other too.
@@ -123,7 +125,7 @@ class ReactiveAvoidance(OnlineController):
         posture: Any = None,
         settings: ReactiveSettings | None = None,
         strict: bool = False,
-        workspace: WorkspaceFactory = OsqpWorkspace,
+        workspace: WorkspaceFactory = default_workspace,
         geometry: str | Sequence[str] | None = None,
         self_collision: bool = False,
         orientation: Orientation | None = None,
