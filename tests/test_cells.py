@@ -9,56 +9,17 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from coal_oracle import solid_distances
 
 import controllers
 import robots
-from avoidance import Capsule, InvalidParameter
+from avoidance import InvalidParameter
 from avoidance.terms import orientation_error
 from controllers import scenarios
 from controllers.viz import plots
-
-
-def _coal(solid):
-    """The solid as a coal shape and its placement at ``t`` (boxes and capsules)."""
-    if isinstance(solid, Capsule):
-        u = solid.axis
-        x = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
-        R = np.column_stack([x / np.linalg.norm(x), np.cross(u, x / np.linalg.norm(x)), u])
-        return coal.Capsule(solid.radius, 2 * solid.half_length), lambda t: pin.SE3(
-            R, solid.center_at(t)
-        )
-    return coal.Box(*(2 * solid.half_extents)), lambda t: pin.SE3(
-        np.asarray(solid.rotation), solid.center_at(t)
-    )
-
-
-def _distances(robot, solids, q_rows, times) -> np.ndarray:
-    """Per recorded state, the smallest distance (m) of any URDF collision geometry of a moving
-    link to any of ``solids``, from Pinocchio's computeDistances."""
-    gm = robot.collision_model.copy()
-    gm.removeAllCollisionPairs()  # the model's own (self-collision) pairs are not asked here
-    added = []
-    for solid in solids:
-        shape, placed = _coal(solid)
-        index = gm.addGeometryObject(pin.GeometryObject(solid.name, 0, placed(0.0), shape))
-        added.append((index, placed))
-    for g in range(len(gm.geometryObjects) - len(added)):
-        if gm.geometryObjects[g].parentJoint != 0:
-            for index, _ in added:
-                gm.addCollisionPair(pin.CollisionPair(g, index))
-    data = robot.model.createData()
-    out = []
-    for q, t in zip(q_rows, times, strict=True):
-        for index, placed in added:
-            gm.geometryObjects[index].placement = placed(t)
-        gdata = gm.createData()
-        pin.computeDistances(robot.model, data, gm, gdata, q)
-        out.append(min(r.min_distance for r in gdata.distanceResults))
-    return np.array(out)
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +31,7 @@ def test_panda_table_keeps_every_geometry_off_the_table_and_the_box(panda_table)
     sc, result = panda_table
     robot = robots.load(sc.robot)
     assert np.all(np.isfinite(result.tau))
-    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
+    closest = solid_distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
     safety = sc.settings.safety_distance
     assert closest >= safety - 0.05e-3, f"{closest * 1e3:.3f} mm"
     assert result.metrics["min_geometry_clearance"] >= safety - 0.05e-3  # its own recomputation
@@ -113,7 +74,7 @@ def test_ur5_person_keeps_the_arm_off_a_forearm_coming_in():
     result = controllers.run("ur5_person")
     robot = robots.load(sc.robot)
     assert np.all(np.isfinite(result.tau))
-    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
+    closest = solid_distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
     assert closest >= sc.settings.safety_distance - 0.05e-3, f"{closest * 1e3:.3f} mm"
     assert result.metrics["ticks_relaxed"] == 0 and result.metrics["ticks_brake"] == 0
     # the forearm did come into the tool's way: the tool stopped short of its reference
@@ -202,7 +163,7 @@ def test_panda_shelf_reaches_in_level_with_every_geometry_off_the_boards():
     robot = robots.load(sc.robot)
     result = controllers.run(sc)
     assert np.all(np.isfinite(result.tau))
-    closest = _distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
+    closest = solid_distances(robot, sc.walls, result.q[::4], result.t[::4]).min()
     assert closest >= sc.settings.safety_distance - 0.05e-3, f"{closest * 1e3:.3f} mm"
     assert result.metrics["solver_failures"] == 0
     assert np.degrees(_orientation_errors(robot, result, sc.orientation, sc.loop).max()) < 1.0
@@ -212,4 +173,4 @@ def test_panda_shelf_reaches_in_level_with_every_geometry_off_the_boards():
     assert sc.path.end[0] > 0.45 + 0.2 and result.ee[-1, 0] < back.center[0]
     # an arm that does not see the boards puts its wrist into one
     blind = controllers.run(replace(sc, geometry=None, self_collision=False))
-    assert _distances(robot, sc.walls, blind.q[::8], blind.t[::8]).min() < 0.0
+    assert solid_distances(robot, sc.walls, blind.q[::8], blind.t[::8]).min() < 0.0

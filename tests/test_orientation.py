@@ -117,3 +117,62 @@ def test_a_controller_refuses_what_is_not_an_orientation():
     with pytest.raises(InvalidParameter) as err:
         ReactiveAvoidance(_panda(), obstacles=[], kp=100.0, orientation=DOWN)
     assert err.value.name == "orientation"
+
+
+# ---------------------------------------------------------------- the look-ahead form's knots
+
+
+def test_the_knot_rows_are_the_orientation_error_linearised_about_the_plan():
+    """``with_orientation``'s knot rows: ``J_w,k delta = e_k + J_w,k delta_k`` means the error at
+    ``q + delta`` is ``e_k - J_w,k (delta - delta_k)`` to first order, for a small error
+    (oracle: ``log3`` at the displaced configurations)."""
+    from avoidance.terms.orientation import with_orientation
+    from avoidance.terms.tasks import TaskTargets
+
+    panda = robots.load("panda")
+    model, data, fid = panda.model, panda.model.createData(), panda.frame_id(panda.ee_frame)
+    rng = np.random.default_rng(4)
+    q = panda.q0 + rng.normal(scale=0.2, size=7)
+    plan = rng.normal(scale=0.005, size=(2, 7))
+    R, Jw = np.zeros((3, 3, 3)), np.zeros((3, 3, 7))
+    for k, dq in enumerate([np.zeros(7), *plan]):
+        pin.computeJointJacobians(model, data, pin.integrate(model, q, dq))
+        pin.updateFramePlacements(model, data)
+        R[k], Jw[k] = data.oMf[fid].rotation, pin.getFrameJacobian(model, data, fid, pin.LOCAL)[3:]
+    target = R[0] @ pin.exp3(rng.normal(scale=0.01, size=3))
+    o = Orientation(target, weights=(1.0, 0.5, 1.0), scale=0.2)
+    none = TaskTargets(*(np.zeros(s) for s in ((0, 7), 0, 0, (2, 0, 7), (2, 0), (2, 0))), 0.0)
+    rows = with_orientation(none, o, R, Jw, np.zeros(3), np.zeros(7), np.zeros(3), plan)
+    np.testing.assert_allclose(rows.weights, (o.weights * o.scale) ** 2)
+    for k in range(2):
+        for _ in range(3):
+            step = 1e-3 * rng.normal(size=7)
+            pin.framesForwardKinematics(model, data, pin.integrate(model, q, plan[k] + step))
+            e = orientation_error(data.oMf[fid].rotation, target)
+            predicted = rows.knot_positions[k] - rows.knot_jacobians[k] @ (plan[k] + step)
+            moved = np.linalg.norm(Jw[k + 1] @ step)
+            assert np.linalg.norm(e - predicted) < 0.03 * moved + 1e-6, (k, e, predicted)
+
+
+def test_the_look_ahead_form_holds_the_gripper_down_on_panda_wall():
+    """``LocalAvoidance(orientation=)``: the knots hold it (29.9 degrees off without)."""
+    import dataclasses
+
+    from controllers import run, scenarios
+
+    sc = scenarios.get("panda_wall")
+    down = Orientation(np.diag([1.0, -1.0, -1.0]), scale=0.3)
+    robot = sc.load_robot()
+    data, fid = robot.model.createData(), robot.frame_id(robot.ee_frame)
+    worst = {}
+    for label, o in (("held", down), ("free", None)):
+        result = run(dataclasses.replace(sc, orientation=o), "local")
+        errors = []
+        for t, q in zip(result.t, result.q, strict=True):
+            if sc.loop[0] <= t <= sc.loop[1]:
+                pin.framesForwardKinematics(robot.model, data, q)
+                errors.append(np.linalg.norm(orientation_error(data.oMf[fid].rotation, down.at(t))))
+        worst[label] = np.degrees(max(errors))
+        assert result.metrics["max_penetration"] <= 0.05e-3
+        assert result.metrics["max_deviation"] < 1e-3 and result.metrics["solver_failures"] == 0
+    assert worst["held"] < 1.0 and worst["free"] > 10.0, worst

@@ -1,10 +1,13 @@
-"""Property: no checked Panda point goes into a box or a capsule by more than 0.05 mm, and no NaN.
+"""Property: no checked Panda point, and no collision geometry of its URDF, goes into a box or a
+capsule by more than 0.05 mm, and no NaN.
 
 Hypothesis draws (derandomized) a start configuration, a solid ahead of the tool (a box of
 random size and turn, or a capsule of random axis, 2-8 cm off), and a straight reference through
-it; 0.4 s closed-loop at 1 ms on the Pinocchio plant, for both on-line forms. The clearances are
-recomputed from the recorded joint positions by :mod:`avoidance.shapes`, whose distances
-``tests/test_shapes.py`` checks against coal.
+it; 0.4 s closed-loop at 1 ms on the Pinocchio plant, for both on-line forms. The points'
+clearances are recomputed from the recorded joint positions by :mod:`avoidance.shapes`, whose
+distances ``tests/test_shapes.py`` checks against coal; the geometry's (the solid 12 cm further
+on: the hand is that big) by Pinocchio's own ``computeDistances`` (``tests/coal_oracle.py``),
+with a 5 mm safety distance the geometry must mostly keep (at least half of it).
 """
 
 from __future__ import annotations
@@ -12,12 +15,13 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from coal_oracle import solid_distances
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import robots
 from avoidance import Box, Capsule, Line, Point
-from controllers import LocalAvoidance, ReactiveAvoidance, simulate
+from controllers import LocalAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings, simulate
 from controllers.experiments.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
@@ -95,3 +99,57 @@ def test_the_single_step_form_keeps_the_panda_off_boxes_and_capsules(seed, kind)
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_look_ahead_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
     _check(seed, kind, LocalAvoidance)
+
+
+SAFETY = 0.005  # m, the geometry family's safety distance
+HAND = 0.12  # m: the solid is this much further on for the geometry (the hand's size)
+
+
+def _geometry_check(seed: int, kind: str, form: type) -> None:
+    robot, q0, solid, reference = _case(seed, kind)
+    ahead = (reference.p1 - reference.p0) / np.linalg.norm(reference.p1 - reference.p0)
+    shift = HAND * ahead
+    solid = (
+        Box(solid.center + shift, solid.half_extents, solid.rotation)
+        if kind == "box"
+        else Capsule(solid.ends[0] + shift, solid.ends[1] + shift, solid.radius)
+    )
+    reference = Line(reference.p0, reference.p1 + shift, reference.duration)
+    assume(solid_distances(robot, [solid], q0[None], [0.0]).min() > 0.01)  # it starts clear
+    kinds = {ReactiveAvoidance: ReactiveSettings, LocalAvoidance: LocalSettings}
+    ctl = form(
+        robot,
+        obstacles=[solid],
+        points=[],
+        kp=100.0,
+        reference=reference,
+        geometry="collision",
+        settings=kinds[form](safety_distance=SAFETY),
+    )
+    res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=np.zeros(robot.nv))
+    assert np.all(np.isfinite(res.tau))
+    clear = solid_distances(robot, [solid], res.q[::2], res.t[::2]).min()
+    assert clear >= -PENETRATION and clear >= SAFETY / 2, (
+        f"{solid!r}: {clear * 1e3:.4f} mm off; fallbacks {ctl.failures}"
+    )
+
+
+_GEOMETRY = settings(
+    max_examples=8,
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+
+
+@_GEOMETRY
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_single_step_form_keeps_the_panda_geometry_off_boxes_and_capsules(seed, kind):
+    _geometry_check(seed, kind, ReactiveAvoidance)
+
+
+@_GEOMETRY
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_look_ahead_form_keeps_the_panda_geometry_off_boxes_and_capsules(seed, kind):
+    _geometry_check(seed, kind, LocalAvoidance)

@@ -94,11 +94,22 @@ def test_every_builtin_scenario_runs_bit_for_bit_from_its_file(name, tmp_path):
     path = write_scenario(sc, tmp_path / f"{name}.toml")
     methods = ["reactive"] + ([sc.method] if sc.method.startswith("global") else [])
     methods += ["local"] if name == "moving_wall" else []  # its Ramp in the look-ahead rows
+    ticks = 2000 if "geometry" in sc.tags else None  # the cells: their first 2 s (the costly)
     for method in methods:
-        mine, theirs = run(sc, method), run(str(path), method)
+        mine, theirs = _run(sc, method, ticks), _run(str(path), method, ticks)
         for key in ("t", "q", "v", "tau"):
             assert np.array_equal(getattr(mine, key), getattr(theirs, key)), (method, key)
         assert theirs.metadata["scenario"] == name
+
+
+def _run(scenario, method: str, ticks: int | None):
+    """``run``, stopped after ``ticks`` ticks as a Ctrl-C stops it (None: the whole run)."""
+
+    def stop(done: int, total: int) -> None:
+        if ticks is not None and done >= ticks:
+            raise KeyboardInterrupt
+
+    return run(scenario, method, progress=stop, on_interrupt="return")
 
 
 def test_export_then_run_on_the_command_line_gives_the_same_figures(tmp_path, capsys, monkeypatch):

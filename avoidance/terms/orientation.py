@@ -18,7 +18,6 @@ length a radian counts for against the position task's metres (0.1: a radian off
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +26,7 @@ import pinocchio as pin
 
 from avoidance.qp.pieces import Cost
 from avoidance.qp.variables import Block
+from avoidance.terms.tasks import TaskTargets
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
@@ -64,21 +64,11 @@ class Orientation:
     kp: float = 100.0
     kv: float | None = None
     scale: float = 0.1
-    _at: Callable[[float], np.ndarray] = field(init=False, repr=False, compare=False)
+    _fixed: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
-        if callable(self.target):
-            fn = self.target
-
-            def at(t: float) -> np.ndarray:
-                return _rotation(f"target(t={t:g})", fn(float(t)))
-        else:
-            fixed = _rotation("target", self.target)
-
-            def at(t: float) -> np.ndarray:
-                return fixed
-
-        object.__setattr__(self, "_at", at)
+        if not callable(self.target):  # a function of time is checked where it is called
+            object.__setattr__(self, "_fixed", _rotation("target", self.target))
         w = as_vector("weights", self.weights, 3)
         if np.any(w < 0.0) or not np.any(w > 0.0):
             raise InvalidParameter("weights", self.weights, "three weights >= 0, not all 0")
@@ -91,7 +81,9 @@ class Orientation:
 
     def at(self, t: float) -> np.ndarray:
         """The target rotation (3, 3) at time ``t`` (s)."""
-        return self._at(t)
+        if self._fixed is not None:
+            return self._fixed
+        return _rotation(f"target(t={t:g})", self.target(float(t)))
 
 
 def orientation_error(R: np.ndarray, R_ref: np.ndarray) -> np.ndarray:
@@ -143,3 +135,50 @@ class OrientationTask(Cost):
         b = self.block.slice
         H[b, b] += 2.0 * self.weight * J.T @ (self.w2[:, None] * J)
         q[b] += 2.0 * self.weight * J.T @ (self.w2 * (drift - alpha))
+
+
+def with_orientation(
+    task: TaskTargets,
+    orientation: Orientation,
+    rotations: np.ndarray,
+    jacobians: np.ndarray,
+    drift: np.ndarray,
+    v: np.ndarray,
+    times: np.ndarray,
+    plan: np.ndarray,
+) -> TaskTargets:
+    """``task`` with three rows more: the tool orientation now and at the look-ahead's knots.
+
+    The rows are the tool frame's angular ones (its axes: ``pinocchio.LOCAL``), weighted
+    ``(scale w_i)^2`` against the position's metres. Now: ``J_w a = alpha* - drift`` with the
+    PD law ``alpha* = kp e - kv omega``; at knot ``k``, linearised about the plan
+    (``e(delta) = e_k - J_w,k (delta - delta_k)`` for a small error): ``J_w,k delta = e_k +
+    J_w,k delta_k``, and the angular velocity there 0.
+
+    Args:
+        task: The position task's targets (:func:`~avoidance.terms.tasks.cartesian_targets`).
+        orientation: What is held.
+        rotations: The tool frame's rotation now and at the knots, (N+1, 3, 3).
+        jacobians: Its angular Jacobians there (1/s per rad/s, tool axes), (N+1, 3, nv).
+        drift: Its angular acceleration now at zero joint acceleration (rad/s^2), (3,).
+        v: The joint velocity now (rad/s), (nv,).
+        times: Now and the knots' times (s), (N+1,).
+        plan: The plan's displacements at the knots (rad), (N, nv).
+    """
+    o = orientation
+    errors = np.array(
+        [orientation_error(R, o.at(t)) for R, t in zip(rotations, times, strict=True)]
+    )
+    alpha = o.kp * errors[0] - o.kv * (jacobians[0] @ v)
+    knot_jacobians = jacobians[1:]
+    knot_targets = errors[1:] + np.einsum("kij,kj->ki", knot_jacobians, plan)
+    return TaskTargets(
+        np.vstack([task.jacobian, jacobians[0]]),
+        np.concatenate([task.weights, (o.weights * o.scale) ** 2]),
+        np.concatenate([task.acceleration, alpha - drift]),
+        np.concatenate([task.knot_jacobians, knot_jacobians], axis=1),
+        np.concatenate([task.knot_positions, knot_targets], axis=1),
+        np.concatenate([task.knot_velocities, np.zeros_like(knot_targets)], axis=1),
+        task.error,
+        task.reference,
+    )

@@ -245,8 +245,8 @@ def _online(cls: type) -> Callable[[RunSetup], Built]:
                 why = "local or reactive: the look-ahead QP alone has no collision geometry"
                 raise InvalidParameter("method", "horizon", why)
             extra.update(geometry=sc.geometry, self_collision=sc.self_collision)
-        if sc.orientation is not None and cls is ReactiveAvoidance:
-            extra.update(orientation=sc.orientation)  # the look-ahead form has none yet
+        if sc.orientation is not None:
+            extra.update(orientation=sc.orientation)
         controller = cls(
             robot,
             **extra,

@@ -20,6 +20,7 @@ from avoidance.geometry import tool_point
 from avoidance.points import PointSet
 from avoidance.qp.variables import Variables
 from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
+from avoidance.terms.orientation import Orientation, with_orientation
 from avoidance.terms.pairs import knot_pairs, pair_terms
 from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
 from controllers.online.settings import LocalSettings
@@ -63,8 +64,8 @@ class Horizon:
         s: Its settings.
     """
 
-    def __init__(self, setup: Setup, s: LocalSettings) -> None:
-        self.setup, self.s = setup, s
+    def __init__(self, setup: Setup, s: LocalSettings, orientation: Orientation | None = None):
+        self.setup, self.s, self.orientation = setup, s, orientation
         robot = setup.robot
         self.model, self.data = robot.model, robot.model.createData()
         n, N = robot.nv, s.horizon
@@ -94,6 +95,11 @@ class Horizon:
         self.P = np.zeros((N + 1, m, 3))  # the points now and at the knots (m)
         self.J = np.zeros((N + 1, m, 3, n))
         self._lower = np.tril_indices(n, -1)  # CRBA fills the upper triangle: mirror it
+        if orientation is not None:  # the tool frame's rotation and angular Jacobian too
+            self._tool = robot.frame_id(robot.ee_frame)
+            self.R, self.Jw = np.zeros((N + 1, 3, 3)), np.zeros((N + 1, 3, n))
+            self._drift = np.zeros(3)
+            self._turning = np.flatnonzero(orientation.weights > 0.0)
 
     # ------------------------------------------------------------------ the tick's state
     def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> HorizonState:
@@ -114,7 +120,6 @@ class Horizon:
             near_now=pairs.near,
         )
         task = self.task(q, v, t, bias[0], displacements, joint, cart, jref)
-        rows = list(self.setup.task_axes)
         return HorizonState(
             q=q,
             v=v,
@@ -127,7 +132,7 @@ class Horizon:
             knot_pairs=kp,
             task=task,
             clearance_gradients=self._gradients(pairs, kp),
-            nullspace_jacobians=self.J[: self.N, 0][:, rows],
+            nullspace_jacobians=self._nullspace_jacobians(),
             torque_rows=torque_rows,
             torque_offset=torque_offset,
         )
@@ -163,6 +168,9 @@ class Horizon:
         model, data, pts, n, N = self.model, self.data, self.pts, self.n, self.N
         pin.forwardKinematics(model, data, q, v, np.zeros(n))
         bias = pts.bias_accelerations(data)
+        if self.orientation is not None:
+            acc = pin.getFrameAcceleration(model, data, self._tool, pin.LOCAL)
+            self._drift = acc.angular.copy()
         self._points_at(0, q)
         M = pin.crba(model, data, q).copy()  # M may be Pinocchio's own buffer: copied
         M[self._lower] = M.T[self._lower]
@@ -192,6 +200,9 @@ class Horizon:
         pin.updateFramePlacements(self.model, self.data)
         self.pts.update(self.data)
         self.P[k], self.J[k] = self.pts.positions, self.pts.jacobians
+        if self.orientation is not None:
+            self.R[k] = self.data.oMf[self._tool].rotation
+            self.Jw[k] = pin.getFrameJacobian(self.model, self.data, self._tool, pin.LOCAL)[3:]
 
     def _pairs(self, v: np.ndarray, t: float, bias: np.ndarray):
         s = self.s
@@ -257,7 +268,7 @@ class Horizon:
             speeds = v_tool + x_star * tau
         clearance = s.safety_distance + self.tool_radius
         goals, speeds = goals_clear_of(knots, speeds, setup.obstacles, t + self.tau, clearance)
-        return cartesian_targets(
+        targets = cartesian_targets(
             tool,
             J0,
             bias,
@@ -270,6 +281,18 @@ class Horizon:
             speeds,
             p0,
         )
+        if self.orientation is None:
+            return targets
+        times = t + np.concatenate([[0.0], self.tau])
+        frames = (self.R.copy(), self.Jw.copy(), self._drift, v, times, displacements)
+        return with_orientation(targets, self.orientation, *frames)
+
+    def _nullspace_jacobians(self) -> np.ndarray:
+        """The task rows whose null space the gradient projection acts in, per stage."""
+        rows = self.J[: self.N, 0][:, list(self.setup.task_axes)]
+        if self.orientation is None:
+            return rows
+        return np.concatenate([rows, self.Jw[: self.N][:, self._turning]], axis=1)
 
     def _samples(self, t: float, cart: tuple) -> tuple:
         """Tool reference now ``(p, v, a)``, and its positions and velocities at the knots."""

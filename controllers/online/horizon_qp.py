@@ -84,11 +84,12 @@ from avoidance.terms import (
     TerminalBraking,
     TorqueLimits,
 )
+from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
 from controllers.online.horizon import Horizon, HorizonState
 from controllers.online.plan import JointPlan
-from controllers.online.reactive import ReactiveAvoidance
+from controllers.online.reactive import ReactiveAvoidance, checked_orientation
 from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
@@ -170,14 +171,17 @@ class HorizonAvoidance(OnlineController):
         strict: bool = False,
         workspace: WorkspaceFactory = default_workspace,
         single_step: bool = True,
+        orientation: Orientation | None = None,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit)
         common.update(joint_kp=joint_kp, joint_kv=joint_kv)
         setup = Setup.check(robot, **common, strict=strict)
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
-        self.rung = SingleStepRung(robot, common, self.s, workspace) if single_step else None
-        self.horizon = Horizon(setup, self.s)
+        self.orientation = checked_orientation(orientation)
+        rung = dict(common, orientation=self.orientation)
+        self.rung = SingleStepRung(robot, rung, self.s, workspace) if single_step else None
+        self.horizon = Horizon(setup, self.s, self.orientation)
         self.model, self.data = robot.model, robot.model.createData()
         costs, rows = self.pieces()
         a0 = self.horizon.a[0]

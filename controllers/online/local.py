@@ -38,6 +38,7 @@ from avoidance.paths import Path
 from avoidance.qp import WorkspaceFactory
 from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
+from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
 from controllers.online.plan import JointPlan, PlanRequest
@@ -120,6 +121,7 @@ class LocalAvoidance(OnlineController):
         tick_class: type[ReactiveAvoidance] = ReactiveAvoidance,
         geometry: str | Sequence[str] | None = None,
         self_collision: bool = False,
+        orientation: Orientation | None = None,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit)
@@ -139,9 +141,10 @@ class LocalAvoidance(OnlineController):
             settings=plan_settings,
             workspace=prefixed_roles(workspace, "planner."),
             single_step=False,
+            orientation=orientation,
         )
         ticks = _tick_settings(self.s, tick_settings)
-        shapes = dict(geometry=geometry, self_collision=self_collision)
+        shapes = dict(geometry=geometry, self_collision=self_collision, orientation=orientation)
         self.tick = tick_class(
             robot, **common, settings=ticks, strict=strict, workspace=workspace, **shapes
         )

@@ -145,7 +145,7 @@ class ReactiveAvoidance(OnlineController):
         self._pull = bool(self.s.posture_gain)  # a posture pull: its error is needed
         self.frames = PointFrames(robot, self.points)
         self.model, self.data = self.frames.model, self.frames.data
-        self.orientation = _checked_orientation(orientation)
+        self.orientation = checked_orientation(orientation)
         self.variables = Variables()
         self.a = self.variables.add("a0", self.n)
         self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
@@ -356,7 +356,8 @@ class ReactiveAvoidance(OnlineController):
         return np.clip(tau, -self.torque_limit, self.torque_limit), step, why
 
 
-def _checked_orientation(orientation: Any) -> Orientation | None:
+def checked_orientation(orientation: Any) -> Orientation | None:
+    """``orientation``, or an :class:`~robots.errors.InvalidParameter` if it is not one."""
     if orientation is not None and not isinstance(orientation, Orientation):
         raise InvalidParameter("orientation", orientation, "an avoidance.terms.Orientation or None")
     return orientation
