@@ -134,13 +134,7 @@ def _geometry_check(seed: int, kind: str, form: type) -> None:
     )
 
 
-_GEOMETRY = settings(
-    max_examples=8,
-    derandomize=True,
-    deadline=None,
-    database=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
-)
+_GEOMETRY = settings(_SETTINGS, max_examples=8)
 
 
 @_GEOMETRY

@@ -5,9 +5,12 @@
 - :mod:`~avoidance.qp.assembly`: the QP of a list of pieces, its structure built once;
 - :mod:`~avoidance.qp.relaxed`: the relaxed fallback QP derived from the soft rows;
 - :mod:`~avoidance.qp.workspace`: the persistent OSQP solver and its typed result;
+- :mod:`~avoidance.qp.active_set`: DAQP's dual active-set solver behind the same API, for the
+  relaxed QP (``default_workspace``: the controllers' default factory);
 - :mod:`~avoidance.qp.sparse`: CSC matrices whose values are rewritten in place.
 """
 
+from avoidance.qp.active_set import ActiveSetWorkspace, default_workspace
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.pieces import Cost, Entries, Rows, Soft, Tightest
 from avoidance.qp.relaxed import RelaxedOutcome, RelaxedProblem
@@ -31,6 +34,7 @@ __all__ = [
     "SOLVED",
     "SOLVER_ERROR",
     "STATUS_NAMES",
+    "ActiveSetWorkspace",
     "Assembly",
     "Block",
     "Cost",
@@ -46,5 +50,6 @@ __all__ = [
     "Workspace",
     "WorkspaceFactory",
     "csc_with_map",
+    "default_workspace",
     "status_name",
 ]
