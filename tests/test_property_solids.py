@@ -40,6 +40,13 @@ def _turn(rng: np.random.Generator) -> np.ndarray:
     return q if np.linalg.det(q) > 0 else -q
 
 
+def _shifted(solid, shift: np.ndarray):
+    """The box or capsule ``solid`` moved by ``shift`` (m), (3,)."""
+    if isinstance(solid, Box):
+        return Box(solid.center + shift, solid.half_extents, solid.rotation)
+    return Capsule(solid.ends[0] + shift, solid.ends[1] + shift, solid.radius)
+
+
 def _case(seed: int, kind: str):
     robot, rng = _panda(), np.random.default_rng(seed)
     q0 = robot.random_configuration(rng)
@@ -57,12 +64,7 @@ def _case(seed: int, kind: str):
         solid = Capsule(tool - axis, tool + axis, rng.uniform(0.02, 0.06))
     # slide the solid along the way ahead until the tool is `margin` off it
     depth = -float(solid.distance(tool))
-    shift = (depth + margin) * ahead
-    solid = (
-        Box(solid.center + shift, solid.half_extents, solid.rotation)
-        if kind == "box"
-        else Capsule(solid.ends[0] + shift, solid.ends[1] + shift, solid.radius)
-    )
+    solid = _shifted(solid, (depth + margin) * ahead)
     reference = Line(tool, tool + (depth + margin + 0.15) * ahead, rng.uniform(0.1, 0.4))
     return robot, q0, solid, reference
 
@@ -108,13 +110,8 @@ HAND = 0.12  # m: the solid is this much further on for the geometry (the hand's
 def _geometry_check(seed: int, kind: str, form: type) -> None:
     robot, q0, solid, reference = _case(seed, kind)
     ahead = (reference.p1 - reference.p0) / np.linalg.norm(reference.p1 - reference.p0)
-    shift = HAND * ahead
-    solid = (
-        Box(solid.center + shift, solid.half_extents, solid.rotation)
-        if kind == "box"
-        else Capsule(solid.ends[0] + shift, solid.ends[1] + shift, solid.radius)
-    )
-    reference = Line(reference.p0, reference.p1 + shift, reference.duration)
+    solid = _shifted(solid, HAND * ahead)
+    reference = Line(reference.p0, reference.p1 + HAND * ahead, reference.duration)
     assume(solid_distances(robot, [solid], q0[None], [0.0]).min() > 0.01)  # it starts clear
     kinds = {ReactiveAvoidance: ReactiveSettings, LocalAvoidance: LocalSettings}
     ctl = form(

@@ -75,7 +75,6 @@ class ActiveSetWorkspace:
         self.q, self.l, self.u = np.zeros(n), np.full(m, -OSQP_INFINITY), np.full(m, OSQP_INFINITY)
         self._sense = np.zeros(m, dtype=np.int32)
         self.update(Px=P.data, Ax=A.data)
-        self._x: np.ndarray | None = None
 
     def __repr__(self) -> str:
         return f"ActiveSetWorkspace(role={self.role!r})"
@@ -102,8 +101,11 @@ class ActiveSetWorkspace:
             self.A[self._a_rows, self._a_cols] = Ax
 
     def warm_start(self, x: np.ndarray | None = None, y: np.ndarray | None = None) -> None:
-        """Start the next solve's active set from ``x`` (the rows nearly active there)."""
-        self._x = None if x is None else np.array(x, dtype=float)
+        """Nothing: every solve starts cold.
+
+        The relaxed QP is solved on rare ticks, and a cold start takes tens of iterations on its
+        30-40 variables.
+        """
 
     def solve(self) -> SolveResult:
         """Solve; a solver exception is a :data:`SOLVER_ERROR` result."""

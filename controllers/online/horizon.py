@@ -284,8 +284,8 @@ class Horizon:
         if self.orientation is None:
             return targets
         times = t + np.concatenate([[0.0], self.tau])
-        frames = (self.R.copy(), self.Jw.copy(), self._drift, v, times, displacements)
-        return with_orientation(targets, self.orientation, *frames)
+        frames = (self.R, self.Jw, self._drift, v, times, displacements)
+        return with_orientation(targets, self.orientation, *frames)  # it copies what it keeps
 
     def _nullspace_jacobians(self) -> np.ndarray:
         """The task rows whose null space the gradient projection acts in, per stage."""
