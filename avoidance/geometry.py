@@ -71,6 +71,31 @@ class Obstacle(ABC):
     def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
         """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)) at time ``t`` (s)."""
 
+    @property
+    def curvature_radius(self) -> float:
+        """The smallest radius of curvature of its surface (m).
+
+        0 where it has an edge or a corner (the default, which is always safe), ``inf`` for a
+        plane. The global planner samples a motion and needs it: between two samples a point passes
+        a rounded obstacle closer than at either sample, by the chord's sag.
+        """
+        return 0.0
+
+    def still_at(self, t: float) -> Obstacle:
+        """The obstacle as it is at time ``t`` (s), standing still (itself if it does not move).
+
+        What off-line planning sees: the obstacles as they are known when it plans.
+
+        Raises:
+            InvalidParameter: a moving obstacle of a kind that cannot be stopped (a subclass
+                of one's own that does not override this).
+        """
+        if not self.moving:
+            return self
+        raise InvalidParameter(
+            "obstacles", self, "an obstacle that stands still, or one that defines still_at(t)"
+        )
+
     @abstractmethod
     def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances and gradients of many points at many times, for the control tick.
@@ -237,6 +262,15 @@ class Wall(Obstacle):
         off = "<moving>" if self.moving else f"{self.offset:g}"
         return f"Wall(normal=({n}), offset={off}, name={self.name!r})"
 
+    @property
+    def curvature_radius(self) -> float:
+        """See :attr:`Obstacle.curvature_radius`: a plane's is infinite."""
+        return float("inf")
+
+    def still_at(self, t: float) -> Wall:
+        """See :meth:`Obstacle.still_at`."""
+        return Wall(self.normal, self.offset_at(t), name=self.name) if self.moving else self
+
     def offset_at(self, t: float) -> float:
         """Offset (m) at time ``t`` (s)."""
         return self.offset if self._offset_fn is None else self._offset_fn(t)
@@ -360,6 +394,15 @@ class Sphere(Obstacle):
     def __repr__(self) -> str:
         c = "<moving>" if self.moving else "(" + ", ".join(f"{x:g}" for x in self.center) + ")"
         return f"Sphere(center={c}, radius={self.radius:g}, name={self.name!r})"
+
+    @property
+    def curvature_radius(self) -> float:
+        """See :attr:`Obstacle.curvature_radius`: the ball's radius."""
+        return self.radius
+
+    def still_at(self, t: float) -> Sphere:
+        """See :meth:`Obstacle.still_at`."""
+        return Sphere(self.center_at(t), self.radius, name=self.name) if self.moving else self
 
     def center_at(self, t: float) -> np.ndarray:
         """Centre (m) at time ``t`` (s), shape (3,)."""

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidance.geometry import Wall
+from avoidance.geometry import Obstacle, Wall
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
@@ -384,11 +384,27 @@ class Clipped(Path):
     normal components while the point is clipped (a moving wall's own rate is not added: the
     clipped path is where the point should be, sampled at ``t``). Walls are applied in order,
     which is the exact projection for one wall or mutually orthogonal walls.
+
+    With ``solids=True`` the spheres and solids among ``walls`` clip the path too, after the
+    walls: a point closer than ``clearance`` is pushed out along the distance's gradient ``g``
+    (``p_c = p + max(0, clearance - d(p)) g``, which lands at ``clearance`` from a ball, a box or
+    a capsule), and its velocity and acceleration lose their components along ``g`` (on a
+    curved surface the clipped path's own curvature is left out; the global planners use the
+    positions only). Without it (the thesis's reference, the metrics' one) only walls clip.
     """
 
-    def __init__(self, path: Path, walls: Iterable[Wall], clearance: float = 0.0) -> None:
+    def __init__(
+        self,
+        path: Path,
+        walls: Iterable[Obstacle],
+        clearance: float = 0.0,
+        *,
+        solids: bool = False,
+    ) -> None:
         self.path = path
-        self.walls = [w for w in walls if isinstance(w, Wall)]
+        given = list(walls)
+        self.walls = [w for w in given if isinstance(w, Wall)]
+        self.solids = [o for o in given if not isinstance(o, Wall)] if solids else []
         self.clearance = as_scalar("clearance", clearance, low=0.0)
         self.duration = path.duration
 
@@ -409,10 +425,19 @@ class Clipped(Path):
                 p += push * n
                 v -= (n @ v) * n
                 a -= (n @ a) * n
+        for solid in self.solids:
+            d, g = solid.distance_field(p.reshape(1, 1, 3), np.array([t]))
+            push = self.clearance - float(d[0, 0])
+            if push > 0.0:
+                n = g[0, 0]
+                p += push * n
+                v -= (n @ v) * n
+                a -= (n @ a) * n
         return p, v, a
 
     def __repr__(self) -> str:
-        return f"Clipped({self.path!r}, walls={self.walls}, clearance={self.clearance:g})"
+        solids = f", solids={self.solids}" if self.solids else ""
+        return f"Clipped({self.path!r}, walls={self.walls}{solids}, clearance={self.clearance:g})"
 
 
 def thesis_reference(path: Path, hold: float) -> Sequence:

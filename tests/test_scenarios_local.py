@@ -161,7 +161,7 @@ def test_sphere_on_the_path_keeps_the_whole_arm_clear():
     assert clear.min() >= -PENETRATION
     assert r.metrics["max_penetration"] <= PENETRATION
     with pytest.raises(robots.InvalidParameter, match="method"):
-        run("sphere_obstacle", "global-clip")  # the global methods take walls only
+        run("sphere_obstacle", "global-clip")  # global-clip takes walls only
 
 
 #: The look-ahead form's tracking, kept by the two-rate LocalAvoidance (the real-time issue's

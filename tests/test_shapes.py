@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from avoidance import Box, Capsule, ConvexMesh, Cylinder, InvalidParameter
-from avoidance.shapes import _rotation
+from avoidance.convex_solid import _rotation
 
 _RNG_SEED = 20261217
 

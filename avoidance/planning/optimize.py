@@ -1,16 +1,17 @@
 r"""``"global-optimize"``: trajectory optimisation over the whole motion, a sequential QP.
 
-Variables: joint positions, velocities and accelerations at every control tick, tied by the
-exact double-integrator steps that a computed-torque loop with a zero-order-hold torque
-reproduces (:math:`q_{k+1} = q_k + v_k\,dt + a_k\,dt^2/2`, :math:`v_{k+1} = v_k + a_k\,dt`), so
-the tracking loop follows the plan without lag (:mod:`.structure`). Cost: tool distance to the
-(unclipped) reference (Gauss-Newton linearised), acceleration (smoothness), a posture term and a
-proximal term on the step. Constraints: the linearised wall distance of every checked point at
-every tick and at the middle of every tick, at least ``margin``; joint position limits; rest at
-the start. Iterated (Levenberg-Marquardt on the proximal weight) until the distance constraints
-hold on the non-linearised model, at every tick and at ``check_factor`` times finer sampling.
-It keeps whole-arm points clear and works for redundant arms, where ``"global-clip"`` cannot.
-Every QP is solved by an :class:`~avoidance.qp.OsqpWorkspace`, one per mode, set up once.
+Variables: joint positions, velocities and accelerations at every control tick, tied by the exact
+double-integrator steps that a computed-torque loop with a zero-order-hold torque reproduces
+(:math:`q_{k+1} = q_k + v_k\,dt + a_k\,dt^2/2`, :math:`v_{k+1} = v_k + a_k\,dt`), so the tracking
+loop follows the plan without lag (:mod:`.structure`). Cost: tool distance to the (unclipped)
+reference (Gauss-Newton linearised), acceleration (smoothness), a posture term and a proximal term
+on the step. Constraints: the linearised distance of every checked point at every tick and at
+the middle of every tick, at least ``margin``, from every wall, sphere and solid (as they stand
+when it plans); joint position limits; rest at the start. Iterated (Levenberg-Marquardt on the
+proximal weight) until the distance constraints hold on the non-linearised model, at every tick and
+at ``check_factor`` times finer sampling. It keeps whole-arm points clear and works for redundant
+arms, where ``"global-clip"`` cannot. Every QP is solved by an
+:class:`~avoidance.qp.OsqpWorkspace`, one per mode, set up once.
 """
 
 from __future__ import annotations
@@ -21,13 +22,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avoidance.geometry import Point, Wall
+from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.paths import Clipped, Path
-from avoidance.planning.clearance import trajectory_clearance
+from avoidance.planning.clearance import (
+    needed_clearance,
+    still_distances,
+    trajectory_clearance,
+)
 from avoidance.planning.clip import grid, initial_configurations
 from avoidance.planning.result import Plan, PlanningError
 from avoidance.planning.structure import OptimizeStructure
-from avoidance.points import PointSet, wall_distances
+from avoidance.points import PointSet
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, OsqpWorkspace
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import InvalidParameter
@@ -81,7 +86,7 @@ class SequentialQP:
         self,
         robot: Robot,
         path: Path,
-        walls: Sequence[Wall],
+        obstacles: Sequence[Obstacle],
         points: Sequence[Point],
         dt: float,
         hold: float,
@@ -97,7 +102,10 @@ class SequentialQP:
                 "an arm with nq == nv for 'global-optimize' (no continuous joints stored as "
                 "cos/sin)",
             )
-        self.robot, self.path, self.walls, self.dt, self.hold = robot, path, walls, dt, hold
+        self.robot, self.path, self.dt, self.hold = robot, path, dt, hold
+        self.walls = [o for o in obstacles if isinstance(o, Wall)]
+        self.solids = [o for o in obstacles if not isinstance(o, Wall)]
+        self.obstacles = self.walls + self.solids  # the rows' order
         self.margin, self.s = margin, settings
         self.points = PointSet(robot, points)
         self.tool = PointSet(robot, None)
@@ -105,10 +113,11 @@ class SequentialQP:
         self.t = grid(path.duration, dt)
         self.K = len(self.t) - 1
         self.ref, _, _ = path.sample_many(self.t)
-        clear = Clipped(path, walls, clearance=margin + max(self.points.radii.max(), 0.0))
+        radius = max(self.points.radii.max(), 0.0)
+        clear = Clipped(path, self.obstacles, clearance=margin + radius, solids=True)
         targets, _, _ = clear.sample_many(self.t)
         self.q_guess = initial_configurations(robot, targets, branch, q_start, clear)
-        self.layout = OptimizeStructure(self.K, self.n, len(self.points) * len(walls))
+        self.layout = OptimizeStructure(self.K, self.n, len(self.points) * len(self.obstacles))
         self.workspaces: dict[str, OsqpWorkspace] = {}
         s = settings
         self.wp = dt / s.position_scale**2
@@ -138,12 +147,12 @@ class SequentialQP:
         return p, J
 
     def _wall_rows(self, pts_p: np.ndarray, pts_J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Coefficients ``g`` (K, m, walls, n) and distances (K, m, walls) of the wall rows."""
-        normals = np.array([w.normal for w in self.walls]).reshape(-1, 3)
-        offsets = np.array([w.offset for w in self.walls]).reshape(-1)
-        g = np.einsum("wc,kmcn->kmwn", normals, pts_J)
-        dist = np.einsum("wc,kmc->kmw", normals, pts_p) - offsets - self.points.radii[:, None]
-        return g, dist
+        """Coefficients (K, m, o, n) and distances (K, m, o) of the obstacle rows."""
+        return obstacle_rows(self.walls, self.solids, self.points.radii, pts_p, pts_J)
+
+    def _needed(self, pk: np.ndarray, pm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The clearance (m) the knots and mid-intervals ask for (:func:`needed_clearance`)."""
+        return needed_clearance(pk, pm, self.obstacles, self.points.radii, self.margin)
 
     def _merit(self, x: np.ndarray) -> tuple[float, float]:
         """The nonlinear merit of ``x`` and its worst wall violation (m).
@@ -155,13 +164,16 @@ class SequentialQP:
         err = np.array([self.tool.positions_at(qk)[0] for qk in q]) - self.ref
         cost = self.wp * float(np.sum(err**2)) + self.ww * float(np.sum(w**2))
         cost += self.wpost * float(np.sum((q - self.posture) ** 2))
-        if not self.walls:
+        if not self.obstacles:
             return cost, 0.0
         viol = worst = 0.0
-        for qs in (q, self._mid(x)):
-            for qk in qs:
-                d = wall_distances(self.points.positions_at(qk), self.points.radii, self.walls)
-                short = np.maximum(0.0, self.margin - d)
+        samples = [
+            np.array([self.points.positions_at(qk) for qk in qs]) for qs in (q, self._mid(x))
+        ]
+        for positions, needed in zip(samples, self._needed(*samples), strict=True):
+            for p, need in zip(positions, needed, strict=True):
+                d = still_distances(p, self.points.radii, self.obstacles)
+                short = np.maximum(0.0, need - d)
                 viol += float(short.sum())
                 worst = max(worst, float(short.max()))
         return cost + self.s.slack_penalty * self.dt * viol, worst
@@ -171,10 +183,13 @@ class SequentialQP:
         """The entries and bounds of the rows linearised at the iterate."""
         L, K = self.layout, self.K
         qmid = self._mid(x)
-        g, dist = self._wall_rows(*self._kinematics(qbar, self.points))
-        gm, distm = self._wall_rows(*self._kinematics(qmid, self.points))
-        lb_knot = (self.margin - (dist - np.einsum("kmwn,kn->kmw", g, qbar))).ravel()
-        lb_mid = (self.margin - (distm - np.einsum("kmwn,kn->kmw", gm, qmid))).ravel()
+        pk, Jk = self._kinematics(qbar, self.points)
+        pm, Jm = self._kinematics(qmid, self.points)
+        g, dist = self._wall_rows(pk, Jk)
+        gm, distm = self._wall_rows(pm, Jm)
+        need_knot, need_mid = self._needed(pk, pm)
+        lb_knot = (need_knot - (dist - np.einsum("kmwn,kn->kmw", g, qbar))).ravel()
+        lb_mid = (need_mid - (distm - np.einsum("kmwn,kn->kmw", gm, qmid))).ravel()
         coef = L.values.copy()
         nk = g.size
         coef[L.coef_start : L.coef_start + nk] = g.ravel()
@@ -340,7 +355,7 @@ class SequentialQP:
         q, u, w = self._split(x)
         traj = _trajectory(self.t + self.hold, q, u, w, self.dt)
         clearance = trajectory_clearance(
-            self.robot, traj, self.walls, self.points.points, s.check_factor
+            self.robot, traj, self.obstacles, self.points.points, s.check_factor
         )
         if clearance < 0.0:
             raise PlanningError("global-optimize", status, clearance, history)
@@ -361,6 +376,32 @@ class SequentialQP:
             status,
             history,
         )
+
+
+def obstacle_rows(
+    walls: Sequence[Wall],
+    solids: Sequence[Obstacle],
+    radii: np.ndarray,
+    pts_p: np.ndarray,
+    pts_J: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients ``g`` (K, m, o, n) and distances (K, m, o) of the obstacle rows.
+
+    ``o`` runs over the walls, then the spheres and solids, which stand still; a solid's row is
+    its distance's gradient at the point, ``g = grad d^T J``. ``pts_p`` (K, m, 3) and ``pts_J``
+    (K, m, 3, n) are the points' positions (m) and Jacobians, ``radii`` (m, (m,)) theirs.
+    """
+    normals = np.array([w.normal for w in walls]).reshape(-1, 3)
+    offsets = np.array([w.offset for w in walls]).reshape(-1)
+    g = np.einsum("wc,kmcn->kmwn", normals, pts_J)
+    dist = np.einsum("wc,kmc->kmw", normals, pts_p) - offsets - radii[:, None]
+    if not solids:
+        return g, dist
+    still = np.zeros(len(pts_p))
+    fields = [solid.distance_field(pts_p, still) for solid in solids]
+    g_s = np.stack([np.einsum("kmc,kmcn->kmn", grad, pts_J) for _, grad in fields], axis=2)
+    d_s = np.stack([d - radii for d, _ in fields], axis=2)
+    return np.concatenate([g, g_s], axis=2), np.concatenate([dist, d_s], axis=2)
 
 
 def _trajectory(t: np.ndarray, q: np.ndarray, u: np.ndarray, w: np.ndarray, dt: float):

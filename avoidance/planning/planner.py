@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from avoidance.geometry import Point, Wall, tool_point
+from avoidance.geometry import Obstacle, Point, Wall, tool_point
 from avoidance.paths import Path
 from avoidance.planning.clip import plan_clip
 from avoidance.planning.optimize import OptimizeSettings, SequentialQP
@@ -30,7 +30,7 @@ __all__ = ["plan"]
 def plan(
     robot: Robot,
     path: Path,
-    obstacles: Sequence[Wall],
+    obstacles: Sequence[Obstacle],
     *,
     method: str = "global-optimize",
     points: Sequence[Point] | None = None,
@@ -46,9 +46,11 @@ def plan(
     Args:
         robot: The arm.
         path: The tool reference (world, m); its start is held for ``hold`` s first.
-        obstacles: Half-space walls. Off-line planning knows the obstacles beforehand: a moving
-            wall is planned at its position at ``t = 0`` (the local controller is the answer
-            to walls that move).
+        obstacles: Walls, spheres and solids (:class:`~avoidance.Box`, ``Capsule``,
+            ``Cylinder``, ``ConvexMesh``; ``"global-clip"``: walls only). Off-line planning
+            knows the obstacles beforehand: a moving one is planned where it is at ``t = 0``
+            (:meth:`~avoidance.geometry.Obstacle.still_at`; the on-line controllers are the
+            answer to obstacles that move).
         method: ``"global-clip"`` or ``"global-optimize"``.
         points: Robot points kept clear (default: the tool point).
         dt: Control period (s): the grid of the plan.
@@ -71,18 +73,27 @@ def plan(
         raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     hold = as_scalar("hold", hold, low=0.0)
-    walls = list(obstacles)
-    if not all(isinstance(w, Wall) for w in walls):
-        raise InvalidParameter("obstacles", obstacles, "a list of avoidance.Wall")
-    # off-line: the walls as they are known when planning, at t = 0
-    walls = [Wall(w.normal, w.offset_at(0.0), name=w.name) if w.moving else w for w in walls]
+    given = list(obstacles)
+    if not all(isinstance(o, Obstacle) for o in given):
+        raise InvalidParameter(
+            "obstacles", obstacles, "a list of avoidance obstacles (Wall, Sphere, Box, Capsule...)"
+        )
+    still = [o.still_at(0.0) for o in given]  # off-line: as they are known when planning
+    if method == "global-clip" and not all(isinstance(o, Wall) for o in still):
+        raise InvalidParameter(
+            "obstacles",
+            obstacles,
+            "walls only for 'global-clip' (the thesis's projection onto a wall; a path's "
+            "projection out of a ball or a box jumps where the path crosses its middle): use "
+            "method='global-optimize'",
+        )
     points = list(points) if points is not None else [tool_point(robot)]
     if method == "global-clip":
         margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)
-        return plan_clip(robot, path, walls, points, dt, hold, branch, q_start, margin, started)
+        return plan_clip(robot, path, still, points, dt, hold, branch, q_start, margin, started)
     margin = 2e-5 if margin is None else as_scalar("margin", margin, low=0.0)
     settings = OptimizeSettings() if settings is None else settings
     if not isinstance(settings, OptimizeSettings):
         raise InvalidParameter("settings", settings, "an avoidance.OptimizeSettings")
-    qp = SequentialQP(robot, path, walls, points, dt, hold, branch, q_start, margin, settings)
+    qp = SequentialQP(robot, path, still, points, dt, hold, branch, q_start, margin, settings)
     return qp.run(started)

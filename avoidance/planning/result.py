@@ -14,7 +14,7 @@ METHODS = ("global-clip", "global-optimize")
 
 
 class PlanningError(ArmguardError):
-    """The planner could not find a trajectory clear of the walls.
+    """The planner could not find a trajectory clear of the obstacles.
 
     Attributes:
         method: The method that failed.
@@ -31,7 +31,7 @@ class PlanningError(ArmguardError):
         self.min_clearance = float(min_clearance)
         self.history = list(history or [])
         super().__init__(
-            f"{method}: no trajectory clear of the walls ({status}; best clearance "
+            f"{method}: no trajectory clear of the obstacles ({status}; best clearance "
             f"{min_clearance * 1e3:.4g} mm)"
         )
 

@@ -22,6 +22,7 @@ from typing import Any
 
 from avoidance.geometry import Wall
 from controllers.experiments.methods import method as registered
+from controllers.experiments.methods import unsupported
 from controllers.experiments.runner import run
 from controllers.experiments.scenario_files import resolve_scenario
 from controllers.scenarios import Scenario
@@ -75,8 +76,8 @@ def compare(
     """Run the four pipelines (and the step-size sweep) on ``scenario``.
 
     Args:
-        scenario: A scenario or its name; the global pipelines need walls only (they are left
-            out, with a row saying why, for a scenario with spheres).
+        scenario: A scenario or its name; a pipeline whose method cannot run it is left out,
+            with a row saying why (:func:`~controllers.experiments.methods.unsupported`).
         sweep: Run the thesis law's step-size sweep; default for the planar circle scenarios.
         progress: Called with the label of each run as it starts.
         plant: A plant that is not the model (a name of :data:`~controllers.plants.PLANTS`
@@ -94,8 +95,9 @@ def compare(
     rows, results = [], {}
     plants = ("exact",) if plant in (None, "exact") else ("exact", plant)
     for label, method in PIPELINES if len(plants) == 1 else PLANT_PIPELINES:
-        if not walls_only and registered(method).walls_only:
-            rows.append({"pipeline": label, "method": method, "skipped": "walls only"})
+        why = unsupported(registered(method), sc)
+        if why is not None:
+            rows.append({"pipeline": label, "method": method, "skipped": why})
             continue
         for name in plants:
             key = label if name == "exact" else f"{label} [{name}]"

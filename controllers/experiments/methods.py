@@ -96,7 +96,7 @@ class Method:
         levels: The fallback levels it reports (``diagnostics["status"]`` indexes
             :data:`~controllers.FALLBACKS`); empty if none.
         compute: What its compute figure is: ``"planning"``, ``"tick"`` or ``"loop"``.
-        walls_only: It takes walls only (no spheres).
+        walls_only: It takes walls only (no spheres or solids).
         build: ``build(setup) -> Built``.
         description: One line.
     """
@@ -112,6 +112,23 @@ class Method:
 
 
 _REGISTRY: dict[str, Method] = {}
+
+
+def unsupported(m: Method, scenario: Any) -> str | None:
+    """Why method ``m`` cannot run ``scenario`` (what would, for the error), or None if it can.
+
+    The thesis's local law takes walls only; the global planners take every obstacle but keep
+    points clear and track the tool position only, so a scenario with collision geometry or an
+    orientation task is the on-line forms'.
+    """
+    if m.walls_only and not all(isinstance(w, Wall) for w in scenario.walls):
+        return "'local' or 'reactive' for a scenario with spheres or solids (walls only)"
+    if m.kind == "global" and (scenario.geometry is not None or scenario.orientation is not None):
+        return (
+            "'local' or 'reactive' for a scenario with collision geometry or an orientation "
+            "task (the global planners keep points clear and track the tool position)"
+        )
+    return None
 
 
 def register_method(m: Method, *, replace: bool = False) -> Method:
@@ -181,6 +198,7 @@ class ApproachThenTrack:
 
 # ---------------------------------------------------------------------------------- builders
 def _walls(run: RunSetup) -> list[Wall]:
+    """The scenario's walls: all the thesis's local law sees."""
     return [w for w in run.scenario.walls if isinstance(w, Wall)]
 
 
@@ -191,7 +209,7 @@ def _planned(run: RunSetup) -> Built:
     planned = plan(
         robot,
         sc.path,
-        _walls(run),
+        sc.walls,
         method=run.method,
         points=sc.points,
         dt=run.dt,
@@ -289,7 +307,7 @@ for _m in (
         OptimizeSettings,
         (),
         "planning",
-        True,
+        False,
         _planned,
         "trajectory optimisation over the whole motion (a sequential QP), then tracking",
     ),

@@ -26,7 +26,6 @@ from typing import Any
 
 import numpy as np
 
-from avoidance.geometry import Wall
 from controllers.experiments.methods import (
     LOCAL_METHODS,
     METHODS,
@@ -34,6 +33,7 @@ from controllers.experiments.methods import (
     Method,
     RunSetup,
     start_configuration,
+    unsupported,
 )
 from controllers.experiments.methods import method as registered
 from controllers.experiments.metrics import compute_metrics, geometry_metrics
@@ -102,7 +102,9 @@ def run(
 
     Raises:
         InvalidParameter: an unknown method, settings of another method, or a method that
-            takes walls only on a scenario with spheres.
+            cannot run the scenario (:func:`~controllers.experiments.methods.unsupported`: the
+            thesis's law with spheres or solids, a global planner with collision geometry or
+            an orientation task).
     """
     sc = resolve_scenario(scenario)
     m = registered(method or sc.method)
@@ -111,10 +113,9 @@ def run(
     if kv is None:
         kv = sc.kv if kp is None else None
     kp = sc.kp if kp is None else kp
-    if m.walls_only and not all(isinstance(w, Wall) for w in sc.walls):
-        raise InvalidParameter(
-            "method", m.name, "'local' or 'reactive' for a scenario with spheres"
-        )
+    why = unsupported(m, sc)
+    if why is not None:
+        raise InvalidParameter("method", m.name, why)
     chosen = _settings(m, sc, settings, local_settings, reactive_settings)
     step = sc.update_step if update_step is None else update_step
     if planner not in ("inline", "worker"):
