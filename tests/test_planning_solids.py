@@ -14,6 +14,7 @@ import pytest
 import robots
 from avoidance import Box, Capsule, Clipped, ConvexMesh, Cylinder, Line, Sphere, Wall, plan
 from avoidance.motions import Ramp
+from avoidance.planning.clearance import needed_clearance
 from controllers import run, scenarios
 from controllers.experiments.methods import method, unsupported
 
@@ -133,3 +134,21 @@ def test_a_path_clipped_out_of_a_solid_lands_at_the_clearance():
             assert abs(normal @ v) < 1e-12  # no speed into the ball
         else:
             np.testing.assert_array_equal(c, p)
+
+
+@pytest.mark.parametrize("half_chord", [1e-4, 2e-3, 1e-2])
+def test_samples_that_ask_for_the_sag_keep_the_chord_between_them_clear(half_chord):
+    """Two samples at the clearance asked for, a chord apart past a ball: the chord's middle is
+    at exactly ``margin`` (the sag rule is tight); a wall asks for the margin alone."""
+    margin, point_radius = 2e-5, 0.02
+    ball, wall = Sphere((0.0, 0.0, 0.0), 0.05), Wall((0.0, 1.0, 0.0), -0.2)
+    h = half_chord
+    knots = np.array([[[-2 * h, 0.1, 0.0]], [[2 * h, 0.1, 0.0]]])  # chords 2h: their length counts
+    middle = np.array([[[0.0, 0.1, 0.0]]])
+    needed, _ = needed_clearance(knots, middle, [ball, wall], np.array([point_radius]), margin)
+    rho = ball.radius + point_radius
+    need = needed[0, 0, 0]
+    height = np.sqrt((rho + need) ** 2 - h**2)  # both ends of the chord at ``need`` from the ball
+    assert np.hypot(h, height) - rho == pytest.approx(need, abs=1e-15)
+    assert height - rho == pytest.approx(margin, abs=1e-12)  # the middle, at the margin
+    assert needed[0, 0, 1] == margin
