@@ -380,8 +380,10 @@ def main() -> None:
             "wall-clipped reference over the path, from the plant's own states. Ticks without "
             "a plan: the first ones (the planner's first plan is due 10 ticks in) and any "
             "where the plan in use was older than `max_plan_age`. The plant waits for each "
-            "command, so a late one changes when it steps, not how: the wall-clock deviation "
-            "equals the simulated one.",
+            "command, so a late one changes when it steps, not how: for the single-step form "
+            "and the gravity floor the wall-clock deviation equals the simulated one; `local`'s "
+            "differs, its plans arriving at other ticks than the simulation's modelled latency "
+            "puts them.",
         ]
     )
     write("realtime", "A wall-clock 1 kHz loop", body)
