@@ -146,7 +146,7 @@ class SequentialQP:
             p[k], J[k] = pts.compute(qk)
         return p, J
 
-    def _wall_rows(self, pts_p: np.ndarray, pts_J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _obstacle_rows(self, pts_p: np.ndarray, pts_J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Coefficients (K, m, o, n) and distances (K, m, o) of the obstacle rows."""
         return obstacle_rows(self.walls, self.solids, self.points.radii, pts_p, pts_J)
 
@@ -185,8 +185,8 @@ class SequentialQP:
         qmid = self._mid(x)
         pk, Jk = self._kinematics(qbar, self.points)
         pm, Jm = self._kinematics(qmid, self.points)
-        g, dist = self._wall_rows(pk, Jk)
-        gm, distm = self._wall_rows(pm, Jm)
+        g, dist = self._obstacle_rows(pk, Jk)
+        gm, distm = self._obstacle_rows(pm, Jm)
         need_knot, need_mid = self._needed(pk, pm)
         lb_knot = (need_knot - (dist - np.einsum("kmwn,kn->kmw", g, qbar))).ravel()
         lb_mid = (need_mid - (distm - np.einsum("kmwn,kn->kmw", gm, qmid))).ravel()

@@ -20,7 +20,6 @@ from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-from avoidance.geometry import Wall
 from controllers.experiments.methods import method as registered
 from controllers.experiments.methods import unsupported
 from controllers.experiments.runner import run
@@ -89,7 +88,6 @@ def compare(
         The table rows (dicts, SI units in the keys) and the results by label.
     """
     sc = resolve_scenario(scenario)
-    walls_only = all(isinstance(w, Wall) for w in sc.walls)
     if sweep is None:
         sweep = sc.robot == "planar_2link" and sc.path.__class__.__name__ == "Circle"
     rows, results = [], {}
@@ -105,7 +103,7 @@ def compare(
                 progress(key)
             results[key] = r = run(sc, method, plant=name)
             rows.append(_row(label, method, r) | ({"plant": name} if len(plants) > 1 else {}))
-    if sweep and walls_only:
+    if sweep and unsupported(registered("thesis-local"), sc) is None:
         for step in SWEEP_STEPS:
             label = f"thesis local, update step {step * 1e3:g} ms"
             if progress:
