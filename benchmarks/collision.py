@@ -5,10 +5,12 @@
    far (the bounding balls only); the robot side is the link hulls (7 hulls, built from the
    URDF's meshes and finger boxes) or each URDF geometry (16: meshes and boxes). The cost of a
    pair is the slope of a least-squares line through the medians against the pair count.
+   Also the bodies as capsules (``CapsulePairs``, 10 moving capsules).
 2. The tick: ``ReactiveAvoidance`` on the Panda with the three checked points and four walls of
    ``benchmarks/common.py`` (today's tick), against the same controller with ``points=[]`` and
-   ``geometry="collision"``, a table and a box on it and self-collision, each replaying its own
-   recorded closed loop, interleaved in blocks of 200 ticks; medians and their ratio.
+   ``geometry="collision"`` (hulls) or ``geometry="capsules"``, a table and a box on it and
+   self-collision, each replaying its own recorded closed loop, interleaved in blocks of 200
+   ticks; medians and their ratio.
 
 Run: .venv/bin/python benchmarks/collision.py  (writes results/collision.md)
 """
@@ -21,7 +23,7 @@ import numpy as np
 from common import Replay, interleave, median, record, wall_case, write
 
 from avoidance import Box, Capsule, ConvexMesh, Line, Wall
-from avoidance.collision import CollisionPairs
+from avoidance.collision import CapsulePairs, CollisionPairs
 from controllers import ReactiveAvoidance
 
 US = 1e6
@@ -43,13 +45,25 @@ def _obstacles(kind: str, count: int, far: bool) -> list:
     return out
 
 
-def _time(pairs: CollisionPairs, q: np.ndarray, v: np.ndarray, n: int = 300) -> float:
+def _time(pairs, q: np.ndarray, v: np.ndarray, n: int = 300) -> float:
+    """The median time (s) of what the tick calls: ``terms`` (hulls), ``fill`` (capsules)."""
+    if isinstance(pairs, CapsulePairs):
+        P, nv = pairs.count, len(v)
+        out = (np.empty(P), np.empty((P, nv)), np.empty(P), np.empty(P))
+
+        def call():
+            pairs.fill(q, v, 0.0, None, *out)
+    else:
+
+        def call():
+            pairs.terms(q, v)
+
     for _ in range(30):
-        pairs.terms(q, v)
+        call()
     times = []
     for _ in range(n):
         started = time.perf_counter()
-        pairs.terms(q, v)
+        call()
         times.append(time.perf_counter() - started)
     return median(times)
 
@@ -61,15 +75,21 @@ def per_pair_lines(robot, q: np.ndarray) -> list[str]:
         "per pair (us) |",
         "|---|---|---|---|---|---|",
     ]
-    for per_link, side in ((True, "link hulls (7)"), (False, "URDF geometries (16)")):
+    sides = (("hulls", "link hulls (7)"), ("each", "URDF geometries (16)"))
+    sides += (("capsules", "body capsules (10)"),)
+    for form, side in sides:
         for kind in ("box", "capsule", "mesh"):
             for far in (False, True):
                 counts, medians = [], []
                 for n in (1, 2, 4, 8):
                     obstacles = _obstacles(kind, n, far)
-                    pairs = CollisionPairs(
-                        robot, obstacles, reach=100.0 if not far else 0.15, per_link=per_link
-                    )
+                    reach = 100.0 if not far else 0.15
+                    if form == "capsules":
+                        pairs = CapsulePairs(robot, obstacles, reach=reach)
+                    else:
+                        pairs = CollisionPairs(
+                            robot, obstacles, reach=reach, per_link=form == "hulls"
+                        )
                     counts.append(pairs.count)
                     medians.append(_time(pairs, q, v) * US)
                 slope = np.polyfit(counts, medians, 1)[0]
@@ -106,14 +126,21 @@ def tick_lines() -> list[str]:
             ticks_cell,
         ),
     }
+    capsules = dict(geometry="capsules", self_collision=True)
+    fitted = ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules)
+    ticks_capsules = record(robot, fitted, reach, q0, duration=3.0)
+    cases["capsules: table, box, self-collision"] = Replay(
+        ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules),
+        ticks_capsules,
+    )
     interleave(cases, 200)
     lines = ["| tick | rows | median (us) | / today |", "|---|---|---|---|"]
     base = median(next(iter(cases.values())).times)
     for label, c in cases.items():
         m = median(c.times)
         lines.append(f"| {label} | {c.c.n_pairs} | {m * US:.1f} | {m / base:.1f} |")
-    fallbacks = cell.failures
-    lines += ["", f"The recorded geometry run's ticks per level: {fallbacks}."]
+    lines += ["", f"The recorded runs' ticks per level: hulls {cell.failures}, capsules "]
+    lines[-1] += f"{fitted.failures}."
     return lines
 
 
@@ -121,12 +148,15 @@ def main() -> None:
     robot, _, _, _, q0 = wall_case("panda")
     body = "\n".join(
         [
-            "## Cost per pair (CollisionPairs.terms, Panda, one state)",
+            "## Cost per pair (CollisionPairs.terms, CapsulePairs.fill; Panda, one state)",
             "",
             *per_pair_lines(robot, q0),
             "",
-            "Near pairs call coal (GJK on the hulls, from Python: one call a pair); far pairs "
-            "are the bounding balls' terms, vectorised.",
+            "Hulls: near pairs call coal (GJK on the hulls, from Python: one call a pair); far "
+            "pairs are the bounding balls' terms, vectorised. Capsules (`CapsulePairs.fill`, "
+            "what the tick calls): every pair in one compiled call (closed forms, a bisection "
+            "for boxes and cylinders), a convex mesh through coal; a far pair is one distance "
+            "from the capsule's bounding ball.",
             "",
             "## The tick (ReactiveAvoidance, Panda)",
             "",

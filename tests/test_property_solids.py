@@ -7,7 +7,8 @@ it; 0.4 s closed-loop at 1 ms on the Pinocchio plant, for both on-line forms. Th
 clearances are recomputed from the recorded joint positions by :mod:`avoidance.shapes`, whose
 distances ``tests/test_shapes.py`` checks against coal; the geometry's (the solid 12 cm further
 on: the hand is that big) by Pinocchio's own ``computeDistances`` (``tests/coal_oracle.py``),
-with a 5 mm safety distance the geometry must mostly keep (at least half of it).
+with a 5 mm safety distance the geometry must mostly keep (at least half of it; all of it, to
+0.05 mm, held as capsules, which hold the geometry).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from hypothesis import strategies as st
 
 import robots
 from avoidance import Box, Capsule, Line, Point
+from avoidance.collision import CapsulePairs
 from controllers import LocalAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings, simulate
 from controllers.experiments.metrics import point_clearances
 
@@ -107,12 +109,14 @@ SAFETY = 0.005  # m, the geometry family's safety distance
 HAND = 0.12  # m: the solid is this much further on for the geometry (the hand's size)
 
 
-def _geometry_check(seed: int, kind: str, form: type) -> None:
+def _geometry_check(seed: int, kind: str, form: type, geometry: str = "collision") -> None:
     robot, q0, solid, reference = _case(seed, kind)
     ahead = (reference.p1 - reference.p0) / np.linalg.norm(reference.p1 - reference.p0)
     solid = _shifted(solid, HAND * ahead)
     reference = Line(reference.p0, reference.p1 + HAND * ahead, reference.duration)
     assume(solid_distances(robot, [solid], q0[None], [0.0]).min() > 0.01)  # it starts clear
+    if geometry == "capsules":  # and so do the capsules that hold it
+        assume(CapsulePairs(robot, [solid]).terms(q0, np.zeros(robot.nv)).d.min() > 0.01)
     kinds = {ReactiveAvoidance: ReactiveSettings, LocalAvoidance: LocalSettings}
     ctl = form(
         robot,
@@ -120,13 +124,15 @@ def _geometry_check(seed: int, kind: str, form: type) -> None:
         points=[],
         kp=100.0,
         reference=reference,
-        geometry="collision",
+        geometry=geometry,
         settings=kinds[form](safety_distance=SAFETY),
     )
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=np.zeros(robot.nv))
     assert np.all(np.isfinite(res.tau))
     clear = solid_distances(robot, [solid], res.q[::2], res.t[::2]).min()
-    assert clear >= -PENETRATION and clear >= SAFETY / 2, (
+    # the capsules hold the geometry: it keeps the whole safety distance
+    least = SAFETY - PENETRATION if geometry == "capsules" else SAFETY / 2
+    assert clear >= -PENETRATION and clear >= least, (
         f"{solid!r}: {clear * 1e3:.4f} mm off; fallbacks {ctl.failures}"
     )
 
@@ -144,3 +150,9 @@ def test_the_single_step_form_keeps_the_panda_geometry_off_boxes_and_capsules(se
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_look_ahead_form_keeps_the_panda_geometry_off_boxes_and_capsules(seed, kind):
     _geometry_check(seed, kind, LocalAvoidance)
+
+
+@_GEOMETRY
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_single_step_form_keeps_the_panda_capsules_off_boxes_and_capsules(seed, kind):
+    _geometry_check(seed, kind, ReactiveAvoidance, "capsules")

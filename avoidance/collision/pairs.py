@@ -50,6 +50,12 @@ import numpy as np
 import pinocchio as pin
 
 from avoidance.collision.kernels import witness_rows
+from avoidance.collision.selection import (
+    as_transform,
+    joint_supports,
+    select_geometry,
+    srdf_link_pairs,
+)
 from avoidance.collision.twins import (
     bounding_ball,
     coal_twin,
@@ -59,7 +65,6 @@ from avoidance.collision.twins import (
 )
 from avoidance.geometry import Obstacle
 from avoidance.shapes import ConvexSolid
-from robots.errors import InvalidParameter
 
 __all__ = ["COAL_TOLERANCE", "CollisionPairs", "Contact", "PairTerms"]
 
@@ -103,10 +108,11 @@ class PairTerms:
         normals: Unit normals from ``a`` to ``b``, (P, 3).
         points: Witness points on ``a`` and ``b`` (m, world), (P, 2, 3).
         near: Whether coal computed the pair (else its bounding balls' lower bound), (P,).
-        merge: The look-ahead pairs whose row is nearly the pair's before them: the controller
-            gives that pair's row the tighter of the two bounds (this one's times ``scale``)
-            and leaves this row off, (k,).
+        merge: The pairs whose row is nearly another's (a look-ahead witness's and its pair's
+            before it, or two capsules' of one body): the controller gives that pair's row the
+            tighter of the two bounds (this one's times ``scale``) and leaves this row off, (k,).
         scale: The ratio of the two rows' norms, (k,).
+        into: The pair each merges into, (k,); None: the pair before it.
     """
 
     d: np.ndarray
@@ -118,6 +124,7 @@ class PairTerms:
     near: np.ndarray
     merge: np.ndarray
     scale: np.ndarray
+    into: np.ndarray | None = None
 
 
 class CollisionPairs:
@@ -157,7 +164,7 @@ class CollisionPairs:
         self.obstacles = tuple(obstacles)
         self.reach, self.look_ahead = float(reach), float(look_ahead)
         self._ahead_data = self.model.createData()
-        objects = _select(robot, geometry)
+        objects = select_geometry(robot, geometry)
         if per_link:
             self._merge(objects)
         else:
@@ -167,7 +174,7 @@ class CollisionPairs:
             self.shapes = [robot_shape(g.geometry) for g in objects]
         self.balls = np.array([bounding_ball(s) for s in self.shapes])  # (G, 4): centre, radius
         self.twins = [coal_twin(ob) for ob in self.obstacles]
-        self.support = _supports(self.model)
+        self.support = joint_supports(self.model)
         self.request = coal.DistanceRequest()
         self.request.gjk_tolerance = self.request.epa_tolerance = COAL_TOLERANCE
         moving = [i for i in range(len(self.names)) if self.joints[i] != 0]  # not the fixed base
@@ -227,7 +234,7 @@ class CollisionPairs:
         parents = self.model.parents
         q = pin.neutral(self.model)
         frames = self._geometry_frames(q)
-        enabled = _srdf_link_pairs(self.robot)
+        enabled = srdf_link_pairs(self.robot)
         self.self_source = "neutral" if enabled is None else "srdf"
         out = []
         for i in range(len(self.names)):
@@ -254,24 +261,12 @@ class CollisionPairs:
 
     def _distance(self, s1: Any, T1: Any, s2: Any, T2: Any) -> tuple[float, Any]:
         result = coal.DistanceResult()
-        d = coal.distance(s1, _transform(T1), s2, _transform(T2), self.request, result)
+        d = coal.distance(s1, as_transform(T1), s2, as_transform(T2), self.request, result)
         return float(d), result
 
     def contacts(self, q: Any, t: float = 0.0) -> tuple[Contact, ...]:
         """Every pair's :class:`Contact` at configuration ``q`` (rad) and time ``t`` (s)."""
-        terms = self.terms(q, np.zeros(self.model.nv), t)
-        labels = self.labels()
-        return tuple(
-            Contact(
-                float(terms.d[p]),
-                terms.points[p, 0].copy(),
-                terms.points[p, 1].copy(),
-                terms.normals[p].copy(),
-                *labels[p].split(" | "),
-                bool(terms.near[p]),
-            )
-            for p in range(self.count)
-        )
+        return contacts_of(self.terms(q, np.zeros(self.model.nv), t), self.labels())
 
     def terms(self, q: Any, v: Any, t: float = 0.0, data: Any = None) -> PairTerms:
         """Every pair's row terms at ``(q, v)`` (rad, rad/s) and time ``t`` (s).
@@ -419,56 +414,23 @@ class CollisionPairs:
         return rows, d_dot, d_ddot
 
 
+def contacts_of(terms: PairTerms, labels: Sequence[str]) -> tuple[Contact, ...]:
+    """Each pair's :class:`Contact` from its terms and its label ``"a | b"``."""
+    return tuple(
+        Contact(
+            float(terms.d[p]),
+            terms.points[p, 0].copy(),
+            terms.points[p, 1].copy(),
+            terms.normals[p].copy(),
+            *labels[p].split(" | "),
+            bool(terms.near[p]),
+        )
+        for p in range(len(labels))
+    )
+
+
 #: The kinds of pair: a geometry and an obstacle; the same with the look-ahead witness; two
 #: geometries of the robot.
 NOW, AHEAD, SELF = 0, 1, 2
 #: A look-ahead witness whose row is this parallel to its pair's (cosine) is merged into it.
 PARALLEL = 0.95
-
-
-def _select(robot: Any, geometry: str | Sequence[str]) -> list:
-    """The robot's collision geometry objects that ``geometry`` names."""
-    gm = getattr(robot, "collision_model", None)
-    if gm is None or gm.ngeoms == 0:
-        raise InvalidParameter("geometry", geometry, "a robot with collision geometry")
-    objects = list(gm.geometryObjects)
-    if isinstance(geometry, str):
-        if geometry != "collision":
-            raise InvalidParameter("geometry", geometry, '"collision" or a list of names')
-        return objects
-    known = {g.name: g for g in objects}
-    for name in geometry:
-        if name not in known:
-            raise InvalidParameter("geometry", name, f"one of {sorted(known)}")
-    return [known[name] for name in geometry]
-
-
-def _supports(model: Any) -> np.ndarray:
-    """``S[j, c]`` 1.0 where velocity column ``c`` moves joint ``j``'s body (joint 0: none)."""
-    S = np.zeros((model.njoints, model.nv))
-    for j in range(1, model.njoints):
-        k = j
-        while k > 0:
-            jm = model.joints[k]
-            S[j, jm.idx_v : jm.idx_v + jm.nv] = 1.0
-            k = model.parents[k]
-    return S
-
-
-def _transform(T: Any) -> Any:
-    return T if isinstance(T, coal.Transform3s) else coal.Transform3s(T.rotation, T.translation)
-
-
-def _srdf_link_pairs(robot: Any) -> set[tuple[int, int]] | None:
-    """The (joint, joint) pairs the robot's collision model ships, or None if it ships none.
-
-    example-robot-data's loaders add every pair and remove the ones the robot's SRDF disables.
-    """
-    gm = robot.collision_model
-    if gm is None or len(gm.collisionPairs) == 0:
-        return None
-    joints = [g.parentJoint for g in gm.geometryObjects]
-    return {
-        (min(joints[p.first], joints[p.second]), max(joints[p.first], joints[p.second]))
-        for p in gm.collisionPairs
-    }

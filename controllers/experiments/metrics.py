@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from avoidance.collision import CollisionPairs
+from avoidance.collision import CollisionPairs, urdf_geometry
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.points import point_clearances
@@ -81,7 +81,12 @@ def geometry_metrics(
     out: dict[str, float] = {}
     if geometry is not None:
         check = CollisionPairs(
-            robot, obstacles, geometry, self_collision=self_collision, reach=1e9, per_link=False
+            robot,
+            obstacles,
+            urdf_geometry(geometry),
+            self_collision=self_collision,
+            reach=1e9,
+            per_link=False,
         )
         zero = np.zeros(robot.nv)
         ticks = range(0, len(result.t), 5)

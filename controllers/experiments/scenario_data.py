@@ -251,7 +251,11 @@ def _read_plain(value: Any, where: Where) -> Any:
     if key == "task_axes":
         return _task_axes(value, where)
     if key == "geometry":
-        return value if value == "collision" else tuple(_strings(value, where, "collision"))
+        if value in ("collision", "capsules"):
+            return value
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise FieldError(where, value, '"collision", "capsules" or an array of geometry names')
+        return tuple(value)
     raise FieldError(where, value, "a known field")  # pragma: no cover (every field has a reader)
 
 

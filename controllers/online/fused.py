@@ -15,6 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pinocchio as pin
 
+from avoidance.collision import CapsulePairs
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.workspace import OSQP_INFINITY
@@ -179,27 +180,33 @@ class FusedFill:
             d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(P, Pd, B, t, fr.radii)
         gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
 
-    def _geometry_pairs(self, t: float) -> None:
-        """The collision geometry's pairs' terms, after the point pairs (coal).
+    def _geometry_pairs(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The collision geometry's pairs' terms, after the point pairs.
 
-        Returns the look-ahead rows to merge into the pairs before them, and their scales.
+        Returns the rows to merge into others, the rows they go into, and their norms' ratios.
         """
-        k, fr = self.point_pairs, self.frames
-        terms = self.setup.collision.terms(fr.q, fr.v, t, data=fr.data)
+        k, fr, collision = self.point_pairs, self.frames, self.setup.collision
+        if isinstance(collision, CapsulePairs):  # written in place
+            collision.fill(
+                fr.q, fr.v, t, fr.data, self.d[k:], self.gJ[k:], self.dd[k:], self.ddd[k:]
+            )
+            source, target, scale = collision.merged
+            return k + source, k + target, scale
+        terms = collision.terms(fr.q, fr.v, t, data=fr.data)
         self.d[k:], self.gJ[k:], self.dd[k:], self.ddd[k:] = (
             terms.d,
             terms.rows,
             terms.d_dot,
             terms.d_ddot0,
         )
-        return k + terms.merge, terms.scale
+        return k + terms.merge, k + terms.merge - 1, terms.scale
 
-    def _merge(self, ahead: np.ndarray, scale: np.ndarray) -> None:
-        """Nearly parallel look-ahead rows into their pairs' rows (the tighter bound)."""
+    def _merge(self, source: np.ndarray, target: np.ndarray, scale: np.ndarray) -> None:
+        """Nearly parallel rows into the rows they are nearly like (the tighter bound)."""
         lower, state = self.asm.lower, self.state
-        lower[ahead - 1] = np.maximum(lower[ahead - 1], lower[ahead] * scale)
-        state[ahead - 1] = np.maximum(state[ahead - 1], state[ahead])
-        lower[ahead], state[ahead] = -OSQP_INFINITY, 0
+        np.maximum.at(lower, target, lower[source] * scale)  # a target may take several
+        np.maximum.at(state, target, state[source])
+        lower[source], state[source] = -OSQP_INFINITY, 0
 
     def forget(self) -> None:
         """Forget the pairs' rows and the last tick's decelerations (a new motion)."""

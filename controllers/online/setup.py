@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidance.collision import CollisionPairs
+from avoidance.collision import CapsulePairs, CollisionPairs
 from avoidance.geometry import Obstacle, Point, tool_point
 from avoidance.paths import Path
 from robots.errors import InvalidParameter
@@ -46,7 +46,8 @@ class Setup:
         v_max: Joint velocity limits (rad/s), (nv,).
         strict: Raise instead of falling back.
         collision: The robot's collision geometry against the obstacles (and itself), whose
-            pairs follow the points' (:class:`~avoidance.collision.CollisionPairs`), or None.
+            pairs follow the points' (:class:`~avoidance.collision.CollisionPairs` or
+            :class:`~avoidance.collision.CapsulePairs`), or None.
     """
 
     robot: Robot
@@ -65,7 +66,7 @@ class Setup:
     q_max: np.ndarray
     v_max: np.ndarray
     strict: bool
-    collision: CollisionPairs | None = None
+    collision: CollisionPairs | CapsulePairs | None = None
 
     @classmethod
     def check(
@@ -90,8 +91,9 @@ class Setup:
     ) -> Setup:
         """Check the arguments (see :class:`~controllers.LocalAvoidance` for their meaning).
 
-        ``geometry`` (``"collision"`` or a list of the URDF's collision geometry names) and
-        ``self_collision`` give :attr:`collision`, its broad phase at ``reach`` (m), its
+        ``geometry`` (``"collision"`` or a list of the URDF's collision geometry names: their
+        convex hulls; ``"capsules"``: one capsule per body holding its geometry) and
+        ``self_collision`` give :attr:`collision`, its broad phase at ``reach`` (m), the hulls'
         look-ahead witnesses ``look_ahead`` (s) ahead.
 
         Raises:
@@ -130,7 +132,10 @@ class Setup:
         if geometry is not None:
             own = bool(self_collision)
             args = dict(self_collision=own, reach=reach, look_ahead=look_ahead)
-            collision = CollisionPairs(robot, obstacles, geometry, **args)
+            if isinstance(geometry, str) and geometry == "capsules":
+                collision = CapsulePairs(robot, obstacles, self_collision=own, reach=reach)
+            else:
+                collision = CollisionPairs(robot, obstacles, geometry, **args)
         elif self_collision:
             raise InvalidParameter("self_collision", self_collision, "False without geometry=")
         return cls(robot, obstacles, pts, *gains, *limits, bool(strict), collision)

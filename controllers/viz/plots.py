@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from avoidance.collision import CollisionPairs
+from avoidance.collision import CollisionPairs, urdf_geometry
 from avoidance.geometry import Sphere, Wall
 from avoidance.points import point_clearances
 from avoidance.shapes import ConvexSolid
@@ -202,7 +202,7 @@ def _clearance_figure(
 def _geometry_clearances(ax, robot: Robot, scenario: Scenario, result: SimulationResult) -> None:
     """The URDF collision geometry's smallest distance to each obstacle (and itself), in mm."""
     args = dict(self_collision=scenario.self_collision, reach=1e9, per_link=False)
-    pairs = CollisionPairs(robot, scenario.walls, scenario.geometry, **args)
+    pairs = CollisionPairs(robot, scenario.walls, urdf_geometry(scenario.geometry), **args)
     ticks = np.arange(0, len(result.t), 5)
     zero = np.zeros(robot.nv)
     d = np.array([pairs.terms(result.q[k], zero, result.t[k]).d for k in ticks])
