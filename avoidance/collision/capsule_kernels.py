@@ -8,9 +8,11 @@ distance, convex in the point, so convex in ``s``:
 - a ball: the segment's closest point to the centre (closed form);
 - a capsule: the two segments' closest points (closed form, Ericson's *Real-Time Collision
   Detection* 5.1.9);
-- a box or a cylinder: a bisection on the sign of the distance's slope along the segment
-  (:data:`BISECTIONS` steps: to 2.3e-10 of the segment), on the exact signed distance in body
-  axes;
+- a box: outside, the least of a convex piecewise quadratic (closed form on each piece
+  between the faces' planes);
+- a cylinder, or a segment that meets a box: a bisection on the sign of the distance's slope
+  along the segment (:data:`BISECTIONS` steps: to 2.3e-10 of the segment), on the exact signed
+  distance in body axes;
 - two robot capsules: the segments' closest points.
 
 Obstacles are rows of a float array (:data:`FIELDS`): kind, centre, rotation (row-major, body
@@ -155,6 +157,58 @@ def _dot(x0, x1, x2, y0, y1, y2):
 
 
 @njit(cache=True, nogil=True)
+def _box_segment(ob, a, b, p, g, work):
+    """A box's smallest signed distance over the segment, its point into ``p``, gradient ``g``.
+
+    Outside, the squared distance along the segment is a convex piecewise quadratic, its pieces
+    between the parameters where a coordinate crosses a face's plane (at most six): the least
+    of each piece's minimum is the segment's (closed form). A segment that meets the box falls
+    back to the bisection of :func:`_on_segment`.
+    """
+    x0, u = work[2], work[3]
+    for i in range(3):
+        x0[i] = u[i] = 0.0
+        for j in range(3):
+            x0[i] += ob[4 + 3 * j + i] * (a[j] - ob[1 + j])
+            u[i] += ob[4 + 3 * j + i] * (b[j] - a[j])
+    knots = np.empty(8)
+    knots[0], m = 0.0, 1
+    for i in range(3):
+        if abs(u[i]) > _TINY:
+            for face in (-ob[13 + i], ob[13 + i]):
+                s = (face - x0[i]) / u[i]
+                if 0.0 < s < 1.0:
+                    knots[m] = s
+                    m += 1
+    knots[m] = 1.0
+    m += 1
+    knots[:m].sort()
+    best_s, best = 0.0, np.inf
+    for k in range(m - 1):
+        lo, hi = knots[k], knots[k + 1]
+        mid = 0.5 * (lo + hi)
+        num = den = 0.0
+        for i in range(3):  # the axes outside on this piece, and their face
+            xi = x0[i] + mid * u[i]
+            face = ob[13 + i] if xi > ob[13 + i] else (-ob[13 + i] if xi < -ob[13 + i] else np.nan)
+            if not np.isnan(face):
+                num += (face - x0[i]) * u[i]
+                den += u[i] * u[i]
+        s = min(max(num / den, lo), hi) if den > 0.0 else lo
+        f = 0.0
+        for i in range(3):
+            xi = x0[i] + s * u[i]
+            out = max(abs(xi) - ob[13 + i], 0.0)
+            f += out * out
+        if f < best:
+            best_s, best = s, f
+    if best <= 0.0:  # the segment meets the box: the inside's distance
+        return _on_segment(ob, a, b, p, g, work)
+    _at(a, b, best_s, p)
+    return _solid(ob, p, g, work)
+
+
+@njit(cache=True, nogil=True)
 def _segments(a, b, c, e, p, q):
     """The closest points ``p`` on ``a b`` and ``q`` on ``c e`` (Ericson 5.1.9); their distance."""
     u0, u1, u2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
@@ -231,7 +285,10 @@ def _against(ob, a, b, r, reach, n, pa, pb, work):
             pb[:] = mid - (gap + half) * n
             n[:] = -n
             return gap, False
-        sd = _on_segment(ob, a, b, pa, n, work)
+        if kind == BOX:
+            sd = _box_segment(ob, a, b, pa, n, work)
+        else:
+            sd = _on_segment(ob, a, b, pa, n, work)
         pb[:] = pa - sd * n
         n[:] = -n
         return sd - r, True
