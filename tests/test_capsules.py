@@ -262,3 +262,24 @@ def test_capsules_of_ones_own_are_taken_as_given(panda):
     expected = min(e[2] for e in ends) - 0.1 - 0.04
     assert pairs.labels() == ["my forearm | wall"]
     assert pairs.terms(q, np.zeros(7)).d[0] == pytest.approx(expected, abs=1e-12)
+
+
+def test_self_pairs_of_an_arm_with_continuous_joints():
+    """Three continuous joints (nq = 6, nv = 3): the first link and the third can fold together."""
+    import types
+
+    model = pin.Model()
+    gm = pin.GeometryModel()
+    parent = 0
+    for k in range(3):
+        placement = pin.SE3(np.eye(3), np.array([0.3 if k else 0.0, 0.0, 0.0]))
+        parent = model.addJoint(parent, pin.JointModelRUBZ(), placement, f"j{k}")
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+        model.addFrame(pin.Frame(f"link{k}", parent, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+        along = pin.SE3(pin.utils.rpyToMatrix(0.0, np.pi / 2, 0.0), np.array([0.15, 0.0, 0.0]))
+        gm.addGeometryObject(pin.GeometryObject(f"g{k}", parent, along, coal.Capsule(0.03, 0.2)))
+    arm = types.SimpleNamespace(model=model, collision_model=gm, name="folding")
+    pairs = CapsulePairs(arm, [], self_collision=True)
+    assert model.nq == 6 and pairs.labels() == ["g0 | g2"]  # the neighbours left out
+    folded = np.array([1.0, 0.0, -1.0, 0.0, -1.0, 0.0])  # cos, sin of 0, pi, pi
+    assert pairs.terms(folded, np.zeros(3)).d[0] < 0.0

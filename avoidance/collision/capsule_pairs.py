@@ -87,7 +87,7 @@ class CapsulePairs:
         self.local = np.array([[c.a, c.b] for c in self.capsules], dtype=float).reshape(-1, 2, 3)
         self.radii = np.array([c.radius for c in self.capsules], dtype=float)
         self.obstacles = tuple(obstacles)
-        self.rows = np.array([obstacle_row(ob) for ob in self.obstacles]).reshape(-1, ck.FIELDS)
+        self.records = np.array([obstacle_row(ob) for ob in self.obstacles]).reshape(-1, ck.FIELDS)
         self.reach = float(reach)
         self._joint_list = sorted({int(j) for j in self.joints})
         self._capsule_joint = np.array(
@@ -194,7 +194,7 @@ class CapsulePairs:
         """The moving obstacles' rows, velocities and accelerations at ``t`` (s)."""
         for j, pairs in zip(self._moving, self._pairs_of, strict=True):
             ob = self.obstacles[j]
-            self.rows[j] = obstacle_row(ob, t)
+            self.records[j] = obstacle_row(ob, t)
             self._velocity[pairs], self._acceleration[pairs] = obstacle_motion(ob, t)
 
     def _meshes(self, d, normals, axis, t: float) -> None:
@@ -248,7 +248,7 @@ class CapsulePairs:
         if self._moving:
             self._at_time(t)
         normals, axis = self._normals, self._axis
-        args = (self.ends, self.radii, self.first, self.second, self.own, self.rows, self.reach)
+        args = (self.ends, self.radii, self.first, self.second, self.own, self.records, self.reach)
         ck.capsule_pairs(*args, d, normals, axis, self._near)
         if len(self._mesh_pairs):
             self._meshes(d, normals, axis, t)
@@ -270,12 +270,17 @@ SELF_SAMPLES = 3000
 def _samples(model: Any, count: int) -> np.ndarray:
     """``count`` configurations drawn uniformly within the joint limits (seeded).
 
-    A joint without limits is drawn in [-pi, pi].
+    A joint without limits is drawn in [-pi, pi]; a model whose configuration is not its
+    joints' angles (``nq != nv``: continuous joints, a free flyer) through Pinocchio's own
+    sampler, seeded.
     """
     lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
-    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e3)
+    bounded = (np.abs(lo) < 1e3) & (np.abs(hi) < 1e3)
     lo, hi = np.where(bounded, lo, -np.pi), np.where(bounded, hi, np.pi)
-    return np.random.default_rng(0).uniform(lo, hi, size=(count, model.nq))
+    if model.nq == model.nv:
+        return np.random.default_rng(0).uniform(lo, hi, size=(count, model.nq))
+    pin.seed(0)
+    return np.array([pin.randomConfiguration(model, lo, hi) for _ in range(count)])
 
 
 def _z_along(u: np.ndarray) -> np.ndarray:

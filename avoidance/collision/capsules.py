@@ -159,6 +159,7 @@ def link_capsules(robot: Any, objects: Sequence[Any]) -> tuple[LinkCapsule, ...]
         if key not in _FITTED:
             _FITTED[key] = fit_capsule(cloud)
         a, b, r = _FITTED[key]
-        name = robot.model.frames[frame].name
+        frames = robot.model.frames  # a geometry without a parent frame: named after itself
+        name = frames[frame].name if 0 <= frame < len(frames) else group[0].name
         out.append(LinkCapsule(name, joint, a.copy(), b.copy(), r, tuple(g.name for g in group)))
     return tuple(out)

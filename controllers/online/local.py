@@ -86,7 +86,8 @@ class LocalAvoidance(OnlineController):
             pieces, e.g. a row family added to the plan).
         tick_class: The tick's class: :class:`ReactiveAvoidance` or a subclass.
         geometry: The URDF's collision geometry kept clear by the tick's hard rows
-            (``"collision"`` or a list of names; :class:`ReactiveAvoidance`'s); the plan sees
+            (``"collision"``, ``"capsules"`` or a list of names; :class:`ReactiveAvoidance`'s);
+            the plan sees
             the ``points`` only.
         self_collision: The tick keeps those geometries clear of each other too.
 

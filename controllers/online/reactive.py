@@ -93,8 +93,10 @@ class ReactiveAvoidance(OnlineController):
         strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
         workspace: The QP solver factory (default
             :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
-        geometry: ``"collision"`` (every collision geometry of the URDF) or a list of their
-            names, kept clear too (:class:`~avoidance.collision.CollisionPairs`); None: points.
+        geometry: ``"collision"`` (every collision geometry of the URDF, as convex hulls) or a
+            list of their names, kept clear too (:class:`~avoidance.collision.CollisionPairs`);
+            ``"capsules"``: every body as a capsule that holds its geometry, cheaper a tick
+            (:class:`~avoidance.collision.CapsulePairs`); None: points.
         self_collision: Keep those geometries clear of each other too.
         orientation: The tool frame's orientation held too (:class:`~avoidance.terms.Orientation`).
 

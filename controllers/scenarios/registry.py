@@ -45,8 +45,8 @@ class Scenario:
             None (every method's defaults); a method takes the one of its settings type
             (:meth:`settings_for`).
         update_step: Update step of the thesis-style local law (s).
-        geometry: The URDF's collision geometry the on-line forms keep clear (``"collision"``
-            or a tuple of names; their ``geometry=``), or None (the points only).
+        geometry: The URDF's collision geometry the on-line forms keep clear (``"collision"``,
+            ``"capsules"`` or a tuple of names; their ``geometry=``), or None (the points only).
         self_collision: They keep it clear of itself too.
         orientation: The tool orientation the single-step form holds
             (:class:`~avoidance.terms.Orientation`), or None.
