@@ -186,11 +186,11 @@ def test_nearly_parallel_rows_go_into_an_earlier_one_that_stays():
     d = np.array([0.01, 0.01, 0.01, 0.01])
     group = np.array([0, 0, 0, 1])
     source, target, scale = np.zeros(4, np.int64), np.zeros(4, np.int64), np.zeros(4)
-    m = ck.parallel_rows(rows, d, 0.15, group, 0.95, source, target, scale)
+    m = ck.parallel_rows(rows, d, 0.15, group, 0.95, source, target, scale, np.zeros(4, bool))
     assert m == 1 and source[0] == 1 and target[0] == 0  # the other group's row stays
     assert scale[0] == pytest.approx(1.0 / np.linalg.norm(rows[1]))
     d[0] = 1.0  # the first row far: the second is kept and nothing merges into the far one
-    m = ck.parallel_rows(rows, d, 0.15, group, 0.95, source, target, scale)
+    m = ck.parallel_rows(rows, d, 0.15, group, 0.95, source, target, scale, np.zeros(4, bool))
     assert m == 0
 
 

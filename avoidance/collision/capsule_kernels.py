@@ -157,7 +157,7 @@ def _dot(x0, x1, x2, y0, y1, y2):
 
 
 @njit(cache=True, nogil=True)
-def _box_segment(ob, a, b, p, g, work):
+def _box_segment(ob, a, b, p, g, work, knots):
     """A box's smallest signed distance over the segment, its point into ``p``, gradient ``g``.
 
     Outside, the squared distance along the segment is a convex piecewise quadratic, its pieces
@@ -171,7 +171,6 @@ def _box_segment(ob, a, b, p, g, work):
         for j in range(3):
             x0[i] += ob[4 + 3 * j + i] * (a[j] - ob[1 + j])
             u[i] += ob[4 + 3 * j + i] * (b[j] - a[j])
-    knots = np.empty(8)
     knots[0], m = 0.0, 1
     for i in range(3):
         if abs(u[i]) > _TINY:
@@ -259,11 +258,11 @@ def _toward(p, q, fallback, n):
 
 
 @njit(cache=True, nogil=True)
-def _against(ob, a, b, r, reach, n, pa, pb, work):
+def _against(ob, a, b, r, reach, n, pa, pb, work, knots):
     """One capsule (axis ``a b``, radius ``r``) against one obstacle row; returns (d, near).
 
     The normal (capsule to obstacle) goes into ``n``, the witness on the axis into ``pa``, the
-    obstacle's into ``pb``. ``work``: (6, 3) scratch.
+    obstacle's into ``pb``. ``work``: (6, 3) scratch, its last row zero; ``knots``: (8,) scratch.
     """
     kind = ob[0]
     if kind == WALL:
@@ -286,7 +285,7 @@ def _against(ob, a, b, r, reach, n, pa, pb, work):
             n[:] = -n
             return gap, False
         if kind == BOX:
-            sd = _box_segment(ob, a, b, pa, n, work)
+            sd = _box_segment(ob, a, b, pa, n, work, knots)
         else:
             sd = _on_segment(ob, a, b, pa, n, work)
         pb[:] = pa - sd * n
@@ -312,7 +311,9 @@ def _against(ob, a, b, r, reach, n, pa, pb, work):
 
 
 @njit(cache=True, nogil=True)
-def capsule_pairs(ends, radii, first, second, own, obstacles, reach, d, normals, axis, near):
+def capsule_pairs(
+    ends, radii, first, second, own, obstacles, reach, d, normals, axis, near, work, knots
+):
     """Every pair's signed distance, normal and witness points.
 
     Args:
@@ -328,8 +329,9 @@ def capsule_pairs(ends, radii, first, second, own, obstacles, reach, d, normals,
         axis: Out: the witness points on the capsule's axis and on the other side (for a
             capsule pair, its axis; for an obstacle, its surface) (m, world), (P, 2, 3).
         near: Out: whether the pair's own distance was computed (else the bounding balls').
+        work: Scratch, (6, 3), its last row zero (and left so).
+        knots: Scratch, (8,).
     """
-    work = np.zeros((6, 3))
     for k in range(first.shape[0]):
         i, j = first[k], second[k]
         a, b = ends[i, 0], ends[i, 1]
@@ -354,12 +356,12 @@ def capsule_pairs(ends, radii, first, second, own, obstacles, reach, d, normals,
                 d[k] = gap
             continue
         d[k], near[k] = _against(
-            obstacles[j], a, b, radii[i], reach, normals[k], axis[k, 0], axis[k, 1], work
+            obstacles[j], a, b, radii[i], reach, normals[k], axis[k, 0], axis[k, 1], work, knots
         )
 
 
 @njit(cache=True, nogil=True)
-def parallel_rows(rows, d, reach, group, threshold, source, target, scale):
+def parallel_rows(rows, d, reach, group, threshold, source, target, scale, kept):
     """The near pairs whose row is nearly parallel to an earlier near pair's of its group.
 
     Two capsules on one body against one face (the Panda's hand and its fingers over a table)
@@ -369,10 +371,10 @@ def parallel_rows(rows, d, reach, group, threshold, source, target, scale):
     never itself merged.
 
     Returns the count ``m``: ``source[:m]`` go into ``target[:m]``, ``scale[:m]`` the ratio of
-    the target's row norm to the source's.
+    the target's row norm to the source's. ``kept``: (P,) scratch.
     """
     P = rows.shape[0]
-    kept = np.zeros(P, dtype=np.bool_)
+    kept[:] = False
     m = 0
     for p in range(P):
         if d[p] > reach:

@@ -115,6 +115,8 @@ class CapsulePairs:
         self.group = np.where(self.own, len(self.obstacles) + self.first, self.second)
         self._source, self._target = np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64)
         self._scale = np.ones(P)
+        self._kept = np.zeros(P, dtype=np.bool_)
+        self._work, self._knots = np.zeros((6, 3)), np.zeros(8)  # the kernels' scratch
         #: The last call's merged rows: ``(source, target, scale)`` (see ``PairTerms``).
         self.merged = (self._source[:0], self._target[:0], self._scale[:0])
         self._prepare_motion()
@@ -249,13 +251,13 @@ class CapsulePairs:
             self._at_time(t)
         normals, axis = self._normals, self._axis
         args = (self.ends, self.radii, self.first, self.second, self.own, self.records, self.reach)
-        ck.capsule_pairs(*args, d, normals, axis, self._near)
+        ck.capsule_pairs(*args, d, normals, axis, self._near, self._work, self._knots)
         if len(self._mesh_pairs):
             self._meshes(d, normals, axis, t)
         motion = (self.witness_support, self._velocity, self._acceleration)
         witness_rows(data.J, data.dJ, v, normals, axis, *motion, rows, d_dot, d_ddot)
         merged = (self._source, self._target, self._scale)
-        m = ck.parallel_rows(rows, d, self.reach, self.group, PARALLEL, *merged)
+        m = ck.parallel_rows(rows, d, self.reach, self.group, PARALLEL, *merged, self._kept)
         self.merged = (self._source[:m], self._target[:m], self._scale[:m])
 
     def contacts(self, q: Any, t: float = 0.0) -> tuple[Contact, ...]:
