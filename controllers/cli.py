@@ -15,6 +15,7 @@ import sys
 import time
 from argparse import RawDescriptionHelpFormatter
 from collections.abc import Sequence
+from dataclasses import replace
 from importlib import metadata
 from pathlib import Path
 
@@ -129,6 +130,11 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     )
     run.add_argument(
         "--fps", type=float, default=30.0, help="playback keyframes per simulated second (30)"
+    )
+    run.add_argument(
+        "--geometry",
+        choices=("collision", "capsules"),
+        help="a cell's robot geometry: its hulls or its bodies' capsules (default: the cell's)",
     )
 
 
@@ -332,6 +338,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.serve_for is not None and not args.serve_for > 0:
         raise robots.InvalidParameter("--serve-for", args.serve_for, "a duration > 0 (s)")
     sc = resolve_scenario(args.name)
+    if args.geometry is not None:
+        if sc.geometry is None:
+            raise robots.InvalidParameter("--geometry", args.geometry, "a cell with geometry")
+        sc = replace(sc, geometry=args.geometry)
     progress = _Progress(not args.no_progress and sys.stderr.isatty())
     gains = dict(kp=args.kp, kv=args.kv, dt=args.dt, planner=args.planner, plant=args.plant)
     # Ctrl-C: the partial result is saved below

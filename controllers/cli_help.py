@@ -42,6 +42,7 @@ examples:
   armguard run fig4_7                               # the scenario's own method, figures in out/
   armguard run fig4_8 --method reactive --no-plot   # the single-step QP, no figures
   armguard run panda_wall --method local --plant mismatch --html
+  armguard run panda_table --geometry capsules      # the arm's bodies as capsules (a fast tick)
   armguard run fig4_12 --meshcat --loop             # a live viewer on 127.0.0.1 until Ctrl-C
   armguard run cell.toml --html                     # a scenario file (armguard export)
 """,

@@ -84,7 +84,12 @@ def test_run_writes_metrics_equal_to_the_api(tmp_path):
 
 @pytest.mark.parametrize(
     "args",
-    [("run", "fig9"), ("run", "fig4_5", "--method", "magic"), ("run", "fig4_5", "--kp", "-3")],
+    [
+        ("run", "fig9"),
+        ("run", "fig4_5", "--method", "magic"),
+        ("run", "fig4_5", "--kp", "-3"),
+        ("run", "fig4_5", "--geometry", "capsules"),
+    ],
 )
 def test_run_bad_input_is_one_line_and_exit_code_2(args):
     run = _armguard(*args)
@@ -228,3 +233,21 @@ def test_help_is_plain_text_and_ends_with_examples(command):
     assert "``" not in text and ":mod:" not in text and ":func:" not in text
     examples = text[text.index("examples:") :]
     assert f"armguard {command}".rstrip() in examples
+
+
+def test_run_with_capsules_is_the_api_s_run_with_them(tmp_path):
+    import json
+    from dataclasses import replace
+
+    import controllers
+
+    args = ("run", "panda_fold", "--geometry", "capsules", "--no-plot", "--out", str(tmp_path))
+    run = _armguard(*args)
+    assert run.returncode == 0, run.stderr
+    written = json.loads((tmp_path / "panda_fold" / "metrics.json").read_text())["metrics"]
+    sc = replace(controllers.scenarios.get("panda_fold"), geometry="capsules")
+    api = controllers.run(sc).metrics
+    hulls = controllers.run("panda_fold").metrics
+    key = "min_geometry_clearance"
+    assert written[key] == pytest.approx(api[key], rel=1e-9)
+    assert abs(written[key] - hulls[key]) > 1e-3  # the capsules keep more room: another run
