@@ -156,3 +156,9 @@ def test_the_look_ahead_form_keeps_the_panda_geometry_off_boxes_and_capsules(see
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_single_step_form_keeps_the_panda_capsules_off_boxes_and_capsules(seed, kind):
     _geometry_check(seed, kind, ReactiveAvoidance, "capsules")
+
+
+@_GEOMETRY
+@given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
+def test_the_look_ahead_form_keeps_the_panda_capsules_off_boxes_and_capsules(seed, kind):
+    _geometry_check(seed, kind, LocalAvoidance, "capsules")
