@@ -26,8 +26,8 @@ RANKS = {
     "avoidance": 10,
     "avoidance.qp": 11,
     "avoidance.terms": 12,
-    "avoidance.planning": 12,
     "avoidance.collision": 13,
+    "avoidance.planning": 14,  # the planner's capsule rows are the collision layer's
     "controllers": 20,
     "controllers.laws": 20,
     "controllers.online": 21,

@@ -114,9 +114,11 @@ def test_which_methods_run_which_scenarios():
     optimize, clip = method("global-optimize"), method("global-clip")
     assert unsupported(optimize, scenarios.get("sphere_obstacle")) is None
     assert "walls only" in unsupported(clip, scenarios.get("sphere_obstacle"))
-    assert "collision geometry" in unsupported(optimize, scenarios.get("panda_table"))
+    assert "orientation task" in unsupported(optimize, scenarios.get("panda_table"))
+    assert unsupported(optimize, scenarios.get("panda_fold")) is None  # geometry: as capsules
+    assert "collision geometry" in unsupported(clip, scenarios.get("panda_fold"))
     assert unsupported(optimize, scenarios.get("fig4_7")) is None
-    with pytest.raises(robots.InvalidParameter, match=r"method='global-optimize'.*geometry"):
+    with pytest.raises(robots.InvalidParameter, match=r"method='global-optimize'.*orientation"):
         run("panda_table", "global-optimize")
 
 

@@ -11,7 +11,7 @@ from avoidance.points import PointSet, obstacle_distances, wall_distances
 from avoidance.trajectory import JointTrajectory
 from robots.robot import Robot
 
-__all__ = ["needed_clearance", "still_distances", "trajectory_clearance"]
+__all__ = ["needed_clearance", "sag", "still_distances", "trajectory_clearance"]
 
 
 def trajectory_clearance(
@@ -95,8 +95,16 @@ def needed_clearance(
 
 
 def _sag(h: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """``sqrt(base^2 + h^2) - base`` (m), written so that an infinite ``base`` gives 0."""
-    h2 = (h * h)[..., None]
+    """:func:`sag` of every point's ``h`` (..., m) against its obstacles' ``base`` (m, o)."""
+    return sag(h[..., None], base)
+
+
+def sag(h: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """``sqrt(base^2 + h^2) - base`` (m), elementwise (broadcast); an infinite ``base`` gives 0.
+
+    The sag of a chord of half length ``h`` (m) round a surface of curvature radius ``base``.
+    """
+    h2 = h * h
     denominator = np.sqrt(base * base + h2) + base
-    out = np.zeros(np.broadcast_shapes(h2.shape, base.shape))
+    out = np.zeros(np.broadcast_shapes(h2.shape, np.shape(base)))
     return np.divide(h2, denominator, out=out, where=denominator > 0.0)

@@ -19,18 +19,15 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.paths import Clipped, Path
-from avoidance.planning.clearance import (
-    needed_clearance,
-    still_distances,
-    trajectory_clearance,
-)
 from avoidance.planning.clip import grid, initial_configurations
 from avoidance.planning.result import Plan, PlanningError
+from avoidance.planning.rows import CapsuleRows, PointRows
 from avoidance.planning.structure import OptimizeStructure
 from avoidance.points import PointSet
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, OsqpWorkspace
@@ -94,6 +91,8 @@ class SequentialQP:
         q_start: np.ndarray | None,
         margin: float,
         settings: OptimizeSettings,
+        geometry: Any = None,
+        self_collision: bool = False,
     ) -> None:
         if robot.nq != robot.nv:
             raise InvalidParameter(
@@ -103,21 +102,22 @@ class SequentialQP:
                 "cos/sin)",
             )
         self.robot, self.path, self.dt, self.hold = robot, path, dt, hold
-        self.walls = [o for o in obstacles if isinstance(o, Wall)]
-        self.solids = [o for o in obstacles if not isinstance(o, Wall)]
-        self.obstacles = self.walls + self.solids  # the rows' order
+        walls = [o for o in obstacles if isinstance(o, Wall)]
+        self.obstacles = walls + [o for o in obstacles if not isinstance(o, Wall)]  # rows' order
         self.margin, self.s = margin, settings
-        self.points = PointSet(robot, points)
+        if geometry is None:
+            self.clear: PointRows | CapsuleRows = PointRows(robot, points, self.obstacles, margin)
+        else:
+            self.clear = CapsuleRows(robot, geometry, self_collision, self.obstacles, margin)
         self.tool = PointSet(robot, None)
         self.n = robot.nv
         self.t = grid(path.duration, dt)
         self.K = len(self.t) - 1
         self.ref, _, _ = path.sample_many(self.t)
-        radius = max(self.points.radii.max(), 0.0)
-        clear = Clipped(path, self.obstacles, clearance=margin + radius, solids=True)
+        clear = Clipped(path, self.obstacles, clearance=margin + self.clear.radius, solids=True)
         targets, _, _ = clear.sample_many(self.t)
         self.q_guess = initial_configurations(robot, targets, branch, q_start, clear)
-        self.layout = OptimizeStructure(self.K, self.n, len(self.points) * len(self.obstacles))
+        self.layout = OptimizeStructure(self.K, self.n, self.clear.count)
         self.workspaces: dict[str, OsqpWorkspace] = {}
         s = settings
         self.wp = dt / s.position_scale**2
@@ -146,14 +146,6 @@ class SequentialQP:
             p[k], J[k] = pts.compute(qk)
         return p, J
 
-    def _obstacle_rows(self, pts_p: np.ndarray, pts_J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Coefficients (K, m, o, n) and distances (K, m, o) of the obstacle rows."""
-        return obstacle_rows(self.walls, self.solids, self.points.radii, pts_p, pts_J)
-
-    def _needed(self, pk: np.ndarray, pm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The clearance (m) the knots and mid-intervals ask for (:func:`needed_clearance`)."""
-        return needed_clearance(pk, pm, self.obstacles, self.points.radii, self.margin)
-
     def _merit(self, x: np.ndarray) -> tuple[float, float]:
         """The nonlinear merit of ``x`` and its worst wall violation (m).
 
@@ -164,18 +156,13 @@ class SequentialQP:
         err = np.array([self.tool.positions_at(qk)[0] for qk in q]) - self.ref
         cost = self.wp * float(np.sum(err**2)) + self.ww * float(np.sum(w**2))
         cost += self.wpost * float(np.sum((q - self.posture) ** 2))
-        if not self.obstacles:
+        if not self.clear.count:
             return cost, 0.0
-        viol = worst = 0.0
-        samples = [
-            np.array([self.points.positions_at(qk) for qk in qs]) for qs in (q, self._mid(x))
-        ]
-        for positions, needed in zip(samples, self._needed(*samples), strict=True):
-            for p, need in zip(positions, needed, strict=True):
-                d = still_distances(p, self.points.radii, self.obstacles)
-                short = np.maximum(0.0, need - d)
-                viol += float(short.sum())
-                worst = max(worst, float(short.max()))
+        (dk, mk), (dm, mm) = (self.clear.sample(qs) for qs in (q, self._mid(x)))
+        need_k, need_m = self.clear.needed(mk, mm)
+        short_k, short_m = np.maximum(0.0, need_k - dk), np.maximum(0.0, need_m - dm)
+        viol = float(short_k.sum() + short_m.sum())
+        worst = max(float(short_k.max()), float(short_m.max()))
         return cost + self.s.slack_penalty * self.dt * viol, worst
 
     # ------------------------------------------------------------------ one QP
@@ -183,13 +170,11 @@ class SequentialQP:
         """The entries and bounds of the rows linearised at the iterate."""
         L, K = self.layout, self.K
         qmid = self._mid(x)
-        pk, Jk = self._kinematics(qbar, self.points)
-        pm, Jm = self._kinematics(qmid, self.points)
-        g, dist = self._obstacle_rows(pk, Jk)
-        gm, distm = self._obstacle_rows(pm, Jm)
-        need_knot, need_mid = self._needed(pk, pm)
-        lb_knot = (need_knot - (dist - np.einsum("kmwn,kn->kmw", g, qbar))).ravel()
-        lb_mid = (need_mid - (distm - np.einsum("kmwn,kn->kmw", gm, qmid))).ravel()
+        g, dist, pk = self.clear.rows(qbar)
+        gm, distm, pm = self.clear.rows(qmid)
+        need_knot, need_mid = self.clear.needed(pk, pm)
+        lb_knot = (need_knot - (dist - np.einsum("krn,kn->kr", g, qbar))).ravel()
+        lb_mid = (need_mid - (distm - np.einsum("krn,kn->kr", gm, qmid))).ravel()
         coef = L.values.copy()
         nk = g.size
         coef[L.coef_start : L.coef_start + nk] = g.ravel()
@@ -354,9 +339,7 @@ class SequentialQP:
         s = self.s
         q, u, w = self._split(x)
         traj = _trajectory(self.t + self.hold, q, u, w, self.dt)
-        clearance = trajectory_clearance(
-            self.robot, traj, self.obstacles, self.points.points, s.check_factor
-        )
+        clearance = self.clear.clearance(traj, s.check_factor)
         if clearance < 0.0:
             raise PlanningError("global-optimize", status, clearance, history)
         if status != "solved" and clearance >= self.margin - s.violation_tol:
@@ -376,32 +359,6 @@ class SequentialQP:
             status,
             history,
         )
-
-
-def obstacle_rows(
-    walls: Sequence[Wall],
-    solids: Sequence[Obstacle],
-    radii: np.ndarray,
-    pts_p: np.ndarray,
-    pts_J: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Coefficients ``g`` (K, m, o, n) and distances (K, m, o) of the obstacle rows.
-
-    ``o`` runs over the walls, then the spheres and solids, which stand still; a solid's row is
-    its distance's gradient at the point, ``g = grad d^T J``. ``pts_p`` (K, m, 3) and ``pts_J``
-    (K, m, 3, n) are the points' positions (m) and Jacobians, ``radii`` (m, (m,)) theirs.
-    """
-    normals = np.array([w.normal for w in walls]).reshape(-1, 3)
-    offsets = np.array([w.offset for w in walls]).reshape(-1)
-    g = np.einsum("wc,kmcn->kmwn", normals, pts_J)
-    dist = np.einsum("wc,kmc->kmw", normals, pts_p) - offsets - radii[:, None]
-    if not solids:
-        return g, dist
-    still = np.zeros(len(pts_p))
-    fields = [solid.distance_field(pts_p, still) for solid in solids]
-    g_s = np.stack([np.einsum("kmc,kmcn->kmn", grad, pts_J) for _, grad in fields], axis=2)
-    d_s = np.stack([d - radii for d, _ in fields], axis=2)
-    return np.concatenate([g, g_s], axis=2), np.concatenate([dist, d_s], axis=2)
 
 
 def _trajectory(t: np.ndarray, q: np.ndarray, u: np.ndarray, w: np.ndarray, dt: float):

@@ -40,6 +40,8 @@ def plan(
     q_start: np.ndarray | None = None,
     margin: float | None = None,
     settings: OptimizeSettings | None = None,
+    geometry: str | Sequence[str] | None = None,
+    self_collision: bool = False,
 ) -> Plan:
     """Plan a joint trajectory that follows ``path`` with ``points`` clear of ``obstacles``.
 
@@ -60,6 +62,11 @@ def plan(
         margin: Planned clearance (m); default 0 for ``"global-clip"`` (the thesis),
             2e-5 for ``"global-optimize"``.
         settings: Tuning of ``"global-optimize"``.
+        geometry: Instead of ``points``, the robot's collision geometry (``"collision"`` or
+            ``"capsules"``: all of it; or a list of its names), held by its bodies' capsules
+            (:class:`~avoidance.collision.CapsulePairs`: smooth distances, which an SQP needs
+            and the hulls' jumping vertices do not give); ``"global-optimize"`` only.
+        self_collision: With ``geometry``, the capsules kept clear of each other too.
 
     Raises:
         InvalidParameter: bad arguments (unknown method, ``"global-clip"`` with other points
@@ -71,6 +78,12 @@ def plan(
     started = time.perf_counter()
     if method not in METHODS:
         raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
+    if geometry is not None and (method != "global-optimize" or points):
+        raise InvalidParameter(
+            "geometry", geometry, "method='global-optimize' and no points= beside it"
+        )
+    if self_collision and geometry is None:
+        raise InvalidParameter("self_collision", self_collision, "False without geometry=")
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     hold = as_scalar("hold", hold, low=0.0)
     given = list(obstacles)
@@ -95,5 +108,6 @@ def plan(
     settings = OptimizeSettings() if settings is None else settings
     if not isinstance(settings, OptimizeSettings):
         raise InvalidParameter("settings", settings, "an avoidance.OptimizeSettings")
-    qp = SequentialQP(robot, path, still, points, dt, hold, branch, q_start, margin, settings)
+    args = (robot, path, still, points, dt, hold, branch, q_start, margin, settings)
+    qp = SequentialQP(*args, geometry=geometry, self_collision=bool(self_collision))
     return qp.run(started)

@@ -117,17 +117,20 @@ _REGISTRY: dict[str, Method] = {}
 def unsupported(m: Method, scenario: Any) -> str | None:
     """Why method ``m`` cannot run ``scenario`` (what would, for the error), or None if it can.
 
-    The thesis's local law takes walls only; the global planners take every obstacle but keep
-    points clear and track the tool position only, so a scenario with collision geometry or an
-    orientation task is the on-line forms'.
+    The thesis's local law takes walls only; the global planners take every obstacle and track
+    the tool position only, so a scenario with an orientation task is the on-line forms';
+    ``"global-optimize"`` keeps the collision geometry clear (as capsules), the thesis's
+    projection (``"global-clip"``) the tool point only.
     """
     if m.walls_only and not all(isinstance(w, Wall) for w in scenario.walls):
         return "'local' or 'reactive' for a scenario with spheres or solids (walls only)"
-    if m.kind == "global" and (scenario.geometry is not None or scenario.orientation is not None):
+    if m.kind == "global" and scenario.orientation is not None:
         return (
-            "'local' or 'reactive' for a scenario with collision geometry or an orientation "
-            "task (the global planners keep points clear and track the tool position)"
+            "'local' or 'reactive' for a scenario with an orientation task (the global "
+            "planners track the tool position)"
         )
+    if m.kind == "global" and scenario.geometry is not None and m.name != "global-optimize":
+        return "'global-optimize', 'local' or 'reactive' for a scenario with collision geometry"
     return None
 
 
@@ -202,6 +205,13 @@ def _walls(run: RunSetup) -> list[Wall]:
     return [w for w in run.scenario.walls if isinstance(w, Wall)]
 
 
+def _geometry(sc: Any) -> dict[str, Any]:
+    """The planner's ``geometry=`` arguments of a scenario with collision geometry (none else)."""
+    if sc.geometry is None:
+        return {}
+    return {"geometry": sc.geometry, "self_collision": sc.self_collision}
+
+
 def _planned(run: RunSetup) -> Built:
     """Plan the whole trajectory (:func:`avoidance.plan`), then track it by computed torque."""
     sc, robot = run.scenario, run.robot
@@ -211,12 +221,13 @@ def _planned(run: RunSetup) -> Built:
         sc.path,
         sc.walls,
         method=run.method,
-        points=sc.points,
+        points=sc.points if sc.geometry is None else None,
         dt=run.dt,
         hold=sc.hold,
         branch=sc.branch,
         margin=run.margin,
         settings=run.settings,
+        **_geometry(sc),
     )
     meta = {
         "kp": controller.kp.tolist(),

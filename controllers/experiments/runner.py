@@ -158,8 +158,9 @@ def _record(result: SimulationResult, m: Method, sc: Scenario, robot, built, ela
     result.metrics = compute_metrics(
         robot, result, sc.walls, sc.points, sc.clipped_reference(), sc.loop, task_axes=axes
     )
-    if m.kind == "online":
-        args = (sc.geometry, sc.self_collision, sc.orientation, sc.loop)
+    if m.kind == "online" or sc.geometry is not None:  # a global plan of the geometry too
+        orientation = sc.orientation if m.kind == "online" else None
+        args = (sc.geometry, sc.self_collision, orientation, sc.loop)
         result.metrics.update(geometry_metrics(robot, result, sc.walls, *args))
     result.metrics.update({**built.figures, "simulation_time": elapsed})
     if m.levels:
