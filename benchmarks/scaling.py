@@ -10,6 +10,9 @@ the global planner's time against the length of its horizon.
    ur5 (6) and panda (7).
 3. Global planner: ``avoidance.plan`` on the planar arm's Fig 4.7 circle with 1/2 to 4 loops
    (the horizon: 785 to 6,284 samples at 1 ms), ``global-clip`` and ``global-optimize``.
+4. Collision pairs: what a near and a far pair of the Panda's collision geometry cost against
+   boxes, capsules and convex meshes, as hulls (coal) and as capsules (compiled), the slope of
+   the call's median against the pair count (``benchmarks/collision.py``'s measurement).
 
 Every case is recorded once in closed loop and replayed by fresh controllers, interleaved in
 blocks of 200 ticks; 300 warm-up ticks are not counted. Medians of the per-tick wall time.
@@ -20,6 +23,7 @@ Run: .venv/bin/python benchmarks/scaling.py  (writes results/scaling.md)
 from __future__ import annotations
 
 import numpy as np
+from collision import per_pair_lines
 from common import Replay, interleave, median, record, repeat, wall_case, write
 
 from avoidance import Circle, Point, PointSet, Wall, plan
@@ -145,6 +149,10 @@ def main() -> None:
             "## The global planner against its horizon (planar arm, Fig 4.7's circle and wall)",
             "",
             *plan_lines,
+            "",
+            "## A collision pair's cost (Panda, one state; benchmarks/collision.py)",
+            "",
+            *per_pair_lines(robot, q0),
         ]
     )
     write("scaling", "How the tick and the planner grow", body)
