@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -76,30 +77,10 @@ def plan(
         PlanningError: ``"global-optimize"`` found no clear trajectory.
     """
     started = time.perf_counter()
-    if method not in METHODS:
-        raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
-    if geometry is not None and (method != "global-optimize" or points):
-        raise InvalidParameter(
-            "geometry", geometry, "method='global-optimize' and no points= beside it"
-        )
-    if self_collision and geometry is None:
-        raise InvalidParameter("self_collision", self_collision, "False without geometry=")
+    _check_method(method, points, geometry, self_collision)
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     hold = as_scalar("hold", hold, low=0.0)
-    given = list(obstacles)
-    if not all(isinstance(o, Obstacle) for o in given):
-        raise InvalidParameter(
-            "obstacles", obstacles, "a list of avoidance obstacles (Wall, Sphere, Box, Capsule...)"
-        )
-    still = [o.still_at(0.0) for o in given]  # off-line: as they are known when planning
-    if method == "global-clip" and not all(isinstance(o, Wall) for o in still):
-        raise InvalidParameter(
-            "obstacles",
-            obstacles,
-            "walls only for 'global-clip' (the thesis's projection onto a wall; a path's "
-            "projection out of a ball or a box jumps where the path crosses its middle): use "
-            "method='global-optimize'",
-        )
+    still = _still_obstacles(method, obstacles)
     points = list(points) if points is not None else [tool_point(robot)]
     if method == "global-clip":
         margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)
@@ -111,3 +92,34 @@ def plan(
     args = (robot, path, still, points, dt, hold, branch, q_start, margin, settings)
     qp = SequentialQP(*args, geometry=geometry, self_collision=bool(self_collision))
     return qp.run(started)
+
+
+def _check_method(method: str, points: Any, geometry: Any, self_collision: bool) -> None:
+    """The method exists, and ``geometry=`` (and ``self_collision``) go with it."""
+    if method not in METHODS:
+        raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
+    if geometry is not None and (method != "global-optimize" or points):
+        raise InvalidParameter(
+            "geometry", geometry, "method='global-optimize' and no points= beside it"
+        )
+    if self_collision and geometry is None:
+        raise InvalidParameter("self_collision", self_collision, "False without geometry=")
+
+
+def _still_obstacles(method: str, obstacles: Any) -> list[Obstacle]:
+    """The obstacles as they stand at ``t = 0`` (off-line: as they are known when planning)."""
+    given = list(obstacles)
+    if not all(isinstance(o, Obstacle) for o in given):
+        raise InvalidParameter(
+            "obstacles", obstacles, "a list of avoidance obstacles (Wall, Sphere, Box, Capsule...)"
+        )
+    still = [o.still_at(0.0) for o in given]
+    if method == "global-clip" and not all(isinstance(o, Wall) for o in still):
+        raise InvalidParameter(
+            "obstacles",
+            obstacles,
+            "walls only for 'global-clip' (the thesis's projection onto a wall; a path's "
+            "projection out of a ball or a box jumps where the path crosses its middle): use "
+            "method='global-optimize'",
+        )
+    return still
