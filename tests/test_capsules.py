@@ -36,6 +36,18 @@ def _to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(points - (a + s[:, None] * u), axis=1)
 
 
+def _principal_capsule_volume(points: np.ndarray) -> float:
+    """The least capsule about the points' first principal axis through their mean (m^3)."""
+    c = points.mean(axis=0)
+    u = np.linalg.svd(points - c)[2][0]
+    s = (points - c) @ u
+    across = np.linalg.norm(points - c - s[:, None] * u, axis=1)
+    r = across.max()
+    room = np.sqrt(np.maximum(r * r - across**2, 0.0))
+    length = max(np.max(s - room) - np.min(s + room), 0.0)
+    return float(np.pi * r * r * length + 4.0 / 3.0 * np.pi * r**3)
+
+
 @pytest.fixture(scope="module")
 def panda():
     return robots.load("panda")
@@ -68,9 +80,14 @@ def test_every_body_capsule_holds_its_urdf_geometry(panda):
             local = shape_points(g.geometry) @ np.asarray(g.placement.rotation).T
             local = local + np.asarray(g.placement.translation)
             assert np.all(_to_segment(local, c.a, c.b) <= c.radius + 1e-12), name
-    # and a capsule is no fatter than the one about the points' principal axis (a bound)
-    hand = next(c for c in pairs.capsules if c.name == "panda_hand")
-    assert hand.radius < 0.06
+    # and the search does no worse than the capsule about the points' principal axis
+    by_body: dict[str, list] = {}
+    for g in panda.collision_model.geometryObjects:
+        local = shape_points(g.geometry) @ np.asarray(g.placement.rotation).T
+        by_body.setdefault(g.name, []).append(local + np.asarray(g.placement.translation))
+    for c in pairs.capsules:
+        cloud = np.vstack([p for name in c.geometries for p in by_body[name]])
+        assert c.volume <= _principal_capsule_volume(cloud) + 1e-12, c.name
 
 
 def _coal_capsule(pairs: CapsulePairs, i: int):

@@ -291,12 +291,14 @@ def _against(ob, a, b, r, reach, n, pa, pb, work, knots):
         pb[:] = pa - sd * n
         n[:] = -n
         return sd - r, True
-    if kind == CAPSULE:
+    if kind == CAPSULE or kind == MESH:
         gap = _toward(mid, centre, work[5], n) - half - ob[18]
         if gap > reach:  # far: the balls' terms
             pa[:] = mid + (half - r) * n
             pb[:] = centre - ob[18] * n
             return gap, False
+        if kind == MESH:  # near: coal's (the caller's), the balls' gap until then
+            return gap, True
     c, e = work[2], work[3]
     for i in range(3):  # a ball is a capsule of no length; a capsule's axis is its body z
         c[i] = centre[i] - ob[17] * ob[6 + 3 * i]
@@ -342,18 +344,6 @@ def capsule_pairs(
             _toward(axis[k, 0], axis[k, 1], work[5], normals[k])
             work[5] = 0.0
             d[k], near[k] = gap - radii[i] - radii[j], True
-            continue
-        if obstacles[j, 0] == MESH:  # far: the balls' terms; near: coal's (the caller's)
-            ob, n, pa, pb = obstacles[j], normals[k], axis[k, 0], axis[k, 1]
-            _at(a, b, 0.5, work[4])
-            w0, w1, w2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-            half = 0.5 * np.sqrt(w0 * w0 + w1 * w1 + w2 * w2) + radii[i]
-            gap = _toward(work[4], ob[1:4], work[5], n) - half - ob[18]
-            near[k] = gap <= reach
-            if not near[k]:
-                pa[:] = work[4] + (half - radii[i]) * n
-                pb[:] = ob[1:4] - ob[18] * n
-                d[k] = gap
             continue
         d[k], near[k] = _against(
             obstacles[j], a, b, radii[i], reach, normals[k], axis[k, 0], axis[k, 1], work, knots

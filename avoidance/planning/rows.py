@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from avoidance.collision.capsule_pairs import CapsulePairs
+from avoidance.collision.selection import urdf_geometry
 from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.planning.clearance import (
     needed_clearance,
@@ -113,8 +114,8 @@ class CapsuleRows:
         margin: float,
     ) -> None:
         self.robot, self.margin, self.obstacles = robot, margin, list(obstacles)
-        names = "collision" if geometry in ("collision", "capsules") else geometry
-        pairs = CapsulePairs(robot, self.obstacles, names, self_collision=self_collision)
+        geometry = urdf_geometry(geometry)
+        pairs = CapsulePairs(robot, self.obstacles, geometry, self_collision=self_collision)
         pairs.reach = np.inf  # every pair exact: the plan is off-line
         self.pairs, self.count = pairs, pairs.count
         self.radius = float(pairs.radii.max()) if len(pairs.radii) else 0.0
