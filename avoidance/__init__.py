@@ -29,6 +29,7 @@ from avoidance.planning import (
 from avoidance.points import PointSet, obstacle_distances, wall_distances
 from avoidance.shapes import Box, Capsule, ConvexMesh, ConvexSolid, Cylinder
 from avoidance.trajectory import JointTrajectory, central_differences
+from avoidance.turns import Spin, Swing
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 from robots.moved import keep
 
@@ -66,6 +67,8 @@ __all__ = [
     "Sinusoid",
     "SolverFailure",
     "Sphere",
+    "Spin",
+    "Swing",
     "Wall",
     "central_differences",
     "ik_along",

@@ -1,8 +1,19 @@
-"""The convex solid's base: a shape in body axes, placed by a rotation and a centre, translating.
+r"""The convex solid's base: a shape in body axes, placed by a rotation and a centre, moving.
 
 :class:`ConvexSolid` turns a shape's body-axes distance, gradient and Hessian into the world
 distance terms of :class:`~avoidance.geometry.Obstacle`; :mod:`avoidance.shapes` holds the shapes
 and the formulas.
+
+A solid may translate (``motion``: its centre ``c(t)``) and turn about its centre (``turn``:
+:mod:`avoidance.turns`), its axes at ``t`` being ``R(t) = turn(t) @ rotation``, with angular
+velocity ``omega`` and acceleration ``alpha`` (world axes). A point ``p`` is ``x = R^T (p - c)``
+in body axes; with ``r = p - c`` and ``u = r_dot - omega x r`` (the point's velocity seen from
+the solid)::
+
+    x_dot = R^T u,    x_ddot = R^T (r_ddot - alpha x r - omega x r_dot - omega x u),
+
+so that ``d_dot = g . x_dot`` and ``d_ddot = g . x_ddot + x_dot^T H x_dot`` with the body-axes
+gradient ``g`` and Hessian ``H`` (tested against finite differences along random motions).
 """
 
 from __future__ import annotations
@@ -14,6 +25,7 @@ import numpy as np
 
 from avoidance.geometry import DistanceTerms, Obstacle, Translation
 from avoidance.motions import own_rate
+from avoidance.turns import Rotation
 from robots.errors import InvalidParameter
 from robots.validate import as_vector
 
@@ -50,6 +62,11 @@ class ConvexSolid(Obstacle):
         rotation: Its body axes in world axes, (3, 3); None: the world's.
         motion: ``t -> displacement`` (m, (3,)) of a translating solid; None: it stays.
         motion_rate: ``t -> d displacement / dt`` (m/s, (3,)); default central differences.
+        turn: ``t -> rotation`` (3, 3) about the centre, applied after ``rotation``
+            (:class:`~avoidance.turns.Spin`, :class:`~avoidance.turns.Swing` or any callable);
+            None: it keeps its axes.
+        turn_rate: ``t -> omega`` (rad/s, (3,), world axes); default the turn's own or central
+            differences (:class:`~avoidance.turns.Rotation`).
         name: A label for tables and plots.
     """
 
@@ -60,6 +77,8 @@ class ConvexSolid(Obstacle):
         *,
         motion: Callable[[float], Any] | None = None,
         motion_rate: Callable[[float], Any] | None = None,
+        turn: Callable[[float], Any] | None = None,
+        turn_rate: Callable[[float], Any] | None = None,
         name: str,
     ) -> None:
         self.center = as_vector("center", center, 3)
@@ -68,28 +87,43 @@ class ConvexSolid(Obstacle):
         self.rotation.setflags(write=False)
         self.name = str(name)
         self._shape_arguments: dict[str, Any] = {}
-        self._time_arguments = dict(motion=motion, motion_rate=motion_rate, name=self.name)
+        self._time_arguments = dict(
+            motion=motion, motion_rate=motion_rate, turn=turn, turn_rate=turn_rate, name=self.name
+        )
         self._motion = None
         if motion is not None:
             self._motion = Translation("motion", motion, own_rate(motion, motion_rate))
         elif motion_rate is not None:
             raise InvalidParameter("motion_rate", motion_rate, "None for a solid that stays")
+        self._turn = None
+        if turn is not None:
+            self._turn = Rotation("turn", turn, turn_rate)
+        elif turn_rate is not None:
+            raise InvalidParameter("turn_rate", turn_rate, "None for a solid that keeps its axes")
 
     def arguments(self) -> dict[str, Any]:
         """The keyword arguments that rebuild it exactly (``type(s)(**s.arguments())``)."""
         return {**self._shape_arguments, **self._time_arguments}
 
-    #: The keyword arguments that are positions (m): a translation moves them.
+    #: The keyword arguments that are positions (m): a motion moves them, a turn turns them
+    #: about the centre.
     _positions: tuple[str, ...] = ("center",)
+    #: The keyword arguments that are directions: a turn turns them.
+    _directions: tuple[str, ...] = ()
 
     def still_at(self, t: float) -> ConvexSolid:
-        """See :meth:`~avoidance.geometry.Obstacle.still_at`: translated by its motion at ``t``."""
-        if self._motion is None:
+        """See :meth:`~avoidance.geometry.Obstacle.still_at`: placed where it is at ``t``."""
+        if not self.moving:
             return self
-        shift = self._motion.at(t)
+        centre = self.center_at(t)
+        T = _EYE if self._turn is None else self._turn.at(t)
         given = dict(self._shape_arguments)
         for key in self._positions:
-            given[key] = np.asarray(given[key], dtype=float) + shift
+            given[key] = centre + (np.asarray(given[key], dtype=float) - self.center) @ T.T
+        for key in self._directions:
+            given[key] = np.asarray(given[key], dtype=float) @ T.T
+        if "rotation" in given:
+            given["rotation"] = T @ self.rotation
         return type(self)(**given, name=self.name)
 
     @property
@@ -106,8 +140,39 @@ class ConvexSolid(Obstacle):
 
     @property
     def moving(self) -> bool:
-        """Whether the solid translates in time."""
-        return self._motion is not None
+        """Whether the solid translates or turns in time."""
+        return self._motion is not None or self._turn is not None
+
+    @property
+    def turning(self) -> bool:
+        """Whether the solid turns in time."""
+        return self._turn is not None
+
+    def rotation_at(self, t: float) -> np.ndarray:
+        """Its axes in world axes at time ``t`` (s), (3, 3): ``turn(t) @ rotation``."""
+        return self.rotation if self._turn is None else self._turn.at(t) @ self.rotation
+
+    def angular_velocity_at(self, t: float) -> np.ndarray:
+        """Angular velocity (rad/s, world axes) at time ``t`` (s), (3,)."""
+        return np.zeros(3) if self._turn is None else self._turn.rate(t)
+
+    def angular_acceleration_at(self, t: float) -> np.ndarray:
+        """Angular acceleration (rad/s^2, world axes) at time ``t`` (s), (3,)."""
+        return np.zeros(3) if self._turn is None else self._turn.acceleration(t)
+
+    def point_motion(self, points: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Velocities (m/s) and accelerations (m/s^2) of material points of the solid.
+
+        ``points`` (m, (N, 3), world) at ``t`` (s); returns two (N, 3) arrays:
+        ``c_dot + omega x r`` and ``c_ddot + alpha x r + omega x (omega x r)``, ``r = p - c``.
+        """
+        v, a = self.velocity_at(t), self.acceleration_at(t)
+        if self._turn is None:
+            return np.broadcast_to(v, points.shape).copy(), np.broadcast_to(a, points.shape).copy()
+        w, alpha = self._turn.rate(t), self._turn.acceleration(t)
+        r = points - self.center_at(t)
+        spin = np.cross(w, r)
+        return v + spin, a + np.cross(alpha, r) + np.cross(w, spin)
 
     def center_at(self, t: float) -> np.ndarray:
         """Centre (m) at time ``t`` (s), (3,)."""
@@ -122,7 +187,7 @@ class ConvexSolid(Obstacle):
         return np.zeros(3) if self._motion is None else self._motion.acceleration(t)
 
     def _body(self, p: np.ndarray, t: float) -> np.ndarray:
-        return (p - self.center_at(t)) @ self.rotation
+        return (p - self.center_at(t)) @ self.rotation_at(t)
 
     def distance(self, p: Any, radius: float = 0.0, t: float = 0.0) -> np.ndarray | float:
         """Signed distance (m) of point(s) ``p`` (shape (3,) or (N, 3)); negative inside."""
@@ -133,10 +198,18 @@ class ConvexSolid(Obstacle):
     def distance_field(self, p: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """See :meth:`~avoidance.geometry.Obstacle.distance_field`."""
         K, m = p.shape[:2]
-        centres = np.array([self.center_at(tk) for tk in np.atleast_1d(t)]).reshape(-1, 1, 3)
-        x = ((p - centres) @ self.rotation).reshape(-1, 3)
-        d, g, _ = self.body_distance(x)
-        return d.reshape(K, m), (g @ self.rotation.T).reshape(K, m, 3)
+        times = np.atleast_1d(t)
+        centres = np.array([self.center_at(tk) for tk in times]).reshape(-1, 1, 3)
+        if self._turn is None:
+            x = ((p - centres) @ self.rotation).reshape(-1, 3)
+            d, g, _ = self.body_distance(x)
+            return d.reshape(K, m), (g @ self.rotation.T).reshape(K, m, 3)
+        R = np.array([self.rotation_at(tk) for tk in times]).reshape(-1, 3, 3)
+        R = np.broadcast_to(R, (K, 3, 3))
+        x = np.matmul(np.broadcast_to(p - centres, (K, m, 3)), R)
+        d, g, _ = self.body_distance(x.reshape(-1, 3))
+        world = np.matmul(g.reshape(K, m, 3), np.transpose(R, (0, 2, 1)))
+        return d.reshape(K, m), world
 
     def distance_terms(
         self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: float = 0.0
@@ -150,12 +223,19 @@ class ConvexSolid(Obstacle):
         self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """See :meth:`~avoidance.geometry.Obstacle.distance_terms_many`."""
-        R = self.rotation
+        R = self.rotation_at(t)
         d, g, H = self.body_distance(self._body(p, t))
-        w = (p_dot - self.velocity_at(t)) @ R
+        r_dot, r_ddot = p_dot - self.velocity_at(t), p_ddot - self.acceleration_at(t)
+        if self._turn is not None:  # seen from the turning solid (the module docstring)
+            omega, alpha = self._turn.rate(t), self._turn.acceleration(t)
+            r = p - self.center_at(t)
+            u = r_dot - np.cross(omega, r)
+            r_ddot = r_ddot - np.cross(alpha, r) - np.cross(omega, r_dot) - np.cross(omega, u)
+            r_dot = u
+        w = r_dot @ R
         d_dot = np.einsum("ij,ij->i", g, w)
         curvature = np.einsum("ij,ijk,ik->i", w, H, w)
-        d_ddot = np.einsum("ij,ij->i", g, (p_ddot - self.acceleration_at(t)) @ R) + curvature
+        d_ddot = np.einsum("ij,ij->i", g, r_ddot @ R) + curvature
         return d - radius, g @ R.T, d_dot, d_ddot
 
     def _motion_text(self) -> str:

@@ -2,10 +2,11 @@
 
 Each keeps points (with radii) clear of it, as :class:`~avoidance.geometry.Wall` and
 :class:`~avoidance.geometry.Sphere` do, so every controller and check that takes obstacles takes
-them. A solid is placed by a fixed rotation ``R`` (its body axes in world axes) and a centre; it
+them. A solid is placed by a rotation ``R`` (its body axes in world axes) and a centre; it
 may translate, ``motion(t)`` (m, (3,)) being its displacement at time ``t`` (s) from where it is
 given, with ``motion_rate(t)`` (m/s) or central differences of it (step
-:data:`~avoidance.geometry.FD_STEP`).
+:data:`~avoidance.geometry.FD_STEP`), and turn about its centre, ``turn(t)`` (3, 3)
+(:mod:`avoidance.turns`; the terms with a turn are in :mod:`avoidance.convex_solid`).
 
 The signed distance of a point is exact everywhere (negative inside, to the nearest face). With
 ``x`` the point in body axes, each solid gives the distance of ``x``, its gradient ``g`` and its
@@ -45,7 +46,8 @@ class Box(ConvexSolid):
         center: Its centre (m), (3,).
         half_extents: Half its side lengths along its body axes (m, > 0), (3,).
         rotation: Its body axes in world axes, (3, 3); None: the world's.
-        motion, motion_rate: A translation in time (see :class:`ConvexSolid`).
+        motion, motion_rate, turn, turn_rate: A translation and a turn about the centre in
+            time (see :class:`ConvexSolid`).
         name: A label.
 
     Example:
@@ -61,9 +63,12 @@ class Box(ConvexSolid):
         *,
         motion: Callable[[float], Any] | None = None,
         motion_rate: Callable[[float], Any] | None = None,
+        turn: Callable[[float], Any] | None = None,
+        turn_rate: Callable[[float], Any] | None = None,
         name: str = "box",
     ) -> None:
-        super().__init__(center, rotation, motion=motion, motion_rate=motion_rate, name=name)
+        moves = dict(motion=motion, motion_rate=motion_rate, turn=turn, turn_rate=turn_rate)
+        super().__init__(center, rotation, **moves, name=name)
         self.half_extents = as_vector("half_extents", half_extents, 3)
         if np.any(self.half_extents <= 0.0):
             raise InvalidParameter("half_extents", half_extents, "three lengths > 0 (m)")
@@ -111,7 +116,8 @@ class Capsule(ConvexSolid):
         a: One end of its axis (m), (3,).
         b: The other end (m), (3,); ``a == b`` makes a ball.
         radius: Its radius (m, > 0).
-        motion, motion_rate: A translation in time (see :class:`ConvexSolid`).
+        motion, motion_rate, turn, turn_rate: A translation and a turn about the centre in
+            time (see :class:`ConvexSolid`).
         name: A label.
 
     Example:
@@ -133,10 +139,13 @@ class Capsule(ConvexSolid):
         *,
         motion: Callable[[float], Any] | None = None,
         motion_rate: Callable[[float], Any] | None = None,
+        turn: Callable[[float], Any] | None = None,
+        turn_rate: Callable[[float], Any] | None = None,
         name: str = "capsule",
     ) -> None:
         a, b = as_vector("a", a, 3), as_vector("b", b, 3)
-        super().__init__(0.5 * (a + b), None, motion=motion, motion_rate=motion_rate, name=name)
+        moves = dict(motion=motion, motion_rate=motion_rate, turn=turn, turn_rate=turn_rate)
+        super().__init__(0.5 * (a + b), None, **moves, name=name)
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
         axis = b - a
         self.half_length = 0.5 * float(np.linalg.norm(axis))
@@ -191,13 +200,16 @@ class Cylinder(ConvexSolid):
         axis: Its axis's direction, (3,); normalised here.
         radius: Its radius (m, > 0).
         half_length: Half its length (m, > 0).
-        motion, motion_rate: A translation in time (see :class:`ConvexSolid`).
+        motion, motion_rate, turn, turn_rate: A translation and a turn about the centre in
+            time (see :class:`ConvexSolid`).
         name: A label.
 
     Example:
         A post 1 m high, 6 cm across, standing on the floor at (0.5, 0.3):
         ``Cylinder((0.5, 0.3, 0.5), (0, 0, 1), 0.03, 0.5)``.
     """
+
+    _directions = ("axis",)
 
     def __init__(
         self,
@@ -208,6 +220,8 @@ class Cylinder(ConvexSolid):
         *,
         motion: Callable[[float], Any] | None = None,
         motion_rate: Callable[[float], Any] | None = None,
+        turn: Callable[[float], Any] | None = None,
+        turn_rate: Callable[[float], Any] | None = None,
         name: str = "cylinder",
     ) -> None:
         u = as_vector("axis", axis, 3)
@@ -216,7 +230,8 @@ class Cylinder(ConvexSolid):
             raise InvalidParameter("axis", axis, "a non-zero 3-vector")
         u = u / norm
         frame = np.column_stack([_perpendicular(u), np.cross(u, _perpendicular(u)), u])
-        super().__init__(center, frame, motion=motion, motion_rate=motion_rate, name=name)
+        moves = dict(motion=motion, motion_rate=motion_rate, turn=turn, turn_rate=turn_rate)
+        super().__init__(center, frame, **moves, name=name)
         self.axis = u
         self.axis.setflags(write=False)
         self.radius = as_scalar("radius", radius, low=0.0, low_open=True)
@@ -280,7 +295,8 @@ class ConvexMesh(ConvexSolid):
     Args:
         vertices: Points of the solid in world axes (m), (N, 3), N >= 4, not all in a plane;
             the hull is taken (so any point cloud of the solid will do).
-        motion, motion_rate: A translation in time (see :class:`ConvexSolid`).
+        motion, motion_rate, turn, turn_rate: A translation and a turn about the centre in
+            time (see :class:`ConvexSolid`).
         name: A label.
 
     The distance and closest point come from coal's GJK (EPA inside); the gradient from the
@@ -296,6 +312,8 @@ class ConvexMesh(ConvexSolid):
         *,
         motion: Callable[[float], Any] | None = None,
         motion_rate: Callable[[float], Any] | None = None,
+        turn: Callable[[float], Any] | None = None,
+        turn_rate: Callable[[float], Any] | None = None,
         name: str = "mesh",
     ) -> None:
         V = np.asarray(vertices, dtype=float)
@@ -306,7 +324,8 @@ class ConvexMesh(ConvexSolid):
         except QhullError as exc:
             raise InvalidParameter("vertices", vertices, "points that span a solid") from exc
         centre = V[hull.vertices].mean(axis=0)
-        super().__init__(centre, None, motion=motion, motion_rate=motion_rate, name=name)
+        moves = dict(motion=motion, motion_rate=motion_rate, turn=turn, turn_rate=turn_rate)
+        super().__init__(centre, None, **moves, name=name)
         self.vertices = V[hull.vertices] - centre  # body axes: about the centre
         self.vertices.setflags(write=False)
         self._shape_arguments = dict(vertices=V.copy())

@@ -12,17 +12,28 @@ from avoidance import Capsule
 
 
 def _coal(solid):
-    """The solid as a coal shape and its placement at ``t`` (boxes and capsules)."""
+    """The solid as a coal shape and its placement at ``t`` (boxes and capsules).
+
+    A moving solid is placed where :meth:`~avoidance.convex_solid.ConvexSolid.still_at` puts it
+    (its shape's own arguments at ``t``: ``tests/test_turns.py`` checks them against the
+    solid's distance).
+    """
     if isinstance(solid, Capsule):
-        u = solid.axis
-        x = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
-        R = np.column_stack([x / np.linalg.norm(x), np.cross(u, x / np.linalg.norm(x)), u])
-        return coal.Capsule(solid.radius, 2 * solid.half_length), lambda t: pin.SE3(
-            R, solid.center_at(t)
-        )
-    return coal.Box(*(2 * solid.half_extents)), lambda t: pin.SE3(
-        np.asarray(solid.rotation), solid.center_at(t)
-    )
+
+        def capsule_at(t):
+            still = solid.still_at(t)
+            u = still.axis
+            x = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            R = np.column_stack([x / np.linalg.norm(x), np.cross(u, x / np.linalg.norm(x)), u])
+            return pin.SE3(R, still.center)
+
+        return coal.Capsule(solid.radius, 2 * solid.half_length), capsule_at
+
+    def box_at(t):
+        still = solid.still_at(t)
+        return pin.SE3(np.asarray(still.rotation), still.center)
+
+    return coal.Box(*(2 * solid.half_extents)), box_at
 
 
 def solid_distances(robot, solids, q_rows, times) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from coal_oracle import solid_distances
-from obstacle_kinds import obstacle_below
+from obstacle_kinds import SOLID_KINDS, obstacle_below
 
 import controllers
 import robots
@@ -129,8 +129,12 @@ def test_the_distances_are_coals_between_the_same_capsules(panda, kind):
     assert compared >= 20
 
 
-@pytest.mark.parametrize("moving", [False, True], ids=["still", "moving"])
-@pytest.mark.parametrize("kind", OBSTACLE_KINDS)
+MOTIONS = [(kind, moving) for kind in OBSTACLE_KINDS for moving in (False, True)] + [
+    (kind, "turning") for kind in SOLID_KINDS
+]
+
+
+@pytest.mark.parametrize(("kind", "moving"), MOTIONS, ids=[f"{k}-{m}" for k, m in MOTIONS])
 def test_the_rows_and_rates_are_the_distances_derivatives(panda, kind, moving):
     t0, h = 0.4, 1e-5
     rng = np.random.default_rng(5)

@@ -15,6 +15,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
+from obstacle_kinds import SOLID_KINDS
 from obstacle_kinds import obstacle_below as _obstacle
 
 import robots
@@ -61,8 +62,12 @@ def _link6(model, q) -> np.ndarray:
     return data.oMi[6].translation.copy()
 
 
-@pytest.mark.parametrize("moving", [False, True], ids=["still", "moving"])
-@pytest.mark.parametrize("obstacle", OBSTACLE_KINDS)
+MOTIONS = [(kind, moving) for kind in OBSTACLE_KINDS for moving in (False, True)] + [
+    (kind, "turning") for kind in SOLID_KINDS
+]
+
+
+@pytest.mark.parametrize(("obstacle", "moving"), MOTIONS, ids=[f"{k}-{m}" for k, m in MOTIONS])
 @pytest.mark.parametrize("shape", ROBOT_KINDS)
 def test_the_rates_are_coals_distance_along_a_motion(shape, obstacle, moving):
     arm = _arm(shape)

@@ -15,9 +15,8 @@ import pytest
 from scipy.optimize import brentq
 
 import robots
-from avoidance import Box, InvalidParameter, Line, Sphere, plan
+from avoidance import Box, InvalidParameter, Line, Point, Sphere, plan
 from avoidance.collision import CapsulePairs, CollisionPairs
-from avoidance.geometry import tool_point
 
 MARGIN = 0.002  # m
 
@@ -76,14 +75,34 @@ def test_the_plan_keeps_the_links_geometry_off_an_obstacle_in_their_sweep(planar
     assert _deepest(robot, planned.trajectory, obstacle) >= MARGIN - 0.05e-3
 
 
-def test_geometry_is_the_optimizers_and_comes_without_points(planar):
+def test_points_beside_the_geometry_are_kept_clear_too(planar):
+    """A thick tool point (6 cm) that the links' capsules do not hold: the plan with the
+    geometry alone takes it 15 mm into the ball; with the point beside, both keep the margin.
+    Oracle: the point's closed-form distance to the ball and coal's for the geometry."""
+    robot, path, *_ = planar
+    middle = path.sample_many(np.array([0.2]))[0][0]
+    across = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)  # across the line (it runs along +x -y)
+    ball = Sphere(middle + 0.075 * across, 0.03)
+    thick = Point("tool", radius=0.06)
+
+    def point_clearance(trajectory) -> float:
+        tips = np.array([robot.frame_position(q, "tool") for q in trajectory.q])
+        return float((np.linalg.norm(tips - ball.center, axis=1) - 0.03 - 0.06).min())
+
+    alone = plan(robot, path, [ball], geometry="collision", margin=MARGIN)
+    assert point_clearance(alone.trajectory) < -0.01  # the geometry alone: the point is in
+    both = plan(robot, path, [ball], geometry="collision", points=[thick], margin=MARGIN)
+    assert both.status == "solved"
+    assert point_clearance(both.trajectory) >= MARGIN - 1e-6
+    assert _deepest(robot, both.trajectory, ball) >= MARGIN - 0.05e-3
+    assert both.min_clearance <= point_clearance(both.trajectory) + 1e-9  # the point's counted
+
+
+def test_geometry_is_the_optimizers(planar):
     robot, path, *_ = planar
     ball = Sphere((1.5, 1.0, 0.0), 0.03)
     with pytest.raises(InvalidParameter) as err:
         plan(robot, path, [ball], method="global-clip", geometry="collision")
-    assert err.value.name == "geometry"
-    with pytest.raises(InvalidParameter) as err:
-        plan(robot, path, [ball], geometry="collision", points=[tool_point(robot)])
     assert err.value.name == "geometry"
     with pytest.raises(InvalidParameter) as err:
         plan(robot, path, [ball], self_collision=True)

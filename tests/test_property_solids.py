@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import robots
-from avoidance import Box, Capsule, Line, Point
+from avoidance import Box, Capsule, Line, Point, Swing
 from avoidance.collision import CapsulePairs
 from controllers import LocalAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings, simulate
 from controllers.experiments.metrics import point_clearances
@@ -71,14 +71,23 @@ def _case(seed: int, kind: str):
     return robot, q0, solid, reference
 
 
+def _swinging(solid: Box, seed: int) -> Box:
+    """The box ``solid`` swinging about its centre: a random axis, 0.15-0.35 rad, 1.2-2 s."""
+    rng = np.random.default_rng(seed + 1)
+    swing = Swing(rng.normal(size=3), rng.uniform(0.15, 0.35), rng.uniform(1.2, 2.0))
+    return Box(solid.center, solid.half_extents, solid.rotation, turn=swing)
+
+
 def _check(seed: int, kind: str, form: type) -> None:
-    robot, q0, solid, reference = _case(seed, kind)
+    robot, q0, solid, reference = _case(seed, "box" if kind == "swinging box" else kind)
+    if kind == "swinging box":
+        solid = _swinging(solid, seed)
     start = point_clearances(robot, q0[None], [solid], POINTS)
     assume(start.min() > 0.01)  # every point starts clear
     ctl = form(robot, obstacles=[solid], points=POINTS, kp=100.0, reference=reference)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=np.zeros(robot.nv))
     assert np.all(np.isfinite(res.tau))
-    clear = point_clearances(robot, res.q, [solid], POINTS)
+    clear = point_clearances(robot, res.q, [solid], POINTS, res.t)
     assert clear.min() >= -PENETRATION, (
         f"{solid!r}: penetration {-clear.min() * 1e3:.4f} mm; fallbacks {ctl.failures}"
     )
@@ -105,14 +114,31 @@ def test_the_look_ahead_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
     _check(seed, kind, LocalAvoidance)
 
 
+_SWINGING = settings(_SETTINGS, max_examples=8)
+
+
+@_SWINGING
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_single_step_form_keeps_the_panda_off_a_swinging_box(seed):
+    _check(seed, "swinging box", ReactiveAvoidance)
+
+
+@_SWINGING
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_look_ahead_form_keeps_the_panda_off_a_swinging_box(seed):
+    _check(seed, "swinging box", LocalAvoidance)
+
+
 SAFETY = 0.005  # m, the geometry family's safety distance
 HAND = 0.12  # m: the solid is this much further on for the geometry (the hand's size)
 
 
 def _geometry_check(seed: int, kind: str, form: type, geometry: str = "collision") -> None:
-    robot, q0, solid, reference = _case(seed, kind)
+    robot, q0, solid, reference = _case(seed, "box" if kind == "swinging box" else kind)
     ahead = (reference.p1 - reference.p0) / np.linalg.norm(reference.p1 - reference.p0)
     solid = _shifted(solid, HAND * ahead)
+    if kind == "swinging box":
+        solid = _swinging(solid, seed)
     reference = Line(reference.p0, reference.p1 + HAND * ahead, reference.duration)
     assume(solid_distances(robot, [solid], q0[None], [0.0]).min() > 0.01)  # it starts clear
     if geometry == "capsules":  # and so do the capsules that hold it
@@ -162,3 +188,9 @@ def test_the_single_step_form_keeps_the_panda_capsules_off_boxes_and_capsules(se
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_look_ahead_form_keeps_the_panda_capsules_off_boxes_and_capsules(seed, kind):
     _geometry_check(seed, kind, LocalAvoidance, "capsules")
+
+
+@_GEOMETRY
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_single_step_form_keeps_the_panda_capsules_off_a_swinging_box(seed):
+    _geometry_check(seed, "swinging box", ReactiveAvoidance, "capsules")

@@ -15,6 +15,7 @@ import pytest
 
 from avoidance import Box, Capsule, ConvexMesh, Cylinder, InvalidParameter
 from avoidance.convex_solid import _rotation
+from avoidance.turns import Swing
 
 _RNG_SEED = 20261217
 
@@ -115,23 +116,28 @@ def _sway(t: float) -> np.ndarray:
     return np.array([0.05 * np.sin(3.0 * t), -0.04 * t, 0.02 * np.cos(5.0 * t)])
 
 
-def _moving(kind: str):
-    """The same solid translating along :func:`_sway`."""
+def _moving(kind: str, turning: bool = False):
+    """The same solid translating along :func:`_sway` (and swinging about its centre)."""
     s = SOLIDS[kind][0]
+    moves = dict(motion=_sway, turn=Swing((0.2, -0.5, 1.0), 0.6, 1.3, 0.2) if turning else None)
     if kind == "box":
-        return Box(s.center, s.half_extents, s.rotation, motion=_sway)
+        return Box(s.center, s.half_extents, s.rotation, **moves)
     if kind == "capsule":
         a, b = s.ends
-        return Capsule(a, b, s.radius, motion=_sway)
+        return Capsule(a, b, s.radius, **moves)
     if kind == "cylinder":
-        return Cylinder(s.center, s.axis, s.radius, s.half_length, motion=_sway)
-    return ConvexMesh(s.vertices + s.center, motion=_sway)
+        return Cylinder(s.center, s.axis, s.radius, s.half_length, **moves)
+    return ConvexMesh(s.vertices + s.center, **moves)
 
 
-@pytest.mark.parametrize("moving", [False, True], ids=["still", "moving"])
+def _solid(kind: str, moving: bool | str):
+    return _moving(kind, moving == "turning") if moving else SOLIDS[kind][0]
+
+
+@pytest.mark.parametrize("moving", [False, True, "turning"], ids=["still", "moving", "turning"])
 @pytest.mark.parametrize("kind", sorted(SOLIDS))
 def test_the_rates_are_the_distances_along_a_motion(kind, moving):
-    solid = _moving(kind) if moving else SOLIDS[kind][0]
+    solid = _solid(kind, moving)
     rng = np.random.default_rng(5)
     h, t0, radius = 1e-4, 0.3, 0.02
     for p0 in _points(SOLIDS[kind][0], 20, 6):
@@ -141,7 +147,8 @@ def test_the_rates_are_the_distances_along_a_motion(kind, moving):
             s = t - t0
             return solid.distance(p0 + v * s + 0.5 * a * s * s, radius, t)
 
-        if not _off_boundaries(solid, p0 + solid.center_at(0.0) - solid.center_at(t0), 5e-3):
+        body = (p0 - solid.center_at(t0)) @ solid.rotation_at(t0)  # where p0 is in the solid
+        if not _off_boundaries(solid, solid.center + solid.rotation @ body, 5e-3):
             continue
         dist, _, d_dot, d_ddot = solid.distance_terms(p0, v, a, t0, radius)
         assert dist == pytest.approx(d(t0), abs=1e-12)
@@ -149,9 +156,10 @@ def test_the_rates_are_the_distances_along_a_motion(kind, moving):
         assert d_ddot == pytest.approx((d(t0 + h) - 2 * d(t0) + d(t0 - h)) / h**2, abs=2e-4)
 
 
+@pytest.mark.parametrize("turning", [False, True], ids=["moving", "turning"])
 @pytest.mark.parametrize("kind", sorted(SOLIDS))
-def test_the_field_and_the_batch_agree_with_one_point(kind):
-    solid = _moving(kind)
+def test_the_field_and_the_batch_agree_with_one_point(kind, turning):
+    solid = _moving(kind, turning)
     P = _points(SOLIDS[kind][0], 6, 7).reshape(2, 3, 3)
     times = np.array([0.0, 0.2])
     d, g = solid.distance_field(P, times)

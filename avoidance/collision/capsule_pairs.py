@@ -41,7 +41,7 @@ from avoidance.collision.capsules import LinkCapsule, link_capsules
 from avoidance.collision.kernels import witness_rows
 from avoidance.collision.pairs import COAL_TOLERANCE, PARALLEL, Contact, PairTerms, contacts_of
 from avoidance.collision.selection import joint_supports, select_geometry, srdf_link_pairs
-from avoidance.collision.twins import coal_twin, obstacle_motion
+from avoidance.collision.twins import coal_twin, obstacle_motion, turning
 from avoidance.geometry import Obstacle, Sphere, Wall
 from avoidance.shapes import Box, Capsule, ConvexMesh, Cylinder
 from robots.errors import InvalidParameter
@@ -168,6 +168,9 @@ class CapsulePairs:
         P = len(self.pairs)
         self._moving = [j for j, ob in enumerate(self.obstacles) if ob.moving]
         self._pairs_of = [np.flatnonzero(~self.own & (self.second == j)) for j in self._moving]
+        turns = set(turning(self.obstacles))
+        moving = zip(self._moving, self._pairs_of, strict=True)
+        self._turning = [(j, pairs) for j, pairs in moving if j in turns]
         self._velocity, self._acceleration = np.zeros((P, 3)), np.zeros((P, 3))
 
     def _prepare_meshes(self) -> None:
@@ -254,6 +257,9 @@ class CapsulePairs:
         ck.capsule_pairs(*args, d, normals, axis, self._near, self._work, self._knots)
         if len(self._mesh_pairs):
             self._meshes(d, normals, axis, t)
+        for j, pairs in self._turning:  # their witnesses each move their own way
+            motion = self.obstacles[j].point_motion(axis[pairs, 1], t)
+            self._velocity[pairs], self._acceleration[pairs] = motion
         motion = (self.witness_support, self._velocity, self._acceleration)
         witness_rows(data.J, data.dJ, v, normals, axis, *motion, rows, d_dot, d_ddot)
         merged = (self._source, self._target, self._scale)
@@ -318,10 +324,11 @@ def obstacle_row(ob: Obstacle, t: float = 0.0) -> np.ndarray:
             "obstacle", ob, "a Wall, Sphere, Box, Capsule, Cylinder or ConvexMesh"
         )
     row[0], row[1:4], row[18] = kind, ob.center_at(t), ob.bounding_radius
+    R = ob.rotation_at(t)
     if isinstance(ob, Box):
-        row[4:13], row[13:16] = np.asarray(ob.rotation).ravel(), ob.half_extents
-    elif isinstance(ob, Capsule):
-        row[4:13], row[16], row[17] = _z_along(ob.axis).ravel(), ob.radius, ob.half_length
+        row[4:13], row[13:16] = R.ravel(), ob.half_extents
+    elif isinstance(ob, Capsule):  # its body axes are the world's at t = 0
+        row[4:13], row[16], row[17] = (R @ _z_along(ob.axis)).ravel(), ob.radius, ob.half_length
     elif isinstance(ob, Cylinder):
-        row[4:13], row[16], row[17] = np.asarray(ob.rotation).ravel(), ob.radius, ob.half_length
+        row[4:13], row[16], row[17] = R.ravel(), ob.radius, ob.half_length
     return row

@@ -404,7 +404,9 @@ class CollisionPairs:
         """
         velocity, acceleration = self._obstacle_velocity, self._obstacle_acceleration
         for ob, (pairs, _) in zip(self.obstacles, self._per_obstacle, strict=True):
-            if ob.moving:  # an obstacle's witness moves with the obstacle
+            if getattr(ob, "turning", False):  # each witness its own way
+                velocity[pairs], acceleration[pairs] = ob.point_motion(points[pairs, 1], t)
+            elif ob.moving:  # an obstacle's witness moves with the obstacle
                 velocity[pairs], acceleration[pairs] = obstacle_motion(ob, t)
         P = len(self.pairs)
         rows, d_dot, d_ddot = np.empty((P, self.model.nv)), *np.empty((2, P))

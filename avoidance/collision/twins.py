@@ -2,7 +2,9 @@
 
 - :func:`coal_twin`: an obstacle's coal shape and its placement in time: a wall a half-space
   (``coal.Halfspace``), a sphere, box, capsule or cylinder the same shape, a convex mesh its hull.
-- :func:`obstacle_motion`: an obstacle's velocity and acceleration.
+- :func:`obstacle_motion`: an obstacle's velocity and acceleration; :func:`turning`: which turn (a
+  turning solid's points each move their own way:
+  :meth:`~avoidance.convex_solid.ConvexSolid.point_motion`).
 - :func:`robot_shape`: a robot geometry as coal computes with it: a mesh's convex hull (coal
   builds it from the mesh, ``BVHModel.buildConvexHull``), a primitive as it is.
 - :func:`bounding_ball`: a ball fixed to the shape that holds it (the broad phase's).
@@ -29,6 +31,7 @@ __all__ = [
     "obstacle_motion",
     "robot_shape",
     "shape_points",
+    "turning",
 ]
 
 _EYE = np.eye(3)
@@ -46,8 +49,15 @@ def coal_twin(obstacle: Obstacle) -> tuple[Any, Any]:
     if isinstance(obstacle, Sphere):
         return coal.Sphere(obstacle.radius), lambda t: coal.Transform3s(_EYE, obstacle.center_at(t))
     if isinstance(obstacle, ConvexSolid):
-        shape, turn = _solid_shape(obstacle)
-        return shape, lambda t: coal.Transform3s(turn, obstacle.center_at(t))
+        shape, axes = _solid_shape(obstacle)
+        if not obstacle.turning:
+            return shape, lambda t: coal.Transform3s(axes, obstacle.center_at(t))
+        from_body = obstacle.rotation.T @ axes  # the shape's axes in the solid's body axes
+
+        def solid_at(t: float) -> Any:
+            return coal.Transform3s(obstacle.rotation_at(t) @ from_body, obstacle.center_at(t))
+
+        return shape, solid_at
     raise InvalidParameter(
         "obstacle", obstacle, "a Wall, Sphere, Box, Capsule, Cylinder or ConvexMesh"
     )
@@ -73,13 +83,22 @@ def _z_along(u: np.ndarray) -> np.ndarray:
 
 
 def obstacle_motion(obstacle: Obstacle, t: float) -> tuple[np.ndarray, np.ndarray]:
-    """The obstacle's velocity (m/s) and acceleration (m/s^2) at ``t``, each (3,)."""
+    """The obstacle's velocity (m/s) and acceleration (m/s^2) at ``t``, each (3,).
+
+    A turning solid's points move each their own way
+    (:meth:`~avoidance.convex_solid.ConvexSolid.point_motion`).
+    """
     if isinstance(obstacle, Wall):
         n = obstacle.normal
         return obstacle.rate_at(t) * n, obstacle.acceleration_at(t) * n
     if isinstance(obstacle, Sphere | ConvexSolid):
         return obstacle.velocity_at(t), obstacle.acceleration_at(t)
     return np.zeros(3), np.zeros(3)
+
+
+def turning(obstacles) -> list[int]:
+    """The indices of the obstacles that turn (solids with a ``turn``)."""
+    return [j for j, ob in enumerate(obstacles) if getattr(ob, "turning", False)]
 
 
 def robot_shape(shape: Any) -> Any:

@@ -27,7 +27,7 @@ from avoidance.geometry import Obstacle, Point, Wall
 from avoidance.paths import Clipped, Path
 from avoidance.planning.clip import grid, initial_configurations
 from avoidance.planning.result import Plan, PlanningError
-from avoidance.planning.rows import CapsuleRows, PointRows
+from avoidance.planning.rows import CapsuleRows, PointRows, RowsSideBySide
 from avoidance.planning.structure import OptimizeStructure
 from avoidance.points import PointSet
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, OsqpWorkspace
@@ -105,10 +105,9 @@ class SequentialQP:
         walls = [o for o in obstacles if isinstance(o, Wall)]
         self.obstacles = walls + [o for o in obstacles if not isinstance(o, Wall)]  # rows' order
         self.margin, self.s = margin, settings
-        if geometry is None:
-            self.clear: PointRows | CapsuleRows = PointRows(robot, points, self.obstacles, margin)
-        else:
-            self.clear = CapsuleRows(robot, geometry, self_collision, self.obstacles, margin)
+        self.clear = _clearance_rows(
+            robot, points, geometry, self_collision, self.obstacles, margin
+        )
         self.tool = PointSet(robot, None)
         self.n = robot.nv
         self.t = grid(path.duration, dt)
@@ -377,3 +376,23 @@ def with_hold(traj: JointTrajectory, hold: float, dt: float) -> JointTrajectory:
     q = np.repeat(traj.q[:1], steps, axis=0)
     zero = np.zeros((steps, q.shape[1]))
     return JointTrajectory(t, q, zero, zero.copy()).then(traj)
+
+
+def _clearance_rows(
+    robot: Robot,
+    points: Sequence[Point] | None,
+    geometry: Any,
+    self_collision: bool,
+    obstacles: list[Obstacle],
+    margin: float,
+) -> PointRows | CapsuleRows | RowsSideBySide:
+    """The plan's clearance rows: the points', the capsules' or both side by side.
+
+    The capsules' with ``geometry``; both when ``points`` are given with it.
+    """
+    if geometry is None:
+        return PointRows(robot, points, obstacles, margin)
+    capsules = CapsuleRows(robot, geometry, self_collision, obstacles, margin)
+    if not points:
+        return capsules
+    return RowsSideBySide(PointRows(robot, points, obstacles, margin), capsules)

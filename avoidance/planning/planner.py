@@ -55,7 +55,8 @@ def plan(
             (:meth:`~avoidance.geometry.Obstacle.still_at`; the on-line controllers are the
             answer to obstacles that move).
         method: ``"global-clip"`` or ``"global-optimize"``.
-        points: Robot points kept clear (default: the tool point).
+        points: Robot points kept clear (default: the tool point; none when ``geometry`` is
+            given; given with it, both are kept clear).
         dt: Control period (s): the grid of the plan.
         hold: Time the path start is held before the motion (s).
         branch: IK branch for the thesis arms (default the thesis's).
@@ -63,7 +64,7 @@ def plan(
         margin: Planned clearance (m); default 0 for ``"global-clip"`` (the thesis),
             2e-5 for ``"global-optimize"``.
         settings: Tuning of ``"global-optimize"``.
-        geometry: Instead of ``points``, the robot's collision geometry (``"collision"`` or
+        geometry: The robot's collision geometry (``"collision"`` or
             ``"capsules"``: all of it; or a list of its names), held by its bodies' capsules
             (:class:`~avoidance.collision.CapsulePairs`: smooth distances, which an SQP needs
             and the hulls' jumping vertices do not give); ``"global-optimize"`` only.
@@ -81,7 +82,10 @@ def plan(
     dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
     hold = as_scalar("hold", hold, low=0.0)
     still = _still_obstacles(method, obstacles)
-    points = list(points) if points is not None else [tool_point(robot)]
+    if points is not None:
+        points = list(points)
+    else:  # the tool point, unless the geometry is kept clear instead
+        points = [tool_point(robot)] if geometry is None else []
     if method == "global-clip":
         margin = 0.0 if margin is None else as_scalar("margin", margin, low=0.0)
         return plan_clip(robot, path, still, points, dt, hold, branch, q_start, margin, started)
@@ -98,10 +102,8 @@ def _check_method(method: str, points: Any, geometry: Any, self_collision: bool)
     """The method exists, and ``geometry=`` (and ``self_collision``) go with it."""
     if method not in METHODS:
         raise InvalidParameter("method", method, " or ".join(repr(m) for m in METHODS))
-    if geometry is not None and (method != "global-optimize" or points):
-        raise InvalidParameter(
-            "geometry", geometry, "method='global-optimize' and no points= beside it"
-        )
+    if geometry is not None and method != "global-optimize":
+        raise InvalidParameter("geometry", geometry, "None for method='global-clip'")
     if self_collision and geometry is None:
         raise InvalidParameter("self_collision", self_collision, "False without geometry=")
 

@@ -34,7 +34,7 @@ from avoidance.points import PointSet
 from avoidance.trajectory import JointTrajectory
 from robots.robot import Robot
 
-__all__ = ["CapsuleRows", "PointRows", "obstacle_rows"]
+__all__ = ["CapsuleRows", "PointRows", "RowsSideBySide", "obstacle_rows"]
 
 
 class PointRows:
@@ -194,6 +194,44 @@ class CapsuleRows:
             between = np.array([q + v * sk + 0.5 * a * sk * sk for sk in s])
             worst = min(worst, float(self.sample(between)[0].min()))
         return worst
+
+
+class RowsSideBySide:
+    """The checked points' rows and the capsules' rows in one plan, the points' first.
+
+    What ``plan(..., points=, geometry=)`` keeps clear when both are given.
+
+    Args:
+        points: The points' rows (:class:`PointRows`).
+        capsules: The capsules' rows (:class:`CapsuleRows`).
+    """
+
+    def __init__(self, points: PointRows, capsules: CapsuleRows) -> None:
+        self.parts = (points, capsules)
+        self.count = points.count + capsules.count
+        self.radius = max(points.radius, capsules.radius)
+        self._split = points.count
+
+    def sample(self, qs: np.ndarray) -> tuple[np.ndarray, tuple]:
+        """Distances (K, R) (m) at ``qs`` and each part's positions."""
+        (d1, w1), (d2, w2) = (part.sample(qs) for part in self.parts)
+        return np.concatenate([d1, d2], axis=1), (w1, w2)
+
+    def rows(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """Rows (K, R, n) (m/rad), distances (K, R) (m) and each part's positions at ``qs``."""
+        (g1, d1, w1), (g2, d2, w2) = (part.rows(qs) for part in self.parts)
+        return np.concatenate([g1, g2], axis=1), np.concatenate([d1, d2], axis=1), (w1, w2)
+
+    def needed(self, knots: tuple, mids: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """The clearance (m) the knots (K+1, R) and mid-intervals (K, R) ask for."""
+        (k1, m1), (k2, m2) = (
+            part.needed(k, m) for part, k, m in zip(self.parts, knots, mids, strict=True)
+        )
+        return np.concatenate([k1, k2], axis=1), np.concatenate([m1, m2], axis=1)
+
+    def clearance(self, trajectory: JointTrajectory, factor: int) -> float:
+        """The smallest distance (m) along ``trajectory`` of either part."""
+        return min(part.clearance(trajectory, factor) for part in self.parts)
 
 
 def obstacle_rows(

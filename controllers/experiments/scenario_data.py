@@ -26,6 +26,7 @@ from avoidance.paths import Circle, Hold, Line, Path, Polygon, Sequence, Shifted
 from avoidance.planning import OptimizeSettings
 from avoidance.shapes import Box, Capsule, ConvexMesh, Cylinder
 from avoidance.terms.orientation import Orientation
+from avoidance.turns import Spin, Swing
 from controllers.online.settings import LocalSettings, ReactiveSettings
 from controllers.scenarios import Scenario
 from robots.errors import InvalidParameter
@@ -56,6 +57,8 @@ MOTIONS: dict[str, type] = {
     "ramp": Ramp,
     "constant_velocity": ConstantVelocity,
     "sinusoid": Sinusoid,
+    "spin": Spin,
+    "swing": Swing,
 }
 SETTINGS: dict[str, type] = {
     "local": LocalSettings,
@@ -63,7 +66,7 @@ SETTINGS: dict[str, type] = {
     "optimize": OptimizeSettings,
 }
 #: An obstacle's rate arguments: written only as its motion's own rate (then left out).
-_RATES = {"rate", "velocity", "motion_rate"}
+_RATES = {"rate", "velocity", "motion_rate", "turn_rate"}
 _TEXT = ("name", "robot", "method", "description", "figure", "plot_unit", "branch", "tool_frame")
 _NUMBERS = {
     "kp": dict(low=0.0, low_open=True),
@@ -146,8 +149,8 @@ def _object(value: Any, kinds: Mapping[str, type], where: Where, what: str) -> d
         if arg is None:
             continue
         if key in _RATES and kinds is OBSTACLES:
-            motion = next((a for a in arguments.values() if isinstance(a, Motion)), None)
-            if getattr(arg, "__self__", None) is not motion or motion is None:
+            motions = [a for a in arguments.values() if isinstance(a, Motion)]
+            if not any(getattr(arg, "__self__", None) is m for m in motions):
                 raise FieldError(at, arg, "none, or the motion's own rate (a function is not data)")
             continue
         out[key] = _argument(arg, at)

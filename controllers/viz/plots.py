@@ -115,7 +115,7 @@ def _obstacle_artists(ax, ob, axes: tuple[int, int], t: float, scale: float, sty
         c = ob.center_at(t)[[i, j]] * scale
         ax.add_patch(plt.Circle(c, ob.radius * scale, fill=False, **style))
     elif isinstance(ob, ConvexSolid):  # its outline seen along the view's normal
-        points = (solid_outline(ob) + ob.center_at(t))[:, [i, j]] * scale
+        points = (solid_outline(ob, t) + ob.center_at(t))[:, [i, j]] * scale
         hull = ConvexHull(points)
         ax.add_patch(plt.Polygon(points[hull.vertices], closed=True, fill=False, **style))
 

@@ -37,8 +37,19 @@ def solid_geometry(solid: ConvexSolid) -> tuple[Any, np.ndarray]:
     raise TypeError(f"no drawing for {type(solid).__name__}")
 
 
-def solid_outline(solid: ConvexSolid) -> np.ndarray:
-    """Points (m, world axes, about the solid's centre) whose hull is the solid's, (k, 3)."""
+def solid_outline(solid: ConvexSolid, t: float = 0.0) -> np.ndarray:
+    """Points (m, world axes, about the solid's centre) whose hull is the solid's at ``t`` (s).
+
+    Returns (k, 3): the solid turned as it is at ``t`` (its translation is left out).
+    """
+    points = _outline(solid)
+    if not solid.turning:
+        return points
+    return points @ (solid.rotation_at(t) @ solid.rotation.T).T
+
+
+def _outline(solid: ConvexSolid) -> np.ndarray:
+    """:func:`solid_outline` at ``t = 0``."""
     if isinstance(solid, Box):
         corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
         return (corners * solid.half_extents) @ solid.rotation.T
@@ -55,7 +66,7 @@ def solid_outline(solid: ConvexSolid) -> np.ndarray:
 def solid_placement(solid: ConvexSolid, t: float, fixed: np.ndarray) -> np.ndarray:
     """The world transform (4, 4) of the solid's drawing at time ``t`` (s)."""
     T = np.eye(4)
-    T[:3, :3], T[:3, 3] = solid.rotation, solid.center_at(t)
+    T[:3, :3], T[:3, 3] = solid.rotation_at(t), solid.center_at(t)
     return T @ fixed
 
 
