@@ -85,9 +85,13 @@ def test_the_tick_is_filled_with_the_collision_pairs_terms():
     assert ctl.row_name(0) == f"distance[{oracle.labels()[0]}]"
 
 
-@pytest.mark.parametrize("form", ["reactive", "local"])
+@pytest.mark.parametrize("form", ["reactive", "local", "local capsules"])
 def test_the_arm_and_hand_stay_off_the_table(form):
-    """The tool led 0.5 m down through a table at 0.25 m/s: no URDF geometry goes in."""
+    """The tool led 0.5 m down through a table at 0.25 m/s: no URDF geometry goes in.
+
+    With capsules, the look-ahead form's plan holds them too (its slots, DAQP where OSQP
+    stalls pressed on the table): no fallback tick.
+    """
     panda, reference = _panda(), _down_through_the_table(2.0)
     common = dict(obstacles=[TABLE], points=[], kp=100.0, reference=reference)
     common.update(geometry="collision", self_collision=True)
@@ -95,12 +99,16 @@ def test_the_arm_and_hand_stay_off_the_table(form):
         ctl = ReactiveAvoidance(panda, **common, settings=ReactiveSettings(safety_distance=0.005))
         floor = 0.005 - 1e-3  # measured 4.61 mm: the faceted hulls' closest points jump
     else:
+        if form == "local capsules":
+            common["geometry"] = "capsules"
         ctl = LocalAvoidance(panda, **common)
         floor = -0.05e-3
     res = simulate(panda, ctl, duration=2.3, q0=_start(), v0=np.zeros(7))
     assert np.all(np.isfinite(res.tau))
     closest = _pinocchio_distances(res.q[::5]).min()
     assert closest >= floor, f"{closest * 1e3:.3f} mm; fallbacks {ctl.failures}"
+    if form == "local capsules":
+        assert ctl.failures["relaxed"] == ctl.failures["brake"] == 0, ctl.failures
     # and without the geometry (the tool point only) the hand goes into the table
     blind = ReactiveAvoidance(panda, obstacles=[TABLE], kp=100.0, reference=reference)
     res = simulate(panda, blind, duration=2.3, q0=_start(), v0=np.zeros(7))

@@ -107,11 +107,12 @@ def test_the_still_solid_and_the_coal_twin_are_where_the_turning_solid_is(kind):
     assert np.abs(solid.still_at(1.2).distance(p) - solid.still_at(0.0).distance(p)).max() > 1e-3
 
 
+@pytest.mark.parametrize("moving", [True, "turning"], ids=["moving", "turning"])
 @pytest.mark.parametrize("pairs", [CapsulePairs, CollisionPairs], ids=["capsules", "hulls"])
 @pytest.mark.parametrize("kind", SOLID_KINDS)
-def test_the_pairs_see_the_turning_solid_where_it_is(kind, pairs):
+def test_the_pairs_see_the_moving_solid_where_it_is(kind, pairs, moving):
     panda = robots.load("panda")
-    solid = obstacle_below(kind, NEAR, "turning")
+    solid = obstacle_below(kind, NEAR, moving)
     q = np.array([0.0, 0.2, 0.0, -1.6, 0.0, 1.8, 0.8])
     turning = pairs(panda, [solid], reach=10.0)
     for t in TIMES[1:]:

@@ -198,8 +198,13 @@ class CapsulePairs:
     def _at_time(self, t: float) -> None:
         """The moving obstacles' rows, velocities and accelerations at ``t`` (s)."""
         for j, pairs in zip(self._moving, self._pairs_of, strict=True):
-            ob = self.obstacles[j]
-            self.records[j] = obstacle_row(ob, t)
+            ob, row = self.obstacles[j], self.records[j]
+            if isinstance(ob, Wall):
+                row[16] = ob.offset_at(t)
+            elif getattr(ob, "turning", False):
+                row[:] = obstacle_row(ob, t)
+            else:  # a ball or a solid that translates: its centre alone
+                row[1:4] = ob.center_at(t)
             self._velocity[pairs], self._acceleration[pairs] = obstacle_motion(ob, t)
 
     def _meshes(self, d, normals, axis, t: float) -> None:

@@ -23,6 +23,7 @@ from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
 from avoidance.terms.orientation import Orientation, with_orientation
 from avoidance.terms.pairs import knot_pairs, pair_terms
 from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
+from controllers.online.plan_geometry import PlanGeometry
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 
@@ -92,6 +93,9 @@ class Horizon:
         self._decay_task = pd_decay(setup.kp, setup.kv, self.tau)
         self._decay_joint = pd_decay(setup.joint_kp, setup.joint_kv, self.tau)
         m = len(self.pts)
+        geometry = setup.collision
+        self.geometry = geometry if isinstance(geometry, PlanGeometry) else None
+        self._now = (np.zeros(n), 0.0)  # the state's (v, t), for the geometry's terms
         self.P = np.zeros((N + 1, m, 3))  # the points now and at the knots (m)
         self.J = np.zeros((N + 1, m, 3, n))
         self._lower = np.tril_indices(n, -1)  # CRBA fills the upper triangle: mirror it
@@ -105,6 +109,7 @@ class Horizon:
     def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> HorizonState:
         """The state of the tick at ``(q, v, t)`` after the ``memory`` of the previous one."""
         plan = self.linearisation(v, t, memory)
+        self._now = (v, t)
         M, h, bias, torque_rows, torque_offset = self.kinematics(q, v, plan)
         pairs = self._pairs(v, t, bias)
         displacements = plan[self.dq[0].start : self.dq[-1].slice.stop].reshape(self.N, self.n)
@@ -119,6 +124,16 @@ class Horizon:
             activation=self.s.activation_distance,
             near_now=pairs.near,
         )
+        if self.geometry is not None:  # the geometry's nearest pairs after the points'
+            s = self.s
+            pairs, kp = self.geometry.joined(
+                pairs,
+                kp,
+                displacements,
+                safety=s.safety_distance,
+                activation=s.activation_distance,
+                look_ahead=self.tau[-1] + s.braking_time,
+            )
         task = self.task(q, v, t, bias[0], displacements, joint, cart, jref)
         return HorizonState(
             q=q,
@@ -200,6 +215,9 @@ class Horizon:
         pin.updateFramePlacements(self.model, self.data)
         self.pts.update(self.data)
         self.P[k], self.J[k] = self.pts.positions, self.pts.jacobians
+        if self.geometry is not None:
+            v, t = self._now
+            self.geometry.at(k, q, v, t + (self.tau[k - 1] if k else 0.0), self.data)
         if self.orientation is not None:
             self.R[k] = self.data.oMf[self._tool].rotation
             self.Jw[k] = pin.getFrameJacobian(self.model, self.data, self._tool, pin.LOCAL)[3:]

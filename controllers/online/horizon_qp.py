@@ -63,32 +63,16 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, RelaxedProblem, Soft, WorkspaceFactory
-from avoidance.qp.active_set import default_workspace
+from avoidance.qp import Assembly, RelaxedProblem, WorkspaceFactory
+from avoidance.qp.active_set import ActiveSetWorkspace, default_workspace
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
-from avoidance.terms import (
-    AccelerationTask,
-    DistanceBarrier,
-    DoubleIntegrator,
-    GradientProjection,
-    JointBarrier,
-    JointPositionBounds,
-    JointVelocityBounds,
-    KnotDistance,
-    KnotTracking,
-    NextTickDistance,
-    PairNames,
-    PlanTorque,
-    Regularization,
-    Smoothing,
-    TerminalBraking,
-    TorqueLimits,
-)
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
 from controllers.online.horizon import Horizon, HorizonState
+from controllers.online.horizon_pieces import horizon_pieces
 from controllers.online.plan import JointPlan
+from controllers.online.plan_geometry import with_plan_geometry
 from controllers.online.reactive import ReactiveAvoidance, checked_orientation
 from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
@@ -142,6 +126,8 @@ class HorizonAvoidance(OnlineController):
             :class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with
             :func:`~controllers.tick_settings` and the single-step braking row). Off in
             :class:`~controllers.LocalAvoidance`'s planner, whose tick is that QP already.
+        orientation: The tool orientation held (:class:`~avoidance.terms.orientation.Orientation`).
+        geometry, self_collision, capsules: The URDF's geometry: its nearest pairs in the QP.
 
     Attributes:
         diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
@@ -172,14 +158,20 @@ class HorizonAvoidance(OnlineController):
         workspace: WorkspaceFactory = default_workspace,
         single_step: bool = True,
         orientation: Orientation | None = None,
+        geometry: str | Sequence[str] | None = None,
+        self_collision: bool = False,
+        capsules: Any = None,
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit)
         common.update(joint_kp=joint_kp, joint_kv=joint_kv)
         setup = Setup.check(robot, **common, strict=strict)
-        super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
+        s = LocalSettings() if settings is None else settings
+        setup = with_plan_geometry(setup, s, geometry, self_collision, capsules)
+        super().__init__(setup, s, LocalSettings)
         self.orientation = checked_orientation(orientation)
-        rung = dict(common, orientation=self.orientation)
+        rung = dict(common, orientation=self.orientation, geometry=geometry)  # every pair
+        rung.update(self_collision=self_collision)
         self.rung = SingleStepRung(robot, rung, self.s, workspace) if single_step else None
         self.horizon = Horizon(setup, self.s, self.orientation)
         self.model, self.data = robot.model, robot.model.createData()
@@ -189,6 +181,7 @@ class HorizonAvoidance(OnlineController):
         options = _osqp_options(self.s)
         self.workspace = workspace(self.assembly.P, self.assembly.A, role="main", **options)
         self.relaxed = _relaxed_problem(self.assembly, a0, workspace, self.s, options)
+        self.exact = _exact_workspace(self.assembly, self.horizon)
         self.memory = PlanMemory()
         self._y: np.ndarray | None = None
 
@@ -324,6 +317,8 @@ class HorizonAvoidance(OnlineController):
         ws.warm_start(x=state.plan / D)
         result = ws.solve()
         ok, worst, bad = accept(result, asm, usable=(SOLVED, SOLVED_INACCURATE))
+        if not ok and self.exact is not None:  # OSQP stalled: the same QP by DAQP
+            result, (ok, worst, bad) = _exactly(self.exact, asm, result, (ok, worst, bad))
         self._y = np.array(result.y) if ok else None
         if ok:
             return Outcome(
@@ -440,49 +435,25 @@ def _relaxed_problem(assembly, a0, workspace, s: LocalSettings, options: dict) -
     )
 
 
-def horizon_pieces(hz: Horizon, setup: Setup, s: LocalSettings) -> tuple[list, list]:
-    """The cost terms and row families of the horizon QP on ``hz``'s variables, in row order."""
-    dt, limit = setup.dt, setup.torque_limit
-    a0, a, dq, vel = hz.a[0], hz.a, hz.dq, hz.vel
-    pairs, joints = PairNames.of(setup.points, setup.obstacles), setup.robot.joint_names
-    stages = list(zip(a, [None, *vel[:-1]], strict=True))  # the first stage's v is measured
-    over_tick = s.check_tolerance * 2.0 / (dt * dt)  # a miss of m (rad) over one tick
-    near = {"safety": s.safety_distance, "tolerance": over_tick}
-    wall_soft = Soft(1.0 / np.prod(s.barrier_gains), s.slack_weight)  # rows in metres
-    tick_soft = Soft(0.5 * dt * dt, s.slack_weight)
-    joint_soft = Soft(1.0 / np.prod(s.joint_barrier_gains), s.slack_weight)  # in rad
-    torque_tol = s.torque_tolerance * (1.0 + np.where(np.isfinite(limit), limit, 0.0))
-    plan_limit = np.tile(limit * s.plan_torque_fraction, (hz.N - 1, 1))  # a reserve
-    null = {
-        "gain": s.nullspace_gain,
-        "damping": s.nullspace_damping,
-        "task_damping": s.task_damping,
-    }
-    costs = [
-        AccelerationTask(a0, s.acceleration_weight),
-        KnotTracking(dq, vel, hz.knot_weight, s.velocity_weight),
-        Smoothing(a0, s.smoothing_weight),
-        GradientProjection(stages, hz.stage_weight * s.nullspace_weight, **null),
-        Regularization(a, hz.stage_weight * s.regularization),
-    ]
-    rows = [
-        DoubleIntegrator(a, dq, vel, hz.h, joints),
-        KnotDistance(pairs, dq),
-        TerminalBraking(pairs, dq[-1], vel[-1], s.braking_time, s.activation_distance),
-        DistanceBarrier(pairs, a0, s.barrier_gains, soft=wall_soft, **near),
-        NextTickDistance(pairs, a0, dt, soft=tick_soft, **near),
-        TorqueLimits(a0, limit, joints, tolerance=torque_tol),
-        PlanTorque(a[1:], vel[:-1], dq[:-1], plan_limit, joints),
-        JointBarrier(
-            a0,
-            joints,
-            setup.q_min,
-            setup.q_max,
-            s.joint_barrier_gains,
-            soft=joint_soft,
-            tolerance=over_tick,
-        ),
-        JointPositionBounds(dq, joints, setup.q_min, setup.q_max),
-        JointVelocityBounds(vel, joints, setup.v_max),
-    ]
-    return costs, rows
+def _exact_workspace(assembly: Assembly, horizon: Horizon) -> ActiveSetWorkspace | None:
+    """DAQP on the look-ahead QP when it holds the geometry's slots, else None.
+
+    OSQP stalls on those rows where the arm presses on an obstacle: 7,550 iterations on the
+    Panda pressed on a table, where DAQP took 10, in 11 ms.
+    """
+    if horizon.geometry is None:
+        return None
+    return ActiveSetWorkspace(assembly.P, assembly.A, role="exact")
+
+
+def _exactly(exact: ActiveSetWorkspace, asm: Assembly, result: Any, checked: tuple) -> tuple:
+    """The QP of ``asm.data()`` by DAQP where OSQP's ``result`` was not accepted.
+
+    Returns DAQP's ``(result, accept(...))`` if accepted (the QP's answer, level ``"qp"``), else
+    OSQP's ``result`` and ``checked``.
+    """
+    Px, q, Ax, lower, upper = asm.data()
+    exact.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
+    second = exact.solve()
+    again = accept(second, asm, usable=(SOLVED, SOLVED_INACCURATE))
+    return (second, again) if again[0] else (result, checked)

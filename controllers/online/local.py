@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from avoidance.collision import CapsulePairs
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import WorkspaceFactory
@@ -87,8 +88,10 @@ class LocalAvoidance(OnlineController):
         tick_class: The tick's class: :class:`ReactiveAvoidance` or a subclass.
         geometry: The URDF's collision geometry kept clear by the tick's hard rows
             (``"collision"``, ``"capsules"`` or a list of names; :class:`ReactiveAvoidance`'s);
-            the plan sees
-            the ``points`` only.
+            with ``"capsules"`` the plan holds the nearest pairs of the same capsules
+            (``settings.plan_geometry_pairs``, :mod:`~controllers.online.plan_geometry`); with
+            the hulls it sees the points only (a plan holding capsules, which hold more than
+            the hulls, cannot be kept by a tick that lets the hulls nearer).
         self_collision: The tick keeps those geometries clear of each other too.
 
     Attributes:
@@ -135,6 +138,11 @@ class LocalAvoidance(OnlineController):
         self.mode = planner
         _check_class("planner_class", planner_class, HorizonAvoidance)
         _check_class("tick_class", tick_class, ReactiveAvoidance)
+        ticks = _tick_settings(self.s, tick_settings)
+        shapes = dict(geometry=geometry, self_collision=self_collision, orientation=orientation)
+        self.tick = tick_class(
+            robot, **common, settings=ticks, strict=strict, workspace=workspace, **shapes
+        )
         plan_settings = replace(self.s, polish=self.s.planner_polish)
         self.planner = planner_class(
             robot,
@@ -142,12 +150,7 @@ class LocalAvoidance(OnlineController):
             settings=plan_settings,
             workspace=prefixed_roles(workspace, "planner."),
             single_step=False,
-            orientation=orientation,
-        )
-        ticks = _tick_settings(self.s, tick_settings)
-        shapes = dict(geometry=geometry, self_collision=self_collision, orientation=orientation)
-        self.tick = tick_class(
-            robot, **common, settings=ticks, strict=strict, workspace=workspace, **shapes
+            **_plan_shapes(shapes, self.tick.collision),
         )
         self.collision = self.tick.collision
         self._plan_braking = ticks.braking_deceleration
@@ -361,3 +364,10 @@ def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> Reactive
     if not isinstance(given, ReactiveSettings):
         raise InvalidParameter("tick_settings", given, "a controllers.ReactiveSettings")
     return given
+
+
+def _plan_shapes(shapes: dict, collision: Any) -> dict:
+    """The plan's geometry: the tick's capsules (the same bodies), none with the hulls."""
+    if not isinstance(collision, CapsulePairs):
+        return dict(orientation=shapes["orientation"])
+    return dict(shapes, capsules=collision.capsules)

@@ -113,6 +113,10 @@ class LocalSettings:
             :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
             look-ahead QP alone (:class:`~controllers.HorizonAvoidance`) has none.
         disturbance_limit: Bound on its estimate, a fraction of each joint's torque limit.
+        plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
+            nearest over the horizon) get rows in the plan, now and at every knot
+            (:mod:`~controllers.online.plan_geometry`); the tick holds every pair. 0: the plan
+            sees the points only (as it does with the hulls).
     """
 
     horizon: int = setting(16, "count")
@@ -158,6 +162,7 @@ class LocalSettings:
     planner_polish: bool = setting(False, "flag")
     disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
+    plan_geometry_pairs: int = setting(8, "count", low=0)
 
     def __post_init__(self) -> None:
         check_settings(self)
