@@ -47,7 +47,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check $(PY_SOURCES)
 
 test: lint
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --dist worksteal
 
 # the documentation (Sphinx, MyST pages, API from the docstrings): warnings are errors
 docs: $(STAMP)

@@ -109,7 +109,11 @@ def test_the_arm_and_hand_stay_off_the_table(form):
     assert closest >= floor, f"{closest * 1e3:.3f} mm; fallbacks {ctl.failures}"
     if form == "local capsules":
         assert ctl.failures["relaxed"] == ctl.failures["brake"] == 0, ctl.failures
-    # and without the geometry (the tool point only) the hand goes into the table
+
+
+def test_without_the_geometry_the_hand_goes_into_the_table():
+    """The same motion with the tool point only: the case above is not one that holds anyway."""
+    panda, reference = _panda(), _down_through_the_table(2.0)
     blind = ReactiveAvoidance(panda, obstacles=[TABLE], kp=100.0, reference=reference)
     res = simulate(panda, blind, duration=2.3, q0=_start(), v0=np.zeros(7))
     assert _pinocchio_distances(res.q[::20]).min() < -0.01
