@@ -312,13 +312,13 @@ class HorizonAvoidance(OnlineController):
         """
         asm, ws = self.assembly, self.workspace
         D = asm.scale
-        Px, q, Ax, lower, upper = asm.data()
+        data = Px, q, Ax, lower, upper = asm.data()
         ws.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
         ws.warm_start(x=state.plan / D)
         result = ws.solve()
         ok, worst, bad = accept(result, asm, usable=(SOLVED, SOLVED_INACCURATE))
         if not ok and self.exact is not None:  # OSQP stalled: the same QP by DAQP
-            result, (ok, worst, bad) = _exactly(self.exact, asm, result, (ok, worst, bad))
+            result, (ok, worst, bad) = _exactly(self.exact, asm, data, result, (ok, worst, bad))
         self._y = np.array(result.y) if ok else None
         if ok:
             return Outcome(
@@ -446,13 +446,15 @@ def _exact_workspace(assembly: Assembly, horizon: Horizon) -> ActiveSetWorkspace
     return ActiveSetWorkspace(assembly.P, assembly.A, role="exact")
 
 
-def _exactly(exact: ActiveSetWorkspace, asm: Assembly, result: Any, checked: tuple) -> tuple:
-    """The QP of ``asm.data()`` by DAQP where OSQP's ``result`` was not accepted.
+def _exactly(
+    exact: ActiveSetWorkspace, asm: Assembly, data: tuple, result: Any, checked: tuple
+) -> tuple:
+    """The QP of ``data`` (``asm.data()``'s) by DAQP where OSQP's ``result`` was not accepted.
 
     Returns DAQP's ``(result, accept(...))`` if accepted (the QP's answer, level ``"qp"``), else
     OSQP's ``result`` and ``checked``.
     """
-    Px, q, Ax, lower, upper = asm.data()
+    Px, q, Ax, lower, upper = data
     exact.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
     second = exact.solve()
     again = accept(second, asm, usable=(SOLVED, SOLVED_INACCURATE))

@@ -50,13 +50,13 @@ class PlanGeometry:
         obstacles: The obstacles.
         geometry: ``"collision"``, ``"capsules"`` or a list of the URDF's geometry names.
         self_collision: The self pairs too.
-        slots: How many pairs get rows in the plan (fewer if there are fewer pairs).
+        slots: How many pair groups get rows in the plan (at most the number of pairs).
         knots: The plan's knots ``N``.
         capsules: The capsules, when the tick has them already (no second fit).
 
     Attributes:
         count: The slots (rows per knot).
-        chosen: The pairs in the slots for the last plan, (count,).
+        chosen: The groups (their kept pairs) in the slots for the last plan.
     """
 
     def __init__(
