@@ -6,9 +6,10 @@ reachable reference that is often behind the wall: held still, or a straight mov
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
 the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
 ``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and the planar arm's
-cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick). The three cases
-the property once found where the look-ahead QP went into the wall are ordinary tests below,
-for every form. Start
+held and jumping cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick;
+on straight moves it goes in where its QP stalls, the cases below). The three cases the
+property once found where the look-ahead QP went into the wall are ordinary tests below, for
+every form. Start
 and target configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched
 and folded singularities, where the torque limits leave the tool almost no acceleration along
 the arm.
@@ -28,7 +29,13 @@ from hypothesis.control import currently_in_test_context
 import robots
 from avoidance import Point, PointSet, Wall
 from avoidance.paths import Hold, Line
-from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, simulate
+from controllers import (
+    HorizonAvoidance,
+    LocalAvoidance,
+    LocalSettings,
+    ReactiveAvoidance,
+    simulate,
+)
 from controllers.experiments.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
@@ -145,22 +152,39 @@ def test_planar_arm_never_enters_the_wall(data):
 
 
 # HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
-# arm: held, moving and jumping references, the walls steered but the search not targeted at
-# the wall: targeted, it finds 131073/line (below), where this form goes in
+# arm: held and jumping references, the walls steered but the search not targeted at the wall.
+# On straight moves this form goes in where its QP stalls (131073/line and 1/line/1 below)
 @_settings(100)
 @given(data=st.data())
 def test_horizon_form_planar_arm_never_enters_the_wall(data):
-    _check("planar_2link", data, HorizonAvoidance, targeted=False)
+    _check("planar_2link", data, HorizonAvoidance, kinds=("hold", "jump"), targeted=False)
 
 
 def test_the_look_ahead_form_holds_where_the_horizon_form_goes_in():
     """131073/line: the horizon QP at its iteration cap, its inaccurate answers accepted, carries
-    the arm back at the wall at 1.7 m/s, faster than its single-step rung can stop (3.2 mm in;
-    5.4 mm before the braking rows took their deceleration from the torque limits).
-    ``LocalAvoidance``, whose every tick is the single-step QP, holds it."""
+    the arm back at the wall at 1.7 m/s, faster than its single-step rung can stop (3.2 mm in on
+    an Intel Xeon, 6.9 mm on an AMD EPYC; 5.4 mm before the braking rows took their
+    deceleration from the torque limits). ``LocalAvoidance``, whose every tick is the
+    single-step QP, holds it."""
     _check("planar_2link", _Fixed(131073, "line", 0), LocalAvoidance)
     with pytest.raises(AssertionError, match="penetration"):
         _check("planar_2link", _Fixed(131073, "line", 0), HorizonAvoidance)
+
+
+# Found by the horizon form's property on an AMD EPYC (where its QP's arithmetic differs in the
+# last bits from the Intel Xeon's that passed it): the horizon QP's answers, accepted after
+# 2,900-4,000 iterations, take the tool at the wall at 1.3 m/s and the rung's own QP then has
+# no feasible brake (0.23 mm in). The look-ahead form holds both cases, with its plans every 10
+# ticks or, as the horizon form plans, every tick from the state measured then: the horizon's
+# plan through the single-step QP's hard rows every tick.
+@pytest.mark.parametrize("case", [(131073, "line", 0), (1, "line", 1)])
+def test_the_look_ahead_form_holds_the_horizon_forms_cases_planning_every_tick(case):
+    def every_tick(*args, **kwargs):
+        settings = LocalSettings(plan_latency=0, replan_ticks=1)
+        return LocalAvoidance(*args, **kwargs, settings=settings)
+
+    _check("planar_2link", _Fixed(*case), LocalAvoidance)
+    _check("planar_2link", _Fixed(*case), every_tick)
 
 
 class _Fixed:

@@ -243,6 +243,39 @@ def test_a_plan_samples_its_own_double_integrator(planar):
     assert np.array_equal(plan.sample(planar.model, 5.0)[0], plan.sample(planar.model, 1.016)[0])
 
 
+@pytest.mark.parametrize("arm", ["planar_2link", "panda"])
+def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
+    """The tick's task ``a_p + kv (v_p - v) + kp (q_p - q)`` from the compiled kernel equals
+    the one from JointPlan.sample and Pinocchio's difference, inside the stages, at their
+    seams and clamped past the plan's ends; a configuration space that is not a vector space
+    (a continuous joint) keeps the Lie-group path."""
+    from controllers.online import kernels
+    from controllers.online.local import _is_vector_space
+
+    robot = robots.load(arm)
+    model, n = robot.model, robot.nv
+    rng = np.random.default_rng(11)
+    h = np.array([0.006, 0.006, 0.004, 0.008])
+    plan = JointPlan.from_stages(
+        2.0, robot.q0 + rng.normal(0, 0.2, n), rng.normal(size=n), h, rng.normal(size=(4, n)), 2.0
+    )
+    q, v, kp, kv = robot.q0 + rng.normal(0, 0.2, n), rng.normal(size=n), 400.0, 40.0
+    out = np.zeros(n)
+    assert _is_vector_space(model)
+    for t in (1.9, 2.0, 2.003, 2.006, 2.0119, 2.012, 2.02, 2.024, 2.5):
+        s = min(max(t - plan.t0, 0.0), plan.duration)
+        error = kernels.plan_task(
+            plan.stage_starts, plan.a, plan.dq, plan.vel, plan.q0, s, q, v, kp, kv, out
+        )
+        q_p, v_p, a_p = plan.sample(model, t)
+        e = pin.difference(model, q, q_p)
+        assert np.allclose(out, a_p + kv * (v_p - v) + kp * e, rtol=0.0, atol=1e-9)
+        assert error == pytest.approx(np.linalg.norm(e), abs=1e-12)
+    wheel = pin.Model()
+    wheel.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
+    assert not _is_vector_space(wheel)
+
+
 def test_controllers_run_with_the_worker_stops_it_and_checks_its_argument():
     from controllers import run
 

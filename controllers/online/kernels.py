@@ -49,6 +49,7 @@ __all__ = [
     "joint_task_cost",
     "null_space_cost",
     "pair_bounds",
+    "plan_task",
     "row_data",
     "task_cost",
     "wall_pairs",
@@ -189,6 +190,30 @@ def joint_task_cost(a_star, Px_joint, Px, q):
         q[c] = -a_star[c]
     for i in range(Px.shape[0]):
         Px[i] = Px_joint[i]
+
+
+@njit(**_OPTIONS)
+def plan_task(starts, a, dq, vel, q0, s, q, v, kp, kv, out):
+    """The task of tracking a joint plan at ``s`` (s) after its start, on a vector space.
+
+    The plan holds acceleration ``a[k]`` (N, nv) over stage ``k`` from ``starts[k]`` (N,)
+    with displacement ``dq[k]`` and velocity ``vel[k]`` at the stage's start, from ``q0``
+    (:class:`~controllers.online.plan.JointPlan`). ``out`` (nv,) gets
+    ``a_plan + kv (v_plan - v) + kp (q_plan - q)`` (rad/s^2); returns ``|q_plan - q|`` (rad).
+    Valid where the configuration space is one (``integrate(q, dq) = q + dq``), which the
+    caller checks.
+    """
+    k = 0
+    while k + 1 < starts.shape[0] and starts[k + 1] <= s:
+        k += 1
+    u = s - starts[k]
+    err2 = 0.0
+    for i in range(out.shape[0]):
+        ai = a[k, i]
+        e = q0[i] + (dq[k, i] + u * vel[k, i] + 0.5 * u * u * ai) - q[i]
+        out[i] = ai + kv * (vel[k, i] + u * ai - v[i]) + kp * e
+        err2 += e * e
+    return math.sqrt(err2)
 
 
 @njit(**_OPTIONS)

@@ -10,7 +10,7 @@ what the tracking tick of :class:`~controllers.LocalAvoidance` reads every tick.
 from __future__ import annotations
 
 from bisect import bisect_right
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -37,6 +37,7 @@ class JointPlan:
         plan_time: Wall time the planner took (s).
         level: The planner's ladder level (``"qp"``).
         seq: The number of the request it answers.
+        stage_starts: ``starts`` as an array (s), (N,), for compiled code.
     """
 
     t0: float
@@ -51,6 +52,10 @@ class JointPlan:
     plan_time: float = 0.0
     level: str = "qp"
     seq: int = -1
+    stage_starts: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stage_starts", np.array(self.starts, dtype=float))
 
     @classmethod
     def from_stages(

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import select
 import signal
 import time
 from collections.abc import Sequence
@@ -186,6 +187,8 @@ class WorkerPlanner:
         self._process.start()
         child.close()
         self._conn, self._due = parent, []
+        self._poller = select.poll()  # one poller for the pipe: Connection.poll makes one a call
+        self._poller.register(parent.fileno(), select.POLLIN)
         self.status = "idle"
 
     def _restart(self, why: str) -> None:
@@ -235,7 +238,7 @@ class WorkerPlanner:
         plans, waited = [], 0.0
         try:
             while self._due:
-                if not self._conn.poll():
+                if not self._poller.poll(0):
                     if self.realtime or self._due[0] > tick:
                         break
                     started = time.perf_counter()
