@@ -94,10 +94,10 @@ def _before_after(rev: str) -> list[str]:
         "",
         "Alternating subprocess runs per side, pinned to one core, in one run of this "
         "script: nine for the single-step form (each run the median of four replays of its "
-        "own recorded closed loop), five for the look-ahead form (its first 1,200 ticks: "
-        "before, the look-ahead QP solved in every call; after, LocalAvoidance at two rates "
-        "with its planner inline, so one call in ten also plans and the median is the "
-        "tracking tick's). "
+        "own recorded closed loop), five for the look-ahead form (its first 1,200 ticks of "
+        "LocalAvoidance as each revision has it: at 0.1 the look-ahead QP solved in every "
+        "call; from 0.2 two rates with the planner inline, so one call in ten also plans and "
+        "the median is the tracking tick's). "
         "A process now and then runs some 40 % slower throughout on these machines, so "
         "the median of the runs and the best run are both given.",
     ]
