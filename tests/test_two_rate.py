@@ -245,12 +245,12 @@ def test_a_plan_samples_its_own_double_integrator(planar):
 
 @pytest.mark.parametrize("arm", ["planar_2link", "panda"])
 def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
-    """The tick's task ``a_p + kv (v_p - v) + kp (q_p - q)`` from the compiled kernel equals
-    the one from JointPlan.sample and Pinocchio's difference, inside the stages, at their
-    seams and clamped past the plan's ends; a configuration space that is not a vector space
-    (a continuous joint) keeps the Lie-group path."""
+    """The tick's task ``a_p + kv (v_p - v) + kp (q_p - q)`` by the compiled kernel (a vector
+    space) equals the one from JointPlan.sample and Pinocchio's difference (the path a Lie
+    group takes), inside the stages, at their seams and clamped past the plan's ends; the
+    kernel's error is |q_p - q|; a continuous joint is not a vector space."""
     from controllers.online import kernels
-    from controllers.online.local import _is_vector_space
+    from controllers.online.local import _is_vector_space, tracking_task
 
     robot = robots.load(arm)
     model, n = robot.model, robot.nv
@@ -263,13 +263,16 @@ def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
     out = np.zeros(n)
     assert _is_vector_space(model)
     for t in (1.9, 2.0, 2.003, 2.006, 2.0119, 2.012, 2.02, 2.024, 2.5):
+        on_group = tracking_task(plan, model, False, q, v, t, kp, kv, None)
+        flat = tracking_task(plan, model, True, q, v, t, kp, kv, out)
+        q_p, v_p, a_p = plan.sample(model, t)
+        e = pin.difference(model, q, q_p)
+        assert np.allclose(on_group, a_p + kv * (v_p - v) + kp * e, rtol=0.0, atol=1e-12)
+        assert np.allclose(flat, on_group, rtol=0.0, atol=1e-9)
         s = min(max(t - plan.t0, 0.0), plan.duration)
         error = kernels.plan_task(
             plan.stage_starts, plan.a, plan.dq, plan.vel, plan.q0, s, q, v, kp, kv, out
         )
-        q_p, v_p, a_p = plan.sample(model, t)
-        e = pin.difference(model, q, q_p)
-        assert np.allclose(out, a_p + kv * (v_p - v) + kp * e, rtol=0.0, atol=1e-9)
         assert error == pytest.approx(np.linalg.norm(e), abs=1e-12)
     wheel = pin.Model()
     wheel.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")

@@ -278,9 +278,9 @@ class FusedFill:
         fr, asm, setup = self.frames, self.asm, self.setup
         Px, qvec = asm.P.data, asm.linear
         kind, (r0, r1, r2) = task
-        if kind == "joint" and r0 is q and r1 is v:  # a plan's acceleration (LocalAvoidance)
-            kernels.joint_task_cost(r2, self.Px_joint, Px, qvec)
-            task_error = 0.0  # the reference is the state: what the PD law below gives
+        if kind == "joint" and r0 is q and r1 is v:  # a plan's acceleration (LocalAvoidance):
+            kernels.joint_task_cost(r2, self.Px_joint, Px, qvec)  # the PD terms are exactly 0
+            task_error = 0.0
         elif kind == "joint":
             error = pin.difference(setup.robot.model, q, r0)
             a_star = r2 + setup.joint_kv * (r1 - v) + setup.joint_kp * error
