@@ -5,8 +5,8 @@ state that is clear of the wall and can brake in time, a wall of random normal a
 reachable reference that is often behind the wall: held still, or a straight move, or a jump
 straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
 the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
-``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and the planar arm's
-held and jumping cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick;
+``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and 50 of the planar
+arm's held and jumping cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick;
 on straight moves it goes in where its QP stalls, the cases below). The three cases the
 property once found where the look-ahead QP went into the wall are ordinary tests below, for
 every form. Start
@@ -153,8 +153,9 @@ def test_planar_arm_never_enters_the_wall(data):
 
 # HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
 # arm: held and jumping references, the walls steered but the search not targeted at the wall.
-# On straight moves this form goes in where its QP stalls (131073/line and 1/line/1 below)
-@_settings(100)
+# On straight moves this form goes in where its QP stalls (131073/line and 1/line/1 below).
+# 50 cases: the superseded form, 1.6 ms a tick, its slowest test (160 s at 100 cases)
+@_settings(50)
 @given(data=st.data())
 def test_horizon_form_planar_arm_never_enters_the_wall(data):
     _check("planar_2link", data, HorizonAvoidance, kinds=("hold", "jump"), targeted=False)
