@@ -248,9 +248,9 @@ def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
     """The tick's task ``a_p + kv (v_p - v) + kp (q_p - q)`` by the compiled kernel (a vector
     space) equals the one from JointPlan.sample and Pinocchio's difference (the path a Lie
     group takes), inside the stages, at their seams and clamped past the plan's ends; the
-    kernel's error is |q_p - q|; a continuous joint is not a vector space."""
+    kernel's error is |q_p - q|; the arms integrate by addition, a continuous joint does not."""
     from controllers.online import kernels
-    from controllers.online.local import _is_vector_space, tracking_task
+    from controllers.online.plan import sampled_by_addition
 
     robot = robots.load(arm)
     model, n = robot.model, robot.nv
@@ -261,22 +261,22 @@ def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
     )
     q, v, kp, kv = robot.q0 + rng.normal(0, 0.2, n), rng.normal(size=n), 400.0, 40.0
     out = np.zeros(n)
-    assert _is_vector_space(model)
+    assert sampled_by_addition(model)
+    assert np.allclose(pin.integrate(model, q, v), q + v, rtol=0.0, atol=1e-14)
     for t in (1.9, 2.0, 2.003, 2.006, 2.0119, 2.012, 2.02, 2.024, 2.5):
-        on_group = tracking_task(plan, model, False, q, v, t, kp, kv, None)
-        flat = tracking_task(plan, model, True, q, v, t, kp, kv, out)
+        on_group = plan.tracking_task(model, False, q, v, t, kp, kv, None)
+        flat = plan.tracking_task(model, True, q, v, t, kp, kv, out)
         q_p, v_p, a_p = plan.sample(model, t)
         e = pin.difference(model, q, q_p)
         assert np.allclose(on_group, a_p + kv * (v_p - v) + kp * e, rtol=0.0, atol=1e-12)
         assert np.allclose(flat, on_group, rtol=0.0, atol=1e-9)
-        s = min(max(t - plan.t0, 0.0), plan.duration)
         error = kernels.plan_task(
-            plan.stage_starts, plan.a, plan.dq, plan.vel, plan.q0, s, q, v, kp, kv, out
+            plan.stage_starts, plan.a, plan.dq, plan.vel, plan.q0, plan.offset(t), q, v, kp, kv, out
         )
         assert error == pytest.approx(np.linalg.norm(e), abs=1e-12)
     wheel = pin.Model()
     wheel.addJoint(0, pin.JointModelRUBZ(), pin.SE3.Identity(), "wheel")
-    assert not _is_vector_space(wheel)
+    assert not sampled_by_addition(wheel)
 
 
 def test_controllers_run_with_the_worker_stops_it_and_checks_its_argument():

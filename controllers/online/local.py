@@ -31,7 +31,6 @@ from time import perf_counter
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from avoidance.collision import CapsulePairs
 from avoidance.geometry import Obstacle, Point
@@ -40,10 +39,9 @@ from avoidance.qp import WorkspaceFactory
 from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
 from avoidance.terms.orientation import Orientation
-from controllers.online import kernels
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
-from controllers.online.plan import JointPlan, PlanRequest
+from controllers.online.plan import JointPlan, PlanRequest, sampled_by_addition
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import TickReport
@@ -160,7 +158,7 @@ class LocalAvoidance(OnlineController):
         self.failures = self.tick.failures
         self.runner = make_planner(planner, self.planner)
         self._gains = (float(self.s.tracking_kp), float(self.s.tracking_kv))
-        self._flat = _is_vector_space(self.model)
+        self._flat = sampled_by_addition(self.model)
         self._a_track = np.zeros(self.model.nv)
         self._forget()
 
@@ -313,7 +311,7 @@ class LocalAvoidance(OnlineController):
 
     def _tracking(self, plan: JointPlan, q, v, t: float) -> np.ndarray:
         """The tick's task: the plan's acceleration and a PD law on the state's error (rad/s^2)."""
-        return tracking_task(plan, self.model, self._flat, q, v, t, *self._gains, self._a_track)
+        return plan.tracking_task(self.model, self._flat, q, v, t, *self._gains, self._a_track)
 
     def _tracking_mode(self, plan: bool) -> None:
         """The tick's braking row for tracking a plan, or the reference itself.
@@ -365,37 +363,6 @@ def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> Reactive
     if not isinstance(given, ReactiveSettings):
         raise InvalidParameter("tick_settings", given, "a controllers.ReactiveSettings")
     return given
-
-
-def tracking_task(
-    plan: JointPlan, model: pin.Model, flat: bool, q, v, t: float, kp: float, kv: float, out
-) -> np.ndarray:
-    """``a_plan + kv (v_plan - v) + kp (q_plan - q)`` at ``t`` (s), in rad/s^2, (nv,).
-
-    On a configuration space that is a vector space (``flat``: every arm of revolute and
-    prismatic joints) one compiled call writes it into ``out``; else the plan is sampled on
-    ``model``'s Lie group.
-    """
-    if flat:
-        s = min(max(t - plan.t0, 0.0), plan.duration)
-        a, dq, vel = plan.a, plan.dq, plan.vel
-        kernels.plan_task(plan.stage_starts, a, dq, vel, plan.q0, s, q, v, kp, kv, out)
-        return out
-    q_p, v_p, a_p = plan.sample(model, t)
-    return a_p + kv * (v_p - v) + kp * pin.difference(model, q, q_p)
-
-
-def _is_vector_space(model: pin.Model) -> bool:
-    """Whether ``model``'s configuration space is a vector space.
-
-    That is, ``integrate(q, dq) = q + dq`` (checked, not assumed from the joint types), so that
-    plans may be sampled by addition.
-    """
-    if model.nq != model.nv:
-        return False
-    rng = np.random.default_rng(0)
-    q, dq = rng.uniform(-1.0, 1.0, model.nq), rng.uniform(-1.0, 1.0, model.nv)
-    return bool(np.allclose(pin.integrate(model, q, dq), q + dq, rtol=0.0, atol=1e-14))
 
 
 def _plan_shapes(shapes: dict, collision: Any) -> dict:

@@ -3,8 +3,9 @@
 :class:`JointPlan` is what :meth:`~controllers.online.horizon_qp.HorizonAvoidance.plan` returns:
 the horizon's accelerations, held over each stage, from a start state ``(q0, v0)`` at time
 ``t0``. :meth:`JointPlan.sample` gives the position, velocity and acceleration of the plan at
-any time inside it (exactly the double integrator the QP planned with), in a few microseconds:
-what the tracking tick of :class:`~controllers.LocalAvoidance` reads every tick.
+any time inside it (exactly the double integrator the QP planned with);
+:meth:`JointPlan.tracking_task` the task the tracking tick of :class:`~controllers.LocalAvoidance`
+asks every tick, one compiled call on an arm of revolute and prismatic joints.
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["JointPlan", "PlanRequest", "answer", "predicted"]
+from controllers.online import kernels
+
+__all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,12 +110,45 @@ class JointPlan:
         Shapes (nq,), (nv,), (nv,); the configuration is ``q0`` integrated by the displacement
         on ``model``'s configuration space.
         """
-        s = min(max(t - self.t0, 0.0), self.duration)
+        s = self.offset(t)
         k = bisect_right(self.starts, s) - 1
         u = s - self.starts[k]
         a = self.a[k]
         dq = self.dq[k] + u * self.vel[k] + (0.5 * u * u) * a
         return pin.integrate(model, self.q0, dq), self.vel[k] + u * a, a
+
+    def offset(self, t: float) -> float:
+        """Time ``t`` (s) as time into the plan (s), clamped into ``[0, duration]``."""
+        return min(max(t - self.t0, 0.0), self.duration)
+
+    def tracking_task(
+        self, model: pin.Model, flat: bool, q, v, t: float, kp: float, kv: float, out
+    ) -> np.ndarray:
+        """``a_plan + kv (v_plan - v) + kp (q_plan - q)`` at ``t`` (s), in rad/s^2, (nv,).
+
+        Where ``model``'s configuration space is a vector space (``flat``,
+        :func:`sampled_by_addition`) one compiled call writes it into ``out``
+        (:func:`~controllers.online.kernels.plan_task`); else the plan is sampled on the
+        model's Lie group (:meth:`sample`).
+        """
+        if flat:
+            s = self.offset(t)
+            kernels.plan_task(
+                self.stage_starts, self.a, self.dq, self.vel, self.q0, s, q, v, kp, kv, out
+            )
+            return out
+        q_p, v_p, a_p = self.sample(model, t)
+        return a_p + kv * (v_p - v) + kp * pin.difference(model, q, q_p)
+
+
+def sampled_by_addition(model: pin.Model) -> bool:
+    """Whether ``model``'s plans may be sampled by addition: ``integrate(q, dq) = q + dq``.
+
+    True where every joint has as many coordinates as velocities (``nq == nv``: revolute,
+    prismatic; a continuous joint's ``(cos, sin)`` or a free flyer's quaternion is not), the
+    rule the rest of armguard uses for a configuration that is a vector of angles.
+    """
+    return model.nq == model.nv
 
 
 class PlanRequest(NamedTuple):
