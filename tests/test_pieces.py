@@ -105,10 +105,10 @@ def _near_state(robot, rng):
 class Tick:
     """One random state of one controller, and what the oracles need of it."""
 
-    def __init__(self, ctl, rng):
+    def __init__(self, ctl, rng, state: tuple | None = None):
         self.ctl, self.robot = ctl, ctl.robot
         self.t = float(rng.uniform(0.0, 0.5))
-        self.q, self.v = _near_state(self.robot, rng)
+        self.q, self.v = _near_state(self.robot, rng) if state is None else state
         tool = self.robot.ee_position(self.q)
         # within the task error cap (max_task_error, 5 cm): the PD law unsaturated
         self.cart = (tool + rng.uniform(-0.02, 0.02, 3), rng.uniform(-0.2, 0.2, 3), np.zeros(3))
@@ -182,12 +182,26 @@ def _pair_bounds(piece, tick) -> np.ndarray:
     return -d_ddot - d_dot * (b / root + piece.k) - piece.k * root
 
 
-def braking_oracle(tick, b_max: float) -> np.ndarray:
+def joint_row_bounds(tick) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's acceleration bounds (rad/s^2): the next tick's velocity within its limit,
+    and the position barrier ``a >= -(b0 + b1) v - b0 b1 (q - q_min)`` (and at ``q_max``),
+    which the velocity row caps where the two cross."""
+    ctl, model = tick.ctl, tick.robot.model
+    b0, b1 = ctl.s.joint_barrier_gains
+    v_max, dt = model.velocityLimit, ctl.dt
+    lo, hi = (-v_max - tick.v) / dt, (v_max - tick.v) / dt
+    low = -(b0 + b1) * tick.v - b0 * b1 * (tick.q - model.lowerPositionLimit)
+    high = -(b0 + b1) * tick.v + b0 * b1 * (model.upperPositionLimit - tick.q)
+    return np.maximum(lo, np.minimum(low, hi)), np.minimum(hi, np.maximum(high, lo))
+
+
+def braking_oracle(tick, b_max: float, joint_rows: bool = True) -> np.ndarray:
     """Each pair's braking deceleration: a linear program's most ``d_ddot`` within the limits.
 
-    ``max g J a + d_ddot0`` subject to ``|M a + h| <= tau_limit`` (scipy's HiGHS, on
-    finite-difference pair terms and Pinocchio's CRBA and RNEA), then the settings' share of it
-    over the barrier's peak on the braking curve (``c1^2 / (2 c0)``), within [0.1, b_max].
+    ``max g J a + d_ddot0`` subject to ``|M a + h| <= tau_limit`` and every joint's
+    acceleration within its joint row's bounds (scipy's HiGHS, on finite-difference pair terms
+    and Pinocchio's CRBA and RNEA), then the settings' share of it over the barrier's peak on
+    the braking curve (``c1^2 / (2 c0)``), within [0.1, b_max].
     """
     ctl, model = tick.ctl, tick.robot.model
     data = model.createData()
@@ -204,7 +218,9 @@ def braking_oracle(tick, b_max: float) -> np.ndarray:
             -row,
             A_ub=np.vstack([M, -M]),
             b_ub=np.r_[limit - h, limit + h],
-            bounds=[(None, None)] * model.nv,
+            bounds=list(zip(*joint_row_bounds(tick), strict=True))
+            if joint_rows
+            else [(None, None)] * model.nv,
         )
         best = np.inf if lp.status == 3 else acc - lp.fun  # status 3: unbounded (no limit)
         out.append(min(b_max, max(0.1, share * best)))
@@ -507,22 +523,49 @@ def test_every_piece_class_has_an_oracle():
     assert not missing, f"pieces without an oracle here: {missing}"
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_each_pair_brakes_with_what_the_torque_limits_give(name):
-    """Per pair, the braking row's ``b`` is the linear program's, in the pieces and the kernels.
+def _check_braking(tick, ctl) -> int:
+    """The pieces' and the kernels' ``b`` against the linear program's; returns how many
+    pairs had a joint row binding the program.
 
-    With a cap no torque limit reaches (1000 m/s^2) the limits decide every pair's ``b``.
+    The kernels' dual simplex and HiGHS agree where the joint rows bind the program too.
     """
+    expected = braking_oracle(tick, 1e3)
+    free = braking_oracle(tick, 1e3, joint_rows=False)
+    assert np.all(expected < 1e3)  # the limits, not the cap
+    binds = ~np.isclose(expected, free, rtol=1e-9, atol=1e-9)
+    got = tick.state.pairs.braking
+    np.testing.assert_allclose(got, expected, rtol=1e-4, atol=1e-3)
+    ctl.torque(tick.q, tick.v, *tick.cart, t=tick.t)
+    np.testing.assert_allclose(ctl.fill.brake, got, rtol=1e-10)
+    return int(binds.sum())
+
+
+def _braking_controller(name: str) -> ReactiveAvoidance:
+    """A cap no torque limit reaches (1000 m/s^2): the limits decide every pair's ``b``."""
     points, obstacles = CASES[name]
     settings = ReactiveSettings(braking_deceleration=1e3)
-    ctl = ReactiveAvoidance(
+    return ReactiveAvoidance(
         _robot(name), obstacles=obstacles, points=points, kp=60.0, settings=settings
     )
-    rng = np.random.default_rng(3)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_pair_brakes_with_what_the_torque_limits_give(name):
+    """Per pair, the braking row's ``b`` is the linear program's, in the pieces and the kernels:
+    the most ``d_ddot`` within the torque limits and the joint rows (:func:`_check_braking`)."""
+    ctl, rng = _braking_controller(name), np.random.default_rng(3)
     for _ in range(STATES):
-        tick = Tick(ctl, rng)
-        expected = braking_oracle(tick, 1e3)
-        assert np.all(expected < 1e3)  # the limits, not the cap
-        np.testing.assert_allclose(tick.state.pairs.braking, expected, rtol=1e-4, atol=1e-3)
-        ctl.torque(tick.q, tick.v, *tick.cart, t=tick.t)
-        np.testing.assert_allclose(ctl.fill.brake, tick.state.pairs.braking, rtol=1e-10)
+        _check_braking(Tick(ctl, rng), ctl)
+
+
+def test_a_joint_at_its_limits_gives_no_braking():
+    """The CRS arm with its shoulder and elbow at their position limits and the base turning,
+    as on 2852003033/line/2 of a no-penetration search (where the tick counted on 38.6 m/s^2
+    that the torque limits alone give, and the arm braked at 9): ``b`` is the program's with
+    the joint rows, and for the tool and the ball a twentieth of the torque limits' alone."""
+    ctl = _braking_controller("crs_3dof")
+    state = (np.array([-2.09, 3.11, 2.93]), np.array([-2.5, 0.6, 0.3]))
+    tick = Tick(ctl, np.random.default_rng(0), state)
+    assert _check_braking(tick, ctl) >= 1
+    free = braking_oracle(tick, 1e3, joint_rows=False)
+    assert tick.state.pairs.braking[1] < free[1] / 20.0

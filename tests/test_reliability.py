@@ -396,3 +396,44 @@ def test_a_ctrl_c_from_the_workspace_reaches_the_caller(planar, form):
     with pytest.raises(KeyboardInterrupt):
         ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])
     assert ctl.ticks == 0
+
+
+def test_an_update_osqp_refuses_is_a_failed_solve_not_the_last_answer():
+    """OSQP validates an update and, on a lower bound above an upper one, keeps its last data:
+    its next solve would be 'solved' with the last problem's answer. The workspace reports a
+    solver error instead, naming the rows, and the solve after a valid update is the new one's."""
+    import scipy.sparse as sp
+
+    from avoidance.qp import OsqpWorkspace
+    from avoidance.qp.workspace import SOLVER_ERROR
+
+    ws = OsqpWorkspace(sp.csc_matrix(np.eye(2)), sp.csc_matrix(np.eye(2)))
+    ws.update(l=np.array([1.0, -1.0]), u=np.array([2.0, 1.0]))
+    np.testing.assert_allclose(ws.solve().x, [1.0, 0.0], atol=1e-3)
+    ws.update(l=np.array([3.0, -1.0]), u=np.array([2.0, 1.0]))  # row 0 crossed
+    refused = ws.solve()
+    assert refused.status == SOLVER_ERROR and refused.x is None
+    assert "rows [0]" in refused.name
+    ws.update(l=np.array([-2.0, 0.5]), u=np.array([-1.0, 1.0]))
+    np.testing.assert_allclose(ws.solve().x, [-1.0, 0.5], atol=1e-3)
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_a_joint_far_past_its_limit_gets_a_joint_row_osqp_takes(form):
+    """The Panda measured with joint 1 1.5 rad past its lower limit: its position barrier asks
+    more (2,400 rad/s^2) than the velocity row lets it gain in one tick (1,875): the bounds
+    would cross, and OSQP refused such an update and answered the last problem. The velocity
+    row caps the barrier: the bounds meet, the QP is the tick's own (infeasible here, so the
+    relaxed fallback), and the status says so."""
+    panda = robots.load("panda")
+    q = np.array(panda.q0, dtype=float)
+    q[0] = panda.model.lowerPositionLimit[0] - 1.5
+    v = np.zeros(7)
+    v[0] = 0.3
+    ctl = form(panda, obstacles=[Wall((1.0, 0.0, 0.0), 0.6)], kp=95.0)
+    tau = ctl.torque(q, v, np.array([0.4, 0.1, 0.4]), check=False)
+    assert np.all(np.isfinite(tau))
+    tick = ctl if form is ReactiveAvoidance else ctl.tick
+    assert np.all(tick.assembly.lower <= tick.assembly.upper)
+    assert ctl.diagnostics["fallback"] == "relaxed"
+    assert "infeasible" in ctl.diagnostics["primary_status"]

@@ -199,6 +199,7 @@ class OsqpWorkspace:
         )
         self._ext = self.solver._solver  # the C solver: updates without the wrapper's copies
         self._polish = bool(settings.get("polishing", False))
+        self._refused = ""  # why OSQP refused the last update (it then keeps the old data)
 
     def __repr__(self) -> str:
         return f"OsqpWorkspace(role={self.role!r})"
@@ -217,10 +218,13 @@ class OsqpWorkspace:
             upper = None if u is None else np.minimum(u, OSQP_INFINITY)
         else:
             lower, upper = l, u
+        refused = 0
         if q is not None or lower is not None or upper is not None:
-            self._ext.update_data_vec(q, lower, upper)
+            refused = self._ext.update_data_vec(q, lower, upper)
         if Px is not None or Ax is not None:
-            self._ext.update_data_mat(Px, None, Ax, None)
+            refused = self._ext.update_data_mat(Px, None, Ax, None) or refused
+        if refused:  # kept until the next solve, which it fails
+            self._refused = _refusal(lower, upper)
 
     def warm_start(self, x: np.ndarray | None = None, y: np.ndarray | None = None) -> None:
         """Start the next solve from ``x`` (and ``y``); OSQP otherwise starts from its last."""
@@ -231,8 +235,15 @@ class OsqpWorkspace:
         self.solver.update_settings(**settings)
 
     def solve(self) -> SolveResult:
-        """Solve; a solver exception is a :data:`SOLVER_ERROR` result, a Ctrl-C is raised."""
+        """Solve; a solver exception is a :data:`SOLVER_ERROR` result, a Ctrl-C is raised.
+
+        So is a solve after an update OSQP refused (a lower bound above an upper one: OSQP
+        then keeps the last values and would answer the last problem).
+        """
         ext = self._ext
+        if self._refused:  # OSQP kept the last data: its answer would be the last tick's
+            error, self._refused = self._refused, ""
+            return SolveResult(SOLVER_ERROR, None, None, 0, 0.0, 0.0, np.inf, error)
         try:
             ext.solve()
         except Exception as exc:  # a solver fault must not escape the control loop
@@ -254,3 +265,11 @@ class OsqpWorkspace:
             "",
         )
         return _new(SolveResult, figures)  # a NamedTuple without its argument parsing
+
+
+def _refusal(lower: np.ndarray | None, upper: np.ndarray | None) -> str:
+    """Why OSQP refused an update (it validates the data and keeps the old on error)."""
+    if lower is not None and upper is not None and np.any(lower > upper):
+        rows = np.flatnonzero(lower > upper)[:3].tolist()
+        return f"OSQP refused the update: lower bound above the upper in rows {rows}"
+    return "OSQP refused the update (its data validation failed)"

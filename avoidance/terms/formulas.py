@@ -22,7 +22,8 @@ distance's acceleration at ``a = 0`` (m/s^2); ``gap = d - d_s``.
 - :func:`braking_decelerations` (a compiled function on arrays, not a ufunc): each pair's
   ``b`` from the torque limits at the tick's state: ``share`` of the largest
   :math:`\ddot d = g J a + \ddot d_0` that torques within
-  :math:`\tau_{min} \le M a + h \le \tau_{max}` give, within ``[BRAKING_MIN, b_max]``;
+  :math:`\tau_{min} \le M a + h \le \tau_{max}` give with every joint's acceleration
+  within its limits' bounds, within ``[BRAKING_MIN, b_max]``;
   :func:`braking_along_stop` lowers it to its first-order value at the end of the pair's stop
   where it falls from tick to tick (the arm moving into poses that give less).
 
@@ -40,7 +41,10 @@ import math
 
 from numba import float64, njit, vectorize
 
+from avoidance.terms.braking import BRAKING_MIN, braking_decelerations
+
 __all__ = [
+    "BRAKING_MIN",
     "approach_distance",
     "barrier_bound",
     "braking_along_stop",
@@ -61,9 +65,6 @@ _F5 = [float64(float64, float64, float64, float64, float64)]
 
 #: The smallest gap (m) under the braking bound's root: the bound stays finite at the wall.
 BRAKING_FLOOR = 1e-9
-#: The smallest braking deceleration (m/s^2) a pair is given, where the torque limits leave it
-#: (almost) none at the tick's state: the row then asks a slow approach, not an infinite one.
-BRAKING_MIN = 0.1
 
 
 @vectorize(_F5, **_OPTIONS)
@@ -120,43 +121,6 @@ def braking_peak(c0: float, c1: float) -> float:
     deceleration divided by this, so that no row on the curve asks more than that share.
     """
     return max(1.0, c1 * c1 / (2.0 * c0))
-
-
-@njit(cache=True, nogil=True)
-def braking_decelerations(M, h, tau_min, tau_max, rows, d_ddot0, b_max, share, work, out):
-    """Each pair's braking deceleration ``b`` (m/s^2) from the torque limits, into ``out``.
-
-    The largest ``d_ddot = rows[p] . a + d_ddot0[p]`` over the accelerations that torques
-    within ``tau_min <= M a + h <= tau_max`` (N m, (nv,)) give is ``d_ddot0[p] + sum_i
-    max(w_i (tau_min - h)_i, w_i (tau_max - h)_i)`` with ``w = M^-1 rows[p]`` (``M``: the
-    mass matrix, only its upper triangle read, as Pinocchio's ``crba`` fills it; ``h``: the
-    bias torque, N m). ``out[p]`` is ``share`` of it, within ``[BRAKING_MIN, b_max]``: the
-    deceleration the pair can count on at this state, the other rows needing torque too.
-    ``work`` ((nv + 1, nv), preallocated) holds the Cholesky factor of ``M`` and one vector.
-    """
-    n = h.shape[0]
-    L, w = work[:n], work[n]
-    for j in range(n):  # Cholesky M = L L^T, from the upper triangle (n <= 7: a few flops)
-        for i in range(j, n):
-            acc = M[j, i]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = math.sqrt(acc) if i == j else acc / L[j, j]
-    for p in range(rows.shape[0]):
-        for i in range(n):  # L y = rows[p]
-            acc = rows[p, i]
-            for k in range(i):
-                acc -= L[i, k] * w[k]
-            w[i] = acc / L[i, i]
-        for i in range(n - 1, -1, -1):  # L^T w = y
-            acc = w[i]
-            for k in range(i + 1, n):
-                acc -= L[k, i] * w[k]
-            w[i] = acc / L[i, i]
-        best = d_ddot0[p]
-        for i in range(n):
-            best += max(w[i] * (tau_min[i] - h[i]), w[i] * (tau_max[i] - h[i]))
-        out[p] = min(b_max, max(share * best, BRAKING_MIN))
 
 
 @njit(cache=True, nogil=True)

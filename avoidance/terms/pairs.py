@@ -18,6 +18,7 @@ import numpy as np
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.terms import formulas
+from avoidance.terms.braking import braking_scratch_shape
 
 __all__ = ["Braking", "KnotPairs", "PairNames", "PairTerms", "knot_pairs", "pair_terms"]
 
@@ -100,6 +101,9 @@ class Braking:
         tau_max: Its upper limits (N m), (nv,).
         b_max: The largest deceleration a pair is given (m/s^2).
         share: The share of the torque limits' deceleration a pair counts on (0, 1].
+        a_lo: The joints' lowest accelerations (rad/s^2), (nv,), as their limits' rows bound
+            them; None: no bound.
+        a_hi: Their highest (rad/s^2), (nv,); None: no bound.
     """
 
     M: np.ndarray
@@ -108,12 +112,17 @@ class Braking:
     tau_max: np.ndarray
     b_max: float
     share: float
+    a_lo: np.ndarray | None = None
+    a_hi: np.ndarray | None = None
 
     def of(self, rows: np.ndarray, d_ddot0: np.ndarray) -> np.ndarray:
         """Each pair's deceleration (m/s^2), (P,), for its row ``g J`` and ``d_ddot0``."""
-        out, work = np.empty(len(d_ddot0)), np.empty((len(self.h) + 1, len(self.h)))
+        n = len(self.h)
+        out, work = np.empty(len(d_ddot0)), np.zeros(braking_scratch_shape(n))
+        lo = np.full(n, -np.inf) if self.a_lo is None else self.a_lo
+        hi = np.full(n, np.inf) if self.a_hi is None else self.a_hi
         args = (self.M, self.h, self.tau_min, self.tau_max, rows, d_ddot0)
-        formulas.braking_decelerations(*args, self.b_max, self.share, work, out)
+        formulas.braking_decelerations(*args, self.b_max, self.share, lo, hi, work, out)
         return out
 
 

@@ -19,7 +19,8 @@ from avoidance.collision import CapsulePairs
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.workspace import OSQP_INFINITY
-from avoidance.terms.formulas import braking_peak
+from avoidance.terms.braking import braking_scratch_shape
+from avoidance.terms.formulas import braking_peak, joint_barrier_lower, joint_barrier_upper
 from avoidance.terms.nullspace import clearance_gradient
 from avoidance.terms.pairs import Braking, pair_terms
 from avoidance.terms.tasks import TaskTargets
@@ -75,7 +76,8 @@ class FusedFill:
         self.state = np.zeros(Pn, dtype=np.int8)
         self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
         self.brake = np.zeros(Pn)  # each pair's braking deceleration, m/s^2
-        self.brake_work = np.zeros((n + 1, n))  # its Cholesky factor of M and one vector
+        self.brake_work = np.zeros(braking_scratch_shape(n))  # its linear program's scratch
+        self.joints = np.zeros((2, n))  # the joints' acceleration bounds (rad/s^2)
         self.brake_last = np.zeros(Pn)  # the last tick's b (m/s^2; 0: none yet)
         self.last_time = -np.inf  # the last tick's time (s)
         self._constants(s)
@@ -247,7 +249,8 @@ class FusedFill:
         self.last_time = t
         self._point_pairs(t)
         merge = None if self.setup.collision is None else self._geometry_pairs(t)
-        asm, bounds, work = self.asm, self.torque_bounds, self.brake_work
+        asm, bounds, work, fr = self.asm, self.torque_bounds, self.brake_work, self.frames
+        kernels.joint_bounds(fr.q, fr.v, self.qc, self.limits, self.flat, self.joints)
         on, nearest = kernels.pair_bounds(
             self.d,
             self.dd,
@@ -256,6 +259,7 @@ class FusedFill:
             M,
             h,
             bounds,
+            self.joints,
             work,
             self.brake,
             self.brake_last,
@@ -315,6 +319,7 @@ class FusedFill:
             self.limits,
             self.torque_bounds,
             self.flat,
+            self.joints,
             asm.lower,
             asm.upper,
             self.A,
@@ -326,6 +331,22 @@ class FusedFill:
         return kernels.finish(
             M, a, h, y, self.n_pairs, self.qc, self.torque_bounds, self.state, tau
         )
+
+
+def joint_acceleration_bounds(q, v, fill: FusedFill, s: ReactiveSettings) -> tuple:
+    """The joint rows' acceleration bounds (rad/s^2), ``(lo, hi)`` each (nv,), with numpy.
+
+    What :func:`~controllers.online.kernels.joint_bounds` computes, for the tests' state.
+    """
+    q_min, q_max, v_max = fill.limits
+    dt = fill.setup.dt
+    lo, hi = (-v_max - v) / dt, (v_max - v) / dt
+    if fill.flat:
+        b0, b1 = s.joint_barrier_gains
+        low = np.minimum(joint_barrier_lower(q, v, q_min, b0, b1), hi)  # the velocity row
+        high = np.maximum(joint_barrier_upper(q, v, q_max, b0, b1), lo)  # caps the barrier
+        lo, hi = np.maximum(lo, low), np.minimum(hi, high)
+    return np.maximum(lo, -OSQP_INFINITY), np.minimum(hi, OSQP_INFINITY)
 
 
 def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> SimpleNamespace:
@@ -342,6 +363,7 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Sim
     M = pin.crba(model, data, q).copy()
     M = np.triu(M) + np.triu(M, 1).T
     h = pin.nonLinearEffects(model, data, q, v).copy()
+    joints = joint_acceleration_bounds(q, v, fill, s)
     rows = fr.point_frames
     pairs = pair_terms(
         fr.P[rows],
@@ -354,7 +376,9 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Sim
         activation=s.activation_distance,
         look_ahead=s.activation_time,
         half_inverse_b=0.5 / fill.pc["brake_b"][0],
-        braking=Braking(M, h, *fill.torque_bounds, *fill.pc[["brake_b", "brake_share"]][0]),
+        braking=Braking(
+            M, h, *fill.torque_bounds, *fill.pc[["brake_b", "brake_share"]][0], *joints
+        ),
     )
     x_ref, xd_ref, xdd_ref = cart
     J0, tool = fr.Jp[0], fr.P[0]

@@ -46,6 +46,7 @@ __all__ = [
     "QP_CONSTANTS",
     "finish",
     "frame_terms",
+    "joint_bounds",
     "joint_task_cost",
     "null_space_cost",
     "pair_bounds",
@@ -110,14 +111,15 @@ def wall_pairs(Jp, B, P, Pd, point_frames, walls, wall_offsets, gJ, d, dd, ddd):
 
 @njit(**_OPTIONS)
 def pair_bounds(
-    d, dd, ddd, gJ, M, h, torque_bounds, work, brake, last, constants, lower, upper, state
-):
+    d, dd, ddd, gJ, M, h, torque_bounds, joints, work, brake, last, constants, lower, upper, state
+):  # fmt: skip
     """The pair rows' lower bounds; returns (rows on, the smallest distance in m).
 
     First each pair's braking deceleration ``brake`` (m/s^2) from the torque limits
-    (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m; ``work`` (nv + 1,
-    nv) scratch): :func:`~avoidance.terms.formulas.braking_decelerations`, lowered to what it
-    falls to by the end of the pair's stop (``last``: the last tick's, (P,), m/s^2;
+    (``torque_bounds`` (2, nv), N m; ``M`` upper triangle read, ``h`` N m) and the joints'
+    acceleration bounds (``joints`` (2, nv), rad/s^2, as :func:`joint_bounds` fills them):
+    :func:`~avoidance.terms.braking.braking_decelerations` (``work``: its scratch), lowered to
+    what it falls to by the end of the pair's stop (``last``: the last tick's, (P,), m/s^2;
     :func:`~avoidance.terms.formulas.braking_along_stop`).
 
     A pair's row is on (``state`` 1, else 0) when its approach distance (with its stopping
@@ -128,7 +130,8 @@ def pair_bounds(
     """
     pc = constants[0]
     lo, hi = torque_bounds[0], torque_bounds[1]
-    braking_decelerations(M, h, lo, hi, gJ, ddd, _INF, pc["brake_share"], work, brake)
+    share = pc["brake_share"]
+    braking_decelerations(M, h, lo, hi, gJ, ddd, _INF, share, joints[0], joints[1], work, brake)
     braking_along_stop(brake, last, dd, pc["dt"], pc["brake_b"])
     half_inverse_b = 0.5 / pc["brake_b"]
     on = 0
@@ -236,7 +239,30 @@ def null_space_cost(v, d, gJ, min_distance, posture_error, constants, q):
 
 
 @njit(**_OPTIONS)
-def row_data(M, h, v, q, gJ, constants, limits, torque_bounds, position_limits, lower, upper, A):
+def joint_bounds(q, v, constants, limits, position_limits, out):
+    """Every joint's acceleration bounds (rad/s^2) into ``out`` (2, nv): its joint row's.
+
+    The tightest of the position barrier (``limits[0:2]``: q_min, q_max; when
+    ``position_limits``) and the next tick's velocity (``limits[2]``: v_max), within OSQP's
+    infinity. A joint so fast at a limit that its barrier asks more than the velocity row
+    lets it brake in one tick (the bounds would cross, and OSQP refuse them) brakes as hard as
+    that row allows.
+    """
+    qc = constants[0]
+    for c in range(v.shape[0]):
+        step = limits[2, c] * qc["inv_dt"]
+        lo, hi = -step - v[c] * qc["inv_dt"], step - v[c] * qc["inv_dt"]
+        if position_limits:
+            low = joint_barrier_lower(q[c], v[c], limits[0, c], qc["b0"], qc["b1"])
+            high = joint_barrier_upper(q[c], v[c], limits[1, c], qc["b0"], qc["b1"])
+            lo, hi = max(lo, min(low, hi)), min(hi, max(high, lo))
+        out[0, c], out[1, c] = max(lo, -_INF), min(hi, _INF)
+
+
+@njit(**_OPTIONS)
+def row_data(
+    M, h, v, q, gJ, constants, limits, torque_bounds, position_limits, joints, lower, upper, A
+):
     """The torque and joint rows' bounds and the constraint matrix, in place.
 
     Torque rows ``-tau_max - h <= M a <= tau_max - h`` (``torque_bounds`` (2, nv)); joint rows
@@ -245,18 +271,12 @@ def row_data(M, h, v, q, gJ, constants, limits, torque_bounds, position_limits, 
     + nv + 1): per column, its pair rows ``gJ``, its torque rows (``M``'s upper triangle read)
     and its joint row's 1. Bounds stay within OSQP's infinity.
     """
-    qc = constants[0]
     n, pairs = v.shape[0], gJ.shape[0]
+    joint_bounds(q, v, constants, limits, position_limits, joints)
     for c in range(n):
         lower[pairs + c] = max(torque_bounds[0, c] - h[c], -_INF)
         upper[pairs + c] = min(torque_bounds[1, c] - h[c], _INF)
-        step = limits[2, c] * qc["inv_dt"]
-        lo, hi = -step - v[c] * qc["inv_dt"], step - v[c] * qc["inv_dt"]
-        if position_limits:
-            lo = max(lo, joint_barrier_lower(q[c], v[c], limits[0, c], qc["b0"], qc["b1"]))
-            hi = min(hi, joint_barrier_upper(q[c], v[c], limits[1, c], qc["b0"], qc["b1"]))
-        lower[pairs + n + c] = max(lo, -_INF)
-        upper[pairs + n + c] = min(hi, _INF)
+        lower[pairs + n + c], upper[pairs + n + c] = joints[0, c], joints[1, c]
         for r in range(pairs):
             A[c, r] = gJ[r, c]
         for r in range(n):

@@ -160,7 +160,7 @@ class LocalSettings:
     tick_braking_deceleration: float = setting(100.0, "positive", "m/s^2")
     braking_share: float = setting(0.8, "fraction")
     planner_polish: bool = setting(False, "flag")
-    disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
+    disturbance_bandwidth: float = setting(150.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
     plan_geometry_pairs: int = setting(8, "count", low=0)
 
@@ -217,7 +217,11 @@ class ReactiveSettings:
             ``check_tolerance``).
         disturbance_bandwidth: Bandwidth of the disturbance observer (rad/s,
             :mod:`~controllers.online.observer`): the joint torque the model does not explain,
-            estimated and compensated in the torque and the torque rows; 0: off.
+            estimated and compensated in the torque and the torque rows; 0: off. 150 (a 7 ms
+            lag): on the mismatched plant the rows then see the friction of an arm that speeds
+            up in time to brake for it (at 50, 3 of 150 random CRS cases of the no-penetration
+            property went in with the look-ahead form, up to 9.5 mm; at 150, 1 by 0.7 mm), and
+            the deviations stay within the mismatch bounds (``benchmarks/robustness.py``).
         disturbance_limit: Bound on that estimate, as a fraction of each joint's torque limit.
     """
 
@@ -242,7 +246,7 @@ class ReactiveSettings:
     rho: float = setting(0.1, "positive")
     check_termination: int = setting(25, "count")
     violation_tolerance: float = setting(1e-3, "positive")
-    disturbance_bandwidth: float = setting(50.0, "nonnegative", "rad/s")
+    disturbance_bandwidth: float = setting(150.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
 
     def __post_init__(self) -> None:
