@@ -35,7 +35,7 @@ _TOL = 1e-9
 
 def braking_scratch_shape(nv: int) -> tuple[int, int]:
     """The shape of :func:`braking_decelerations`'s ``work`` for ``nv`` joints."""
-    return (2 * nv + 8, 2 * nv)
+    return (2 * nv + 9, 2 * nv)
 
 
 @njit(cache=True, nogil=True)
@@ -55,6 +55,7 @@ def braking_decelerations(
     n = h.shape[0]
     L, w, rhs, a = work[:n, :n], work[2 * n + 5, :n], work[2 * n + 6, :n], work[2 * n + 7, :n]
     _cholesky(M, L)
+    inverse = False  # M^-1 in work[:n, n:], made once a program needs it
     for p in range(rows.shape[0]):
         _solve(L, rows[p], w)  # M^-1 (g J)^T: the objective in the torques
         best, unbounded, boxed = d_ddot0[p], False, True
@@ -69,7 +70,10 @@ def braking_decelerations(
             continue
         _solve(L, rhs, a)
         if boxed and _outside(a, a_lo, a_hi) > _TOL:
-            best = _with_joint_rows(L, h, tau_min, tau_max, w, d_ddot0[p], a_lo, a_hi, work, best)
+            if not inverse:
+                _inverse(L, work[2 * n + 6, :n], work[:n, n:])
+                inverse = True
+            best = _with_joint_rows(h, tau_min, tau_max, w, d_ddot0[p], a_lo, a_hi, work, best)
         out[p] = min(b_max, max(share * best, BRAKING_MIN))
 
 
@@ -102,6 +106,18 @@ def _solve(L, b, x):
 
 
 @njit(cache=True, nogil=True)
+def _inverse(L, col, inv):
+    """``inv = (L L^T)^-1`` column by column (``col``: scratch)."""
+    n = col.shape[0]
+    for j in range(n):
+        for i in range(n):
+            col[i] = 1.0 if i == j else 0.0
+        _solve(L, col, col)
+        for i in range(n):
+            inv[i, j] = col[i]
+
+
+@njit(cache=True, nogil=True)
 def _outside(a, a_lo, a_hi):
     """How far the accelerations ``a`` are out of ``[a_lo, a_hi]`` at most (rad/s^2)."""
     worst = 0.0
@@ -111,35 +127,34 @@ def _outside(a, a_lo, a_hi):
 
 
 @njit(cache=True, nogil=True)
-def _with_joint_rows(L, h, tau_min, tau_max, w, d_ddot0, a_lo, a_hi, work, torques_only):
+def _with_joint_rows(h, tau_min, tau_max, w, d_ddot0, a_lo, a_hi, work, torques_only):
     """The program's optimum by the dual simplex from the box's vertex (module docstring).
 
     Variables ``x = (tau', r)`` (2 nv), ``tau' = M a`` within the torque limits less ``h``
     and ``r = M^-1 tau' = a`` within the joint rows' bounds; the table ``T`` (rows n..2n-1 of
     ``work``) holds ``x_basis + T x = 0`` (identity on the basic columns), ``d`` the reduced
-    costs. Returns ``torques_only`` (the box's optimum) where the joint rows cannot be met.
+    costs; ``M^-1`` is in ``work[:n, n:]``. Returns ``torques_only`` (the box's optimum) where
+    the joint rows cannot be met.
     """
     n, N = h.shape[0], 2 * h.shape[0]
     T, d, x = work[n : 2 * n], work[2 * n], work[2 * n + 1]
-    lb, ub, basis = work[2 * n + 2], work[2 * n + 3], work[2 * n + 4]
-    col = work[2 * n + 6, :n]
+    lb, ub, basis, basic = work[2 * n + 2], work[2 * n + 3], work[2 * n + 4], work[2 * n + 8]
+    inv = work[:n, n:]
     for j in range(n):  # T = [-M^-1 | I]: r - M^-1 tau' = 0
         for i in range(n):
-            col[i] = 1.0 if i == j else 0.0
-        _solve(L, col, col)
-        for i in range(n):
-            T[i, j] = -col[i]
+            T[i, j] = -inv[i, j]
             T[i, n + j] = 1.0 if i == j else 0.0
         lb[j], ub[j] = tau_min[j] - h[j], tau_max[j] - h[j]
         lb[n + j], ub[n + j] = a_lo[j], a_hi[j]
         d[j], d[n + j] = w[j], 0.0
         x[j] = ub[j] if w[j] > 0.0 else lb[j]  # nonbasic at the bound its cost picks
         basis[j] = n + j
+        basic[j], basic[n + j] = 0.0, 1.0
     for _ in range(4 * N):  # a few pivots in practice; the cap keeps the tick bounded
         for i in range(n):  # the basic values from the nonbasic ones
             acc = 0.0
             for k in range(N):
-                if not _is_basic(basis, k, n):
+                if basic[k] == 0.0:
                     acc -= T[i, k] * x[k]
             x[int(basis[i])] = acc
         row, gap = -1, _TOL
@@ -154,7 +169,7 @@ def _with_joint_rows(L, h, tau_min, tau_max, w, d_ddot0, a_lo, a_hi, work, torqu
         below = x[leaving] < lb[leaving]
         enter, ratio = -1, math.inf
         for k in range(N):  # the dual ratio test: the entering variable keeps d's signs
-            if _is_basic(basis, k, n) or abs(T[row, k]) <= _TOL:
+            if basic[k] != 0.0 or abs(T[row, k]) <= _TOL:
                 continue
             at_upper = x[k] >= ub[k]
             if (T[row, k] < 0.0) != at_upper if below else (T[row, k] > 0.0) != at_upper:
@@ -166,18 +181,11 @@ def _with_joint_rows(L, h, tau_min, tau_max, w, d_ddot0, a_lo, a_hi, work, torqu
         _pivot(T, d, row, enter)
         x[leaving] = lb[leaving] if below else ub[leaving]
         basis[row] = enter
+        basic[enter], basic[leaving] = 1.0, 0.0
     best = d_ddot0
     for j in range(n):
         best += w[j] * x[j]
     return best
-
-
-@njit(cache=True, nogil=True)
-def _is_basic(basis, k, n):
-    for i in range(n):
-        if int(basis[i]) == k:
-            return True
-    return False
 
 
 @njit(cache=True, nogil=True)
