@@ -24,6 +24,8 @@ import math
 
 from numba import njit
 
+from avoidance.cholesky import cholesky, cholesky_inverse, cholesky_solve
+
 __all__ = ["BRAKING_MIN", "braking_decelerations", "braking_scratch_shape"]
 
 #: The smallest braking deceleration (m/s^2) a pair is given, where the torque limits leave it
@@ -54,10 +56,10 @@ def braking_decelerations(
     """
     n = h.shape[0]
     L, w, rhs, a = work[:n, :n], work[2 * n + 5, :n], work[2 * n + 6, :n], work[2 * n + 7, :n]
-    _cholesky(M, L)
+    cholesky(M, L)
     inverse = False  # M^-1 in work[:n, n:], made once a program needs it
     for p in range(rows.shape[0]):
-        _solve(L, rows[p], w)  # M^-1 (g J)^T: the objective in the torques
+        cholesky_solve(L, rows[p], w)  # M^-1 (g J)^T: the objective in the torques
         best, unbounded, boxed = d_ddot0[p], False, True
         for i in range(n):  # the box's vertex, and its accelerations M^-1 (tau* - h)
             tau = tau_max[i] if w[i] > 0.0 else tau_min[i]
@@ -68,53 +70,13 @@ def braking_decelerations(
         if unbounded:  # a joint without a torque limit: as much as the cap
             out[p] = b_max
             continue
-        _solve(L, rhs, a)
+        cholesky_solve(L, rhs, a)
         if boxed and _outside(a, a_lo, a_hi) > _TOL:
             if not inverse:
-                _inverse(L, work[2 * n + 6, :n], work[:n, n:])
+                cholesky_inverse(L, work[2 * n + 6, :n], work[:n, n:])
                 inverse = True
             best = _with_joint_rows(h, tau_min, tau_max, w, d_ddot0[p], a_lo, a_hi, work, best)
         out[p] = min(b_max, max(share * best, BRAKING_MIN))
-
-
-@njit(cache=True, nogil=True)
-def _cholesky(M, L):
-    """``L L^T = M`` (its upper triangle read), into the lower triangle of ``L``."""
-    n = M.shape[0]
-    for j in range(n):
-        for i in range(j, n):
-            acc = M[j, i]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = math.sqrt(acc) if i == j else acc / L[j, j]
-
-
-@njit(cache=True, nogil=True)
-def _solve(L, b, x):
-    """``x = (L L^T)^-1 b`` (``x`` may be ``b``)."""
-    n = b.shape[0]
-    for i in range(n):
-        acc = b[i]
-        for k in range(i):
-            acc -= L[i, k] * x[k]
-        x[i] = acc / L[i, i]
-    for i in range(n - 1, -1, -1):
-        acc = x[i]
-        for k in range(i + 1, n):
-            acc -= L[k, i] * x[k]
-        x[i] = acc / L[i, i]
-
-
-@njit(cache=True, nogil=True)
-def _inverse(L, col, inv):
-    """``inv = (L L^T)^-1`` column by column (``col``: scratch)."""
-    n = col.shape[0]
-    for j in range(n):
-        for i in range(n):
-            col[i] = 1.0 if i == j else 0.0
-        _solve(L, col, col)
-        for i in range(n):
-            inv[i, j] = col[i]
 
 
 @njit(cache=True, nogil=True)
