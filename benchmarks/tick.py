@@ -10,7 +10,8 @@ of each are warm-up and are not counted.
 
 - ``ReactiveAvoidance`` (the single-step form, the form pink and mink have): its phases as the
   controller times them (``phase_times``: kinematics and Jacobians, distances and rows, QP data,
-  OSQP update, OSQP solve as Python sees it; OSQP's own solve timer beside it; the rest:
+  OSQP update, OSQP solve as Python sees it (the unconstrained optimum's step on the ticks it
+  answers, OSQP then not called: update 0); OSQP's own solve timer beside it; the rest:
   acceptance, torque, diagnostics), the whole tick without and with input validation, and the
   bare Pinocchio work of the tick for reference.
 - ``LocalAvoidance`` (the look-ahead form at two rates, ``planner="worker"``: a plan over 16

@@ -67,10 +67,10 @@ def _controller(form: str, sc):
     if form == "local":
         return robot, HorizonAvoidance(robot, settings=sc.settings, **kw)
     # the QP as recorded at cdf77e7, before the disturbance observer (its estimate, tiny on the
-    # exact plant, moves h; it is tested on its own in test_plants.py)
-    return robot, ReactiveAvoidance(
-        robot, settings=ReactiveSettings(disturbance_bandwidth=0.0), **kw
-    )
+    # exact plant, moves h; it is tested on its own in test_plants.py); handed to OSQP every
+    # tick (the unconstrained optimum, when it holds, is tested in test_unconstrained.py)
+    settings = ReactiveSettings(disturbance_bandwidth=0.0, unconstrained_first=False)
+    return robot, ReactiveAvoidance(robot, settings=settings, **kw)
 
 
 def _close(new: np.ndarray, old: np.ndarray) -> float:

@@ -290,6 +290,8 @@ def test_solver_exception_then_the_single_step_rung_and_its_own_ladder():
     fault = fakes.error("injected fault")
     make = fakes.factory(main=fault)
     ctl = HorizonAvoidance(robot, obstacles=[WALL], kp=95.0, workspace=make)
+    rung = ctl.single_step  # its OSQP on every tick, so that the fault below is met
+    rung.s = replace(rung.s, unconstrained_first=False)
     x = np.array([0.2, 0.1, 0.0])
     ctl.torque(q, v, x)
     assert ctl.diagnostics["fallback"] == "single-step"

@@ -345,7 +345,9 @@ def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
 @pytest.mark.parametrize("fault", ["raise", "max_iter"])
 def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     wall = Wall((1, 0, 0), 0.3)
-    settings = ReactiveSettings(max_iter=1) if fault == "max_iter" else None
+    settings = ReactiveSettings(max_iter=1, unconstrained_first=False)  # OSQP every tick
+    if fault == "raise":
+        settings = ReactiveSettings(unconstrained_first=False)
     make = fakes.factory(
         main=fakes.error("solver raised RuntimeError: injected") if fault == "raise" else None
     )
@@ -368,7 +370,10 @@ def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
 def test_the_brake_is_damped_gravity_compensation(planar):
     """Both QPs fail: the torque is h - M (k v), within the limits."""
     make = fakes.factory(main=fakes.error(), relaxed=fakes.error("relaxed too"))
-    ctl = ReactiveAvoidance(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make)
+    every = fakes.osqp_every_tick(ReactiveAvoidance)
+    ctl = ReactiveAvoidance(
+        planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make, **every
+    )
     q, v = np.array([-1.1, 2.3]), np.array([0.4, -0.3])
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     expected = planar.nonlinear_effects(q, v) - planar.mass_matrix(q) @ (20.0 * v)

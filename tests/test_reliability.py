@@ -323,7 +323,8 @@ def test_a_forced_non_solved_status_falls_back_in_the_same_tick(planar, form):
     """Both forms: the solver 'solves', but reports an infeasible status: never trusted."""
     q, v, x = np.array([-1.1, 2.3]), np.zeros(2), [0.2, 0.0, 0.0]
     make = fakes.factory(main=fakes.status(3))  # primal infeasible, whatever was solved
-    ctl = form(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make)
+    every = fakes.osqp_every_tick(form)
+    ctl = form(planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make, **every)
     assert np.all(np.isfinite(ctl.torque(q, v, x)))
     assert ctl.diagnostics["fallback"] != "qp"
     assert "infeasible" in ctl.diagnostics["primary_status"]
@@ -339,7 +340,7 @@ def test_ctrl_c_during_an_osqp_solve_stops_the_controller(planar, form):
     The solve is made to run for seconds (no termination check, 10^8 iterations), so the
     signal sent 0.3 s in lands inside it."""
     wall = Wall((1.0, 0.0, 0.0), 0.3)
-    ctl = form(planar, obstacles=[wall], kp=95.0, kv=19.5)
+    ctl = form(planar, obstacles=[wall], kp=95.0, kv=19.5, **fakes.osqp_every_tick(form))
     q = np.array([-1.186399552299, 2.372799104599])
     ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])  # set up and warm
     ctl.workspace.update_settings(max_iter=10**8, check_termination=0)
@@ -391,7 +392,8 @@ def test_a_ctrl_c_from_the_workspace_reaches_the_caller(planar, form):
         raise KeyboardInterrupt
 
     make = fakes.factory(main=interrupted)
-    ctl = form(planar, obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0, workspace=make)
+    every = fakes.osqp_every_tick(form)
+    ctl = form(planar, obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0, workspace=make, **every)
     q = np.array([-1.186399552299, 2.372799104599])
     with pytest.raises(KeyboardInterrupt):
         ctl.torque(q, np.zeros(2), [0.75, 0.0, 0.0])

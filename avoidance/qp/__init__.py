@@ -7,6 +7,8 @@
 - :mod:`~avoidance.qp.workspace`: the persistent OSQP solver and its typed result;
 - :mod:`~avoidance.qp.active_set`: DAQP's dual active-set solver behind the same API, for the
   relaxed QP (``default_workspace``: the controllers' default factory);
+- :mod:`~avoidance.qp.unconstrained`: the cost's own minimum, the QP's exact answer when it
+  holds every row (a tick whose rows are all slack needs no solver);
 - :mod:`~avoidance.qp.sparse`: CSC matrices whose values are rewritten in place.
 """
 
@@ -15,12 +17,14 @@ from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.pieces import Cost, Entries, Rows, Soft, Tightest
 from avoidance.qp.relaxed import RelaxedOutcome, RelaxedProblem
 from avoidance.qp.sparse import csc_with_map
+from avoidance.qp.unconstrained import UnconstrainedOptimum
 from avoidance.qp.variables import Block, Variables
 from avoidance.qp.workspace import (
     OSQP_INFINITY,
     SOLVED,
     SOLVER_ERROR,
     STATUS_NAMES,
+    UNCONSTRAINED,
     OsqpWorkspace,
     SolveResult,
     Workspace,
@@ -34,6 +38,7 @@ __all__ = [
     "SOLVED",
     "SOLVER_ERROR",
     "STATUS_NAMES",
+    "UNCONSTRAINED",
     "ActiveSetWorkspace",
     "Assembly",
     "Block",
@@ -46,6 +51,7 @@ __all__ = [
     "Soft",
     "SolveResult",
     "Tightest",
+    "UnconstrainedOptimum",
     "Variables",
     "Workspace",
     "WorkspaceFactory",

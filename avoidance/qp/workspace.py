@@ -33,6 +33,7 @@ __all__ = [
     "SOLVED_INACCURATE",
     "SOLVER_ERROR",
     "STATUS_NAMES",
+    "UNCONSTRAINED",
     "OsqpWorkspace",
     "SolveResult",
     "Workspace",
@@ -47,7 +48,10 @@ SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
 SOLVED_INACCURATE = int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 #: The status of a solve whose solver raised an exception (``SolveResult.error`` says what).
 SOLVER_ERROR = -1
-#: Every status, in OSQP's own words.
+#: Not OSQP's: the cost's own minimum held every row, so it is the QP's answer exactly, with
+#: every multiplier 0, and no solver ran (:mod:`avoidance.qp.unconstrained`).
+UNCONSTRAINED = 100
+#: Every status, in OSQP's own words (and :data:`UNCONSTRAINED`'s).
 STATUS_NAMES = {
     1: "solved",
     2: "solved inaccurate",
@@ -61,6 +65,7 @@ STATUS_NAMES = {
     10: "interrupted by user",
     11: "unsolved",
     SOLVER_ERROR: "solver error",
+    UNCONSTRAINED: "unconstrained optimum",
 }
 
 

@@ -19,11 +19,13 @@ look-ahead), on the acceleration level, with hard rows. Its pieces (:meth:`piece
 
 The tick is written for speed: frame ids resolved once (:class:`~.frames.PointFrames`), one
 Pinocchio pass for every point's Jacobian and acceleration, the arithmetic in compiled calls
-(:mod:`controllers.online.kernels`) writing the assembly's buffers in place, fixed sparsity,
-OSQP's C solver updated in place and warm-started from the previous tick. A *solved* answer is
-trusted to OSQP's tolerance, any other is checked row by row; should it fail, the ladder goes on
-in the same tick: ``"relaxed"`` (:mod:`avoidance.qp.relaxed`: distance and joint rows softened,
-the rows in conflict reported) and then ``"brake"``.
+(:mod:`controllers.online.kernels`) writing the assembly's buffers in place, fixed sparsity.
+When the cost's own minimum holds every row it is the answer, exactly, and OSQP is not called
+(:mod:`~controllers.online.solver`); else OSQP's C solver is updated in place and warm-started
+from the last answer. A *solved* answer is trusted to OSQP's tolerance, any other is checked
+row by row; should it fail, the ladder goes on in the same tick: ``"relaxed"``
+(:mod:`avoidance.qp.relaxed`: distance and joint rows softened, the rows in conflict
+reported) and then ``"brake"``.
 
 For a look-ahead that brakes in time for what comes (and tracks far better near walls), use
 :class:`~controllers.LocalAvoidance`; this class trades that for a tick of tens of microseconds.
@@ -42,7 +44,7 @@ from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import Assembly, Block, RelaxedProblem, Soft, Tightest, Variables
 from avoidance.qp.active_set import default_workspace
-from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, WorkspaceFactory
+from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, UNCONSTRAINED, WorkspaceFactory
 from avoidance.terms import (
     AccelerationTask,
     BrakingApproach,
@@ -64,6 +66,7 @@ from controllers.online.fused import FusedFill
 from controllers.online.observer import make_observer
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.solver import TickSolver
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
@@ -107,7 +110,8 @@ class ReactiveAvoidance(OnlineController):
         assembly: The QP (:class:`~avoidance.qp.Assembly`), its buffers filled by the kernels.
     """
 
-    #: The phases timed in :attr:`phase_times`.
+    #: The phases timed in :attr:`phase_times`; on a tick the unconstrained optimum answers,
+    #: ``osqp_update`` is 0 and ``osqp_solve`` is that step's time.
     PHASES = ("kinematics", "distances", "qp_build", "osqp_update", "osqp_solve", "torque")
 
     def __init__(
@@ -156,6 +160,7 @@ class ReactiveAvoidance(OnlineController):
         args = (s.disturbance_bandwidth, s.disturbance_limit, self.n, self.dt, self.torque_limit)
         self.observer = make_observer(*args)
         self.workspace, self.relaxed = _workspaces(workspace, self.assembly, self.a, self.s)
+        self.solver = TickSolver(self.assembly, self.workspace)
         self.phase_times = np.zeros(len(self.PHASES))
         self.acceleration = np.zeros(self.n)
         self._compile()
@@ -177,7 +182,12 @@ class ReactiveAvoidance(OnlineController):
         self.fill.qp(q, zero, M, h, ("tool", (zero3, zero3, zero3)), np.inf, zero)
         self.fill.qp(q, zero, M, h, ("joint", (q, zero, zero)), np.inf, zero)
         self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
+        self.solver.unconstrained()
+        self.solver.reset()
         self.fill.forget()
+        if self.observer is not None:
+            self.observer.correct(M, h, zero, 0.0)
+            self.observer.reset()
 
     def __repr__(self) -> str:
         return (
@@ -187,7 +197,7 @@ class ReactiveAvoidance(OnlineController):
 
     def reset(self) -> None:
         """Forget the warm start and the posture seen (a new motion)."""
-        self.workspace.warm_start(self._zero, np.zeros(self.n_rows))
+        self.solver.reset()
         self.posture = self._posture_given
         self.ticks = 0
         self.fill.forget()
@@ -248,9 +258,11 @@ class ReactiveAvoidance(OnlineController):
         if not self.fill.fused:  # pieces added after the kernels' own fill themselves
             self.fill.extras(q, v, t, M, h, self.acceleration)
         t3 = perf_counter()
-        self.workspace.update(*self.fill.data)
-        t4 = perf_counter()
-        result = self.workspace.solve()
+        result = self.solver.unconstrained() if self.s.unconstrained_first else None
+        if result is None:
+            result, t4 = self.solver.osqp(self.fill.data, self.acceleration)
+        else:
+            t4 = t3  # no update: the unconstrained answer's time counts as the solve's
         t5 = perf_counter()
         tau, t6 = self._answer(result, M, h, v, started, (rows_on, nearest, task_error))
         self._phases(started, t1, t2, t3, t4, t5, t6)
@@ -274,7 +286,8 @@ class ReactiveAvoidance(OnlineController):
         distance, task error)``.
         """
         rows_on, nearest, task_error = tick
-        if result.status == SOLVED:
+        solved = result.status == SOLVED or result.status == UNCONSTRAINED
+        if solved:
             ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, ()
         else:
             ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
@@ -307,11 +320,10 @@ class ReactiveAvoidance(OnlineController):
         self.failures["qp"] += 1
         self.ticks += 1
         t6 = perf_counter()
-        solved = result.status == SOLVED
         self._tick = (
             0,
             "qp",
-            "solved" if solved else result.name,
+            result.name,
             "",
             result.iterations,
             result.solve_time,

@@ -36,9 +36,11 @@ class TickReport(Mapping):
     Attributes:
         status: The level used, an index into :data:`FALLBACKS`.
         fallback: Its name.
-        osqp_status: The status of the last solve (OSQP's words, or the solver's error).
+        osqp_status: The status of the last solve (OSQP's words, or the solver's error);
+            ``"unconstrained optimum"`` on a single-step tick whose cost's own minimum held
+            every row (its exact answer: OSQP was not called; :mod:`avoidance.qp.unconstrained`).
         primary_status: Why the QP itself was not used ("" on a ``"qp"`` tick).
-        iterations: OSQP iterations of the tick's solves.
+        iterations: OSQP iterations of the tick's solves (0 when OSQP was not called).
         solve_time: OSQP's own solve time (and polish) of the tick's solves (s), without the
             update (in 0.1 the look-ahead form's included it).
         update_time: OSQP's own update time before the QP's solve (s): the KKT

@@ -223,6 +223,10 @@ class ReactiveSettings:
             property went in with the look-ahead form, up to 9.5 mm; at 150, 1 by 0.7 mm), and
             the deviations stay within the mismatch bounds (``benchmarks/robustness.py``).
         disturbance_limit: Bound on that estimate, as a fraction of each joint's torque limit.
+        unconstrained_first: Try the cost's own minimum before OSQP: when it holds every row it
+            is the QP's answer exactly (every multiplier 0; ``diagnostics["osqp_status"]`` is
+            ``"unconstrained optimum"``) and OSQP is neither updated nor run that tick
+            (:mod:`avoidance.qp.unconstrained`). False: OSQP every tick.
     """
 
     nullspace_weight: float = setting(1e-4, "positive")
@@ -248,6 +252,7 @@ class ReactiveSettings:
     violation_tolerance: float = setting(1e-3, "positive")
     disturbance_bandwidth: float = setting(150.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
+    unconstrained_first: bool = setting(True, "flag")
 
     def __post_init__(self) -> None:
         check_settings(self)
