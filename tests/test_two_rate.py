@@ -28,6 +28,7 @@ from controllers import (
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
+from controllers.online.planners import LIVENESS_CALLS
 from robots.errors import InvalidParameter
 
 WALL = Wall((1.0, 0.0, 0.0), 0.3)
@@ -129,7 +130,8 @@ def test_a_killed_planner_worker_is_reported_and_restarted(planar, mode):
             a = pin.aba(planar.model, planar.data, q, v, tau)
             q, v, t = q + DT * v + 0.5 * DT * DT * a, v + DT * a, t + DT
         assert ctl.runner.restarts == 1
-        assert any(s.startswith("restarted: the planner process died") for s in statuses)
+        died = [k for k, s in enumerate(statuses) if s.startswith("restarted: the planner")]
+        assert died and died[0] - 100 <= LIVENESS_CALLS  # noticed within the calls promised
         assert np.isfinite(ages[-1])  # plans again after the restart
         assert ctl.diagnostics["fallback"] == "qp"
     finally:
@@ -288,3 +290,52 @@ def test_controllers_run_with_the_worker_stops_it_and_checks_its_argument():
     assert b.metrics["max_plan_age"] <= 0.019 + 1e-9
     with pytest.raises(InvalidParameter, match="planner"):
         run("fig4_12", planner="threads")
+
+
+def test_no_tick_compiles_anything_in_a_fresh_process():
+    """Every compiled kernel a tick calls is compiled (or loaded) when the controller is made.
+
+    In a fresh interpreter, numba's dispatchers are watched through the ticks of both forms,
+    tracking a plan (made inline, and in the worker process) and not, with the disturbance
+    observer on: a kernel first compiled in a tick costs it 10-300 ms, hundreds of a 1 kHz
+    loop's deadlines (a plan from the worker with other array flags than an inline one would
+    need a second compilation).
+    """
+    import json
+    import subprocess
+    import sys
+
+    script = """
+import json, sys
+import numpy as np
+import numba.core.dispatcher as dispatcher
+import robots
+from avoidance import Wall
+from avoidance.paths import Line
+from controllers import LocalAvoidance, ReactiveAvoidance
+r = robots.load("planar_2link")
+q = r.analytic.ik_branch(np.array([0.45, 0.2, 0.0]), "plus")
+common = dict(obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0,
+              reference=Line((0.45, 0.2, 0.0), (0.25, 0.3, 0.0), 1.0))
+local = LocalAvoidance(r, **common)
+worker = LocalAvoidance(r, **common, planner="worker")
+reactive = ReactiveAvoidance(r, **common)
+seen = []
+compile_for_args = dispatcher._DispatcherBase._compile_for_args
+def watched(self, *args, **kwargs):
+    seen.append(self.py_func.__name__)
+    return compile_for_args(self, *args, **kwargs)
+dispatcher._DispatcherBase._compile_for_args = watched
+for ctl in (local, worker, reactive):
+    for k in range(40):
+        ctl.torque(q, np.zeros(2), t=k * 1e-3)
+ages = [local.diagnostics["plan_age"], worker.diagnostics["plan_age"]]
+worker.close()
+json.dump({"compiled": seen, "plan_age": max(ages)}, sys.stdout)
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=300
+    )
+    out = json.loads(done.stdout)
+    assert out["plan_age"] < 0.05  # the last ticks tracked a plan
+    assert out["compiled"] == []

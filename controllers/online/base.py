@@ -24,6 +24,8 @@ from robots.validate import as_scalar, as_vector
 
 __all__ = ["OnlineController"]
 
+_NO_REFERENCE = (None, None, None)  # a reference the form samples itself
+
 
 class OnlineController:
     """The base of the on-line forms (see the module docstring).
@@ -132,6 +134,8 @@ class OnlineController:
         Raises:
             InvalidParameter: a bad input, or no reference at all.
         """
+        if not (check or sample) and q_ref is None and x_ref is None and self.reference is not None:
+            return q, v, t, False, _NO_REFERENCE, _NO_REFERENCE  # the loop's common call
         r = self.robot
         if check:
             q, v = r.check_configuration(q), r.check_velocity(v)

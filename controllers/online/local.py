@@ -41,7 +41,7 @@ from avoidance.qp.workspace import prefixed_roles
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
-from controllers.online.plan import JointPlan, PlanRequest, sampled_by_addition
+from controllers.online.plan import JointPlan, PlanRequest, tracking
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import TickReport
@@ -157,9 +157,7 @@ class LocalAvoidance(OnlineController):
         self.assembly, self.model = self.tick.assembly, self.tick.model
         self.failures = self.tick.failures
         self.runner = make_planner(planner, self.planner)
-        self._gains = (float(self.s.tracking_kp), float(self.s.tracking_kv))
-        self._flat = sampled_by_addition(self.model)
-        self._a_track = np.zeros(self.model.nv)
+        self._gains, self._flat, self._a_track = tracking(self.model, self.s, self.planner.horizon)
         self._forget()
 
     def _check_schedule(self) -> None:

@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from controllers.online import kernels
 
-__all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition"]
+__all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition", "tracking"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,13 +132,34 @@ class JointPlan:
         model's Lie group (:meth:`sample`).
         """
         if flat:
-            s = self.offset(t)
+            s = min(max(t - self.t0, 0.0), self.duration)  # self.offset(t), inline: each tick
             kernels.plan_task(
                 self.stage_starts, self.a, self.dq, self.vel, self.q0, s, q, v, kp, kv, out
             )
             return out
         q_p, v_p, a_p = self.sample(model, t)
         return a_p + kv * (v_p - v) + kp * pin.difference(model, q, q_p)
+
+
+def tracking(model: pin.Model, s: Any, horizon: Any) -> tuple[tuple, bool, np.ndarray]:
+    """What a tick tracking plans needs: ``((kp, kv), flat, out)``, its kernel compiled now.
+
+    ``s`` holds ``tracking_kp`` (1/s^2) and ``tracking_kv`` (1/s) (a
+    :class:`~controllers.LocalSettings`); ``flat`` is :func:`sampled_by_addition`; ``out`` the
+    task's buffer (nv,). A plan at rest over ``horizon``'s stages is tracked once, so that the
+    first tick with a plan pays no compilation (numba compiles the kernel, or loads it from
+    its cache, in its first call: some hundred milliseconds in a fresh process); every plan,
+    inline or from the worker, has the same array types as this one.
+    """
+    gains, flat, out = (
+        (float(s.tracking_kp), float(s.tracking_kv)),
+        sampled_by_addition(model),
+        np.zeros(model.nv),
+    )
+    rest = (pin.neutral(model), np.zeros(model.nv))
+    plan = JointPlan.from_stages(0.0, *rest, horizon.h, np.zeros((horizon.N, model.nv)), 0.0)
+    plan.tracking_task(model, flat, *rest, 0.0, *gains, out)
+    return gains, flat, out
 
 
 def sampled_by_addition(model: pin.Model) -> bool:

@@ -18,9 +18,11 @@ The worker and the loop exchange flat float arrays (:class:`Codec`), not pickled
 request or a plan crosses the pipe in some ten microseconds. The prediction of the start state
 (:func:`~controllers.online.plan.predicted`) is the planner's work, not the loop's.
 
-A worker that dies is noticed at the next call (its pipe closes), reported
-(``diagnostics["planner_status"]``) and started again; the loop goes on meanwhile with the plan
-it has, or, once that is too old, with the reference itself.
+A worker that dies is noticed (its pipe closes) at the next call that sends or waits, and in
+the real-time mode within :data:`LIVENESS_CALLS` calls (the loop looks at the pipe only when the
+worker's count of answers sent has moved, and every that many calls: no system call a tick);
+it is reported (``diagnostics["planner_status"]``) and started again; the loop goes on
+meanwhile with the plan it has, or, once that is too old, with the reference itself.
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ import select
 import signal
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -43,6 +44,8 @@ __all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
 #: The planner modes :class:`~controllers.LocalAvoidance` takes.
 MODES = ("inline", "worker", "realtime")
 _NONE: tuple = ()  # no plan came in (the common tick: nothing allocated)
+#: A real-time loop's calls that find no answer look at the worker's pipe every this many.
+LIVENESS_CALLS = 16
 
 
 class InlinePlanner:
@@ -135,21 +138,23 @@ class Codec:
 
     def read_plan(self, data: bytes) -> JointPlan:
         """The plan of ``data`` (the knot times are the template's)."""
-        x = np.frombuffer(data, dtype=float, offset=1)
-        nq, nv, N = self.nq, self.nv, self.N
+        x = np.frombuffer(data, dtype=float, offset=1).copy()  # aligned, writable: the
+        nq, nv, N = self.nq, self.nv, self.N  # compiled tracking's one signature, as inline
         i = 4 + nq + nv
         stages = x[i:].reshape(3, N, nv)
-        return replace(
-            self.template,
+        t = self.template
+        return JointPlan(
+            float(x[1]),
+            x[4 : 4 + nq],
+            x[4 + nq : i],
+            t.starts,
+            stages[0],
+            stages[1],
+            stages[2],
+            t.duration,
+            float(x[2]),
+            float(x[3]),
             seq=int(x[0]),
-            t0=float(x[1]),
-            requested=float(x[2]),
-            plan_time=float(x[3]),
-            q0=x[4 : 4 + nq],
-            v0=x[4 + nq : i],
-            a=stages[0],
-            dq=stages[1],
-            vel=stages[2],
         )
 
 
@@ -178,9 +183,11 @@ class WorkerPlanner:
     def _start(self) -> None:
         context = mp.get_context("fork")  # the worker inherits the planner: nothing pickled
         parent, child = context.Pipe()
+        self._sent = context.RawValue("q", 0)  # answers the worker has sent (it writes this)
+        self._read, self._quiet = 0, 0  # answers read here; calls that found none since
         self._process = context.Process(
             target=_serve,
-            args=(self.planner, self.codec, child),
+            args=(self.planner, self.codec, child, self._sent),
             daemon=True,
             name="armguard-planner",
         )
@@ -233,7 +240,7 @@ class WorkerPlanner:
 
         Not real-time: waits for every plan due by ``tick``. Real-time: takes what has arrived.
         """
-        if not self._due:
+        if not self._due or self._nothing_in():
             return _NONE, 0.0
         plans, waited = [], 0.0
         try:
@@ -247,6 +254,7 @@ class WorkerPlanner:
                         break
                     waited += time.perf_counter() - started
                 data = self._conn.recv_bytes()
+                self._read += 1
                 self._due.pop(0)
                 if data[:1] == b"P":
                     plans.append(self.codec.read_plan(data))
@@ -256,6 +264,18 @@ class WorkerPlanner:
         except (EOFError, OSError):
             self._restart("the planner process died")
         return plans, waited
+
+    def _nothing_in(self) -> bool:
+        """Real-time: no answer has been sent since the last read (no system call).
+
+        The worker counts the answers it has sent in shared memory. The pipe itself is looked
+        at on every :data:`LIVENESS_CALLS`-th call that finds none, so that a worker that died
+        is still noticed (its pipe closes) within that many ticks.
+        """
+        if not self.realtime or self._sent.value != self._read:
+            return False
+        self._quiet += 1
+        return bool(self._quiet % LIVENESS_CALLS)
 
     def reset(self) -> None:
         """Forget the plans: answers still in flight are dropped, the worker's planner reset.
@@ -269,6 +289,7 @@ class WorkerPlanner:
                     self._restart(f"no plan within {self.timeout:g} s")
                     return
                 self._conn.recv_bytes()
+                self._read += 1
                 self._due.pop(0)
             self._conn.send_bytes(b"R")
         except (BrokenPipeError, EOFError, OSError):
@@ -289,8 +310,8 @@ class WorkerPlanner:
             pass
 
 
-def _serve(planner: Any, codec: Codec, conn: Any) -> None:
-    """The worker's loop: a request in, its plan (or why not) out.
+def _serve(planner: Any, codec: Codec, conn: Any, sent: Any) -> None:
+    """The worker's loop: a request in, its plan (or why not) out, counted in ``sent``.
 
     Ctrl-C is the loop's to handle: the worker ignores it and ends when its pipe closes. It
     runs at a lower priority than the loop (niceness +10), so that on a busy machine the loop's
@@ -311,6 +332,7 @@ def _serve(planner: Any, codec: Codec, conn: Any) -> None:
         request = codec.read_request(data)
         plan = answer(planner, request, plans)
         conn.send_bytes(codec.plan(plan) if plan is not None else b"F" + _failed(planner).encode())
+        sent.value += 1  # after the bytes are in the pipe: the loop reads them without waiting
 
 
 def _failed(planner: Any) -> str:
