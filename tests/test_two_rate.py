@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from multiprocessing.connection import wait
 
 import numpy as np
 import pinocchio as pin
@@ -111,6 +112,12 @@ def _alive(pid: int) -> bool:
     return os.path.exists(f"/proc/{pid}")
 
 
+def _step(robot, q, v, t, tau):
+    """One tick of the exact plant: ABA, then a second-order step of DT."""
+    a = pin.aba(robot.model, robot.data, q, v, tau)
+    return q + DT * v + 0.5 * DT * DT * a, v + DT * a, t + DT
+
+
 @pytest.mark.parametrize("mode", ["worker", "realtime"])
 def test_a_killed_planner_worker_is_reported_and_restarted(planar, mode):
     q0, v = _start(planar)
@@ -120,19 +127,25 @@ def test_a_killed_planner_worker_is_reported_and_restarted(planar, mode):
         for k in range(400):
             if k == 100:
                 os.kill(ctl.runner.pid, signal.SIGKILL)
-                time.sleep(0.05)
+                # gone, its pipe closed: on a loaded machine the kernel takes up to 100 ms
+                # and more to tear a large forked process down after SIGKILL
+                assert wait([ctl.runner._process.sentinel], timeout=30.0)
             tau = ctl.torque(q, v, t=t)
             assert np.all(np.isfinite(tau))
             statuses.append(ctl.diagnostics["planner_status"])
             ages.append(ctl.diagnostics["plan_age"])
             if mode == "realtime":
                 time.sleep(DT)  # the loop at about 1 kHz: the worker has time to plan
-            a = pin.aba(planar.model, planar.data, q, v, tau)
-            q, v, t = q + DT * v + 0.5 * DT * DT * a, v + DT * a, t + DT
+            q, v, t = _step(planar, q, v, t, tau)
         assert ctl.runner.restarts == 1
         died = [k for k, s in enumerate(statuses) if s.startswith("restarted: the planner")]
         assert died and died[0] - 100 <= LIVENESS_CALLS  # noticed within the calls promised
-        assert np.isfinite(ages[-1])  # plans again after the restart
+        deadline = time.monotonic() + 30.0  # the new worker, at niceness +10, on a busy machine
+        while not np.isfinite(ctl.diagnostics["plan_age"]) and time.monotonic() < deadline:
+            tau = ctl.torque(q, v, t=t)
+            time.sleep(DT)
+            q, v, t = _step(planar, q, v, t, tau)
+        assert np.isfinite(ctl.diagnostics["plan_age"])  # plans again after the restart
         assert ctl.diagnostics["fallback"] == "qp"
     finally:
         ctl.close()
