@@ -42,6 +42,8 @@ class TickSolver:
 
         The answer's status is :data:`~avoidance.qp.workspace.UNCONSTRAINED`, 0 iterations.
         """
+        # a new array, as OSQP's answers are: the answer outlives the tick (the controller's
+        # public `acceleration`, a later solve's warm start), and a failed try writes into x
         asm, x = self.asm, np.empty(self.asm.nx)
         if not self.optimum.solve(asm.P.data, asm.linear, asm.A.data, asm.lower, asm.upper, x):
             return None
