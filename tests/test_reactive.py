@@ -345,9 +345,8 @@ def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
 @pytest.mark.parametrize("fault", ["raise", "max_iter"])
 def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     wall = Wall((1, 0, 0), 0.3)
-    settings = ReactiveSettings(max_iter=1, unconstrained_first=False)  # OSQP every tick
-    if fault == "raise":
-        settings = ReactiveSettings(unconstrained_first=False)
+    limit = {"max_iter": 1} if fault == "max_iter" else {}
+    settings = ReactiveSettings(unconstrained_first=False, **limit)  # OSQP every tick
     make = fakes.factory(
         main=fakes.error("solver raised RuntimeError: injected") if fault == "raise" else None
     )

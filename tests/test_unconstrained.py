@@ -118,6 +118,8 @@ def _run(planar, form, first: bool):
     """A 0.6 s run into the wall; the result and every tick's solver status."""
     q0 = planar.analytic.ik_branch(np.array([0.45, 0.2, 0.0]), "plus")
     ref = Line((0.45, 0.2, 0.0), (0.25, 0.3, 0.0), 1.0)
+    # the single-step form's defaults for both: with LocalAvoidance's own tick defaults its plan
+    # keeps every row slack on this run, and the ticks where rows bind would go untested
     tick = ReactiveSettings(unconstrained_first=first)
     if form is ReactiveAvoidance:
         ctl = ReactiveAvoidance(planar, obstacles=[WALL], kp=95.0, reference=ref, settings=tick)

@@ -24,7 +24,7 @@ from robots.validate import as_scalar, as_vector
 
 __all__ = ["OnlineController"]
 
-_NO_REFERENCE = (None, None, None)  # a reference the form samples itself
+_NO_REFERENCE = (None, None, None)  # no reference of this kind (Cartesian, or joint) given
 
 
 class OnlineController:
@@ -134,8 +134,6 @@ class OnlineController:
         Raises:
             InvalidParameter: a bad input, or no reference at all.
         """
-        if not (check or sample) and q_ref is None and x_ref is None and self.reference is not None:
-            return q, v, t, False, _NO_REFERENCE, _NO_REFERENCE  # the loop's common call
         r = self.robot
         if check:
             q, v = r.check_configuration(q), r.check_velocity(v)
@@ -147,18 +145,18 @@ class OnlineController:
                 a_ref = None if a_ref is None else r.check_velocity(a_ref, "a_ref")
             v_ref = self._zero if v_ref is None else v_ref
             a_ref = self._zero if a_ref is None else a_ref
-            return q, v, t, True, (None, None, None), (q_ref, v_ref, a_ref)
+            return q, v, t, True, _NO_REFERENCE, (q_ref, v_ref, a_ref)
         if x_ref is None:
             if self.reference is None:
                 raise InvalidParameter(
                     "x_ref", None, "a (3,) tool reference, or reference= at init"
                 )
-            cart = self.reference.sample(t) if sample else (None, None, None)
-            return q, v, t, False, cart, (None, None, None)
+            cart = self.reference.sample(t) if sample else _NO_REFERENCE
+            return q, v, t, False, cart, _NO_REFERENCE
         if check:
             x_ref = as_vector("x_ref", x_ref, 3)
             xd_ref = None if xd_ref is None else as_vector("xd_ref", xd_ref, 3)
             xdd_ref = None if xdd_ref is None else as_vector("xdd_ref", xdd_ref, 3)
         xd_ref = self._zero3 if xd_ref is None else xd_ref
         xdd_ref = self._zero3 if xdd_ref is None else xdd_ref
-        return q, v, t, False, (x_ref, xd_ref, xdd_ref), (None, None, None)
+        return q, v, t, False, (x_ref, xd_ref, xdd_ref), _NO_REFERENCE

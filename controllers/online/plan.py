@@ -132,7 +132,7 @@ class JointPlan:
         model's Lie group (:meth:`sample`).
         """
         if flat:
-            s = min(max(t - self.t0, 0.0), self.duration)  # self.offset(t), inline: each tick
+            s = self.offset(t)
             kernels.plan_task(
                 self.stage_starts, self.a, self.dq, self.vel, self.q0, s, q, v, kp, kv, out
             )

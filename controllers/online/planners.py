@@ -138,8 +138,10 @@ class Codec:
 
     def read_plan(self, data: bytes) -> JointPlan:
         """The plan of ``data`` (the knot times are the template's)."""
-        x = np.frombuffer(data, dtype=float, offset=1).copy()  # aligned, writable: the
-        nq, nv, N = self.nq, self.nv, self.N  # compiled tracking's one signature, as inline
+        # a copy: aligned and writable, as an inline plan's arrays (numba compiles the
+        # tracking kernel for one kind of array: read-only ones from the pipe were a second)
+        x = np.frombuffer(data, dtype=float, offset=1).copy()
+        nq, nv, N = self.nq, self.nv, self.N
         i = 4 + nq + nv
         stages = x[i:].reshape(3, N, nv)
         t = self.template

@@ -74,6 +74,7 @@ from robots.validate import as_scalar
 __all__ = ["ReactiveAvoidance", "single_step_pieces"]
 
 _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
+_TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holding every row
 
 
 class ReactiveAvoidance(OnlineController):
@@ -281,13 +282,14 @@ class ReactiveAvoidance(OnlineController):
     def _answer(self, result, M, h, v, started: float, tick: tuple) -> tuple[np.ndarray, float]:
         """The tick's torque and figures: the QP's answer, or the fallback's; and its end time.
 
-        A *solved* answer is trusted to OSQP's tolerance; any other usable one is checked row
-        by row (:func:`~controllers.online.fallback.accept`). ``tick`` is ``(rows on, nearest
+        A *solved* answer is trusted to OSQP's tolerance, the unconstrained optimum as it is
+        (its rows were checked exactly); any other usable one is checked row by row
+        (:func:`~controllers.online.fallback.accept`). ``tick`` is ``(rows on, nearest
         distance, task error)``.
         """
         rows_on, nearest, task_error = tick
-        solved = result.status == SOLVED or result.status == UNCONSTRAINED
-        if solved:
+        trusted = result.status in _TRUSTED
+        if trusted:
             ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, ()
         else:
             ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
@@ -330,7 +332,7 @@ class ReactiveAvoidance(OnlineController):
             result.update_time,
             t6 - started,
             violation,
-            0 if solved else 1,
+            0 if trusted else 1,
             rows_on,
             binding,
             nearest,
