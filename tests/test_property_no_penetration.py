@@ -34,6 +34,7 @@ from controllers import (
     LocalAvoidance,
     LocalSettings,
     ReactiveAvoidance,
+    ReactiveSettings,
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
@@ -123,7 +124,13 @@ def _check(
     targeted: bool = True,
 ) -> None:
     robot, q0, v0, wall, reference = _case(name, data, kinds)
-    ctl = form(robot, obstacles=[wall], points=POINTS[name], kp=100.0, reference=reference)
+    settings = {}
+    if plant == "mismatch" and form in (LocalAvoidance, ReactiveAvoidance):
+        # the gate's stops counted for a plant up to 20 % heavier (the mismatched plant's)
+        kind = LocalSettings if form is LocalAvoidance else ReactiveSettings
+        settings = dict(settings=kind(stop_model_error=0.2))
+    points = POINTS[name]
+    ctl = form(robot, obstacles=[wall], points=points, kp=100.0, reference=reference, **settings)
     res = simulate(robot, ctl, duration=DURATION, q0=q0, v0=v0, plant=plant)  # raises on NaN
     assert np.all(np.isfinite(res.tau))
     clear = point_clearances(robot, res.q, [wall], POINTS[name])
@@ -216,14 +223,24 @@ def test_every_form_holds_the_wall_on_the_counterexamples(seed, kind, form):
 
 # Found by the property on the look-ahead QP when its single-step rung tracked the reference
 # (not the plan): the arm folds at its joint-velocity limit and the single-step form's braking
-# row (5 m/s^2) asks more than the torque limits give there. The rung tracks the plan now. The
-# single-step form alone still goes 21 mm in on it (no look-ahead: see the on-line guides' limits).
-# LocalAvoidance keeps 12.7 mm here. HorizonAvoidance, whose own QP takes the tool to 1.6 mm of
-# the wall at 0.43 m/s with the base at its speed limit, goes 0.08 mm in since the braking rows
-# count only on what the arm can give with that joint at its limit (31.7 m/s^2 at the first
-# relaxed tick): a straight move where its QP lets the arm in (README's known limits).
-def test_the_look_ahead_form_holds_the_wall_on_a_folding_arm():
-    _check("planar_2link", _Fixed(53737, "line", 0), LocalAvoidance)
+# row (5 m/s^2) asks more than the torque limits give there. The rung tracks the plan now.
+# LocalAvoidance keeps 12.7 mm here. The single-step form went 21 mm in on its rows alone; its
+# safety gate holds it now (it fails with verified_stop=False). HorizonAvoidance, whose own QP
+# takes the tool to 1.6 mm of the wall at 0.43 m/s with the base at its speed limit, goes
+# 0.08 mm in since the braking rows count only on what the arm can give with that joint at its
+# limit (31.7 m/s^2 at the first relaxed tick): a straight move where its QP lets the arm in
+# (README's known limits; it has no gate).
+@pytest.mark.parametrize("form", ["local", "reactive"])
+def test_both_forms_hold_the_wall_on_a_folding_arm(form):
+    _check("planar_2link", _Fixed(53737, "line", 0), _FORMS[form])
+
+
+def test_the_single_step_form_goes_in_on_the_folding_arm_without_its_gate():
+    def rows_only(*args, **kwargs):
+        return ReactiveAvoidance(*args, **kwargs, settings=ReactiveSettings(verified_stop=False))
+
+    with pytest.raises(AssertionError, match="penetration"):
+        _check("planar_2link", _Fixed(53737, "line", 0), rows_only)
 
 
 def test_without_the_single_step_rung_the_counterexample_goes_in():
@@ -306,3 +323,91 @@ def test_no_penetration_on_a_mismatched_plant(arm, cases, form):
         _check(arm, data, _FORMS[form], plant="mismatch")
 
     prop()
+
+
+# Issue 33's adversarial cases: a start from which a plain brake (computed torque a = -60 v,
+# clipped at the torque limits) keeps clear, the wall placed a margin beyond where that brake
+# comes closest, and a straight reference 5 cm behind the wall in 0.15 s. On the rows alone
+# both forms went "relaxed" and through the wall; with the safety gate every command is part of
+# a verified stop. The first case is the issue's own; the issue gives no wall normal for the
+# second (nearly stretched), so its normal is one a scan found taking both rows-only forms
+# 58-59 mm in; the third is a CRS case (the rows alone keep 0.13 mm) that a random search found
+# taking the look-ahead form 3.4 mm in while the gate sampled a plan's stop too sparsely for its
+# torque (the stop ended between two samples, the backup then clipped at the base's 5 N m).
+_ISSUE_CASES = {  # arm, q0 (rad), v0 (rad/s), wall normal, brake margin (m), reference time (s)
+    "planar regular": ("planar_2link", (2.004, 0.961), (3.7, 5.54), (-0.531, 0.848, 0), 14.8e-3,
+                       0.15),
+    "planar stretched": ("planar_2link", (-1.38, -0.093), (5.84, 5.61), (-0.259, -0.966, 0),
+                         19.4e-3, 0.15),
+    "crs fast elbow": (
+        "crs_3dof",
+        (-2.1347572561981796, 0.45383130469519184, -0.7290922997838258),
+        (-1.7328146730193406, 1.826264999293024, 4.621418279869747),
+        (0.4741513877934176, -0.7777884430485867, 0.41258405121093983),
+        0.006341551205161351,
+        0.18563905707930478,
+    ),
+}  # fmt: skip
+
+
+def _brake_run(robot: robots.Robot, q0, v0, duration: float = 0.4):
+    """The plain brake of issue 33: computed torque ``a = -60 v``, clipped at the limits."""
+    import pinocchio as pin
+
+    model, data, limit = robot.model, robot.model.createData(), robot.effort_limit
+
+    def brake(t, q, v):
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        return np.clip(M @ (-60.0 * v) + pin.nonLinearEffects(model, data, q, v), -limit, limit)
+
+    return simulate(robot, brake, duration=duration, q0=q0, v0=v0)
+
+
+def _issue_case(name: str):
+    arm, q0, v0, normal, margin, duration = _ISSUE_CASES[name]
+    robot = _robot(arm)
+    q0, v0 = np.array(q0), np.array(v0)
+    brake = _brake_run(robot, q0, v0)
+    pts = PointSet(robot, POINTS[arm])
+    places = np.array([pts.positions_at(q) for q in brake.q])
+    normal = _unit(np.array(normal, dtype=float))
+    wall = Wall(normal, float((places @ normal).min()) - margin)
+    x0 = robot.ee_position(q0)
+    reference = Line(x0, x0 - normal * (x0 @ normal - wall.offset + 0.05), duration)
+    return robot, q0, v0, wall, reference, brake
+
+
+@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("case", sorted(_ISSUE_CASES))
+def test_the_issue_s_adversarial_cases_stay_out(case, form):
+    robot, q0, v0, wall, reference, brake = _issue_case(case)
+    points = POINTS[robot.name]
+    # a controller can keep out: the plain brake does, within the joint limits
+    assert point_clearances(robot, brake.q, [wall], points).min() >= 0.0
+    lo, hi = robot.lower_position_limit, robot.upper_position_limit
+    assert np.all((brake.q >= lo) & (brake.q <= hi))
+    ctl = _FORMS[form](robot, obstacles=[wall], points=points, kp=100.0, reference=reference)
+    res = simulate(robot, ctl, duration=0.4, q0=q0, v0=v0)
+    clear = point_clearances(robot, res.q, [wall], points).min()
+    assert clear >= -PENETRATION, f"{clear * 1e3:.3f} mm"
+    assert np.all(np.abs(res.tau) <= robot.effort_limit * (1.0 + 1e-9))
+
+
+@pytest.mark.parametrize("case", ["planar regular", "planar stretched"])
+def test_the_issue_s_cases_go_in_on_the_rows_alone(case):
+    """The same cases without the gate (``verified_stop=False``): both forms go in, the relaxed
+    rung taking the arm through the wall (the issue: 228 and 360 mm on the first)."""
+    robot, q0, v0, wall, reference, _ = _issue_case(case)
+    points = POINTS[robot.name]
+    for form, kind in ((ReactiveAvoidance, ReactiveSettings), (LocalAvoidance, LocalSettings)):
+        ctl = form(
+            robot,
+            obstacles=[wall],
+            points=points,
+            kp=100.0,
+            reference=reference,
+            settings=kind(verified_stop=False),
+        )
+        res = simulate(robot, ctl, duration=0.4, q0=q0, v0=v0)
+        assert point_clearances(robot, res.q, [wall], points).min() < -0.02

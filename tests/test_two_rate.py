@@ -298,8 +298,11 @@ def test_controllers_run_with_the_worker_stops_it_and_checks_its_argument():
     from controllers import run
 
     a, b = run("fig4_12"), run("fig4_12", planner="worker")
-    assert np.array_equal(a.q, b.q)
-    assert b.metrics["plans"] == a.metrics["plans"] and b.metrics["ticks_without_plan"] == 10
+    assert np.array_equal(a.q, b.q)  # the same plans used, bit for bit
+    # received: the worker's last answer, asked for near the end and not yet due, may be in
+    # or not when the run stops (seen 305 against 304 with both cores busy)
+    assert abs(b.metrics["plans"] - a.metrics["plans"]) <= 1
+    assert b.metrics["ticks_without_plan"] == 10
     assert b.metrics["max_plan_age"] <= 0.019 + 1e-9
     with pytest.raises(InvalidParameter, match="planner"):
         run("fig4_12", planner="threads")

@@ -42,6 +42,7 @@ class OnlineController:
     #: The report's planning fields after ``pair_state`` (see :class:`~.report.TickReport`).
     _report_extra: tuple = ()
     observer: Any = None  # a DisturbanceObserver, in the forms that have one
+    gatekeeper: Any = None  # the safety gate, in the forms that have one
 
     def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
         if not isinstance(settings, settings_type):
@@ -90,8 +91,9 @@ class OnlineController:
                 return {}
             *head, pair_state = self._tick
             seen = 0.0 if self.observer is None else float(np.abs(self.observer.estimate).max())
+            gate = {} if self.gatekeeper is None else self.gatekeeper.figures._asdict()
             self._report = TickReport(
-                *head, pair_state.copy(), *self._report_extra, disturbance=seen
+                *head, pair_state.copy(), *self._report_extra, disturbance=seen, **gate
             )
         return self._report
 

@@ -38,6 +38,7 @@ from avoidance.paths import Path
 from avoidance.qp import WorkspaceFactory
 from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
+from avoidance.stops import JointPath
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
@@ -178,6 +179,7 @@ class LocalAvoidance(OnlineController):
         self._plan_time = self._delay = self._elapsed = 0.0
         self._tracking_mode(False)
         self._figures: tuple = (np.inf, 0.0, 0.0, 0.0, 0, "")
+        self._path = _PlanPaths(self.dt)  # the plan as a path for the tick's safety gate
         self._made: tuple | None = None  # (tick, its report), made when read
 
     def __repr__(self) -> str:
@@ -257,11 +259,13 @@ class LocalAvoidance(OnlineController):
         plan = self._plan_at(t)
         if plan is None:
             self._tracking_mode(False)
+            self.tick.stop_plan = None
             qr, vr, ar = jref
             tau = self.tick.torque(q, v, *cart, t=t, q_ref=qr, v_ref=vr, a_ref=ar, check=False)
             age = np.inf
         else:
             self._tracking_mode(True)
+            self.tick.stop_plan = None if self.tick.gatekeeper is None else self._path(plan, t)
             a_track = self._tracking(plan, q, v, t)
             tau = self.tick.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_track, check=False)
             age = t - plan.requested
@@ -348,6 +352,24 @@ class LocalAvoidance(OnlineController):
     def clearance(self, q: Any, t: float = 0.0) -> tuple[float, np.ndarray]:
         """The gradient-projection criterion at ``q``: ``(H, grad_q H)`` (the planner's)."""
         return self.planner.clearance(q, t)
+
+
+class _PlanPaths:
+    """The plan a tick tracks as a path for its safety gate, made once per plan."""
+
+    def __init__(self, dt: float) -> None:
+        self.dt, self.plan, self.path = dt, None, None
+
+    def __call__(self, plan: JointPlan, t: float) -> JointPath:
+        """The plan's path from the end of the tick at ``t`` (s)."""
+        if self.plan is not plan:
+            self.plan, self.path = (
+                plan,
+                JointPath.from_stages(
+                    plan.q0, plan.stage_starts, plan.dq, plan.vel, plan.a, plan.duration
+                ),
+            )
+        return self.path.from_origin(t + self.dt - plan.t0)
 
 
 def _check_class(field: str, given: Any, base: type) -> None:

@@ -63,6 +63,7 @@ from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
 from controllers.online.fused import FusedFill
+from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
@@ -164,6 +165,8 @@ class ReactiveAvoidance(OnlineController):
         self.solver = TickSolver(self.assembly, self.workspace)
         self.phase_times = np.zeros(len(self.PHASES))
         self.acceleration = np.zeros(self.n)
+        self.gatekeeper = Gatekeeper.made_for(self.frames, setup, self.s)
+        self.stop_plan = None  # the plan tracked, as a path for the gate (LocalAvoidance's)
         self._compile()
 
     def pieces(self) -> tuple[list, list]:
@@ -172,11 +175,7 @@ class ReactiveAvoidance(OnlineController):
         return costs + _orientation_costs(self, self.orientation), rows
 
     def _compile(self) -> None:
-        """Run every kernel once, so that no tick pays for numba's compilation.
-
-        At the neutral configuration, at rest: numba compiles the kernels, or loads them from
-        its cache, now. The buffers this writes are all rewritten by every tick.
-        """
+        """Run every kernel once at rest (numba compiles it now, not in a tick)."""
         q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
         M, h = self._kinematics(q, zero)
         self.fill.pairs(0.0, M, h)
@@ -186,6 +185,8 @@ class ReactiveAvoidance(OnlineController):
         self.solver.unconstrained()
         self.solver.reset()
         self.fill.forget()
+        if self.gatekeeper is not None:
+            self.gatekeeper.warm_up(q, M, h)
         if self.observer is not None:
             self.observer.correct(M, h, zero, 0.0)
             self.observer.reset()
@@ -197,13 +198,13 @@ class ReactiveAvoidance(OnlineController):
         )
 
     def reset(self) -> None:
-        """Forget the warm start and the posture seen (a new motion)."""
+        """Forget the warm start, the posture seen and the gate's stop (a new motion)."""
         self.solver.reset()
-        self.posture = self._posture_given
-        self.ticks = 0
+        self.posture, self.ticks = self._posture_given, 0
         self.fill.forget()
-        if self.observer is not None:
-            self.observer.reset()
+        for part in (self.observer, self.gatekeeper):
+            if part is not None:
+                part.reset()
 
     def set_braking_deceleration(self, b: float) -> None:
         """The braking row's deceleration ``b`` (m/s^2, > 0) from the next tick (no rebuild)."""
@@ -266,6 +267,9 @@ class ReactiveAvoidance(OnlineController):
             t4 = t3  # no update: the unconstrained answer's time counts as the solve's
         t5 = perf_counter()
         tau, t6 = self._answer(result, M, h, v, started, (rows_on, nearest, task_error))
+        if self.gatekeeper is not None:
+            tau, self.acceleration = _gated(self, q, v, t, tau, M, h)
+            t6 = perf_counter()
         self._phases(started, t1, t2, t3, t4, t5, t6)
         if self.observer is not None:
             self.observer.applied(tau)
@@ -368,8 +372,18 @@ class ReactiveAvoidance(OnlineController):
             tau = M @ step.x + h
         else:
             tau = brake_torque(M, h, v, self.s.brake_gain, np.full(self.n, np.inf))
+        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         self.acceleration = np.linalg.solve(M, tau - h)
-        return np.clip(tau, -self.torque_limit, self.torque_limit), step, why
+        return tau, step, why
+
+
+def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarray, np.ndarray]:
+    """The tick's torque through its safety gate: ``(tau, acceleration)`` to send."""
+    bias = None if ctl.observer is None else ctl.observer.estimate
+    k = ctl.fill.point_pairs  # the points' clearances this tick, point-major: (m, o)
+    near = ctl.fill.d[:k].reshape(len(ctl.points), -1) if k else None
+    plan = ctl.stop_plan
+    return ctl.gatekeeper.gate(q, v, t, ctl.acceleration, tau, M, h, plan, bias, near)
 
 
 def checked_orientation(orientation: Any) -> Orientation | None:

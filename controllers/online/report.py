@@ -72,6 +72,13 @@ class TickReport(Mapping):
         disturbance: The largest joint torque the disturbance observer estimates the model
             misses (N m, the max over the joints of its estimate's magnitude; 0 when off:
             :mod:`~controllers.online.observer`).
+        command: What the safety gate sent (:mod:`~controllers.online.gatekeeper`): ``"qp"``,
+            the tick's own torque (its stop verified), or ``"backup"``, the kept stop's; ``""``
+            with the gate off.
+        stop_clearance: The kept stop's verified clearance (m; inf with the gate off).
+        stop_time: How long it takes to come to rest (s).
+        stop_kind: The path it slows along: ``"plan"``, ``"command"``, ``"line"``, ``"rest"``,
+            or ``"brake"`` (the plain brake).
     """
 
     status: int
@@ -97,6 +104,10 @@ class TickReport(Mapping):
     plans: int = 0
     planner_status: str = ""
     disturbance: float = 0.0
+    command: str = ""
+    stop_clearance: float = np.inf
+    stop_time: float = 0.0
+    stop_kind: str = ""
 
     def __getitem__(self, key: str) -> Any:
         if key not in _NAMES:

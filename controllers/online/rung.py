@@ -17,6 +17,7 @@ Its own ladder ends the descent: its QP (level ``"single-step"``), its relaxed Q
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import pinocchio as pin
@@ -50,10 +51,12 @@ class SingleStepRung:
         settings: LocalSettings,
         workspace: WorkspaceFactory,
     ) -> None:
+        # no safety gate: the rung answers only the ticks where the look-ahead QP failed, and
+        # a gate must see every command sent to keep its stop
         self.controller = ReactiveAvoidance(
             robot,
             **common,
-            settings=tick_settings(settings),
+            settings=replace(tick_settings(settings), verified_stop=False),
             workspace=prefixed_roles(workspace, "single-step."),
         )
         self.plan_braking = settings.tick_braking_deceleration

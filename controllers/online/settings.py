@@ -113,6 +113,10 @@ class LocalSettings:
             :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
             look-ahead QP alone (:class:`~controllers.HorizonAvoidance`) has none.
         disturbance_limit: Bound on its estimate, a fraction of each joint's torque limit.
+        verified_stop: The tick's safety gate (:class:`ReactiveSettings`'s): every torque sent
+            is part of a stop verified on the model, the plan's path the first tried.
+        stop_model_error: How much heavier than the model the plant may be, for the gate's
+            stops (:class:`ReactiveSettings`'s; 0: the plant is the model).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
             nearest over the horizon) get rows in the plan, now and at every knot
             (:mod:`~controllers.online.plan_geometry`); the tick holds every pair. 0: the plan
@@ -163,6 +167,8 @@ class LocalSettings:
     disturbance_bandwidth: float = setting(150.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
     plan_geometry_pairs: int = setting(8, "count", low=0)
+    verified_stop: bool = setting(True, "flag")
+    stop_model_error: float = setting(0.0, "nonnegative")
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -227,6 +233,27 @@ class ReactiveSettings:
             is the QP's answer exactly (every multiplier 0; ``diagnostics["osqp_status"]`` is
             ``"unconstrained optimum"``) and OSQP is neither updated nor run that tick
             (:mod:`avoidance.qp.unconstrained`). False: OSQP every tick.
+        verified_stop: Send a torque only when a stop from the state it leads to is verified on
+            the model, else the last verified stop's own command
+            (:mod:`~controllers.online.gatekeeper`). False: the rows alone.
+        stop_torque_share: The share of the torque limits a verified stop may use; the rest is
+            the reserve for the feedback that keeps the arm on it.
+        stop_samples: The intervals a stop's torque is checked on (its clearance: 2, halved
+            where the bound is loose).
+        stop_max_time: The longest stop verified (s).
+        stop_hold: With obstacles that move, the arm at rest after a stop is checked against
+            them for this long too (s).
+        stop_model_error: How much heavier than the model the plant may be (a fraction): a
+            stop decelerates that much less there, so each pair's approach over a stop is
+            counted that much longer (0: the plant is the model).
+        stop_blend: A plan's path is moved onto the state, its offset in velocity blended out
+            over this (s).
+        stop_tolerance: A stop is verified down to the level less this (m).
+        stop_kp: Stiffness of the PD law that tracks a backup stop (1/s^2).
+        stop_kv: Its damping (1/s); ``2 sqrt(stop_kp)`` (critical) is what the stray bound
+            assumes.
+        plain_brake_gain: ``k`` of the plain brake ``tau = clip(h - M k v)`` (1/s), the first
+            backup where no path's stop holds.
     """
 
     nullspace_weight: float = setting(1e-4, "positive")
@@ -253,6 +280,17 @@ class ReactiveSettings:
     disturbance_bandwidth: float = setting(150.0, "nonnegative", "rad/s")
     disturbance_limit: float = setting(0.5, "positive")
     unconstrained_first: bool = setting(True, "flag")
+    verified_stop: bool = setting(True, "flag")
+    stop_torque_share: float = setting(0.8, "fraction")
+    stop_samples: int = setting(4, "count")
+    stop_max_time: float = setting(2.0, "positive", "s")
+    stop_blend: float = setting(0.02, "positive", "s")
+    stop_hold: float = setting(0.25, "nonnegative", "s")
+    stop_model_error: float = setting(0.0, "nonnegative")
+    stop_tolerance: float = setting(1e-5, "nonnegative", "m")
+    stop_kp: float = setting(400.0, "positive", "1/s^2")
+    stop_kv: float = setting(40.0, "nonnegative", "1/s")
+    plain_brake_gain: float = setting(60.0, "positive", "1/s")
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -283,4 +321,6 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         braking_share=s.braking_share,
         disturbance_bandwidth=s.disturbance_bandwidth,
         disturbance_limit=s.disturbance_limit,
+        verified_stop=s.verified_stop,
+        stop_model_error=s.stop_model_error,
     )

@@ -1,0 +1,305 @@
+"""The verified stop's arithmetic, compiled: path coefficients and the chord bounds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from avoidance.cholesky import cholesky, cholesky_solve
+from avoidance.stops.levers import curvature_bound
+
+__all__ = [
+    "assess",
+    "broken_limit",
+    "chord_clearance",
+    "fill_samples",
+    "stage_bounds",
+    "wall_clearances",
+]
+
+
+@njit(cache=True, nogil=True)
+def stage_bounds(starts, vel, acc, sa, sb, qd_out, qdd_out):
+    """Bounds on ``|q'|`` and ``|q''|`` over ``[sa, sb]`` of a path's stages, into the outputs."""
+    n = vel.shape[1]
+    for i in range(n):
+        qd_out[i], qdd_out[i] = 0.0, 0.0
+    S = starts.shape[0]
+    for k in range(S):
+        lo = starts[k]
+        hi = starts[k + 1] if k + 1 < S else math.inf
+        if hi < sa or lo > sb:
+            continue
+        u0, u1 = max(sa, lo) - lo, min(sb, hi) - lo
+        for i in range(n):
+            qd_out[i] = max(
+                qd_out[i], abs(vel[k, i] + u0 * acc[k, i]), abs(vel[k, i] + u1 * acc[k, i])
+            )
+            qdd_out[i] = max(qdd_out[i], abs(acc[k, i]))
+
+
+@njit(cache=True, nogil=True)
+def chord_clearance(s, P, D, linear, R, starts, vel, acc, moved, D0, error, out):
+    """Each interval's lowest clearance (m) by the chord bound, into ``out`` (K - 1,).
+
+    ``s`` (K,): the samples' path parameters; ``P`` (K, m, 3) the points' positions; ``D``
+    (K, m, o) their clearances; ``linear`` (o,): 1 for an obstacle whose distance is affine in
+    the position (a still wall: the chord's lowest is at an end), 0 for one only 1-Lipschitz
+    (the lowest is at least ``(d_a + d_b - |p_b - p_a|) / 2``); ``R`` (m, nv) the points'
+    levers; ``starts``, ``vel``, ``acc``: the path's stages; ``moved`` (K - 1, o) how much each
+    obstacle's distance to a fixed point changes over each interval (0 for a still one);
+    ``D0`` (m, o): each pair's clearance where the stop starts; ``error``: the model error a
+    pair's approach is lengthened by (:func:`robust`). Each interval's bound takes the point's
+    curve off its chord by ``h^2 |p''| / 8``.
+    """
+    K, mp, no = D.shape
+    n = R.shape[1]
+    qd, qdd = np.empty(n), np.empty(n)
+    for j in range(K - 1):
+        h = s[j + 1] - s[j]
+        stage_bounds(starts, vel, acc, s[j], s[j + 1], qd, qdd)
+        low = math.inf
+        for k in range(mp):
+            sag = h * h * curvature_bound(R[k], qd, qdd) / 8.0
+            chord = 0.0
+            for x in range(3):
+                chord += (P[j + 1, k, x] - P[j, k, x]) ** 2
+            chord = math.sqrt(chord)
+            for o in range(no):
+                da, db = D[j, k, o], D[j + 1, k, o]
+                if linear[o] and moved[j, o] == 0.0:
+                    value = min(da, db) - sag
+                else:
+                    value = 0.5 * (da + db - chord - moved[j, o]) - sag
+                low = min(low, robust(value, D0[k, o], error))
+        out[j] = low
+
+
+@njit(cache=True, nogil=True)
+def wall_clearances(P, normals, offsets, out):
+    """Clearances (m) of every point to every still wall at every sample, into ``out``.
+
+    ``P`` (K, m, 3); ``normals`` (o, 3); ``offsets`` (m, o): each wall's offset plus the
+    point's radius; ``out`` (K, m, o).
+    """
+    K, mp, _ = P.shape
+    no = normals.shape[0]
+    for j in range(K):
+        for k in range(mp):
+            for o in range(no):
+                out[j, k, o] = (
+                    P[j, k, 0] * normals[o, 0]
+                    + P[j, k, 1] * normals[o, 1]
+                    + P[j, k, 2] * normals[o, 2]
+                    - offsets[k, o]
+                )
+
+
+@njit(cache=True, nogil=True)
+def broken_limit(s, q, qd, beta, v_max, q_min, q_max, flat):
+    """0 where the stop keeps its limits at the samples; 1 velocity, 2 position limits.
+
+    ``s`` (K,): the samples before the stop's end; ``q`` (K, nq), ``qd`` (K, nv): the path's
+    configuration and first derivative there; the speed is ``qd sqrt(1 - 2 beta s)``.
+    """
+    K, n = qd.shape
+    for j in range(K):
+        w = math.sqrt(max(1.0 - 2.0 * beta * s[j], 0.0))
+        for i in range(n):
+            if abs(qd[j, i]) * w > v_max[i] * (1.0 + 1e-9):
+                return 1
+        if flat:
+            for i in range(q.shape[1]):
+                if q[j, i] < q_min[i] - 1e-9 or q[j, i] > q_max[i] + 1e-9:
+                    return 2
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def fill_samples(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
+    """The path's states at ``s`` (K,) into the RNEA batch ``Q`` (nq, K), ``V``, ``A`` (nv, K).
+
+    ``Q`` holds ``base + dq`` where the configuration space is a vector space (``flat``);
+    else the displacement, integrated by the caller.
+    """
+    n, S = dq.shape[1], starts.shape[0]
+    for j in range(s.shape[0]):
+        x = s[j] + origin
+        k = 0
+        while k + 1 < S and starts[k + 1] <= x:
+            k += 1
+        u = x - starts[k]
+        for i in range(n):
+            d = dq[k, i] + u * vel[k, i] + 0.5 * u * u * acc[k, i]
+            Q[i, j] = base[i] + d if flat else d
+            V[i, j] = vel[k, i] + u * acc[k, i]
+            A[i, j] = acc[k, i]
+
+
+@njit(cache=True, nogil=True)
+def assess(s, cgT, mgT, gT, lo, hi, Q, V, v_max, q_min, q_max, flat):
+    """The largest deceleration the samples allow, and the limits at it, in one call.
+
+    The samples span the whole stop: the last is where it comes to rest, so every sample
+    counts (``1 - 2 beta s >= 0`` at each for ``beta <= 0.5 / s[-1]``).
+
+    Args:
+        s: The samples' parameters (s), (K,), from 0 to the stop's end.
+        cgT: RNEA at ``(q, q', q'')`` (N m), (nv, K): ``c + g``.
+        mgT: RNEA at ``(q, 0, q')``: ``m + g``.
+        gT: RNEA at ``(q, 0, 0)``: ``g``.
+        lo: The lowest torque allowed (N m), (nv,).
+        hi: The highest.
+        Q: The samples' configurations (rad), (nq, K).
+        V: The path's first derivative there (rad/s), (nv, K).
+        v_max: Velocity limits (rad/s).
+        q_min: Lower position limits (rad).
+        q_max: Upper position limits (rad).
+        flat: The configuration space is a vector space (position limits apply).
+
+    Returns:
+        ``(allowed, broken)``: the largest ``beta`` every sample allows (-1: none; it may
+        exceed ``0.5 / s[-1]``, a stop shorter than the samples), and at ``beta = min(allowed,
+        0.5 / s[-1])`` 0 (limits kept), 1 (velocity) or 2 (position).
+    """
+    K, n = s.shape[0], cgT.shape[0]
+    k0, k1 = np.empty(n), np.empty(n)
+    low, high = 0.0, math.inf
+    for j in range(K):
+        for i in range(n):
+            g = gT[i, j]
+            k0[i] = cgT[i, j]
+            k1[i] = (mgT[i, j] - g) + 2.0 * s[j] * (cgT[i, j] - g)
+        a, b = _beta_interval(k0, k1, lo, hi)
+        low, high = max(low, a), min(high, b)
+        if high < low or high <= 0.0:
+            return -1.0, 0
+    beta = min(high, 0.5 / s[K - 1]) if s[K - 1] > 0.0 else high
+    return high, broken_limit(s, Q.T, V.T, beta, v_max, q_min, q_max, flat)
+
+
+@njit(cache=True, nogil=True)
+def _beta_interval(k0, k1, lo, hi):
+    """The ``beta`` with ``lo <= k0 - beta k1 <= hi`` for every joint: ``(low, high)``."""
+    low, high = 0.0, math.inf
+    for i in range(k0.shape[0]):
+        if abs(k1[i]) < 1e-12:
+            if k0[i] < lo[i] or k0[i] > hi[i]:
+                return 1.0, 0.0  # empty
+            continue
+        b1, b2 = (k0[i] - hi[i]) / k1[i], (k0[i] - lo[i]) / k1[i]
+        low = max(low, min(b1, b2))
+        high = min(high, max(b1, b2))
+    return low, high
+
+
+@njit(cache=True, nogil=True)
+def robust(clearance, start, error):
+    """A pair's clearance on a plant up to ``error`` heavier than the model (m).
+
+    A stop within the torque limits decelerates ``1 + error`` times less on such a plant, so
+    its approach, ``start - clearance``, is that much longer: ``clearance - error * approach``.
+    """
+    return clearance - error * max(start - clearance, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def wall_stop_clearance(s, P, normals, offsets, R, starts, vel, acc, origin, D0, error, bounds):
+    """Still walls: the samples' lowest clearance (m), each interval's bound into ``bounds``.
+
+    ``s`` (K,) from the origin, ``P`` (K, m, 3), ``normals`` (o, 3), ``offsets`` (m, o): each
+    wall's offset plus the point's radius; ``R`` (m, nv) the points' levers; the path's stages;
+    ``D0`` (m, o): each pair's clearance where the stop starts, and ``error`` the model error
+    (:func:`robust`); ``bounds`` (K - 1,): each interval's lowest clearance by the chord bound.
+    """
+    K, mp, _ = P.shape
+    no, n = normals.shape[0], R.shape[1]
+    qd, qdd = np.empty(n), np.empty(n)
+    D = np.empty((K, mp, no))
+    wall_clearances(P, normals, offsets, D)
+    low = math.inf
+    for j in range(K):
+        for k in range(mp):
+            for o in range(no):
+                low = min(low, robust(D[j, k, o], D0[k, o], error))
+    for j in range(K - 1):
+        h = s[j + 1] - s[j]
+        stage_bounds(starts, vel, acc, s[j] + origin, s[j + 1] + origin, qd, qdd)
+        b = math.inf
+        for k in range(mp):
+            sag = h * h * curvature_bound(R[k], qd, qdd) / 8.0
+            for o in range(no):
+                b = min(b, robust(min(D[j, k, o], D[j + 1, k, o]) - sag, D0[k, o], error))
+        bounds[j] = b
+    return low
+
+
+@njit(cache=True, nogil=True)
+def sample_points(starts, origin, s_end, unit, out):
+    """The samples of a stop ending at ``s_end``, sorted, into ``out``; their count.
+
+    ``unit * s_end`` and both sides of every stage end inside it; -1 when ``out`` is too short.
+    """
+    K0 = unit.shape[0]
+    m, j = 0, 0
+    for k in range(starts.shape[0]):
+        x = starts[k] - origin
+        if x <= 0.0 or x >= s_end:
+            continue
+        while j < K0 and unit[j] * s_end < x * (1.0 - 1e-12):
+            if m >= out.shape[0]:
+                return -1
+            out[m], m, j = unit[j] * s_end, m + 1, j + 1
+        if m + 2 > out.shape[0]:
+            return -1
+        out[m], out[m + 1], m = x * (1.0 - 1e-12), x, m + 2
+    while j < K0:
+        if m >= out.shape[0]:
+            return -1
+        out[m], m, j = unit[j] * s_end, m + 1, j + 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def travel_bounds(s, V, R, out):
+    """How far each point can move along the samples' path (m), into ``out`` (m,).
+
+    ``s`` (K,): the samples (the stop's whole range, stage ends on both sides); ``V`` (nv, K):
+    the path's first derivative there (linear within a stage, so its largest magnitude on an
+    interval is at an end); ``R`` (m, nv): the points' levers.
+    """
+    K, n = s.shape[0], V.shape[0]
+    for k in range(R.shape[0]):
+        total = 0.0
+        for j in range(K - 1):
+            h = s[j + 1] - s[j]
+            rate = 0.0
+            for i in range(n):
+                rate += R[k, i] * max(abs(V[i, j]), abs(V[i, j + 1]))
+            total += h * rate
+        out[k] = total
+
+
+@njit(cache=True, nogil=True)
+def acceleration_of(M, h, tau, L, out):
+    """``out = M^-1 (tau - h)`` (rad/s^2): what a torque does; ``M``'s upper triangle read.
+
+    ``L`` (nv, nv): scratch for the Cholesky factor. False if ``M`` is not positive definite.
+    """
+    if not cholesky(M, L):
+        return False
+    for i in range(h.shape[0]):
+        out[i] = tau[i] - h[i]
+    cholesky_solve(L, out, out)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def symmetric(M, out):
+    """``out``: ``M`` with its lower triangle from its upper (Pinocchio's CRBA fills the upper)."""
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = M[i, j] if j >= i else M[j, i]

@@ -1,0 +1,317 @@
+r"""Every command part of a verified stop: the tick's safety gate.
+
+Before a tick sends a torque, :class:`Gatekeeper` checks that from the state the torque leads to
+(one period on, the command's acceleration held) the arm can still be brought to rest clear of
+every obstacle: a stop slowed along a joint path within the torque, velocity and position
+limits, checked on the model (:class:`~avoidance.stops.StopVerifier`). The paths tried, in
+order:
+
+1. ``"plan"``: the look-ahead plan the tick tracks (:class:`~controllers.LocalAvoidance`),
+   from the time the command ends, moved onto the state it leads to (its offset in velocity
+   blended out over ``stop_blend``), the plan's end velocity held past its end: the plan
+   already keeps clear of the walls, and slowing along it keeps its path;
+2. ``"command"``: the motion the command starts, its acceleration held
+   (``dq(s) = v s + a s^2 / 2``);
+3. ``"line"``: the straight line the velocity points along.
+
+The first that holds is the new *backup*: its torque is sent, and its stop is kept. When none
+holds, the tick sends the backup's own command instead (``diagnostics["command"]`` is
+``"backup"``): the kept stop, tracked by computed torque (the stop's velocity change over
+the period, with the model at the period's middle: the mean the held torque must give) and a
+PD law (``stop_kp``, ``stop_kv``), or the plain brake (:mod:`avoidance.stops.brake`) when
+that is the backup.
+
+Where the backup cannot be carried out (torque limits too weak to bring the arm to rest and hold
+it against gravity: no stop is verified from anywhere), the tick sends its own torque. Where
+obstacles move, the backup's clearance is taken again every tick (the rest of its stop
+where the obstacles will be, and the arm at rest after it for ``stop_hold`` s). When even that
+goes into an obstacle (something comes at the arm faster than any stop can keep clear of), no
+stop is verified, stopping is no safer than the tick's own torque, and the tick sends its own
+(``command`` ``"qp"``, ``stop_clearance`` negative).
+
+Which controllers have a gate: every single-step tick with checked points and obstacles and
+``verified_stop`` on (the default), :class:`~controllers.LocalAvoidance`'s tick included. With the
+URDF's collision geometry (``geometry=``) it is off for now: its stops check the points, and a
+backup must not take the geometry in (the rows hold it). ``HorizonAvoidance``'s own QP has none.
+
+The argument. A stop is kept only when verified; the backup's command follows it, so the state
+it leads to lies on a stop that is still verified (the rest of the same stop). Starting from a
+state with a verified stop, the arm therefore never leaves the states that have one, and never
+comes nearer an obstacle than the level the stops were verified to: ``min(safety_distance,
+the first backup's clearance)``, less ``stop_tolerance``. The first backup is the straight
+line's stop or, where that does not hold, the plain brake rolled out on the model (the one
+adversarial searches take to say a start can be kept clear). What it assumes: the plant is the
+model (the command's acceleration is what the arm does over the period; a plant that is not
+the model, or a late state, takes the arm off the stop by what the disturbance observer has not
+caught up with); a moving obstacle moves as its motion says, and the stop answers for it until
+the arm is at rest.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from avoidance.stops import JointPath, StopCheck, StopVerifier
+from avoidance.stops.brake import plain_brake_torque, roll_out_brake
+from avoidance.stops.kernels import acceleration_of, symmetric
+from avoidance.stops.scaling import profile_at
+from controllers.online.frames import PointFrames
+from controllers.online.settings import ReactiveSettings
+from controllers.online.setup import Setup
+
+__all__ = ["GateFigures", "Gatekeeper"]
+
+_NOT_CARRIED_OUT = ("torque limits", "still moving", "too many stages")  # a stop's why
+
+
+class GateFigures(NamedTuple):
+    """What the gate did on a tick (the report's stop fields).
+
+    Attributes:
+        command: ``"qp"`` (the tick's own torque, verified) or ``"backup"``.
+        stop_clearance: The backup's verified clearance (m).
+        stop_time: Its duration, how long it takes to come to rest (s).
+        stop_kind: Its path: ``"plan"``, ``"command"``, ``"line"``, ``"rest"`` or ``"brake"``.
+    """
+
+    command: str = "qp"
+    stop_clearance: float = np.inf
+    stop_time: float = 0.0
+    stop_kind: str = ""
+
+
+class Gatekeeper:
+    """The tick's safety gate (the module docstring).
+
+    Args:
+        frames: The tick's point frames (their model holds the points as frames).
+        setup: The controller's checked arguments.
+        s: Its settings (``safety_distance``, ``stop_*``, ``plain_brake_gain``).
+
+    Attributes:
+        backup: The kept stop (:class:`~avoidance.stops.StopCheck`), None before the first tick.
+        figures: The last tick's :class:`GateFigures`.
+    """
+
+    def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
+        point_frames = [frames.frame_ids[i] for i in frames.point_frames]
+        self.verifier = StopVerifier(
+            frames.model,
+            point_frames,
+            frames.radii,
+            setup.obstacles,
+            torque_limit=setup.torque_limit,
+            q_min=setup.q_min,
+            q_max=setup.q_max,
+            v_max=setup.v_max,
+            share=s.stop_torque_share,
+            samples=s.stop_samples,
+            tolerance=s.stop_tolerance,
+            max_time=s.stop_max_time,
+            hold=s.stop_hold,
+            model_error=s.stop_model_error,
+        )
+        self.model, self.dt, self.s = frames.model, setup.dt, s
+        self.limit = np.minimum(setup.torque_limit, 1e30)
+        self.kp, self.kv = s.stop_kp, s.stop_kv
+        self._flat = frames.model.nq == frames.model.nv
+        n = frames.model.nv
+        self._L, self._M = np.zeros((n, n)), np.zeros((n, n))
+        self.reset()
+
+    @classmethod
+    def made_for(cls, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> Gatekeeper | None:
+        """The gate of a controller, or None where it has none.
+
+        None: off (``verified_stop=False``), nothing to check (no point, or no obstacle), or
+        the URDF's collision geometry kept clear (the stops check the points only, and a
+        backup must not take the geometry in: its rows hold it).
+        """
+        checked = len(setup.points) and len(setup.obstacles)
+        if not s.verified_stop or not checked or setup.collision is not None:
+            return None
+        return cls(frames, setup, s)
+
+    def warm_up(self, q: np.ndarray, M: np.ndarray, h: np.ndarray) -> None:
+        """Run every kernel of the gate once, so that no tick pays for numba's compilation.
+
+        At ``q`` (rad) with the mass matrix ``M`` (its upper triangle read) and bias ``h``
+        there; the gate is reset after.
+        """
+        n, ver = self.model.nv, self.verifier
+        M = symmetric(M, self._M) or self._M
+        v, zero = np.full(n, 1e-3), np.zeros(n)
+        stages = JointPath.from_stages(
+            q, np.array([0.0, 0.01]), np.zeros((2, n)), np.vstack([v, v]), np.zeros((2, n)), 0.02
+        )
+        moved = stages.moved_onto(self.model, 0.005, q, v, self.s.stop_blend)
+        for path in (JointPath.quadratic(q, v, zero), moved):
+            check = ver.along(path, 0.0, -np.inf, kind="compile")
+            s = np.linspace(0.0, 0.01, 3)
+            P = np.zeros((3, len(ver.frame_ids), 3))
+            ver.clearance.along(path, s, P, lambda x: x, -1e9)
+            ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((len(ver.frame_ids), 1)))
+            self.backup = check._replace(beta=max(check.beta, 1.0))
+            self._backup_command(q, v, 0.0, M, h)
+        acceleration_of(M, h, h, self._L, np.zeros(n))
+        symmetric(M, self._M)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the backup (a new motion)."""
+        self.backup: StopCheck | None = None
+        self.figures = GateFigures()
+        self._reach: dict[str, float] = {}  # each path's last stop length, the next's guess
+
+    @property
+    def level(self) -> float:
+        """The clearance a new stop must keep (m): the safety distance, or the backup's."""
+        held = self.backup.clearance if self.backup is not None else np.inf
+        return min(self.s.safety_distance, held)
+
+    def gate(
+        self, q, v, t: float, a, tau, M, h, plan: JointPath | None = None, bias=None, near=None
+    ):
+        """The torque to send and its acceleration: ``(tau, a)`` or the backup's.
+
+        Args:
+            q: Configuration (rad), (nq,).
+            v: Velocity (rad/s), (nv,).
+            t: Time (s).
+            a: The command's acceleration (rad/s^2), (nv,), as the tick solved it (the gate
+                takes the torque's own, ``M^-1 (tau - h)``: a clipped torque does less).
+            tau: The command (N m), (nv,).
+            M: The mass matrix at ``q`` (upper triangle read).
+            h: The bias torque the tick used (N m), the observer's estimate taken off.
+            plan: The plan the tick tracks, as a path (its origin anywhere: it is moved to the
+                command's end), or None.
+            bias: The observer's estimate (N m), (nv,), or None.
+            near: The points' clearances now (m), (m, o) (the tick's), or None.
+        """
+        if self.backup is None:
+            self._first(q, v, t)
+        a = np.empty(len(tau))  # what the torque does (a clipped command's is not the QP's)
+        if not acceleration_of(M, h, tau, self._L, a):
+            a = np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)
+        level, dt = self._level(t), self.dt
+        step = dt * (v + (0.5 * dt) * a)
+        q1 = q + step if self._flat else pin.integrate(self.model, q, step)
+        v1 = v + dt * a
+        if near is not None:  # at q1: the points move at most their levers times the step
+            near = near - (self.verifier.levers @ np.abs(step))[:, None]
+        for kind, path in self._paths(q1, v1, a, plan):
+            reach = self._reach.get(kind, 0.0)
+            check = self.verifier.along(
+                path, t + dt, level, kind=kind, bias=bias, reach=reach, near=near
+            )
+            if check.beta > 0.0:
+                self._reach[kind] = check.length
+            if check.ok:
+                self._keep(check, "qp")
+                return tau, a
+        if self._hopeless(level):
+            self._keep(check, "qp")
+            return tau, a
+        symmetric(M, self._M)
+        out = self._backup_command(q, v, t, self._M, h)
+        self._keep(self.backup, "backup")
+        return out
+
+    def _level(self, t: float) -> float:
+        """The clearance a new stop must keep (m): the safety distance, or the backup's.
+
+        With obstacles that move, the backup's clearance is taken again from now (the rest of
+        its stop, and the arm at rest after it for ``stop_hold`` s): an obstacle coming at the
+        arm may take more of it than was known when it was kept, and a new stop then need not
+        do better than the backup.
+        """
+        b = self.backup
+        if not self.verifier.clearance.moving:
+            return min(self.s.safety_distance, b.clearance)
+        return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
+
+    def _hopeless(self, level: float) -> bool:
+        """Whether no verified stop can be had: then the tick's own torque is sent.
+
+        The backup cannot be carried out (the torque limits cannot bring the arm to rest and
+        hold it: too weak for gravity, say), or an obstacle comes at the arm faster than the
+        backup's stop keeps clear of. With still obstacles a backup that goes in is still kept:
+        no new stop may go in deeper.
+        """
+        if self.backup.why in _NOT_CARRIED_OUT:
+            return True
+        return level < 0.0 and self.verifier.clearance.moving
+
+    def _paths(self, q1, v1, a, plan: JointPath | None):
+        """The paths to try, ``(kind, path)``: the plan's, the command's, the line."""
+        if plan is not None:
+            yield "plan", plan.moved_onto(self.model, plan.origin, q1, v1, self.s.stop_blend)
+        yield "command", JointPath.quadratic(q1, v1, a)
+        yield "line", JointPath.quadratic(q1, v1, np.zeros_like(v1))
+
+    def _keep(self, check: StopCheck, command: str) -> None:
+        self.backup = check
+        self.figures = GateFigures(command, check.clearance, check.duration, check.kind)
+
+    def _first(self, q, v, t: float) -> None:
+        """The first backup: the straight line's stop, or the plain brake where that fails."""
+        line = self.verifier.along(
+            JointPath.quadratic(q, v, np.zeros_like(v)), t, self.s.safety_distance, kind="line"
+        )
+        if line.ok:
+            self.backup = line
+            return
+        brake = roll_out_brake(
+            self.verifier,
+            q,
+            v,
+            t,
+            self.s.safety_distance,
+            gain=self.s.plain_brake_gain,
+            dt=self.dt,
+        )
+        self.backup = brake if brake.clearance > line.clearance else line
+
+    def _midway(self, q, v, a, M, h):
+        """``M`` and ``h`` at the middle of the period ``a`` is held over (the plant's mean).
+
+        The torque is held while the state moves: taken at the period's middle, the model's
+        mass matrix and bias give the acceleration asked on average over it, not only at its
+        start. The observer's estimate stays in ``h``.
+        """
+        half = 0.5 * self.dt
+        q_mid = (
+            q + half * (v + 0.5 * half * a)
+            if self._flat
+            else pin.integrate(self.model, q, half * (v + 0.5 * half * a))
+        )
+        v_mid = v + half * a
+        d = self.verifier.data
+        h_model = pin.nonLinearEffects(self.model, d, q, v)
+        M_mid = pin.crba(self.model, d, q_mid)
+        M_mid = np.triu(M_mid) + np.triu(M_mid, 1).T
+        h_mid = pin.nonLinearEffects(self.model, d, q_mid, v_mid) + (h - h_model)
+        return M_mid, h_mid
+
+    def _reference(self, b: StopCheck, e: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The stop ``b``'s configuration, velocity and acceleration ``e`` s after its start."""
+        s, sd, sdd = profile_at(b.beta, e) if b.beta > 0.0 else (0.0, 0.0, 0.0)
+        q_r, qd, qdd = b.path.state(self.model, s)  # at rest: the configuration held
+        return q_r, qd * sd, qd * sdd + qdd * sd * sd
+
+    def _backup_command(self, q, v, t: float, M, h) -> tuple[np.ndarray, np.ndarray]:
+        """The backup's torque now and its acceleration (N m, rad/s^2); ``M`` symmetric."""
+        b = self.backup
+        if b.kind == "brake":
+            tau = plain_brake_torque(M, h, v, self.s.plain_brake_gain, self.limit)
+            return tau, np.linalg.solve(M, tau - h)
+        e, dt = t - b.start, self.dt
+        q_r, v_r, _ = self._reference(b, e)
+        _, v_next, _ = self._reference(b, e + dt)
+        a = (v_next - v_r) / dt + self.kp * pin.difference(self.model, q, q_r) + self.kv * (v_r - v)
+        M, h = self._midway(q, v, a, M, h)
+        tau = np.clip(M @ a + h, -self.limit, self.limit)
+        return tau, np.linalg.solve(M, tau - h)
