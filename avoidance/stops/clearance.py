@@ -22,7 +22,7 @@ import numpy as np
 from avoidance.geometry import Obstacle, Wall
 from avoidance.stops.kernels import (
     chord_clearance,
-    travel_bounds,
+    far_clearance,
     wall_clearances,
     wall_stop_clearance,
 )
@@ -78,6 +78,7 @@ class StopClearance:
             offsets = np.array([o.offset for o in self.obstacles], dtype=float)
             self._wall_offsets = offsets[None, :] + self.radii[:, None]
         self._travel = np.zeros(self.points)
+        self._no_step = np.zeros(levers.shape[1])
         self._start = np.zeros((self.points, len(self.obstacles)))  # D0 unread without error
 
     def distances(self, P: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -91,18 +92,19 @@ class StopClearance:
             out[:, :, o] = d - self.radii[None, :]
         return out
 
-    def far_bound(self, s: np.ndarray, V: np.ndarray, near: np.ndarray) -> float:
+    def far_bound(self, s: np.ndarray, V: np.ndarray, near: np.ndarray, stepped=None) -> float:
         """The start's clearances less each point's travel along the samples.
 
-        ``near`` (m, (m, o)): the clearances at the start; ``s`` (K,) and ``V`` (nv, K): the
-        samples and the path's first derivative there. -inf with moving obstacles.
+        ``near`` (m, (m, o)): clearances at the start, or at a state ``stepped`` (rad, (nv,):
+        per joint) from it; ``s`` (K,) and ``V`` (nv, K): the samples and the path's first
+        derivative there (:func:`~.kernels.far_clearance`). -inf with moving obstacles.
         """
         if self.empty:
             return np.inf
         if self.moving:
             return -np.inf
-        travel_bounds(s, V, self.levers, self._travel)
-        return float((near - (1.0 + self.error) * self._travel[:, None]).min())
+        step = self._no_step if stepped is None else stepped
+        return far_clearance(s, V, self.levers, near, step, self.error, self._travel)
 
     def along(self, path: JointPath, s, P, times, floor: float) -> float:
         """The lowest clearance (m) over samples ``s`` of ``path`` (places ``P``, times).

@@ -11,12 +11,22 @@ from avoidance.cholesky import cholesky, cholesky_solve
 from avoidance.stops.levers import curvature_bound
 
 __all__ = [
+    "acceleration_of",
     "assess",
+    "at_rest",
     "broken_limit",
     "chord_clearance",
+    "command_step",
+    "far_clearance",
+    "fill_batch",
     "fill_samples",
+    "robust",
+    "sample_points",
     "stage_bounds",
+    "symmetric",
+    "travel_bounds",
     "wall_clearances",
+    "wall_stop_clearance",
 ]
 
 
@@ -303,3 +313,75 @@ def symmetric(M, out):
     for i in range(n):
         for j in range(n):
             out[i, j] = M[i, j] if j >= i else M[j, i]
+
+
+@njit(cache=True, nogil=True)
+def command_step(M, h, tau, q, v, dt, flat, L, a, q1, v1, stepped):
+    """What a torque held over one period does: its acceleration and the state it leads to.
+
+    ``a = M^-1 (tau - h)`` (``M``'s upper triangle read; ``L`` scratch), then ``q1 = q + dt v +
+    dt^2 a / 2`` (where ``flat``; else ``q1`` holds that displacement, integrated by the caller),
+    ``v1 = v + dt a`` and ``stepped`` the displacement's magnitude per joint. False if ``M`` is
+    not positive definite.
+    """
+    if not acceleration_of(M, h, tau, L, a):
+        return False
+    for i in range(v.shape[0]):
+        step = dt * (v[i] + 0.5 * dt * a[i])
+        q1[i] = q[i] + step if flat else step
+        v1[i] = v[i] + dt * a[i]
+        stepped[i] = abs(step)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def far_clearance(s, V, R, near, stepped, error, travel):
+    """The stop's clearance from its start alone: ``near`` less each point's travel (m).
+
+    ``near`` (m, o): the points' clearances at the tick's state, which the period's step
+    (``stepped``, (nv,): its magnitude per joint) moves by at most the levers times it; each
+    point then moves at most its travel along the samples (:func:`travel_bounds`), counted
+    ``1 + error`` times for a plant that much heavier.
+    """
+    travel_bounds(s, V, R, travel)
+    low = math.inf
+    for k in range(near.shape[0]):
+        moved = 0.0
+        for i in range(R.shape[1]):
+            moved += R[k, i] * stepped[i]
+        for o in range(near.shape[1]):
+            low = min(low, near[k, o] - moved - (1.0 + error) * travel[k])
+    return low
+
+
+@njit(cache=True, nogil=True)
+def at_rest(v, tol):
+    """Whether every joint is slower than ``tol`` (rad/s)."""
+    for i in range(v.shape[0]):
+        if abs(v[i]) >= tol:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def fill_batch(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
+    """One RNEA batch of 3 K columns for K samples ``s``.
+
+    ``(q, q', q'')``, ``(q, 0, q')`` and ``(q, 0, 0)``: they give ``c + g``, ``m + g`` and ``g``
+    (:func:`assess`'s inputs).
+
+    ``Q`` (nq, >= 3K), ``V``, ``A`` (nv, >= 3K): written in their first 3 K columns; where the
+    configuration space is not a vector space (``flat`` False) the first block holds the
+    displacements, which the caller integrates and copies into the other two.
+    """
+    K = s.shape[0]
+    fill_samples(starts, dq, vel, acc, origin, base, flat, s, Q[:, :K], V[:, :K], A[:, :K])
+    for j in range(K):
+        for i in range(Q.shape[0]):
+            Q[i, K + j] = Q[i, j]
+            Q[i, 2 * K + j] = Q[i, j]
+        for i in range(V.shape[0]):
+            A[i, K + j] = V[i, j]
+            V[i, K + j] = 0.0
+            V[i, 2 * K + j] = 0.0
+            A[i, 2 * K + j] = 0.0

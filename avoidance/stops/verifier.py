@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle
 from avoidance.stops.clearance import StopClearance
-from avoidance.stops.kernels import assess, fill_samples, sample_points
+from avoidance.stops.kernels import assess, at_rest, fill_batch, sample_points
 from avoidance.stops.levers import lever_bounds
 from avoidance.stops.paths import JointPath
 
@@ -79,9 +79,8 @@ class _Batch:
 
     def __init__(self, model: pin.Model, K: int) -> None:
         nq, nv = model.nq, model.nv
-        self.Q = np.zeros((nq, K), order="F")
-        self.V, self.A, self.Z = (np.zeros((nv, K), order="F") for _ in range(3))
-        self.T = [np.zeros((nv, K), order="F") for _ in range(3)]
+        self.Q = np.zeros((nq, 3 * K), order="F")
+        self.V, self.A, self.T = (np.zeros((nv, 3 * K), order="F") for _ in range(3))
 
 
 class _Sampled(NamedTuple):
@@ -152,6 +151,7 @@ class StopVerifier:
         self.share, self.n, self.tolerance, self.max_time = share, samples, tolerance, max_time
         # a plant up to model_error heavier needs that much more torque for the same stop
         self._usable = share * self.limit / (1.0 + model_error)
+        self._low = -self._usable
         self._zero = np.zeros(model.nv)
         self._unit = np.linspace(0.0, 1.0, samples + 1)
         self._batch = _Batch(model, samples + 1 + 2 * _MAX_STAGES)
@@ -181,20 +181,21 @@ class StopVerifier:
         return None if K < 0 else self._points[:K]
 
     def _sample(self, path: JointPath, s: np.ndarray) -> _Sampled:
-        """The path's states at ``s`` (from the origin) and three batched RNEA passes."""
+        """The path's states at ``s`` (from the origin) and one batched RNEA pass of 3 K.
+
+        Its blocks: ``M q'' + C(q, q') q' + g``, ``M q' + g`` and ``g`` at every sample.
+        """
         b, K = self._batch, len(s)
-        Q, V, A, Z = b.Q[:, :K], b.V[:, :K], b.A[:, :K], b.Z[:, :K]
-        T = [x[:, :K] for x in b.T]
-        fill_samples(
-            path.starts, path.dq, path.vel, path.acc, path.origin, path.base, self.flat, s, Q, V, A
-        )
+        Q, V, A = b.Q[:, : 3 * K], b.V[:, : 3 * K], b.A[:, : 3 * K]
+        stages = (path.starts, path.dq, path.vel, path.acc, path.origin, path.base)
+        fill_batch(*stages, self.flat, s, Q, V, A)
         if not self.flat:
             for j in range(K):
                 Q[:, j] = pin.integrate(self.model, path.base, Q[: self.model.nv, j])
-        pin.rneaInParallel(1, self.pool, Q, V, A, T[0])  # M q'' + C(q, q') q' + g
-        pin.rneaInParallel(1, self.pool, Q, Z, V, T[1])  # M q' + g
-        pin.rneaInParallel(1, self.pool, Q, Z, Z, T[2])  # g
-        return _Sampled(Q, V, T)
+            Q[:, K : 2 * K] = Q[:, 2 * K :] = Q[:, :K]
+        T = b.T[:, : 3 * K]
+        pin.rneaInParallel(1, self.pool, Q, V, A, T)
+        return _Sampled(Q[:, :K], V[:, :K], [T[:, :K], T[:, K : 2 * K], T[:, 2 * K :]])
 
     # ------------------------------------------------------------------ the check
     def along(
@@ -206,7 +207,7 @@ class StopVerifier:
         kind: str,
         bias: np.ndarray | None = None,
         reach: float = 0.0,
-        near: np.ndarray | None = None,
+        near: tuple | None = None,
     ) -> StopCheck:
         """The stop along ``path`` from its origin, checked down to ``level`` (m).
 
@@ -218,18 +219,20 @@ class StopVerifier:
             bias: A torque the model misses that the command adds (N m, (nv,): the disturbance
                 observer's estimate), shifting the limits.
             reach: A guess of the stop's length in path time (s; 0: a default).
-            near: Lower bounds on the points' clearances at the path's origin (m), (m, o), if
-                known (the tick's own distances): they save its kinematics far from every
-                obstacle.
+            near: ``(clearances, stepped)``: the points' clearances (m, (m, o)) at a state
+                ``stepped`` (rad, (nv,), per joint) from the path's origin, if known (the
+                tick's own distances): they save its kinematics far from every obstacle.
         """
         if path.origin == 0.0:
             q0, v0 = path.base, path.vel[0]
         else:
             q0, v0, _ = path.state(self.model, 0.0)
-        if float(np.abs(v0).max()) < _REST:
+        if at_rest(v0, _REST):
             return self.at_rest(q0, start, level, kind=kind, bias=bias)
-        limit = self._usable
-        lo, hi = (-limit, limit) if bias is None else (bias - limit, bias + limit)
+        if bias is None:
+            lo, hi = self._low, self._usable
+        else:
+            lo, hi = np.subtract(bias, self._usable), np.add(bias, self._usable)
         s_end = reach if reach > 0.0 else self._guess
         for attempt in range(6):
             s = self._sample_points(path, s_end)
@@ -259,10 +262,13 @@ class StopVerifier:
     def _finish(self, path, s, b, start, level, kind, beta, broken, near) -> StopCheck:
         """The clearance of the stop at ``beta`` over its samples, its limits' verdict given."""
         floor, clearance = level - self.tolerance, self.clearance
-        if near is None and not clearance.empty:
+        stepped = None
+        if near is not None:
+            near, stepped = near
+        elif not clearance.empty:
             self.positions(b.Q[:, 0], self._P[0])
             near = clearance.distances(self._P[:1], np.array([start]))[0]
-        clear = clearance.far_bound(s, b.V, near)
+        clear = clearance.far_bound(s, b.V, near, stepped)
         if not clear >= floor or clearance.moving:  # near, or moving: the chord bounds
             even = self._even(s)
             P = self._P[: len(even)]

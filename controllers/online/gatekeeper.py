@@ -56,7 +56,7 @@ import pinocchio as pin
 
 from avoidance.stops import JointPath, StopCheck, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
-from avoidance.stops.kernels import acceleration_of, symmetric
+from avoidance.stops.kernels import acceleration_of, command_step, symmetric
 from avoidance.stops.scaling import profile_at
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
@@ -153,10 +153,11 @@ class Gatekeeper:
             s = np.linspace(0.0, 0.01, 3)
             P = np.zeros((3, len(ver.frame_ids), 3))
             ver.clearance.along(path, s, P, lambda x: x, -1e9)
-            ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((len(ver.frame_ids), 1)))
+            ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((len(ver.frame_ids), 1)), zero)
             self.backup = check._replace(beta=max(check.beta, 1.0))
             self._backup_command(q, v, 0.0, M, h)
         acceleration_of(M, h, h, self._L, np.zeros(n))
+        command_step(M, h, h, q, v, self.dt, self._flat, self._L, *(np.zeros(n) for _ in range(4)))
         symmetric(M, self._M)
         self.reset()
 
@@ -193,19 +194,19 @@ class Gatekeeper:
         """
         if self.backup is None:
             self._first(q, v, t)
-        a = np.empty(len(tau))  # what the torque does (a clipped command's is not the QP's)
-        if not acceleration_of(M, h, tau, self._L, a):
-            a = np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)
-        level, dt = self._level(t), self.dt
-        step = dt * (v + (0.5 * dt) * a)
-        q1 = q + step if self._flat else pin.integrate(self.model, q, step)
-        v1 = v + dt * a
-        if near is not None:  # at q1: the points move at most their levers times the step
-            near = near - (self.verifier.levers @ np.abs(step))[:, None]
+        a, q1, v1, stepped = (np.empty(self.model.nv) for _ in range(4))
+        flat, dt = self._flat, self.dt  # what the torque does (a clipped one's is not the QP's)
+        if not command_step(M, h, tau, q, v, dt, flat, self._L, a, q1, v1, stepped):
+            a[:] = np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)
+            step = dt * (v + (0.5 * dt) * a)
+            q1[:], v1[:], stepped[:] = step + q if flat else step, v + dt * a, np.abs(step)
+        if not flat:
+            q1 = pin.integrate(self.model, q, q1)
+        level = self._level(t)
         for kind, path in self._paths(q1, v1, a, plan):
             reach = self._reach.get(kind, 0.0)
             check = self.verifier.along(
-                path, t + dt, level, kind=kind, bias=bias, reach=reach, near=near
+                path, t + dt, level, kind=kind, bias=bias, reach=reach, near=(near, stepped)
             )
             if check.beta > 0.0:
                 self._reach[kind] = check.length

@@ -282,7 +282,7 @@ class ReactiveSettings:
     unconstrained_first: bool = setting(True, "flag")
     verified_stop: bool = setting(True, "flag")
     stop_torque_share: float = setting(0.8, "fraction")
-    stop_samples: int = setting(4, "count")
+    stop_samples: int = setting(2, "count")
     stop_max_time: float = setting(2.0, "positive", "s")
     stop_blend: float = setting(0.02, "positive", "s")
     stop_hold: float = setting(0.25, "nonnegative", "s")
