@@ -1,4 +1,4 @@
-"""The ``armguard`` command: check, robots, list, run, compare, sweep, export.
+"""The ``armguard`` command: check, robots, list, run, compare, sweep, falsify, export.
 
 Each subcommand's ``--help`` says what it does and ends with examples
 (:mod:`controllers.cli_help`); ``docs/getting-started.md`` has the table. Errors are one line on
@@ -25,6 +25,7 @@ import robots
 from controllers import scenarios
 from controllers.cli_help import DESCRIPTION, subcommand
 from controllers.experiments.compare import compare, markdown_table, write_comparison
+from controllers.experiments.falsify_cli import add_falsify, falsify_command
 from controllers.experiments.methods import method_names
 from controllers.experiments.runner import run
 from controllers.experiments.scenario_files import resolve_scenario, scenario_text
@@ -75,6 +76,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_compare(sub)
     _add_sweep(sub)
+    add_falsify(sub, _NAME)
     export = subcommand(sub, "export", "write a scenario as a scenario file (TOML) on stdout")
     export.add_argument("name", help=_NAME)
     return parser
@@ -480,6 +482,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _run(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "falsify":
+            return falsify_command(args)
         if args.command == "export":
             sys.stdout.write(scenario_text(resolve_scenario(args.name)))
             return 0

@@ -60,6 +60,13 @@ examples:
   armguard sweep fig4_8 --parameters                    # what a grid may set
   armguard sweep cell.toml --grid kp=50,100             # a scenario file
 """,
+    "falsify": """\
+examples:
+  armguard falsify fig4_7 --method thesis-local --budget 200   # finds the 10 ms law going in
+  armguard falsify fig4_7 --method local --budget 2000 --workers 2 --out out/falsify
+  armguard falsify panda_wall --plant mismatch --budget 500 --resume --out out/fz
+  armguard run out/falsify/worst_1.toml                          # replay the worst case
+""",
     "export": """\
 examples:
   armguard export panda_table > cell.toml   # edit it: obstacles, path, gains, method...

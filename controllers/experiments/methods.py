@@ -18,7 +18,7 @@ import numpy as np
 from avoidance.geometry import Wall
 from avoidance.joint_reference import JointReference, default_branch, solve_ik
 from avoidance.planning import OptimizeSettings, plan
-from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker
+from controllers.laws import ComputedTorque, PlainBrake, ThesisLocal, TrajectoryTracker
 from controllers.online import (
     FALLBACKS,
     REACTIVE_FALLBACKS,
@@ -263,6 +263,12 @@ def _thesis_law(run: RunSetup) -> Built:
     return Built(policy, meta, {})
 
 
+def _plain_brake(run: RunSetup) -> Built:
+    """The plain brake from the start state (issue 33's test of a start that can keep clear)."""
+    policy = PlainBrake(run.robot)
+    return Built(policy, {"gain": policy.gain}, {})
+
+
 def _online(cls: type) -> Callable[[RunSetup], Built]:
     """An on-line form: a joint-space approach for half the hold, then the Cartesian task."""
 
@@ -361,6 +367,16 @@ for _m in (
         True,
         _thesis_law,
         "the thesis's local law: clip and invert every update step",
+    ),
+    Method(
+        "plain-brake",
+        "law",
+        None,
+        (),
+        "loop",
+        False,
+        _plain_brake,
+        "computed torque toward rest within the torque limits, blind to obstacles (a baseline)",
     ),
 ):
     register_method(_m)

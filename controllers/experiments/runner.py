@@ -138,6 +138,7 @@ def _simulate(robot, policy: Any, sc: Scenario, dt: float, **options: Any) -> Si
             duration=sc.duration,
             dt=dt,
             q0=sc.q0,
+            v0=sc.v0,
             reference=sc.reference(),
             **options,
         )

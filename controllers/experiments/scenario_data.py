@@ -249,7 +249,7 @@ def _read_plain(value: Any, where: Where) -> Any:
         return value
     if key == "tags":
         return tuple(_strings(value, where))
-    if key == "q0":
+    if key in ("q0", "v0"):
         return tuple(_number(v, (*where, i)) for i, v in enumerate(_array(value, where)))
     if key == "task_axes":
         return _task_axes(value, where)

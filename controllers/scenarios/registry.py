@@ -35,6 +35,7 @@ class Scenario:
         points: Robot points kept clear; None means the tool point.
         branch: IK branch (None: the thesis's).
         q0: Initial configuration (None: the robot's home, q = 0 for the thesis arms).
+        v0: Initial joint velocity (rad/s; None: at rest).
         figure: The thesis figure reproduced, if any.
         description: One line for listings.
         plot_unit: ``"m"`` or ``"in"``: how the thesis draws this scenario.
@@ -66,6 +67,7 @@ class Scenario:
     points: tuple[Point, ...] | None = None
     branch: str | None = None
     q0: tuple[float, ...] | None = None
+    v0: tuple[float, ...] | None = None
     figure: str = ""
     description: str = ""
     plot_unit: str = "m"
