@@ -34,8 +34,10 @@ def test_every_method_is_registered_with_its_settings_and_levels():
         "horizon",
         "reactive",
         "thesis-local",
+        "plain-brake",
     )
     assert method_names() == list(METHODS)
+    assert method("plain-brake").kind == "law" and not method("plain-brake").walls_only
     assert method("local").settings is LocalSettings and method("local").levels[0] == "qp"
     assert method("reactive").settings is ReactiveSettings
     assert "previous" not in method("reactive").levels

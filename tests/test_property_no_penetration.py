@@ -161,8 +161,9 @@ def test_planar_arm_never_enters_the_wall(data):
 # HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
 # arm: held and jumping references, the walls steered but the search not targeted at the wall.
 # On straight moves this form goes in where its QP stalls (131073/line and 1/line/1 below).
-# 50 cases: the superseded form, 1.6 ms a tick, its slowest test (160 s at 100 cases)
-@_settings(50)
+# 25 cases: the superseded form, 1.6 ms a tick and no safety gate, its slowest test (160 s at
+# 100 cases, 76 s at 50)
+@_settings(25)
 @given(data=st.data())
 def test_horizon_form_planar_arm_never_enters_the_wall(data):
     _check("planar_2link", data, HorizonAvoidance, kinds=("hold", "jump"), targeted=False)

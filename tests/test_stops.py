@@ -291,3 +291,46 @@ def test_a_stop_at_rest_needs_torque_for_gravity(planar):
         v_max=planar.velocity_limit,
     )
     assert strong.at_rest(np.array([0.0, 0.3]), 0.0, 0.0).ok
+
+
+def test_a_plan_carries_the_stops_the_tick_would_check(planar):
+    """The planner checks its plan's stops from every tick that may track it; the tick's gate
+    takes them less its state's offset from the plan (a lever bound), where that fits."""
+    from avoidance import Circle, thesis_reference
+    from controllers import LocalAvoidance
+    from controllers.online.plan import plan_path
+    from controllers.online.plan_stops import TrackedPlan, offset_stop
+
+    wall = Wall((1, 0, 0), 0.3)
+    ctl = LocalAvoidance(
+        planar,
+        obstacles=[wall],
+        kp=95.0,
+        reference=thesis_reference(Circle((0.5, 0, 0), 0.25, 8.0), hold=0.05),
+    )
+    q = planar.analytic.ik_branch(np.array([0.75, 0.0, 0.0]), "plus")
+    for k in range(25):
+        ctl.torque(q, np.zeros(2), t=k * 1e-3)
+    plan, gate = ctl.current_plan, ctl.tick.gatekeeper
+    assert plan is not None and plan.stops is not None and len(plan.stops.beta) == 20
+    path, reach = plan_path(plan), 0.0
+    for j in range(10):  # each from the last one's length, as the planner guesses
+        at = (j + 1) * 1e-3
+        direct = gate.verifier.along(
+            path.from_origin(at), plan.t0 + at, -np.inf, kind="plan", reach=reach
+        )
+        reach = direct.length
+        assert plan.stops.beta[j] == pytest.approx(direct.beta, rel=1e-12)
+        assert plan.stops.clearance[j] == pytest.approx(direct.clearance, abs=1e-12)
+    t = plan.t0 + 4e-3
+    tracked = TrackedPlan(path.from_origin(t + 1e-3 - plan.t0), plan.stops, plan.t0)
+    q_p, v_p, _ = tracked.path.state(planar.model, 0.0)
+    M = pin.crba(planar.model, planar.model.createData(), q_p)
+    gate._fit(-np.inf, M, None)
+    on = offset_stop(tracked, t, q_p, v_p, gate)
+    assert on is not None and on.clearance == pytest.approx(plan.stops.clearance[4], abs=1e-15)
+    dq = np.array([1e-4, -2e-4])
+    off = offset_stop(tracked, t, q_p + dq, v_p, gate)
+    expected = plan.stops.clearance[4] - (gate.verifier.levers @ np.abs(dq)).max()
+    assert off.clearance == pytest.approx(expected, abs=1e-15)
+    assert offset_stop(tracked, t, q_p, v_p + 50.0, gate) is None  # too far off: not taken

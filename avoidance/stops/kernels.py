@@ -20,7 +20,10 @@ __all__ = [
     "far_clearance",
     "fill_batch",
     "fill_samples",
+    "offset_fit",
+    "plan_offset",
     "robust",
+    "row_sums",
     "sample_points",
     "stage_bounds",
     "symmetric",
@@ -385,3 +388,58 @@ def fill_batch(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
             V[i, K + j] = 0.0
             V[i, 2 * K + j] = 0.0
             A[i, 2 * K + j] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def offset_fit(dq, dv, R, kp, kv, row_sums, bias, reserve, clearance):
+    """A stop's clearance taken from a state ``(dq, dv)`` off it by a PD law; -inf if unfit.
+
+    The law (``kp``, ``kv`` = ``2 sqrt(kp)``) keeps each joint within ``|dq| + |dv| / (e w)``
+    of the stop (``w = sqrt(kp)``): each point within its levers ``R`` (m, nv) times that, taken
+    off ``clearance``; it needs at most ``row_sums (kp |e| + kv |e'|)`` more torque (``row_sums``:
+    the mass matrix's absolute row sums), which with ``|bias|`` must stay within ``reserve``.
+    """
+    n = dq.shape[0]
+    w = math.sqrt(kp)
+    stray = np.empty(n)
+    for i in range(n):
+        stray[i] = abs(dq[i]) + abs(dv[i]) / (math.e * w)
+        rate = abs(dv[i]) + abs(dq[i]) * w / math.e
+        if row_sums[i] * (kp * stray[i] + kv * rate) + abs(bias[i]) > reserve[i]:
+            return -math.inf
+    worst = 0.0
+    for k in range(R.shape[0]):
+        moved = 0.0
+        for i in range(n):
+            moved += R[k, i] * stray[i]
+        worst = max(worst, moved)
+    return clearance - worst
+
+
+@njit(cache=True, nogil=True)
+def row_sums(M, out):
+    """The absolute row sums of the symmetric ``M`` (its upper triangle read), into ``out``."""
+    n = M.shape[0]
+    for i in range(n):
+        total = 0.0
+        for j in range(n):
+            total += abs(M[i, j] if j >= i else M[j, i])
+        out[i] = total
+
+
+@njit(cache=True, nogil=True)
+def plan_offset(starts, dq, vel, acc, origin, base, q1, v1, R, kp, kv, sums, bias, reserve, clear):
+    """:func:`offset_fit` of the state ``(q1, v1)`` against a path's state at its origin.
+
+    The path's stages (a configuration space that is a vector space: ``q = base + dq``).
+    """
+    S, n = starts.shape[0], dq.shape[1]
+    k = 0
+    while k + 1 < S and starts[k + 1] <= origin:
+        k += 1
+    u = origin - starts[k]
+    d, e = np.empty(n), np.empty(n)
+    for i in range(n):
+        d[i] = q1[i] - base[i] - (dq[k, i] + u * vel[k, i] + 0.5 * u * u * acc[k, i])
+        e[i] = v1[i] - (vel[k, i] + u * acc[k, i])
+    return offset_fit(d, e, R, kp, kv, sums, bias, reserve, clear)

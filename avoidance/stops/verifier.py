@@ -149,9 +149,10 @@ class StopVerifier:
         self.q_min, self.q_max, self.v_max = q_min, q_max, v_max
         self.flat = model.nq == model.nv
         self.share, self.n, self.tolerance, self.max_time = share, samples, tolerance, max_time
-        # a plant up to model_error heavier needs that much more torque for the same stop
-        self._usable = share * self.limit / (1.0 + model_error)
-        self._low = -self._usable
+        #: The torque a stop may use (N m), (nv,): a plant up to model_error heavier needs that
+        #: much more for the same stop.
+        self.usable = share * self.limit / (1.0 + model_error)
+        self._low = -self.usable
         self._zero = np.zeros(model.nv)
         self._unit = np.linspace(0.0, 1.0, samples + 1)
         self._batch = _Batch(model, samples + 1 + 2 * _MAX_STAGES)
@@ -230,9 +231,9 @@ class StopVerifier:
         if at_rest(v0, _REST):
             return self.at_rest(q0, start, level, kind=kind, bias=bias)
         if bias is None:
-            lo, hi = self._low, self._usable
+            lo, hi = self._low, self.usable
         else:
-            lo, hi = np.subtract(bias, self._usable), np.add(bias, self._usable)
+            lo, hi = np.subtract(bias, self.usable), np.add(bias, self.usable)
         s_end = reach if reach > 0.0 else self._guess
         for attempt in range(6):
             s = self._sample_points(path, s_end)
@@ -328,7 +329,7 @@ class StopVerifier:
         g = pin.computeGeneralizedGravity(self.model, self.data, q)
         if bias is not None:
             g = g - bias
-        if np.any(np.abs(g) > self._usable):
+        if np.any(np.abs(g) > self.usable):
             return StopCheck(kind, False, clear, 0.0, 0.0, start, held, "torque limits")
         ok = clear >= level - self.tolerance
         return StopCheck(kind, ok, clear, 0.0, 0.0, start, held, "" if ok else "clearance")

@@ -56,9 +56,16 @@ import pinocchio as pin
 
 from avoidance.stops import JointPath, StopCheck, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
-from avoidance.stops.kernels import acceleration_of, command_step, symmetric
+from avoidance.stops.kernels import (
+    acceleration_of,
+    command_step,
+    plan_offset,
+    row_sums,
+    symmetric,
+)
 from avoidance.stops.scaling import profile_at
 from controllers.online.frames import PointFrames
+from controllers.online.plan_stops import TrackedPlan, offset_stop
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 
@@ -120,6 +127,8 @@ class Gatekeeper:
         self._flat = frames.model.nq == frames.model.nv
         n = frames.model.nv
         self._L, self._M = np.zeros((n, n)), np.zeros((n, n))
+        self.reserve = self.limit - self.verifier.usable  # the torque a stop leaves (N m)
+        self.row_sums, self._zero, self.flat = np.zeros(n), np.zeros(n), self._flat
         self.reset()
 
     @classmethod
@@ -157,6 +166,10 @@ class Gatekeeper:
             self.backup = check._replace(beta=max(check.beta, 1.0))
             self._backup_command(q, v, 0.0, M, h)
         acceleration_of(M, h, h, self._L, np.zeros(n))
+        row_sums(M, self.row_sums)
+        z, R = np.zeros(n), ver.levers
+        fit = (R, self.kp, self.kv, self.row_sums, z, self.reserve, 0.0)
+        plan_offset(stages.starts, stages.dq, stages.vel, stages.acc, 0.0, q, q, v, *fit)
         command_step(M, h, h, q, v, self.dt, self._flat, self._L, *(np.zeros(n) for _ in range(4)))
         symmetric(M, self._M)
         self.reset()
@@ -174,7 +187,7 @@ class Gatekeeper:
         return min(self.s.safety_distance, held)
 
     def gate(
-        self, q, v, t: float, a, tau, M, h, plan: JointPath | None = None, bias=None, near=None
+        self, q, v, t: float, a, tau, M, h, plan: TrackedPlan | None = None, bias=None, near=None
     ):
         """The torque to send and its acceleration: ``(tau, a)`` or the backup's.
 
@@ -187,8 +200,8 @@ class Gatekeeper:
             tau: The command (N m), (nv,).
             M: The mass matrix at ``q`` (upper triangle read).
             h: The bias torque the tick used (N m), the observer's estimate taken off.
-            plan: The plan the tick tracks, as a path (its origin anywhere: it is moved to the
-                command's end), or None.
+            plan: The plan the tick tracks (its path's origin at the tick's end, its stops
+                as the planner checked them), or None.
             bias: The observer's estimate (N m), (nv,), or None.
             near: The points' clearances now (m), (m, o) (the tick's), or None.
         """
@@ -203,10 +216,16 @@ class Gatekeeper:
         if not flat:
             q1 = pin.integrate(self.model, q, q1)
         level = self._level(t)
+        if plan is not None and plan.stops is not None:  # the planner's stop, if it fits
+            check = offset_stop(plan, t, q1, v1, self._fit(level, M, bias))
+            if check is not None:
+                self._keep(check, "qp")
+                return tau, a
+        near = None if near is None else (near, stepped)
         for kind, path in self._paths(q1, v1, a, plan):
             reach = self._reach.get(kind, 0.0)
             check = self.verifier.along(
-                path, t + dt, level, kind=kind, bias=bias, reach=reach, near=(near, stepped)
+                path, t + dt, level, kind=kind, bias=bias, reach=reach, near=near
             )
             if check.beta > 0.0:
                 self._reach[kind] = check.length
@@ -246,10 +265,18 @@ class Gatekeeper:
             return True
         return level < 0.0 and self.verifier.clearance.moving
 
-    def _paths(self, q1, v1, a, plan: JointPath | None):
+    def _fit(self, level: float, M, bias) -> Gatekeeper:
+        """This tick's figures for :func:`~controllers.online.plan_stops.offset_stop`."""
+        self.floor = level - self.s.stop_tolerance
+        row_sums(M, self.row_sums)
+        self.bias = self._zero if bias is None else bias
+        return self
+
+    def _paths(self, q1, v1, a, plan: TrackedPlan | None):
         """The paths to try, ``(kind, path)``: the plan's, the command's, the line."""
         if plan is not None:
-            yield "plan", plan.moved_onto(self.model, plan.origin, q1, v1, self.s.stop_blend)
+            path = plan.path
+            yield "plan", path.moved_onto(self.model, path.origin, q1, v1, self.s.stop_blend)
         yield "command", JointPath.quadratic(q1, v1, a)
         yield "line", JointPath.quadratic(q1, v1, np.zeros_like(v1))
 

@@ -38,11 +38,11 @@ from avoidance.paths import Path
 from avoidance.qp import WorkspaceFactory
 from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
-from avoidance.stops import JointPath
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
-from controllers.online.plan import JointPlan, PlanRequest, tracking
+from controllers.online.plan import JointPlan, PlanRequest, plan_path, tracking
+from controllers.online.plan_stops import TrackedPlan
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.report import TickReport
@@ -157,9 +157,15 @@ class LocalAvoidance(OnlineController):
         self._on_plan: bool | None = None
         self.assembly, self.model = self.tick.assembly, self.tick.model
         self.failures = self.tick.failures
+        self._plans_checked(self.tick.gatekeeper)
         self.runner = make_planner(planner, self.planner)
         self._gains, self._flat, self._a_track = tracking(self.model, self.s, self.planner.horizon)
         self._forget()
+
+    def _plans_checked(self, gate: Any) -> None:
+        """The planner checks its plans' stops for the tick's gate, from 2 replan_ticks ticks."""
+        self.planner.stop_verifier = None if gate is None else gate.verifier
+        self.planner.stop_count = 2 * self.s.replan_ticks
 
     def _check_schedule(self) -> None:
         s, dt = self.s, self.dt
@@ -355,21 +361,16 @@ class LocalAvoidance(OnlineController):
 
 
 class _PlanPaths:
-    """The plan a tick tracks as a path for its safety gate, made once per plan."""
+    """The plan a tick tracks, as its safety gate takes it, made once per plan."""
 
     def __init__(self, dt: float) -> None:
         self.dt, self.plan, self.path = dt, None, None
 
-    def __call__(self, plan: JointPlan, t: float) -> JointPath:
-        """The plan's path from the end of the tick at ``t`` (s)."""
+    def __call__(self, plan: JointPlan, t: float) -> TrackedPlan:
+        """The plan's path (from the end of the tick at ``t``, s), its stops and start."""
         if self.plan is not plan:
-            self.plan, self.path = (
-                plan,
-                JointPath.from_stages(
-                    plan.q0, plan.stage_starts, plan.dq, plan.vel, plan.a, plan.duration
-                ),
-            )
-        return self.path.from_origin(t + self.dt - plan.t0)
+            self.plan, self.path = plan, plan_path(plan)
+        return TrackedPlan(self.path.from_origin(t + self.dt - plan.t0), plan.stops, plan.t0)
 
 
 def _check_class(field: str, given: Any, base: type) -> None:

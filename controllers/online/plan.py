@@ -17,7 +17,9 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from avoidance.stops import JointPath
 from controllers.online import kernels
+from controllers.online.plan_stops import plan_stops
 
 __all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition", "tracking"]
 
@@ -40,6 +42,8 @@ class JointPlan:
         plan_time: Wall time the planner took (s).
         level: The planner's ladder level (``"qp"``).
         seq: The number of the request it answers.
+        stops: Its stops from the ticks that may track it
+            (:class:`~controllers.online.plan_stops.PlanStops`), where the planner checks them.
         stage_starts: ``starts`` as an array (s), (N,), for compiled code.
     """
 
@@ -55,6 +59,7 @@ class JointPlan:
     plan_time: float = 0.0
     level: str = "qp"
     seq: int = -1
+    stops: Any = field(default=None, repr=False)
     stage_starts: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -213,6 +218,21 @@ def predicted(model: pin.Model, plan: JointPlan | None, q, v, t: float, ahead: f
     return pin.integrate(model, q, pin.difference(model, q0, q1)), v + (v1 - v0)
 
 
+def _stops(planner: Any, plan: JointPlan) -> Any:
+    """The plan's stops, where the planner has the tick's stop verifier (else None)."""
+    verifier = getattr(planner, "stop_verifier", None)
+    if verifier is None:
+        return None
+    return plan_stops(verifier, plan_path(plan), plan.t0, planner.dt, planner.stop_count)
+
+
+def plan_path(plan: JointPlan) -> Any:
+    """The plan as a :class:`~avoidance.stops.JointPath` (its end velocity held after it)."""
+    return JointPath.from_stages(
+        plan.q0, plan.stage_starts, plan.dq, plan.vel, plan.a, plan.duration
+    )
+
+
 def answer(planner: Any, request: PlanRequest, plans: dict[int, JointPlan]) -> JointPlan | None:
     """The plan of ``request``: the state predicted, the reference carried to it, then planned.
 
@@ -231,7 +251,7 @@ def answer(planner: Any, request: PlanRequest, plans: dict[int, JointPlan]) -> J
         args += (x + xd * ahead + 0.5 * xdd * ahead * ahead, xd + xdd * ahead, xdd)
     plan = planner.plan(*args, **kwargs)
     if plan is not None:
-        plan = replace(plan, seq=request.seq)
+        plan = replace(plan, seq=request.seq, stops=_stops(planner, plan))
         plans[request.seq] = plan
         for old in [s for s in plans if s < request.base]:
             del plans[old]

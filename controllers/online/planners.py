@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from controllers.online.plan import JointPlan, PlanRequest, answer
+from controllers.online.plan_stops import PlanStops
 
 __all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
 
@@ -106,6 +107,9 @@ class Codec:
     def __init__(self, planner: Any) -> None:
         model, hz = planner.model, planner.horizon
         self.nq, self.nv, self.N = model.nq, model.nv, hz.N
+        verifier = getattr(planner, "stop_verifier", None)
+        self.stops = 0 if verifier is None else planner.stop_count  # a plan's stops carried
+        self.dt = planner.dt
         self.template = JointPlan.from_stages(
             0.0, np.zeros(self.nq), np.zeros(self.nv), hz.h, np.zeros((hz.N, self.nv)), 0.0
         )
@@ -131,19 +135,22 @@ class Codec:
     def plan(self, p: JointPlan) -> bytes:
         """``p`` as bytes."""
         head = np.array([p.seq, p.t0, p.requested, p.plan_time])
-        return (
-            b"P"
-            + np.concatenate([head, p.q0, p.v0, p.a.ravel(), p.dq.ravel(), p.vel.ravel()]).tobytes()
-        )
+        stops = () if not self.stops else (p.stops.beta, p.stops.clearance)
+        parts = [head, p.q0, p.v0, p.a.ravel(), p.dq.ravel(), p.vel.ravel(), *stops]
+        return b"P" + np.concatenate(parts).tobytes()
 
     def read_plan(self, data: bytes) -> JointPlan:
         """The plan of ``data`` (the knot times are the template's)."""
         # a copy: aligned and writable, as an inline plan's arrays (numba compiles the
         # tracking kernel for one kind of array: read-only ones from the pipe were a second)
         x = np.frombuffer(data, dtype=float, offset=1).copy()
-        nq, nv, N = self.nq, self.nv, self.N
+        nq, nv, N, J = self.nq, self.nv, self.N, self.stops
         i = 4 + nq + nv
-        stages = x[i:].reshape(3, N, nv)
+        stages = x[i : i + 3 * N * nv].reshape(3, N, nv)
+        stops = None
+        if J:
+            beta, clear = x[i + 3 * N * nv :].reshape(2, J)
+            stops = PlanStops(float(x[1]) + self.dt, self.dt, beta, clear)
         t = self.template
         return JointPlan(
             float(x[1]),
@@ -157,6 +164,7 @@ class Codec:
             float(x[2]),
             float(x[3]),
             seq=int(x[0]),
+            stops=stops,
         )
 
 
