@@ -3,14 +3,15 @@
 Hypothesis draws (derandomized, so every run of ``make test`` checks the same cases) a start
 state that is clear of the wall and can brake in time, a wall of random normal and offset, and a
 reachable reference that is often behind the wall: held still, or a straight move, or a jump
-straight through the wall in one tick. 100 cases on the planar arm, 70 on the CRS arm and 30 on
-the Panda: 200 closed-loop runs of 0.2 s at 1 ms on the Pinocchio plant, for the look-ahead
-``LocalAvoidance`` and again for the single-step ``ReactiveAvoidance``, and 50 of the planar
-arm's held and jumping cases for ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick;
-on straight moves it goes in where its QP stalls, the cases below). The three cases the
-property once found where the look-ahead QP went into the wall are ordinary tests below, for
-every form. Start
-and target configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched
+straight through the wall in one tick. 40 cases on the planar arm, 30 on the CRS arm and 12 on
+the Panda (the cases of ``tests/test_property_adversarial.py``, drawn as floats from anywhere in
+the joint limits at speed, are the harder ones now): closed-loop runs of 0.2 s at 1 ms on the
+Pinocchio plant, for the look-ahead ``LocalAvoidance`` and again for the single-step
+``ReactiveAvoidance``, and 25 of the planar arm's held and jumping cases for
+``HorizonAvoidance`` (the look-ahead QP alone, solved every tick; on straight moves it goes in
+where its QP stalls, the cases below). The three cases the property once found where the
+look-ahead QP went into the wall are ordinary tests below, for every form. Start and target
+configurations of the thesis arms keep |sin q_elbow| >= 0.3, away from the stretched
 and folded singularities, where the torque limits leave the tool almost no acceleration along
 the arm.
 """
@@ -152,7 +153,7 @@ def _settings(n: int) -> settings:
     )
 
 
-@_settings(100)
+@_settings(40)
 @given(data=st.data())
 def test_planar_arm_never_enters_the_wall(data):
     _check("planar_2link", data)
@@ -161,9 +162,9 @@ def test_planar_arm_never_enters_the_wall(data):
 # HorizonAvoidance (the look-ahead QP solved every tick, 0.1's LocalAvoidance) on the planar
 # arm: held and jumping references, the walls steered but the search not targeted at the wall.
 # On straight moves this form goes in where its QP stalls (131073/line and 1/line/1 below).
-# 25 cases: the superseded form, 1.6 ms a tick and no safety gate, its slowest test (160 s at
-# 100 cases, 76 s at 50)
-@_settings(25)
+# 12 cases: the superseded form, 1.6 ms a tick and no safety gate, its slowest test (160 s at
+# 100 cases, 36 s at 25)
+@_settings(12)
 @given(data=st.data())
 def test_horizon_form_planar_arm_never_enters_the_wall(data):
     _check("planar_2link", data, HorizonAvoidance, kinds=("hold", "jump"), targeted=False)
@@ -281,13 +282,13 @@ def test_the_elbow_brakes_in_time_on_a_heavier_plant(case, form):
     _check("crs_3dof", _Fixed(*case), _FORMS[form], plant="mismatch")
 
 
-@_settings(70)
+@_settings(30)
 @given(data=st.data())
 def test_crs_arm_never_enters_the_wall(data):
     _check("crs_3dof", data)
 
 
-@_settings(30)
+@_settings(12)
 @given(data=st.data())
 def test_panda_never_enters_the_wall(data):
     _check("panda", data)
@@ -295,19 +296,19 @@ def test_panda_never_enters_the_wall(data):
 
 # the single-step reactive form, on the same cases (it has no look-ahead: only its barrier and
 # next-tick rows stand between the point and the wall)
-@_settings(100)
+@_settings(40)
 @given(data=st.data())
 def test_reactive_planar_arm_never_enters_the_wall(data):
     _check("planar_2link", data, ReactiveAvoidance)
 
 
-@_settings(70)
+@_settings(30)
 @given(data=st.data())
 def test_reactive_crs_arm_never_enters_the_wall(data):
     _check("crs_3dof", data, ReactiveAvoidance)
 
 
-@_settings(30)
+@_settings(12)
 @given(data=st.data())
 def test_reactive_panda_never_enters_the_wall(data):
     _check("panda", data, ReactiveAvoidance)

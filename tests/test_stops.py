@@ -312,7 +312,7 @@ def test_a_plan_carries_the_stops_the_tick_would_check(planar):
     for k in range(25):
         ctl.torque(q, np.zeros(2), t=k * 1e-3)
     plan, gate = ctl.current_plan, ctl.tick.gatekeeper
-    assert plan is not None and plan.stops is not None and len(plan.stops.beta) == 20
+    assert plan is not None and plan.stops is not None and len(plan.stops.beta) == 12
     path, reach = plan_path(plan), 0.0
     for j in range(10):  # each from the last one's length, as the planner guesses
         at = (j + 1) * 1e-3

@@ -163,9 +163,9 @@ class LocalAvoidance(OnlineController):
         self._forget()
 
     def _plans_checked(self, gate: Any) -> None:
-        """The planner checks its plans' stops for the tick's gate, from 2 replan_ticks ticks."""
+        """The planner checks its plans' stops for the gate: replan_ticks + 2 (a late plan)."""
         self.planner.stop_verifier = None if gate is None else gate.verifier
-        self.planner.stop_count = 2 * self.s.replan_ticks
+        self.planner.stop_count = self.s.replan_ticks + 2
 
     def _check_schedule(self) -> None:
         s, dt = self.s, self.dt
