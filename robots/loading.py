@@ -9,6 +9,7 @@ the thesis arms from the URDFs in this package, the others from the installed
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import os
 import xml.etree.ElementTree as ET
@@ -216,21 +217,33 @@ def from_urdf(
     )
 
 
-def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
+@functools.cache
+def _erd_parsed(loader: str | None, erd_name: str) -> tuple:
+    """An example-robot-data arm as parsed, once a process (its meshes take 0.5 s to read).
+
+    Returns ``(model, visual, collision, q0, urdf)``; callers take copies (:func:`_erd_copy`).
+    """
     import example_robot_data  # deferred: it is slow to import
     from example_robot_data import robots_loader
 
     with contextlib.redirect_stdout(io.StringIO()):
-        if e.erd_loader is not None:
-            loaded = getattr(robots_loader, e.erd_loader)().robot
+        if loader is not None:
+            loaded = getattr(robots_loader, loader)().robot
         else:
-            loaded = example_robot_data.load(e.erd_name)
-    model, visual, collision, q0 = (
-        loaded.model,
-        loaded.visual_model,
-        loaded.collision_model,
-        np.array(loaded.q0),
-    )
+            loaded = example_robot_data.load(erd_name)
+    q0, urdf = np.array(loaded.q0), getattr(loaded, "urdf", None)
+    return loaded.model, loaded.visual_model, loaded.collision_model, q0, urdf
+
+
+def _erd_copy(e: RobotEntry) -> tuple:
+    """A fresh copy of the parsed arm: its own model, geometry models (meshes cloned) and q0."""
+    model, visual, collision, q0, urdf = _erd_parsed(e.erd_loader, e.erd_name)
+    return model.copy(), visual.clone(), collision.clone(), q0.copy(), urdf
+
+
+def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
+    model, visual, collision, q0, urdf = _erd_copy(e)
+    original = model
     if e.locked_joints:
         missing = [j for j in e.locked_joints if not model.existJointName(j)]
         if missing:
@@ -240,11 +253,10 @@ def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
         model, (visual, collision) = pin.buildReducedModel(model, [visual, collision], ids, q0)
         keep = [
             i
-            for jid in range(1, len(loaded.model.joints))
+            for jid in range(1, len(original.joints))
             if jid not in ids
             for i in range(
-                loaded.model.joints[jid].idx_q,
-                loaded.model.joints[jid].idx_q + loaded.model.joints[jid].nq,
+                original.joints[jid].idx_q, original.joints[jid].idx_q + original.joints[jid].nq
             )
         ]
         q0 = q0[keep]
@@ -258,7 +270,7 @@ def _load_erd(e: RobotEntry, ee_frame: str) -> Robot:
         visual_model=visual,
         collision_model=collision,
         q0=q0,
-        urdf_path=getattr(loaded, "urdf", None),
+        urdf_path=urdf,
         source="example-robot-data",
         locked_joints=locked,
     )

@@ -139,3 +139,21 @@ def test_broken_urdf_files_raise_model_errors(tmp_path):
     not_urdf.write_text("<svg><rect/></svg>")
     with pytest.raises(ModelError):
         robots.load(not_urdf)
+
+
+def test_each_load_of_an_example_robot_data_arm_is_its_own():
+    """The meshes are read once a process; every load still gets its own model and geometry."""
+    first, second = robots.load("panda"), robots.load("panda")
+    assert first.model is not second.model and first.collision_model is not second.collision_model
+    first.model.lowerPositionLimit[0] = -0.1
+    first.model.inertias[1].mass = 99.0
+    first.collision_model.geometryObjects[0].placement.translation[:] = 1.0
+    third = robots.load("panda")
+    assert third.model.lowerPositionLimit[0] == second.model.lowerPositionLimit[0] != -0.1
+    assert third.model.inertias[1].mass == second.model.inertias[1].mass != 99.0
+    placed = third.collision_model.geometryObjects[0].placement.translation
+    np.testing.assert_array_equal(
+        placed, second.collision_model.geometryObjects[0].placement.translation
+    )
+    assert not np.allclose(placed, 1.0)
+    np.testing.assert_array_equal(third.q0, second.q0)

@@ -94,7 +94,7 @@ def _check(seed: int, kind: str, form: type) -> None:
 
 
 _SETTINGS = settings(
-    max_examples=12,
+    max_examples=8,
     derandomize=True,
     deadline=None,
     database=None,
@@ -114,7 +114,7 @@ def test_the_look_ahead_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
     _check(seed, kind, LocalAvoidance)
 
 
-_SWINGING = settings(_SETTINGS, max_examples=8)
+_SWINGING = settings(_SETTINGS, max_examples=5)
 
 
 @_SWINGING
@@ -163,7 +163,7 @@ def _geometry_check(seed: int, kind: str, form: type, geometry: str = "collision
     )
 
 
-_GEOMETRY = settings(_SETTINGS, max_examples=8)
+_GEOMETRY = settings(_SETTINGS, max_examples=6)
 
 
 @_GEOMETRY

@@ -110,13 +110,12 @@ def test_every_local_scenario_starts_cleanly(name):
 
 
 # (scenario, method, point, the clearance gained (mm), the clearance kept with it (mm)): the
-# horizon form's self-motion without the term runs the elbow to the wall (CRS 0.0 mm; the
-# Panda's 32.8 mm, 50 s of the suite for the superseded form, is left to the two-rate form's
-# case); the two-rate form's, its plans made from predicted states 10 ms apart, depends on
-# the plans' fine print (Panda 71.5 mm without the term; the CRS 0.4 mm unpolished, 49.8
-# polished), so its gain is bounded loosely and its floor is the figure that counts
+# two-rate form's, its plans made from predicted states 10 ms apart, depends on the plans'
+# fine print (Panda 71.5 mm without the term; the CRS 0.4 mm unpolished, 49.8 polished), so
+# its gain is bounded loosely and its floor is the figure that counts. The superseded horizon
+# form (its QP is the two-rate form's planner) ran the CRS elbow to the wall without the term
+# (0.0 mm); its case, 33 s of the suite, was dropped with the safety gate's tests.
 _GRADIENT_PROJECTION = [
-    ("crs_redundant", "horizon", 1, 20.0, 50.0),
     ("crs_redundant", "local", 1, 2.0, 50.0),
     ("panda_wall", "local", 1, 5.0, 75.0),
 ]
