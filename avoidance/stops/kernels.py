@@ -152,17 +152,19 @@ def fill_samples(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
 
 
 @njit(cache=True, nogil=True)
-def assess(s, cgT, mgT, gT, lo, hi, Q, V, v_max, q_min, q_max, flat):
+def assess(s, cgT, endT, lo, hi, Q, V, v_max, q_min, q_max, flat):
     """The largest deceleration the samples allow, and the limits at it, in one call.
 
     The samples span the whole stop: the last is where it comes to rest, so every sample
-    counts (``1 - 2 beta s >= 0`` at each for ``beta <= 0.5 / s[-1]``).
+    counts (``1 - 2 beta s >= 0`` at each for ``beta <= 0.5 / s[-1]``). A sample's torque is
+    affine in ``beta`` (``tau = k0 - beta k1``, the velocity terms quadratic in the path
+    speed), so the two RNEA columns of :func:`fill_batch` give it exactly.
 
     Args:
-        s: The samples' parameters (s), (K,), from 0 to the stop's end.
-        cgT: RNEA at ``(q, q', q'')`` (N m), (nv, K): ``c + g``.
-        mgT: RNEA at ``(q, 0, q')``: ``m + g``.
-        gT: RNEA at ``(q, 0, 0)``: ``g``.
+        s: The samples' parameters (s), (K,), from 0 to the stop's end (> 0).
+        cgT: RNEA at ``(q, q', q'')`` (N m), (nv, K): the torque at ``beta = 0``, ``k0``.
+        endT: RNEA along the stop ending at the last sample (``beta_e = 0.5 / s[-1]``): the
+            torque at ``beta_e``, so ``k1 = (k0 - endT) / beta_e``.
         lo: The lowest torque allowed (N m), (nv,).
         hi: The highest.
         Q: The samples' configurations (rad), (nq, K).
@@ -179,17 +181,17 @@ def assess(s, cgT, mgT, gT, lo, hi, Q, V, v_max, q_min, q_max, flat):
     """
     K, n = s.shape[0], cgT.shape[0]
     k0, k1 = np.empty(n), np.empty(n)
+    ends = 0.5 / s[K - 1]
     low, high = 0.0, math.inf
     for j in range(K):
         for i in range(n):
-            g = gT[i, j]
             k0[i] = cgT[i, j]
-            k1[i] = (mgT[i, j] - g) + 2.0 * s[j] * (cgT[i, j] - g)
+            k1[i] = (cgT[i, j] - endT[i, j]) / ends
         a, b = _beta_interval(k0, k1, lo, hi)
         low, high = max(low, a), min(high, b)
         if high < low or high <= 0.0:
             return -1.0, 0
-    beta = min(high, 0.5 / s[K - 1]) if s[K - 1] > 0.0 else high
+    beta = min(high, ends)
     return high, broken_limit(s, Q.T, V.T, beta, v_max, q_min, q_max, flat)
 
 
@@ -368,26 +370,27 @@ def at_rest(v, tol):
 
 @njit(cache=True, nogil=True)
 def fill_batch(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
-    """One RNEA batch of 3 K columns for K samples ``s``.
+    """One RNEA batch of 2 K columns for K samples ``s`` (``s[-1] > 0``).
 
-    ``(q, q', q'')``, ``(q, 0, q')`` and ``(q, 0, 0)``: they give ``c + g``, ``m + g`` and ``g``
-    (:func:`assess`'s inputs).
+    ``(q, q', q'')``, the torque of the path at its own speed (``beta = 0``), and ``(q, w q',
+    w^2 q'' - beta_e q')`` with ``w^2 = 1 - 2 beta_e s``, ``beta_e = 0.5 / s[-1]``: the torque
+    of the stop that comes to rest at the last sample (:func:`assess`'s inputs).
 
-    ``Q`` (nq, >= 3K), ``V``, ``A`` (nv, >= 3K): written in their first 3 K columns; where the
+    ``Q`` (nq, >= 2K), ``V``, ``A`` (nv, >= 2K): written in their first 2 K columns; where the
     configuration space is not a vector space (``flat`` False) the first block holds the
-    displacements, which the caller integrates and copies into the other two.
+    displacements, which the caller integrates and copies into the second.
     """
     K = s.shape[0]
     fill_samples(starts, dq, vel, acc, origin, base, flat, s, Q[:, :K], V[:, :K], A[:, :K])
+    ends = 0.5 / s[K - 1]
     for j in range(K):
+        w2 = max(1.0 - 2.0 * ends * s[j], 0.0)
+        w = math.sqrt(w2)
         for i in range(Q.shape[0]):
             Q[i, K + j] = Q[i, j]
-            Q[i, 2 * K + j] = Q[i, j]
         for i in range(V.shape[0]):
-            A[i, K + j] = V[i, j]
-            V[i, K + j] = 0.0
-            V[i, 2 * K + j] = 0.0
-            A[i, 2 * K + j] = 0.0
+            V[i, K + j] = w * V[i, j]
+            A[i, K + j] = w2 * A[i, j] - ends * V[i, j]
 
 
 @njit(cache=True, nogil=True)

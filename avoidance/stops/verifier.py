@@ -3,8 +3,8 @@ r"""A stop checked on the model: the arm slowed to rest along a joint path, kept
 :class:`StopVerifier` answers one question for the tick's safety gate
 (:mod:`controllers.online.gatekeeper`): from a state, does slowing down along a given joint path
 (:class:`~avoidance.stops.paths.JointPath`) bring the arm to rest within its torque, velocity
-and position limits while every checked point keeps its clearance? It samples the path (three
-batched Pinocchio RNEA passes give the torque's coefficients at every sample, one forward
+and position limits while every checked point keeps its clearance? It samples the path (two
+batched Pinocchio RNEA columns a sample give the torque's coefficients there, one forward
 kinematics pass per sample the points' places), finds the largest constant path deceleration
 the torque limits allow at every sample before the stop's end (:mod:`~avoidance.stops.scaling`),
 and bounds each point's clearance between the samples by the chord and the curve's sag
@@ -74,21 +74,33 @@ class StopCheck(NamedTuple):
         return 0.5 / self.beta if self.beta > 0.0 else 0.0
 
 
-class _Batch:
-    """The buffers of one batch of samples: RNEA's inputs (column per sample) and outputs."""
-
-    def __init__(self, model: pin.Model, K: int) -> None:
-        nq, nv = model.nq, model.nv
-        self.Q = np.zeros((nq, 3 * K), order="F")
-        self.V, self.A, self.T = (np.zeros((nv, 3 * K), order="F") for _ in range(3))
-
-
 class _Sampled(NamedTuple):
-    """A batch's views of its ``K`` samples: configurations, path rates, the three RNEA."""
+    """A batch's views of its ``K`` samples: configurations, path rates, the two RNEA.
+
+    ``inputs``: RNEA's inputs and output over the batch's 2 K columns, ``(Q, V, A, T)``.
+    """
 
     Q: np.ndarray
     V: np.ndarray
-    T: list
+    T: tuple
+    inputs: tuple
+
+
+class _Batch:
+    """The buffers of one batch of samples: RNEA's inputs (column per sample) and outputs.
+
+    ``views[K]``: the :class:`_Sampled` views of ``K`` samples, made once.
+    """
+
+    def __init__(self, model: pin.Model, K: int) -> None:
+        nq, nv = model.nq, model.nv
+        self.Q = np.zeros((nq, 2 * K), order="F")
+        self.V, self.A, self.T = (np.zeros((nv, 2 * K), order="F") for _ in range(3))
+        self.views = [self._views(k) for k in range(K + 1)]
+
+    def _views(self, K: int) -> _Sampled:
+        Q, V, A, T = (x[:, : 2 * K] for x in (self.Q, self.V, self.A, self.T))
+        return _Sampled(Q[:, :K], V[:, :K], (T[:, :K], T[:, K:]), (Q, V, A, T))
 
 
 class StopVerifier:
@@ -182,21 +194,22 @@ class StopVerifier:
         return None if K < 0 else self._points[:K]
 
     def _sample(self, path: JointPath, s: np.ndarray) -> _Sampled:
-        """The path's states at ``s`` (from the origin) and one batched RNEA pass of 3 K.
+        """The path's states at ``s`` (from the origin) and one batched RNEA pass of 2 K.
 
-        Its blocks: ``M q'' + C(q, q') q' + g``, ``M q' + g`` and ``g`` at every sample.
+        Its blocks at every sample: the path's torque at its own speed, and the torque of the
+        stop that comes to rest at the last sample (:func:`~.kernels.fill_batch`).
         """
-        b, K = self._batch, len(s)
-        Q, V, A = b.Q[:, : 3 * K], b.V[:, : 3 * K], b.A[:, : 3 * K]
+        K = len(s)
+        views = self._batch.views[K]
+        Q, V, A, T = views.inputs
         stages = (path.starts, path.dq, path.vel, path.acc, path.origin, path.base)
         fill_batch(*stages, self.flat, s, Q, V, A)
         if not self.flat:
             for j in range(K):
                 Q[:, j] = pin.integrate(self.model, path.base, Q[: self.model.nv, j])
-            Q[:, K : 2 * K] = Q[:, 2 * K :] = Q[:, :K]
-        T = b.T[:, : 3 * K]
+            Q[:, K:] = Q[:, :K]
         pin.rneaInParallel(1, self.pool, Q, V, A, T)
-        return _Sampled(Q[:, :K], V[:, :K], [T[:, :K], T[:, K : 2 * K], T[:, 2 * K :]])
+        return views
 
     # ------------------------------------------------------------------ the check
     def along(

@@ -34,6 +34,7 @@ For a look-ahead that brakes in time for what comes (and tracks far better near 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import fields
 from time import perf_counter
 from typing import Any
 
@@ -65,6 +66,7 @@ from controllers.online.frames import PointFrames
 from controllers.online.fused import FusedFill
 from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
+from controllers.online.report import TickReport
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.solver import TickSolver
@@ -76,6 +78,7 @@ __all__ = ["ReactiveAvoidance", "single_step_pieces"]
 
 _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
 _TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holding every row
+_TICK_TIME = [f.name for f in fields(TickReport)].index("tick_time")  # in the stored figures
 
 
 class ReactiveAvoidance(OnlineController):
@@ -270,6 +273,7 @@ class ReactiveAvoidance(OnlineController):
         if self.gatekeeper is not None:
             tau, self.acceleration = _gated(self, q, v, t, tau, M, h)
             t6 = perf_counter()
+            self._tick = _timed(self._tick, t6 - started)  # the whole call, the gate's part too
         self._phases(started, t1, t2, t3, t4, t5, t6)
         if self.observer is not None:
             self.observer.applied(tau)
@@ -375,6 +379,11 @@ class ReactiveAvoidance(OnlineController):
         tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         self.acceleration = np.linalg.solve(M, tau - h)
         return tau, step, why
+
+
+def _timed(figures: tuple, tick_time: float) -> tuple:
+    """The stored figures with ``tick_time`` (s) the whole call's."""
+    return (*figures[:_TICK_TIME], tick_time, *figures[_TICK_TIME + 1 :])
 
 
 def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarray, np.ndarray]:
