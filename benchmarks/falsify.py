@@ -2,15 +2,20 @@
 
 For each cell (``fig4_7`` planar, ``fig4_12`` CRS, ``panda_wall`` Panda), each on-line form
 (``local``, ``reactive``) and each plant (``exact``; ``mismatch``: +20 % mass, 0.5 N m s/rad,
-the state a tick late, the gate told ``stop_model_error = 0.2``), :func:`falsify` runs a CMA-ES
-search of ``--budget`` cases (``controllers/experiments/falsify.py``: starts anywhere inside the
-joint limits, velocities up to 0.8 of the limits, a wall 0-20 mm past where a plain brake comes
-closest, a reference through it). It reports the viable cases (the plain brake keeps clear),
-those that went in by more than 0.05 mm, and the smallest clearance of any viable case. The
-searches run two at a time (the machine's two cores); the figures do not depend on the machine.
+the state a tick late, the gate told ``stop_model_error = 0.2``), :func:`falsify` runs CMA-ES
+searches of ``--budget`` cases, one per seed of ``--seeds`` (fresh searches spread wider than
+one long one, which settles on one region) (``controllers/experiments/falsify.py``: starts
+anywhere inside the joint limits, velocities up to 0.8 of the limits, a wall 0-20 mm past
+where a plain brake comes closest, a reference through it). It reports the viable cases (the
+plain brake keeps clear), those among them that started near-stretched or near-folded
+(``|sin q_elbow| < 0.1``), those that went in by more than 0.05 mm, and the smallest
+clearance of any viable case. The searches run two at a time (the machine's two cores); the
+figures do not depend on the machine.
 
-Run: .venv/bin/python benchmarks/falsify.py [--budget 500] [--plants exact,mismatch]
-(writes results/falsify.md; every search's log under out/falsify-bench/)
+Run: .venv/bin/python benchmarks/falsify.py [--budget 500 | fig4_7=460,fig4_12=1400,panda_wall=100]
+[--seeds 0,1] [--plants exact,mismatch]
+[--cells fig4_7,fig4_12] [--forms local,reactive] (writes results/falsify.md; every search's
+log under out/falsify-bench/)
 """
 
 from __future__ import annotations
@@ -18,12 +23,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
+import numpy as np
 from common import write
 
 CELLS = {"fig4_7": "planar_2link", "fig4_12": "crs_3dof", "panda_wall": "panda"}
+ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretches the arm
 FORMS = ("local", "reactive")
+PENETRATION = 5e-5  # m: 'went in'
 
 
 def _one(job: tuple[str, str, str, int, int]) -> dict:
@@ -37,51 +46,108 @@ def _one(job: tuple[str, str, str, int, int]) -> dict:
         kind = LocalSettings if form == "local" else ReactiveSettings
         sc = dataclasses.replace(sc, settings=kind(stop_model_error=0.2))
     started = time.perf_counter()
-    out = f"out/falsify-bench/{cell}-{form}-{plant}"
+    out = f"out/falsify-bench/{cell}-{form}-{plant}-{seed}"
     result = falsify(
         sc, form, budget=budget, seed=seed, out=out, plant=None if plant == "exact" else plant
     )
     viable = [r for r in result.rows if r["viable"]]
-    worst = min((r["min_clearance"] for r in viable), default=float("nan"))
+    elbow = ELBOW[CELLS[cell]]
+    singular = sum(abs(np.sin(r["q0"][elbow])) < 0.1 for r in viable)
     return dict(
-        cell=cell,
-        arm=CELLS[cell],
-        form=form,
-        plant=plant,
+        key=(cell, form, plant),
         cases=len(result.rows),
         viable=len(viable),
-        went_in=len(result.penetrating),
-        worst=worst,
+        singular=int(singular),
+        went_in=sum(r["max_penetration"] > PENETRATION for r in viable),
+        worst=min((r["min_clearance"] for r in viable), default=float("nan")),
         seconds=time.perf_counter() - started,
     )
 
 
+def _pooled(runs: list[dict]) -> dict:
+    """One row of the table: the searches of one cell, form and plant added up."""
+    return dict(
+        cases=sum(r["cases"] for r in runs),
+        viable=sum(r["viable"] for r in runs),
+        singular=sum(r["singular"] for r in runs),
+        went_in=sum(r["went_in"] for r in runs),
+        worst=min(r["worst"] for r in runs),
+        seconds=sum(r["seconds"] for r in runs),
+        searches=len(runs),
+    )
+
+
+def _budgets(text: str, cells: list[str]) -> dict[str, int]:
+    """Cases per search of each cell: ``"500"`` for all, or ``"fig4_7=400,panda_wall=100"``."""
+    if "=" not in text:
+        return dict.fromkeys(cells, int(text))
+    given = dict(item.split("=") for item in text.split(","))
+    return {c: int(given[c]) for c in cells}
+
+
+def _said(budget: dict[str, int]) -> str:
+    """The budgets as the table's text says them."""
+    if len(set(budget.values())) == 1:
+        return str(next(iter(budget.values())))
+    return ", ".join(f"{n} ({c})" for c, n in budget.items())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--budget", type=int, default=500, help="cases per search (500)")
+    parser.add_argument(
+        "--budget", default="500", help="cases per search: 500, or per cell: fig4_7=400,..."
+    )
+    parser.add_argument("--seeds", default="0", help="one search per seed (0)")
     parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cells", default=",".join(CELLS), help="fig4_7,fig4_12,panda_wall")
+    parser.add_argument("--forms", default=",".join(FORMS), help="local,reactive")
     args = parser.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    budget = _budgets(args.budget, args.cells.split(","))
     jobs = [
-        (c, f, p, args.budget, args.seed)
+        (c, f, p, budget[c], seed)
         for p in args.plants.split(",")
-        for c in CELLS
-        for f in FORMS
+        for c in args.cells.split(",")
+        for f in args.forms.split(",")
+        for seed in seeds
     ]
+    jobs.sort(key=lambda j: j[0] == "panda_wall")  # the long ones last
+    started, runs = time.perf_counter(), []
     with ProcessPoolExecutor(max_workers=2) as pool:
-        rows = list(pool.map(_one, jobs))
+        for done in as_completed([pool.submit(_one, job) for job in jobs]):
+            runs.append(done.result())  # the table so far, rewritten as each search ends
+            _write(args, budget, runs, len(jobs), time.perf_counter() - started)
+
+
+def _write(args, budget: dict[str, int], runs: list[dict], searches: int, wall: float) -> None:
+    """``results/falsify.md`` from the searches done so far."""
+    grouped = defaultdict(list)
+    for r in runs:
+        grouped[r["key"]].append(r)
+    done = "" if len(runs) == searches else f" ({len(runs)} of {searches} searches done)"
     lines = [
-        f"CMA-ES searches of {args.budget} cases each (seed {args.seed}), run two at a time.",
-        "A case is viable when the plain brake from its start, on its plant, keeps clear;",
-        "'in' counts the viable cases whose run went more than 0.05 mm into an obstacle.",
+        f"CMA-ES searches of {_said(budget)} cases each, seeds {args.seeds}, run two at a time on",
+        f"the machine's two cores ({wall / 60:.0f} min in all{done}); test runs shared it now and",
+        "then (they slow a search, not its figures). A case is viable when the witness brake",
+        "from its start, on its plant,",
+        "keeps clear and comes to rest (the plain brake; on the mismatched plant the plain brake",
+        "with the on-line forms' disturbance observer, as the plain one sinks there);",
+        "'near-singular' counts the viable starts with |sin q_elbow| < 0.1 (near-stretched or",
+        "near-folded); 'in' counts",
+        "the viable cases whose run went more than 0.05 mm into an obstacle. The mismatched plant:",
+        "+20 % mass and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the gate",
+        "told `stop_model_error = 0.2`.",
         "",
-        "| cell | arm | form | plant | cases | viable | in | smallest clearance (mm) | s |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| cell | arm | form | plant | searches | cases | viable | near-singular | in "
+        "| smallest clearance (mm) | core-s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    for (cell, form, plant), group in sorted(grouped.items()):
+        r = _pooled(group)
         lines.append(
-            f"| {r['cell']} | {r['arm']} | {r['form']} | {r['plant']} | {r['cases']} | "
-            f"{r['viable']} | {r['went_in']} | {r['worst'] * 1e3:.3f} | {r['seconds']:.0f} |"
+            f"| {cell} | {CELLS[cell]} | {form} | {plant} | {r['searches']} | {r['cases']} | "
+            f"{r['viable']} | {r['singular']} | {r['went_in']} | {r['worst'] * 1e3:.3f} | "
+            f"{r['seconds']:.0f} |"
         )
     write("falsify", "Adversarial searches of the on-line forms (issue 33)", "\n".join(lines))
 

@@ -3,6 +3,7 @@ cases that replay, and resumes to the same search."""
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -10,8 +11,9 @@ import numpy as np
 import pytest
 
 import controllers
+from avoidance.paths import Hold
 from avoidance.points import point_clearances
-from controllers.experiments.falsify import case_from, dimensions, falsify
+from controllers.experiments.falsify import DURATION, case_from, dimensions, falsify
 from controllers.scenarios.registry import get
 
 
@@ -53,6 +55,24 @@ def test_a_viable_case_is_one_the_plain_brake_keeps_clear(thesis_law):
         wall = case.walls[-1]
         margin = point_clearances(robot, brake.q, [wall], None).min()
         assert 0.0 <= margin <= 0.02 + 1e-12
+
+
+def test_on_a_heavier_plant_the_witness_brake_observes_what_the_model_misses():
+    """The mismatched CRS arm (+20 % mass, friction, a tick late): the plain brake compensates
+    the model's gravity and the arm sinks; with the on-line forms' observer it comes to rest,
+    which is what makes a start viable there (the state starts at rest, so the run is only
+    the brake holding the arm)."""
+    sc = get("fig4_12")
+    robot = sc.load_robot()
+    q0 = 0.5 * (robot.lower_position_limit + robot.upper_position_limit) + 0.3
+    still = Hold(robot.ee_position(q0), DURATION)
+    held = dataclasses.replace(sc, q0=tuple(q0), v0=(0.0,) * robot.nv, hold=0.0, path=still)
+    plain = controllers.run(held, method="plain-brake", plant="mismatch")
+    observed = controllers.run(held, method="observed-brake", plant="mismatch")
+    exact = controllers.run(held, method="plain-brake")
+    assert np.abs(exact.v[-1]).max() < 1e-6
+    assert np.abs(plain.v[-1]).max() > 0.02  # sinking
+    assert np.abs(observed.v[-1]).max() < 1e-2
 
 
 def test_a_resumed_search_is_the_search(tmp_path):

@@ -35,6 +35,7 @@ def test_every_method_is_registered_with_its_settings_and_levels():
         "reactive",
         "thesis-local",
         "plain-brake",
+        "observed-brake",
     )
     assert method_names() == list(METHODS)
     assert method("plain-brake").kind == "law" and not method("plain-brake").walls_only

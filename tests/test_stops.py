@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 import robots
-from avoidance import Point, PointSet, Sphere, Wall
+from avoidance import Box, Point, PointSet, Sphere, Wall
 from avoidance.paths import Hold
 from avoidance.points import point_clearances
 from avoidance.stops import JointPath, StopVerifier
@@ -159,7 +159,7 @@ def test_a_verified_stop_is_within_its_torque_limits_all_along(name):
     assert worst <= 1.0, worst
 
 
-@pytest.mark.parametrize("obstacle", ["wall", "sphere"])
+@pytest.mark.parametrize("obstacle", ["wall", "sphere", "box face"])
 @pytest.mark.parametrize("name", ARMS)
 def test_the_verified_clearance_is_a_lower_bound_along_the_stop(name, obstacle):
     robot, rng = _robot(name), np.random.default_rng(4)
@@ -179,6 +179,15 @@ def test_the_verified_clearance_is_a_lower_bound_along_the_stop(name, obstacle):
             n = rng.normal(size=3)
             n /= np.linalg.norm(n)
             ob = Wall(n, float((places @ n).min()) - rng.uniform(0.0, 0.005))
+        elif obstacle == "box face":  # a table-like box whose face the stop passes 0-5 mm from
+            n = rng.normal(size=3)
+            n /= np.linalg.norm(n)
+            face = float((places @ n).min()) - rng.uniform(0.0, 0.005)
+            x = np.cross(rng.normal(size=3), n)
+            x /= np.linalg.norm(x)
+            axes = np.column_stack([x, np.cross(n, x), n])  # the body z axis along the normal
+            below = places[0, 0] - n * (places[0, 0] @ n - face) - n * 0.05
+            ob = Box(below, (2.0, 2.0, 0.05), axes)
         else:  # a ball beside the stop's middle
             mid = places[len(places) // 2, 0]
             ob = Sphere(mid + rng.normal(size=3) * 0.05, 0.03)
@@ -190,8 +199,9 @@ def test_the_verified_clearance_is_a_lower_bound_along_the_stop(name, obstacle):
         tight = min(tight, truth - check.clearance)
     assert checked >= 15
     # and not loose: the tightest case within a millimetre for a wall (its distance is affine:
-    # the chord's sag alone), 5 mm for a ball (only 1-Lipschitz: half the chord between samples)
-    assert tight < (1e-3 if obstacle == "wall" else 5e-3), tight
+    # the chord's sag alone) and a box's face (its supporting plane), 5 mm for a ball (convex:
+    # the planes at a chord's ends are looser on a curved face)
+    assert tight < (5e-3 if obstacle == "sphere" else 1e-3), tight
 
 
 @pytest.mark.parametrize("name", ARMS)

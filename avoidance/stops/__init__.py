@@ -4,7 +4,8 @@
 - :mod:`~avoidance.stops.scaling`: slowing along a path within the torque limits;
 - :mod:`~avoidance.stops.levers`: how far a point curves off a chord (bounds from the chain);
 - :mod:`~avoidance.stops.verifier`: a stop checked (:class:`StopVerifier`, :class:`StopCheck`);
-- :mod:`~avoidance.stops.brake`: the plain brake, rolled out on the model.
+- :mod:`~avoidance.stops.brake`: the plain brake, rolled out on the model;
+- :mod:`~avoidance.stops.cover`: link capsules as the spheres a stop checks.
 """
 
 from avoidance.stops.paths import JointPath

@@ -86,7 +86,7 @@ def roll_out_brake(
         np.array(vs),
         np.vstack([np.array(peaks).reshape(-1, model.nv), np.zeros((1, model.nv))]),
     )
-    P = np.empty((K, len(verifier.frame_ids), 3))
+    P = np.empty((K, verifier.points, 3))
     for j in range(K):
         verifier.positions(qs[j], P[j])
     duration = (K - 1) * dt

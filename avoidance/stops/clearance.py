@@ -20,12 +20,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from avoidance.geometry import Obstacle, Wall
-from avoidance.stops.kernels import (
+from avoidance.shapes import Box
+from avoidance.stops.field_kernels import (
+    box_clearances,
     chord_clearance,
-    far_clearance,
     wall_clearances,
     wall_stop_clearance,
 )
+from avoidance.stops.kernels import far_clearance
 from avoidance.stops.paths import JointPath
 
 __all__ = ["StopClearance", "robust_all"]
@@ -38,6 +40,10 @@ def robust_all(D: np.ndarray, D0: np.ndarray, error: float) -> np.ndarray:
     if error == 0.0:
         return D
     return D - error * np.maximum(D0[None] - D, 0.0)
+
+
+def _still_box(obstacle: Obstacle) -> bool:
+    return isinstance(obstacle, Box) and not obstacle.moving
 
 
 class StopClearance:
@@ -77,20 +83,43 @@ class StopClearance:
             self._walls = np.array([o.normal for o in self.obstacles], dtype=float)
             offsets = np.array([o.offset for o in self.obstacles], dtype=float)
             self._wall_offsets = offsets[None, :] + self.radii[:, None]
+        still_boxes = [o for o, ob in enumerate(self.obstacles) if _still_box(ob)]
+        self._boxes = None
+        if still_boxes and self._walls is None:  # compiled: the solids' generic field is slow
+            chosen = [self.obstacles[o] for o in still_boxes]
+            self._boxes = (
+                np.array(still_boxes, dtype=np.int64),
+                np.array([b.center for b in chosen], dtype=float),
+                np.array([b.rotation for b in chosen], dtype=float),
+                np.array([b.half_extents for b in chosen], dtype=float),
+            )
         self._travel = np.zeros(self.points)
         self._no_step = np.zeros(levers.shape[1])
         self._start = np.zeros((self.points, len(self.obstacles)))  # D0 unread without error
+        self._no_gradient = np.zeros((0, 0, 0, 3))  # chord_clearance then uses no plane
 
     def distances(self, P: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Clearances (m) of every point to every obstacle at every sample: (K, m, o)."""
+        return self.fields(P, t)[0]
+
+    def fields(self, P: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The clearances (K, m, o) and their gradients in the position (K, m, o, 3).
+
+        The gradients are None where every obstacle is a still wall (its normal).
+        """
         out = np.empty((len(P), self.points, len(self.obstacles)))
         if self._walls is not None:
             wall_clearances(P, self._walls, self._wall_offsets, out)
-            return out
+            return out, None
+        G = np.empty((*out.shape, 3))
+        boxes = () if self._boxes is None else self._boxes[0]
         for o, obstacle in enumerate(self.obstacles):
-            d, _ = obstacle.distance_field(P, t)
-            out[:, :, o] = d - self.radii[None, :]
-        return out
+            if o not in boxes:
+                d, G[:, :, o] = obstacle.distance_field(P, t)
+                out[:, :, o] = d - self.radii[None, :]
+        if self._boxes is not None:
+            box_clearances(P, *self._boxes, self.radii, out, G)
+        return out, G
 
     def far_bound(self, s: np.ndarray, V: np.ndarray, near: np.ndarray, stepped=None) -> float:
         """The start's clearances less each point's travel along the samples.
@@ -123,10 +152,10 @@ class StopClearance:
             low = wall_stop_clearance(s, P, *wall, *stages, D0, self.error, bounds)
         else:
             t = times(s)
-            D = self.distances(P, t)
+            D, G = self.fields(P, t)
             D0 = D[0]
             low = float(robust_all(D, D0, self.error).min())
-            bounds = self.chords(path, s, P, D, t, D0) if low >= floor else None
+            bounds = self.chords(path, s, P, D, t, D0, G) if low >= floor else None
         if low < floor:
             return low
         tightest = float(bounds.min(initial=np.inf))
@@ -140,11 +169,15 @@ class StopClearance:
                 return low
         return min(low, float(bounds[bounds >= floor].min(initial=np.inf)))
 
-    def chords(self, path: JointPath, s, P, D, t, D0) -> np.ndarray:
+    def chords(self, path: JointPath, s, P, D, t, D0, G=None) -> np.ndarray:
         """Each interval's lowest clearance by the chord bound (m), (K - 1,).
 
-        ``D0`` (m, o): each pair's clearance where the stop starts (for the model error).
+        ``D0`` (m, o): each pair's clearance where the stop starts (for the model error);
+        ``G`` (K, m, o, 3): the clearances' gradients at the samples, for the still
+        obstacles' supporting planes (:func:`~.field_kernels.chord_clearance`), or None.
         """
+        if G is None:
+            G = self._no_gradient
         moved = np.zeros((len(s) - 1, len(self.obstacles)))
         if self.moving:
             later = self.distances(P[:-1], t[1:])
@@ -152,7 +185,7 @@ class StopClearance:
         out = np.empty(len(s) - 1)
         stages = (path.starts, path.vel, path.acc)
         chord_clearance(
-            s + path.origin, P, D, self.linear, self.levers, *stages, moved, D0, self.error, out
+            s + path.origin, P, D, G, self.linear, self.levers, *stages, moved, D0, self.error, out
         )
         return out
 
@@ -166,11 +199,11 @@ class StopClearance:
         P[0], P[2] = Pa, Pb
         self.places(path, s[1], P[1])
         t = times(s)
-        D = self.distances(P, t)
+        D, G = self.fields(P, t)
         low = float(robust_all(D, D0, self.error).min())
         if low < floor:
             return low
-        bounds = self.chords(path, s, P, D, t, D0)
+        bounds = self.chords(path, s, P, D, t, D0, G)
         for j in range(2):
             if bounds[j] >= floor:
                 low = min(low, float(bounds[j]))
@@ -198,6 +231,6 @@ class StopClearance:
         """The lowest clearance bound (m) over samples, no interval halved (a rollout's)."""
         if self.empty:
             return np.inf
-        D = self.distances(P, t)
+        D, G = self.fields(P, t)
         low = float(robust_all(D, D[0], self.error).min())
-        return min(low, float(self.chords(path, s, P, D, t, D[0]).min(initial=np.inf)))
+        return min(low, float(self.chords(path, s, P, D, t, D[0], G).min(initial=np.inf)))

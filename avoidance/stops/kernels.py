@@ -1,4 +1,8 @@
-"""The verified stop's arithmetic, compiled: path coefficients and the chord bounds."""
+"""The verified stop's arithmetic, compiled: path coefficients, torque, limits and travel.
+
+The clearance side's kernels (points, fields, chord bounds) are in
+:mod:`~avoidance.stops.field_kernels`.
+"""
 
 from __future__ import annotations
 
@@ -8,14 +12,12 @@ import numpy as np
 from numba import njit
 
 from avoidance.cholesky import cholesky, cholesky_solve
-from avoidance.stops.levers import curvature_bound
 
 __all__ = [
     "acceleration_of",
     "assess",
     "at_rest",
     "broken_limit",
-    "chord_clearance",
     "command_step",
     "far_clearance",
     "fill_batch",
@@ -28,8 +30,6 @@ __all__ = [
     "stage_bounds",
     "symmetric",
     "travel_bounds",
-    "wall_clearances",
-    "wall_stop_clearance",
 ]
 
 
@@ -51,63 +51,6 @@ def stage_bounds(starts, vel, acc, sa, sb, qd_out, qdd_out):
                 qd_out[i], abs(vel[k, i] + u0 * acc[k, i]), abs(vel[k, i] + u1 * acc[k, i])
             )
             qdd_out[i] = max(qdd_out[i], abs(acc[k, i]))
-
-
-@njit(cache=True, nogil=True)
-def chord_clearance(s, P, D, linear, R, starts, vel, acc, moved, D0, error, out):
-    """Each interval's lowest clearance (m) by the chord bound, into ``out`` (K - 1,).
-
-    ``s`` (K,): the samples' path parameters; ``P`` (K, m, 3) the points' positions; ``D``
-    (K, m, o) their clearances; ``linear`` (o,): 1 for an obstacle whose distance is affine in
-    the position (a still wall: the chord's lowest is at an end), 0 for one only 1-Lipschitz
-    (the lowest is at least ``(d_a + d_b - |p_b - p_a|) / 2``); ``R`` (m, nv) the points'
-    levers; ``starts``, ``vel``, ``acc``: the path's stages; ``moved`` (K - 1, o) how much each
-    obstacle's distance to a fixed point changes over each interval (0 for a still one);
-    ``D0`` (m, o): each pair's clearance where the stop starts; ``error``: the model error a
-    pair's approach is lengthened by (:func:`robust`). Each interval's bound takes the point's
-    curve off its chord by ``h^2 |p''| / 8``.
-    """
-    K, mp, no = D.shape
-    n = R.shape[1]
-    qd, qdd = np.empty(n), np.empty(n)
-    for j in range(K - 1):
-        h = s[j + 1] - s[j]
-        stage_bounds(starts, vel, acc, s[j], s[j + 1], qd, qdd)
-        low = math.inf
-        for k in range(mp):
-            sag = h * h * curvature_bound(R[k], qd, qdd) / 8.0
-            chord = 0.0
-            for x in range(3):
-                chord += (P[j + 1, k, x] - P[j, k, x]) ** 2
-            chord = math.sqrt(chord)
-            for o in range(no):
-                da, db = D[j, k, o], D[j + 1, k, o]
-                if linear[o] and moved[j, o] == 0.0:
-                    value = min(da, db) - sag
-                else:
-                    value = 0.5 * (da + db - chord - moved[j, o]) - sag
-                low = min(low, robust(value, D0[k, o], error))
-        out[j] = low
-
-
-@njit(cache=True, nogil=True)
-def wall_clearances(P, normals, offsets, out):
-    """Clearances (m) of every point to every still wall at every sample, into ``out``.
-
-    ``P`` (K, m, 3); ``normals`` (o, 3); ``offsets`` (m, o): each wall's offset plus the
-    point's radius; ``out`` (K, m, o).
-    """
-    K, mp, _ = P.shape
-    no = normals.shape[0]
-    for j in range(K):
-        for k in range(mp):
-            for o in range(no):
-                out[j, k, o] = (
-                    P[j, k, 0] * normals[o, 0]
-                    + P[j, k, 1] * normals[o, 1]
-                    + P[j, k, 2] * normals[o, 2]
-                    - offsets[k, o]
-                )
 
 
 @njit(cache=True, nogil=True)
@@ -218,37 +161,6 @@ def robust(clearance, start, error):
     its approach, ``start - clearance``, is that much longer: ``clearance - error * approach``.
     """
     return clearance - error * max(start - clearance, 0.0)
-
-
-@njit(cache=True, nogil=True)
-def wall_stop_clearance(s, P, normals, offsets, R, starts, vel, acc, origin, D0, error, bounds):
-    """Still walls: the samples' lowest clearance (m), each interval's bound into ``bounds``.
-
-    ``s`` (K,) from the origin, ``P`` (K, m, 3), ``normals`` (o, 3), ``offsets`` (m, o): each
-    wall's offset plus the point's radius; ``R`` (m, nv) the points' levers; the path's stages;
-    ``D0`` (m, o): each pair's clearance where the stop starts, and ``error`` the model error
-    (:func:`robust`); ``bounds`` (K - 1,): each interval's lowest clearance by the chord bound.
-    """
-    K, mp, _ = P.shape
-    no, n = normals.shape[0], R.shape[1]
-    qd, qdd = np.empty(n), np.empty(n)
-    D = np.empty((K, mp, no))
-    wall_clearances(P, normals, offsets, D)
-    low = math.inf
-    for j in range(K):
-        for k in range(mp):
-            for o in range(no):
-                low = min(low, robust(D[j, k, o], D0[k, o], error))
-    for j in range(K - 1):
-        h = s[j + 1] - s[j]
-        stage_bounds(starts, vel, acc, s[j] + origin, s[j + 1] + origin, qd, qdd)
-        b = math.inf
-        for k in range(mp):
-            sag = h * h * curvature_bound(R[k], qd, qdd) / 8.0
-            for o in range(no):
-                b = min(b, robust(min(D[j, k, o], D[j + 1, k, o]) - sag, D0[k, o], error))
-        bounds[j] = b
-    return low
 
 
 @njit(cache=True, nogil=True)

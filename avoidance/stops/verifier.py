@@ -33,9 +33,11 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle
 from avoidance.stops.clearance import StopClearance
+from avoidance.stops.field_kernels import body_points
 from avoidance.stops.kernels import assess, at_rest, fill_batch, sample_points
 from avoidance.stops.levers import lever_bounds
 from avoidance.stops.paths import JointPath
+from robots.errors import InvalidParameter
 
 __all__ = ["StopCheck", "StopVerifier"]
 
@@ -121,6 +123,8 @@ class StopVerifier:
         refinements: How many halvings the clearance bound may take in all (``2**``).
         max_time: The longest stop verified (s): a slower one is not.
         hold: How long the arm at rest after a stop is checked against moving obstacles (s).
+        blend: Points blended from the frames, ``P = blend @ frames`` (m, f), each on the
+            segment between two frames of one body (a capsule's axis): None, the frames.
         model_error: How much heavier than the model the plant may be (a fraction): a stop's
             approach to each obstacle is counted that much longer, and it counts on
             ``share / (1 + model_error)`` of the torque limits (the plant needs that much more
@@ -149,11 +153,16 @@ class StopVerifier:
         max_time: float = 2.0,
         hold: float = 0.25,
         model_error: float = 0.0,
+        blend: np.ndarray | None = None,
     ) -> None:
         self.model, self.data = model, model.createData()
         self.pool = pin.ModelPool(model, 1)
         self.frame_ids = list(frame_ids)
-        self.levers = lever_bounds(model, self.frame_ids)
+        self.blend = None if blend is None else np.ascontiguousarray(blend, dtype=float)
+        self.levers = blended_levers(lever_bounds(model, self.frame_ids), self.blend)
+        #: How many points are checked: the frames', or the blend's rows.
+        self.points = len(self.frame_ids) if blend is None else len(self.blend)
+        self._groups = None if blend is None else _body_groups(model, self.frame_ids, self.blend)
         self.clearance = StopClearance(
             self._places, radii, self.levers, obstacles, refinements, hold, model_error
         )
@@ -168,7 +177,7 @@ class StopVerifier:
         self._zero = np.zeros(model.nv)
         self._unit = np.linspace(0.0, 1.0, samples + 1)
         self._batch = _Batch(model, samples + 1 + 2 * _MAX_STAGES)
-        self._P = np.zeros((samples + 1, len(self.frame_ids), 3))
+        self._P = np.zeros((samples + 1, self.points, 3))
         self._points = np.zeros(samples + 1 + 2 * _MAX_STAGES)
         self._columns = np.arange(samples + 1)
         self._guess = 0.05
@@ -178,6 +187,13 @@ class StopVerifier:
         """The points' places (m) at ``q`` into ``out`` (m, 3)."""
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q)
+        if self._groups is not None:  # blended: each point from its joint's placement
+            joints, owner, local, R, t = self._groups
+            for i, joint in enumerate(joints):
+                placement = data.oMi[joint]
+                R[i], t[i] = placement.rotation, placement.translation
+            body_points(R, t, owner, local, out)
+            return
         for k, fid in enumerate(self.frame_ids):
             out[k] = pin.updateFramePlacement(model, data, fid).translation
 
@@ -334,7 +350,7 @@ class StopVerifier:
         Within the torque limits against gravity (the observer's ``bias`` taken off), and its
         clearance now (and for ``hold`` s if obstacles move).
         """
-        P = np.empty((1, len(self.frame_ids), 3))
+        P = np.empty((1, self.points, 3))
         self.positions(q, P[0])
         clear = float(self.clearance.distances(P, np.array([start])).min(initial=np.inf))
         clear = min(clear, self.clearance.at_rest(P[0], start))
@@ -346,6 +362,46 @@ class StopVerifier:
             return StopCheck(kind, False, clear, 0.0, 0.0, start, held, "torque limits")
         ok = clear >= level - self.tolerance
         return StopCheck(kind, ok, clear, 0.0, 0.0, start, held, "" if ok else "clearance")
+
+
+def _body_groups(model: pin.Model, frame_ids: list[int], blend: np.ndarray) -> tuple:
+    """The blended points by joint: ``(joints, owner, local, R, t)``.
+
+    ``joints`` the distinct joints, ``owner`` (m,) each point's row among them, ``local``
+    (m, 3) its place in that joint's frame; ``R`` (j, 3, 3), ``t`` (j, 3): buffers for their
+    placements. Every point blends frames of one joint (the ends of a capsule's axis, or a
+    point's own frame).
+
+    Raises:
+        InvalidParameter: a point blends frames of two joints.
+    """
+    parent = np.array([model.frames[f].parentJoint for f in frame_ids])
+    offsets = np.array([model.frames[f].placement.translation for f in frame_ids])
+    owner = np.zeros(len(blend), dtype=np.int64)
+    for k, row in enumerate(blend):
+        used = set(parent[row != 0.0].tolist())
+        if len(used) != 1:
+            raise InvalidParameter("blend", k, "each point blended from the frames of one joint")
+        owner[k] = used.pop()
+    joints = sorted(set(owner.tolist()))
+    rows = np.array([joints.index(j) for j in owner], dtype=np.int64)
+    R, t = np.zeros((len(joints), 3, 3)), np.zeros((len(joints), 3))
+    return [int(j) for j in joints], rows, np.ascontiguousarray(blend @ offsets), R, t
+
+
+def blended_levers(R: np.ndarray, blend: np.ndarray | None) -> np.ndarray:
+    """The levers (m) of points blended from frames: ``blend`` (m, f) of the frames' ``R``.
+
+    A point on the segment between two frames fixed to one body is no farther from a joint's
+    axis than the farther of the two (the distance to a line is convex), so its lever is the
+    larger of theirs; shape (m, nv). ``blend`` None: the frames' own.
+    """
+    if blend is None:
+        return R
+    out = np.zeros((len(blend), R.shape[1]))
+    for k, row in enumerate(blend):
+        out[k] = R[row != 0.0].max(axis=0)
+    return out
 
 
 def _stop_times(start: float, beta: float):

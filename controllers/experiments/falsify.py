@@ -4,8 +4,9 @@
 point into an obstacle. It counts only *viable* cases, those from which some controller keeps
 the arm clear: the plain brake (:class:`~controllers.laws.PlainBrake`, computed torque toward
 rest within the torque limits) run from the same start on the same plant keeps clear of every
-obstacle, within the joint limits, and comes to rest. A case is built from a vector ``x`` in
-``[0, 1]^d`` (:func:`case_from`):
+obstacle, within the joint limits, and comes to rest (on a plant that is not the model, the
+plain brake with the on-line forms' disturbance observer: :func:`_witness`). A case is built
+from a vector ``x`` in ``[0, 1]^d`` (:func:`case_from`):
 
 - the start configuration anywhere inside the joint limits, the start velocity up to 0.8 of the
   velocity limits (near-stretched and near-folded starts included);
@@ -50,6 +51,7 @@ __all__ = ["DURATION", "FalsifyResult", "case_from", "evaluate", "falsify"]
 DURATION = 0.4  #: s: a case's run
 _NOT_VIABLE = 1.0  # m: a case the plain brake does not keep clear scores this
 _SPEED, _MARGIN, _BEHIND = 0.8, 0.02, 0.1  # of the velocity limits; m; m
+_AT_REST = 1e-2  # rad/s: the brake's end speed that counts as at rest
 _TILT = 0.6  # the wall normal's tilt off the tool's velocity
 
 
@@ -58,7 +60,8 @@ class FalsifyResult(NamedTuple):
 
     Attributes:
         rows: One dict per case evaluated, in order (``index``, ``x``, ``viable``, ``why``,
-            ``brake_clearance``, ``min_clearance``, ``max_penetration``, ``score``).
+            ``brake_clearance``, ``q0`` and ``v0`` (the start, rad and rad/s),
+            ``min_clearance``, ``max_penetration``, ``score``).
         worst: The worst viable cases, deepest first, as ``(row, scenario)``.
         files: The scenario files written (one per worst case), if ``out`` was given.
     """
@@ -115,12 +118,13 @@ def case_from(sc: Scenario, x: Any, plant: Any = None) -> tuple[Scenario | None,
     pts = PointSet(robot, points)
     x0 = robot.ee_position(q0)
     at_rest = dataclasses.replace(sc, q0=tuple(q0), v0=tuple(v0), hold=0.0, path=Hold(x0, DURATION))
-    brake = run(at_rest, method="plain-brake", plant=plant)
-    info: dict[str, Any] = {"why": "", "brake_clearance": float("nan")}
+    brake = run(at_rest, method=_witness(plant), plant=plant)
+    info: dict[str, Any] = {"why": "", "brake_clearance": float("nan"), "q0": [*map(float, q0)]}
+    info["v0"] = [*map(float, v0)]
     lo, hi = robot.lower_position_limit, robot.upper_position_limit
     if np.any(brake.q < lo) or np.any(brake.q > hi):
         return None, {**info, "why": "the brake leaves the joint limits"}
-    if np.abs(brake.v[-1]).max() > 1e-2:
+    if np.abs(brake.v[-1]).max() > _AT_REST:
         return None, {**info, "why": "the brake is still moving"}
     if sc.walls and brake.metrics["min_clearance"] < 0.0:
         return None, {**info, "why": "the brake enters the cell's obstacles"}
@@ -141,6 +145,16 @@ def case_from(sc: Scenario, x: Any, plant: Any = None) -> tuple[Scenario | None,
     )
     clear = point_clearances(robot, brake.q, [wall], points).min()
     return case, {**info, "brake_clearance": float(clear)}
+
+
+def _witness(plant: Any) -> str:
+    """The brake that says a start can be kept clear: the plain brake on the model's plant.
+
+    On a plant that is not the model the plain brake compensates the model's gravity and the
+    arm sinks (0.1-0.15 rad/s on the mismatched CRS arm, held only by its friction); the
+    witness there is the plain brake with the on-line forms' disturbance observer.
+    """
+    return "plain-brake" if plant in (None, "exact") else "observed-brake"
 
 
 def _wall(robot, q0, v0, x, pts: PointSet, brake_q: np.ndarray) -> tuple[Wall | None, float]:

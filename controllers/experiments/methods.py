@@ -28,6 +28,7 @@ from controllers.online import (
     ReactiveAvoidance,
     ReactiveSettings,
 )
+from controllers.online.observer import make_observer
 from controllers.scenarios import Scenario
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -269,6 +270,16 @@ def _plain_brake(run: RunSetup) -> Built:
     return Built(policy, {"gain": policy.gain}, {})
 
 
+def _observed_brake(run: RunSetup) -> Built:
+    """The plain brake with the on-line forms' disturbance observer (their defaults)."""
+    s, robot = ReactiveSettings(), run.robot
+    observer = make_observer(
+        s.disturbance_bandwidth, s.disturbance_limit, robot.nv, run.dt, robot.effort_limit
+    )
+    policy = PlainBrake(robot, observer=observer)
+    return Built(policy, {"gain": policy.gain}, {})
+
+
 def _online(cls: type) -> Callable[[RunSetup], Built]:
     """An on-line form: a joint-space approach for half the hold, then the Cartesian task."""
 
@@ -377,6 +388,16 @@ for _m in (
         False,
         _plain_brake,
         "computed torque toward rest within the torque limits, blind to obstacles (a baseline)",
+    ),
+    Method(
+        "observed-brake",
+        "law",
+        None,
+        (),
+        "loop",
+        False,
+        _observed_brake,
+        "the plain brake with the on-line forms' disturbance observer (a plant not the model)",
     ),
 ):
     register_method(_m)

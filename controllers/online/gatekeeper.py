@@ -29,10 +29,12 @@ goes into an obstacle (something comes at the arm faster than any stop can keep 
 stop is verified, stopping is no safer than the tick's own torque, and the tick sends its own
 (``command`` ``"qp"``, ``stop_clearance`` negative).
 
-Which controllers have a gate: every single-step tick with checked points and obstacles and
-``verified_stop`` on (the default), :class:`~controllers.LocalAvoidance`'s tick included. With the
-URDF's collision geometry (``geometry=``) it is off for now: its stops check the points, and a
-backup must not take the geometry in (the rows hold it). ``HorizonAvoidance``'s own QP has none.
+Which controllers have a gate: every single-step tick with checked points (or link capsules)
+and obstacles and ``verified_stop`` on (the default), :class:`~controllers.LocalAvoidance`'s tick
+included. With ``geometry="capsules"`` its stops check each capsule as spheres on its axis
+(:mod:`avoidance.stops.cover`: exact against walls, within half their spacing against solids).
+With convex hulls or self-collision pairs it is off for now: a backup must not take what it
+does not check in (the rows hold it). ``HorizonAvoidance``'s own QP has none.
 
 The argument. A stop is kept only when verified; the backup's command follows it, so the state
 it leads to lies on a stop that is still verified (the rest of the same stop). Starting from a
@@ -54,8 +56,10 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from avoidance.collision import CapsulePairs
 from avoidance.stops import JointPath, StopCheck, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
+from avoidance.stops.cover import capsule_cover
 from avoidance.stops.kernels import (
     acceleration_of,
     command_step,
@@ -72,6 +76,17 @@ from controllers.online.setup import Setup
 __all__ = ["GateFigures", "Gatekeeper"]
 
 _NOT_CARRIED_OUT = ("torque limits", "still moving", "too many stages")  # a stop's why
+_SPACING = (0.01, 0.02)  # m: the capsules' spheres, the safety distance apart within these
+
+
+def _covered(collision) -> bool:
+    """Whether the gate checks what the rows keep clear: the points, and link capsules.
+
+    Convex hulls (``geometry="collision"``) and self-collision pairs are not covered.
+    """
+    if collision is None:
+        return True
+    return isinstance(collision, CapsulePairs) and not np.any(collision.own)
 
 
 class GateFigures(NamedTuple):
@@ -105,10 +120,22 @@ class Gatekeeper:
 
     def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
         point_frames = [frames.frame_ids[i] for i in frames.point_frames]
-        self.verifier = StopVerifier(
+        model, frame_ids, radii, blend, self.cover_error = (
             frames.model,
             point_frames,
             frames.radii,
+            None,
+            0.0,
+        )
+        if setup.collision is not None:  # the capsules, as spheres on their axes
+            spacing = float(np.clip(s.safety_distance, _SPACING[0], _SPACING[1]))
+            cover = capsule_cover(model, point_frames, radii, setup.collision.capsules, spacing)
+            model, frame_ids, blend, radii = cover.model, cover.frame_ids, cover.blend, cover.radii
+            self.cover_error = cover.error
+        self.verifier = StopVerifier(
+            model,
+            frame_ids,
+            radii,
             setup.obstacles,
             torque_limit=setup.torque_limit,
             q_min=setup.q_min,
@@ -120,8 +147,10 @@ class Gatekeeper:
             max_time=s.stop_max_time,
             hold=s.stop_hold,
             model_error=s.stop_model_error,
+            blend=blend,
         )
-        self.model, self.dt, self.s = frames.model, setup.dt, s
+        self.covered = blend is not None  # the tick's own distances are the points' alone
+        self.model, self.dt, self.s = model, setup.dt, s
         self.limit = np.minimum(setup.torque_limit, 1e30)
         self.kp, self.kv = s.stop_kp, s.stop_kv
         self._flat = frames.model.nq == frames.model.nv
@@ -135,12 +164,12 @@ class Gatekeeper:
     def made_for(cls, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> Gatekeeper | None:
         """The gate of a controller, or None where it has none.
 
-        None: off (``verified_stop=False``), nothing to check (no point, or no obstacle), or
-        the URDF's collision geometry kept clear (the stops check the points only, and a
-        backup must not take the geometry in: its rows hold it).
+        None: off (``verified_stop=False``), nothing to check (no point or capsule, or no
+        obstacle), or convex hulls or self-collision pairs kept clear (the stops check points
+        and capsules only, and a backup must not take the rest in: its rows hold it).
         """
-        checked = len(setup.points) and len(setup.obstacles)
-        if not s.verified_stop or not checked or setup.collision is not None:
+        checked = (len(setup.points) or setup.collision is not None) and len(setup.obstacles)
+        if not s.verified_stop or not checked or not _covered(setup.collision):
             return None
         return cls(frames, setup, s)
 
@@ -160,9 +189,9 @@ class Gatekeeper:
         for path in (JointPath.quadratic(q, v, zero), moved):
             check = ver.along(path, 0.0, -np.inf, kind="compile")
             s = np.linspace(0.0, 0.01, 3)
-            P = np.zeros((3, len(ver.frame_ids), 3))
+            P = np.zeros((3, ver.points, 3))
             ver.clearance.along(path, s, P, lambda x: x, -1e9)
-            ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((len(ver.frame_ids), 1)), zero)
+            ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((ver.points, 1)), zero)
             self.backup = check._replace(beta=max(check.beta, 1.0))
             self._backup_command(q, v, 0.0, M, h)
         acceleration_of(M, h, h, self._L, np.zeros(n))
@@ -221,7 +250,7 @@ class Gatekeeper:
             if check is not None:
                 self._keep(check, "qp")
                 return tau, a
-        near = None if near is None else (near, stepped)
+        near = None if near is None or self.covered else (near, stepped)
         for kind, path in self._paths(q1, v1, a, plan):
             reach = self._reach.get(kind, 0.0)
             check = self.verifier.along(
