@@ -13,7 +13,7 @@ clearance of any viable case. The searches run two at a time (the machine's two 
 figures do not depend on the machine.
 
 Run: .venv/bin/python benchmarks/falsify.py [--budget 500 | fig4_7=460,fig4_12=1400,panda_wall=100]
-[--seeds 0,1] [--plants exact,mismatch]
+[--seeds 0,1] [--plants exact,mismatch] [--append: keep the rows this run does not redo]
 [--cells fig4_7,fig4_12] [--forms local,reactive] (writes results/falsify.md; every search's
 log under out/falsify-bench/)
 """
@@ -27,11 +27,12 @@ from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
 import numpy as np
-from common import write
+from common import RESULTS, write
 
 CELLS = {"fig4_7": "planar_2link", "fig4_12": "crs_3dof", "panda_wall": "panda"}
 ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretches the arm
 FORMS = ("local", "reactive")
+PLANTS = ("exact", "mismatch")
 PENETRATION = 5e-5  # m: 'went in'
 
 
@@ -101,6 +102,9 @@ def main() -> None:
     parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch")
     parser.add_argument("--cells", default=",".join(CELLS), help="fig4_7,fig4_12,panda_wall")
     parser.add_argument("--forms", default=",".join(FORMS), help="local,reactive")
+    parser.add_argument(
+        "--append", action="store_true", help="keep the rows of results/falsify.md this run has not"
+    )
     args = parser.parse_args()
     seeds = [int(s) for s in args.seeds.split(",")]
     budget = _budgets(args.budget, args.cells.split(","))
@@ -112,43 +116,85 @@ def main() -> None:
         for seed in seeds
     ]
     jobs.sort(key=lambda j: j[0] == "panda_wall")  # the long ones last
+    kept = _kept({(c, f, p) for c, f, p, _, _ in jobs}) if args.append else ([], [])
     started, runs = time.perf_counter(), []
     with ProcessPoolExecutor(max_workers=2) as pool:
         for done in as_completed([pool.submit(_one, job) for job in jobs]):
             runs.append(done.result())  # the table so far, rewritten as each search ends
-            _write(args, budget, runs, len(jobs), time.perf_counter() - started)
+            wall = time.perf_counter() - started
+            run = _run_line(args, budget, len(runs), len(jobs), wall)
+            _write([*kept[0], run], [*kept[1], *_rows(runs)])
 
 
-def _write(args, budget: dict[str, int], runs: list[dict], searches: int, wall: float) -> None:
-    """``results/falsify.md`` from the searches done so far."""
+_RUN = "- run: "  # a run's line in the results, kept by --append
+
+
+def _run_line(args, budget: dict[str, int], done: int, searches: int, wall: float) -> str:
+    """What one run of this script did, as its line in the results."""
+    so_far = "" if done == searches else f", {done} of {searches} searches done"
+    return (
+        f"{_RUN}plants {args.plants}, cells {args.cells}, forms {args.forms}: searches of "
+        f"{_said(budget)} cases, seeds {args.seeds}, "
+        f"{wall / 60:.0f} min{so_far}"
+    )
+
+
+def _kept(keys: set[tuple[str, str, str]]) -> tuple[list[str], list[str]]:
+    """The run lines and table rows of ``results/falsify.md`` that this run does not redo.
+
+    ``keys``: the run's ``(cell, form, plant)``.
+    """
+    path = RESULTS / "falsify.md"
+    if not path.exists():
+        return [], []
+    lines = path.read_text().splitlines()
+    runs = [x for x in lines if x.startswith(_RUN)]
+    rows = [x for x in lines if x.startswith("| ") and x.count("|") == 12]
+    rows = [x for x in rows if x.split("|")[4].strip() in PLANTS]
+
+    def key(row: str) -> tuple[str, str, str]:
+        cell, _, form, plant = (c.strip() for c in row.split("|")[1:5])
+        return cell, form, plant
+
+    return runs, [x for x in rows if key(x) not in keys]
+
+
+def _rows(runs: list[dict]) -> list[str]:
+    """The table's rows of these searches, one per cell, form and plant."""
     grouped = defaultdict(list)
     for r in runs:
         grouped[r["key"]].append(r)
-    done = "" if len(runs) == searches else f" ({len(runs)} of {searches} searches done)"
-    lines = [
-        f"CMA-ES searches of {_said(budget)} cases each, seeds {args.seeds}, run two at a time on",
-        f"the machine's two cores ({wall / 60:.0f} min in all{done}); test runs shared it now and",
-        "then (they slow a search, not its figures). A case is viable when the witness brake",
-        "from its start, on its plant,",
-        "keeps clear and comes to rest (the plain brake; on the mismatched plant the plain brake",
-        "with the on-line forms' disturbance observer, as the plain one sinks there);",
-        "'near-singular' counts the viable starts with |sin q_elbow| < 0.1 (near-stretched or",
-        "near-folded); 'in' counts",
-        "the viable cases whose run went more than 0.05 mm into an obstacle. The mismatched plant:",
-        "+20 % mass and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the gate",
-        "told `stop_model_error = 0.2`.",
-        "",
-        "| cell | arm | form | plant | searches | cases | viable | near-singular | in "
-        "| smallest clearance (mm) | core-s |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    out = []
     for (cell, form, plant), group in sorted(grouped.items()):
         r = _pooled(group)
-        lines.append(
+        out.append(
             f"| {cell} | {CELLS[cell]} | {form} | {plant} | {r['searches']} | {r['cases']} | "
             f"{r['viable']} | {r['singular']} | {r['went_in']} | {r['worst'] * 1e3:.3f} | "
             f"{r['seconds']:.0f} |"
         )
+    return out
+
+
+def _write(run_lines: list[str], rows: list[str]) -> None:
+    """``results/falsify.md`` from the runs' lines and the table's rows."""
+    lines = [
+        "CMA-ES searches, two at a time on the machine's two cores; test runs shared it now",
+        "and then (they slow a search, not its figures). A case is viable when the witness",
+        "brake from its start, on its plant, keeps clear and comes to rest (the plain brake;",
+        "on the mismatched plant the plain brake with the on-line forms' disturbance observer,",
+        "as the plain one sinks there). 'near-singular' counts the viable starts with",
+        "|sin q_elbow| < 0.1 (near-stretched or near-folded); 'in' counts the viable cases",
+        "whose run went more than 0.05 mm into an obstacle. The mismatched plant: +20 % mass",
+        "and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the gate told",
+        "`stop_model_error = 0.2`.",
+        "",
+        *run_lines,
+        "",
+        "| cell | arm | form | plant | searches | cases | viable | near-singular | in "
+        "| smallest clearance (mm) | core-s |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+        *sorted(rows, key=lambda x: [x.split("|")[i] for i in (4, 1, 3)]),
+    ]
     write("falsify", "Adversarial searches of the on-line forms (issue 33)", "\n".join(lines))
 
 

@@ -27,7 +27,8 @@ class Cover(NamedTuple):
     Attributes:
         model: A copy of the model with a frame at each capsule axis's ends.
         frame_ids: The points' frames, then the axes' ends, (f,).
-        blend: Every checked place from the frames (m, f): the points, then the spheres.
+        blend: Every checked place from the frames (m, f): the points, then the spheres
+            (None: the frames are the places).
         radii: Their radii (m), (m,).
         error: How much nearer than its spheres a capsule may come to a solid (m): half the
             largest gap between two spheres' centres (0 for walls).
@@ -35,7 +36,7 @@ class Cover(NamedTuple):
 
     model: pin.Model
     frame_ids: list[int]
-    blend: np.ndarray
+    blend: np.ndarray | None
     radii: np.ndarray
     error: float
 

@@ -59,7 +59,7 @@ import pinocchio as pin
 from avoidance.collision import CapsulePairs
 from avoidance.stops import JointPath, StopCheck, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
-from avoidance.stops.cover import capsule_cover
+from avoidance.stops.cover import Cover, capsule_cover
 from avoidance.stops.kernels import (
     acceleration_of,
     command_step,
@@ -77,6 +77,16 @@ __all__ = ["GateFigures", "Gatekeeper"]
 
 _NOT_CARRIED_OUT = ("torque limits", "still moving", "too many stages")  # a stop's why
 _SPACING = (0.01, 0.02)  # m: the capsules' spheres, the safety distance apart within these
+
+
+def _checked_places(frames: PointFrames, setup: Setup, s: ReactiveSettings) -> Cover:
+    """What the stops check: the points, and the link capsules' spheres (``blend`` None: none)."""
+    point_frames = [frames.frame_ids[i] for i in frames.point_frames]
+    if setup.collision is None:
+        return Cover(frames.model, point_frames, None, frames.radii, 0.0)
+    spacing = float(np.clip(s.safety_distance, *_SPACING))
+    capsules = setup.collision.capsules
+    return capsule_cover(frames.model, point_frames, frames.radii, capsules, spacing)
 
 
 def _covered(collision) -> bool:
@@ -119,23 +129,12 @@ class Gatekeeper:
     """
 
     def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
-        point_frames = [frames.frame_ids[i] for i in frames.point_frames]
-        model, frame_ids, radii, blend, self.cover_error = (
-            frames.model,
-            point_frames,
-            frames.radii,
-            None,
-            0.0,
-        )
-        if setup.collision is not None:  # the capsules, as spheres on their axes
-            spacing = float(np.clip(s.safety_distance, _SPACING[0], _SPACING[1]))
-            cover = capsule_cover(model, point_frames, radii, setup.collision.capsules, spacing)
-            model, frame_ids, blend, radii = cover.model, cover.frame_ids, cover.blend, cover.radii
-            self.cover_error = cover.error
+        checked = _checked_places(frames, setup, s)
+        model, blend, self.cover_error = checked.model, checked.blend, checked.error
         self.verifier = StopVerifier(
             model,
-            frame_ids,
-            radii,
+            checked.frame_ids,
+            checked.radii,
             setup.obstacles,
             torque_limit=setup.torque_limit,
             q_min=setup.q_min,
