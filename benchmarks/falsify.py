@@ -34,6 +34,10 @@ ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretch
 FORMS = ("local", "reactive")
 PLANTS = ("exact", "mismatch")
 PENETRATION = 5e-5  # m: 'went in'
+#: The gate's settings on the mismatched plant: a stop counts on a plant 20 % heavier, and
+#: keeps 40 % of the torque limits for the feedback that holds a late, heavier arm on it. Neither
+#: this nor the default 20 % holds: results/falsify.md's two mismatched runs say what went in.
+MISMATCH_GATE = {"stop_model_error": 0.2, "stop_torque_share": 0.6}
 
 
 def _one(job: tuple[str, str, str, int, int]) -> dict:
@@ -45,7 +49,7 @@ def _one(job: tuple[str, str, str, int, int]) -> dict:
     sc = get(cell)
     if plant == "mismatch":  # the gate counts on a plant up to 20 % heavier
         kind = LocalSettings if form == "local" else ReactiveSettings
-        sc = dataclasses.replace(sc, settings=kind(stop_model_error=0.2))
+        sc = dataclasses.replace(sc, settings=kind(**MISMATCH_GATE))
     started = time.perf_counter()
     out = f"out/falsify-bench/{cell}-{form}-{plant}-{seed}"
     result = falsify(
@@ -134,7 +138,8 @@ def _run_line(args, budget: dict[str, int], done: int, searches: int, wall: floa
     so_far = "" if done == searches else f", {done} of {searches} searches done"
     return (
         f"{_RUN}plants {args.plants}, cells {args.cells}, forms {args.forms}: searches of "
-        f"{_said(budget)} cases, seeds {args.seeds}, "
+        f"{_said(budget)} cases, seeds {args.seeds}, the gate on the mismatched plant "
+        f"{MISMATCH_GATE}, "
         f"{wall / 60:.0f} min{so_far}"
     )
 
@@ -186,7 +191,7 @@ def _write(run_lines: list[str], rows: list[str]) -> None:
         "|sin q_elbow| < 0.1 (near-stretched or near-folded); 'in' counts the viable cases",
         "whose run went more than 0.05 mm into an obstacle. The mismatched plant: +20 % mass",
         "and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the gate told",
-        "`stop_model_error = 0.2`.",
+        "`stop_model_error = 0.2` and `stop_torque_share = 0.6` (the runs say which).",
         "",
         *run_lines,
         "",

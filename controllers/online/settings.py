@@ -117,6 +117,8 @@ class LocalSettings:
             is part of a stop verified on the model, the plan's path the first tried.
         stop_model_error: How much heavier than the model the plant may be, for the gate's
             stops (:class:`ReactiveSettings`'s; 0: the plant is the model).
+        stop_torque_share: The share of the torque limits a stop may use
+            (:class:`ReactiveSettings`'s).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
             nearest over the horizon) get rows in the plan, now and at every knot
             (:mod:`~controllers.online.plan_geometry`); the tick holds every pair. 0: the plan
@@ -169,6 +171,7 @@ class LocalSettings:
     plan_geometry_pairs: int = setting(8, "count", low=0)
     verified_stop: bool = setting(True, "flag")
     stop_model_error: float = setting(0.0, "nonnegative")
+    stop_torque_share: float = setting(0.8, "fraction")
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -323,4 +326,5 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         disturbance_limit=s.disturbance_limit,
         verified_stop=s.verified_stop,
         stop_model_error=s.stop_model_error,
+        stop_torque_share=s.stop_torque_share,
     )
