@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from avoidance.cholesky import cholesky, cholesky_solve
+from avoidance.stops.paths import stage_at
 
 __all__ = [
     "acceleration_of",
@@ -80,13 +81,9 @@ def fill_samples(starts, dq, vel, acc, origin, base, flat, s, Q, V, A):
     ``Q`` holds ``base + dq`` where the configuration space is a vector space (``flat``);
     else the displacement, integrated by the caller.
     """
-    n, S = dq.shape[1], starts.shape[0]
+    n = dq.shape[1]
     for j in range(s.shape[0]):
-        x = s[j] + origin
-        k = 0
-        while k + 1 < S and starts[k + 1] <= x:
-            k += 1
-        u = x - starts[k]
+        k, u = stage_at(starts, s[j] + origin)
         for i in range(n):
             d = dq[k, i] + u * vel[k, i] + 0.5 * u * u * acc[k, i]
             Q[i, j] = base[i] + d if flat else d
@@ -348,11 +345,8 @@ def plan_offset(starts, dq, vel, acc, origin, base, q1, v1, R, kp, kv, sums, bia
 
     The path's stages (a configuration space that is a vector space: ``q = base + dq``).
     """
-    S, n = starts.shape[0], dq.shape[1]
-    k = 0
-    while k + 1 < S and starts[k + 1] <= origin:
-        k += 1
-    u = origin - starts[k]
+    n = dq.shape[1]
+    k, u = stage_at(starts, origin)
     d, e = np.empty(n), np.empty(n)
     for i in range(n):
         d[i] = q1[i] - base[i] - (dq[k, i] + u * vel[k, i] + 0.5 * u * u * acc[k, i])

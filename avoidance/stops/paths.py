@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-__all__ = ["JointPath", "path_states"]
+__all__ = ["JointPath", "path_states", "stage_at"]
 
 
 class JointPath:
@@ -126,15 +126,24 @@ class JointPath:
 
 
 @njit(cache=True, nogil=True)
+def stage_at(starts, x):
+    """The stage holding the path parameter ``x`` (s), and ``x`` less its start: ``(k, u)``.
+
+    The last stage at or before ``x`` (the first one for ``x`` before every start).
+    """
+    k = 0
+    while k + 1 < starts.shape[0] and starts[k + 1] <= x:
+        k += 1
+    return k, x - starts[k]
+
+
+@njit(cache=True, nogil=True)
 def path_states(starts, dq, vel, acc, s):
     """The displacement, first and second derivative at every ``s`` (K,): (K, nv) each."""
     K, n = s.shape[0], dq.shape[1]
     d, qd, qdd = np.empty((K, n)), np.empty((K, n)), np.empty((K, n))
     for j in range(K):
-        k = 0
-        while k + 1 < starts.shape[0] and starts[k + 1] <= s[j]:
-            k += 1
-        u = s[j] - starts[k]
+        k, u = stage_at(starts, s[j])
         for i in range(n):
             d[j, i] = dq[k, i] + u * vel[k, i] + 0.5 * u * u * acc[k, i]
             qd[j, i] = vel[k, i] + u * acc[k, i]
@@ -152,10 +161,7 @@ def moved_stages(starts, dq, vel, acc, at, v, blend):
     displacements from the path's at ``at``.
     """
     S, n = starts.shape[0], dq.shape[1]
-    k = 0
-    while k + 1 < S and starts[k + 1] <= at:
-        k += 1
-    u0 = at - starts[k]
+    k, u0 = stage_at(starts, at)
     d_at, dv = np.empty(n), np.empty(n)
     for c in range(n):
         d_at[c] = dq[k, c] + u0 * vel[k, c] + 0.5 * u0 * u0 * acc[k, c]

@@ -130,7 +130,7 @@ class Gatekeeper:
 
     def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
         checked = _checked_places(frames, setup, s)
-        model, blend, self.cover_error = checked.model, checked.blend, checked.error
+        model, blend = checked.model, checked.blend
         self.verifier = StopVerifier(
             model,
             checked.frame_ids,
