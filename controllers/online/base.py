@@ -43,6 +43,8 @@ class OnlineController:
     _report_extra: tuple = ()
     observer: Any = None  # a DisturbanceObserver, in the forms that have one
     gatekeeper: Any = None  # the safety gate, in the forms that have one
+    predictor: Any = None  # a StatePredictor where the state is late (``state_delay``)
+    predicts = True  # whether inputs() brings a late state forward (not a form's inner tick)
 
     def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
         if not isinstance(settings, settings_type):
@@ -129,7 +131,8 @@ class OnlineController:
     ) -> tuple:
         """A tick's inputs checked (``check``) and completed.
 
-        Returns ``(q, v, t, joint, (x_ref, xd_ref, xdd_ref), (q_ref, v_ref, a_ref))``: missing
+        Returns ``(q, v, t, joint, (x_ref, xd_ref, xdd_ref), (q_ref, v_ref, a_ref))``, ``(q,
+        v)`` brought forward where the state is late (``predictor``): missing
         velocities and accelerations of a reference are 0; without ``x_ref`` the reference
         path is sampled at ``t`` when ``sample``, else left None (the form samples it).
 
@@ -140,6 +143,8 @@ class OnlineController:
         if check:
             q, v = r.check_configuration(q), r.check_velocity(v)
             t = as_scalar("t", t)
+        if self.predictor is not None and self.predicts:  # a late state, brought to now
+            q, v = self.predictor.predict(q, v, t)
         if q_ref is not None:
             if check:
                 q_ref = r.check_configuration(q_ref, "q_ref")

@@ -153,6 +153,7 @@ class LocalAvoidance(OnlineController):
             **_plan_shapes(shapes, self.tick.collision),
         )
         self.collision = self.tick.collision
+        self.predictor, self.tick.predicts = self.tick.predictor, False  # here, for both
         self._plan_braking = ticks.braking_deceleration
         self._on_plan: bool | None = None
         self.assembly, self.model = self.tick.assembly, self.tick.model

@@ -91,6 +91,11 @@ class DisturbanceObserver:
         )  # fmt: skip
         return self._out
 
+    def less(self, h: np.ndarray) -> np.ndarray:
+        """``h - estimate`` (N m) without an update (the observer's own array, as ``correct``)."""
+        np.subtract(h, self.estimate, out=self._out)
+        return self._out
+
     def applied(self, tau: np.ndarray) -> None:
         """The torque sent this tick (N m), (nv,): held over the period the next tick sees."""
         self._tau[:] = tau

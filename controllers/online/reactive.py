@@ -66,6 +66,7 @@ from controllers.online.frames import PointFrames
 from controllers.online.fused import FusedFill
 from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
+from controllers.online.predictor import make_predictor
 from controllers.online.report import TickReport
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
@@ -164,6 +165,8 @@ class ReactiveAvoidance(OnlineController):
         s = self.s
         args = (s.disturbance_bandwidth, s.disturbance_limit, self.n, self.dt, self.torque_limit)
         self.observer = make_observer(*args)
+        self.predictor = make_predictor(self.model, self.dt, s.state_delay, self.observer)
+        self.sensing = self.predictor or self.observer  # what corrects h and hears the torque
         self.workspace, self.relaxed = _workspaces(workspace, self.assembly, self.a, self.s)
         self.solver = TickSolver(self.assembly, self.workspace)
         self.phase_times = np.zeros(len(self.PHASES))
@@ -205,7 +208,7 @@ class ReactiveAvoidance(OnlineController):
         self.solver.reset()
         self.posture, self.ticks = self._posture_given, 0
         self.fill.forget()
-        for part in (self.observer, self.gatekeeper):
+        for part in (self.observer, self.gatekeeper, self.predictor):
             if part is not None:
                 part.reset()
 
@@ -253,7 +256,7 @@ class ReactiveAvoidance(OnlineController):
         if self.posture is None:
             self.posture = np.array(q, dtype=float)
         M, h = self._kinematics(q, v)
-        h = h if self.observer is None else self.observer.correct(M, h, v, t)
+        h = h if self.sensing is None else self.sensing.correct(M, h, v, t)
         t1 = perf_counter()
         rows_on, nearest = self.fill.pairs(t, M, h)
         t2 = perf_counter()
@@ -275,8 +278,8 @@ class ReactiveAvoidance(OnlineController):
             t6 = perf_counter()
             self._tick = _timed(self._tick, t6 - started)  # the whole call, the gate's part too
         self._phases(started, t1, t2, t3, t4, t5, t6)
-        if self.observer is not None:
-            self.observer.applied(tau)
+        if self.sensing is not None:
+            self.sensing.applied(tau)
         return tau
 
     def _phases(

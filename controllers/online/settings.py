@@ -119,6 +119,9 @@ class LocalSettings:
             stops (:class:`ReactiveSettings`'s; 0: the plant is the model).
         stop_torque_share: The share of the torque limits a stop may use
             (:class:`ReactiveSettings`'s).
+        state_delay: How many periods old the measured state is (:class:`ReactiveSettings`'s;
+            :class:`~controllers.LocalAvoidance` brings the state forward for its plans and its
+            tick; :class:`~controllers.HorizonAvoidance` alone does not).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
             nearest over the horizon) get rows in the plan, now and at every knot
             (:mod:`~controllers.online.plan_geometry`); the tick holds every pair. 0: the plan
@@ -172,6 +175,7 @@ class LocalSettings:
     verified_stop: bool = setting(True, "flag")
     stop_model_error: float = setting(0.0, "nonnegative")
     stop_torque_share: float = setting(0.8, "fraction")
+    state_delay: int = setting(0, "count", "ticks", low=0)
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -248,7 +252,9 @@ class ReactiveSettings:
             them for this long too (s).
         stop_model_error: How much heavier than the model the plant may be (a fraction): a
             stop decelerates that much less there, so each pair's approach over a stop is
-            counted that much longer (0: the plant is the model).
+            counted that much longer, and the plain brake (the first backup) is rolled out on
+            the model and on a plant that much heavier, the worse taken (0: the plant is the
+            model).
         stop_blend: A plan's path is moved onto the state, its offset in velocity blended out
             over this (s).
         stop_tolerance: A stop is verified down to the level less this (m).
@@ -257,6 +263,10 @@ class ReactiveSettings:
             assumes.
         plain_brake_gain: ``k`` of the plain brake ``tau = clip(h - M k v)`` (1/s), the first
             backup where no path's stop holds.
+        state_delay: How many periods old the measured state is (a known, constant delay):
+            the tick brings it forward through the model with the torques sent since, and the
+            observer pairs each velocity change with the torque that made it
+            (:mod:`~controllers.online.predictor`). 0: the state is now.
     """
 
     nullspace_weight: float = setting(1e-4, "positive")
@@ -294,6 +304,7 @@ class ReactiveSettings:
     stop_kp: float = setting(400.0, "positive", "1/s^2")
     stop_kv: float = setting(40.0, "nonnegative", "1/s")
     plain_brake_gain: float = setting(60.0, "positive", "1/s")
+    state_delay: int = setting(0, "count", "ticks", low=0)
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -327,4 +338,5 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         verified_stop=s.verified_stop,
         stop_model_error=s.stop_model_error,
         stop_torque_share=s.stop_torque_share,
+        state_delay=s.state_delay,
     )
