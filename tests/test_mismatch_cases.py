@@ -1,14 +1,29 @@
 """Cases the adversarial search found on the mismatched plant (issue 33), pinned.
 
 ``benchmarks/falsify.py`` on the mismatched plant (+20 % mass and inertia, 0.5 N m s/rad, the
-state a tick late; the gate told ``stop_model_error = 0.2``) finds both on-line forms going
-into the adversarial wall from starts its witness (the plain brake with the observer) keeps
-clear. The gate's backup is verified on the model and carried out on a plant that is not.
-With the default torque share (0.8) the CRS arm went up to 4.4 mm in
-(``crs_mismatch_reactive_case.toml``) and 3.6 mm (``crs_mismatch_local_case.toml``). With a
-share of 0.6 the search found more: the CRS arm 3.2 mm (``crs_mismatch_reactive_case_2.toml``)
-and the planar arm's look-ahead form 2.3 mm in (``planar_mismatch_local_case.toml``). Strict
-xfails until the gate counts the plant's tracking error.
+state a tick late) found both on-line forms going into the adversarial wall from starts its
+witness (the plain brake with the observer) keeps clear, with the gate told only
+``stop_model_error = 0.2``: the CRS arm up to 4.4 mm in (``crs_mismatch_reactive_case.toml``)
+and 3.6 mm (``crs_mismatch_local_case.toml``); with a share of 0.6, 3.2 mm
+(``crs_mismatch_reactive_case_2.toml``) and the planar arm's look-ahead form 2.3 mm
+(``planar_mismatch_local_case.toml``). Two causes:
+
+- the late state: the observer paired each velocity change with the torque after the one that
+  made it, and followed the backup's own torque jumps. Told the delay (``state_delay = 1``: the
+  state brought forward, the observer paired right and at 600 rad/s) the CRS cases keep out;
+- the first backup, the plain brake, counted on a plant 20 % heavier by lengthening its whole
+  approach 1.2 times: 1.2 m over 0.3 s on the planar case, 133 mm into the wall, so the gate
+  had no stop to keep. Rolled out on the heavier plant itself it keeps clear, and so does the
+  look-ahead form (1.0 mm). Told the delay but still lengthening the brake's approach, the
+  single-step form went 18.8 mm and 10.3 mm into the wall from two fast planar starts
+  (``planar_mismatch_reactive_case.toml``, ``_2``) the witness keeps 12.0 and 9.9 mm clear.
+
+What is left, strict xfails: the observer's lag. Told everything, the search still found the
+CRS arm's single-step form 1.7 mm in (``crs_mismatch_reactive_case_3.toml``, a wall 17.2 mm
+past the witness) and the look-ahead form 0.084 mm (``crs_mismatch_local_case_2.toml``). On
+the CRS arm's light, coupled elbow a torque error of 0.3 N m is 50 rad/s^2: the estimate,
+two ticks behind a disturbance that follows the stop's own acceleration, leaves the heavier
+arm doing 0.75 of a 15 ms stop's deceleration, and it overshoots the stop's end.
 """
 
 from __future__ import annotations
@@ -24,7 +39,8 @@ from controllers.experiments.scenario_files import read_scenario
 
 DATA = Path(__file__).parent / "data"
 PENETRATION = 0.05e-3  # m
-GATE = {"stop_model_error": 0.2, "stop_torque_share": 0.6}  # benchmarks/falsify.py's
+GATE = {"stop_model_error": 0.2, "stop_torque_share": 0.6}
+TOLD = {"state_delay": 1, "disturbance_bandwidth": 600.0}  # with GATE: benchmarks/falsify.py's
 
 
 def _run(name: str, form: str, **gate) -> float:
@@ -40,6 +56,8 @@ CASES = [
     ("crs_mismatch_local_case", "local", {"stop_model_error": 0.2}),
     ("crs_mismatch_reactive_case_2", "reactive", GATE),
     ("planar_mismatch_local_case", "local", GATE),
+    ("planar_mismatch_reactive_case", "reactive", GATE),
+    ("planar_mismatch_reactive_case_2", "reactive", GATE),
 ]
 
 
@@ -51,7 +69,27 @@ def test_the_witness_keeps_the_case_clear(name):
     assert brake.metrics["min_clearance"] >= 0.0
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue 33: the plant's tracking")
 @pytest.mark.parametrize(("name", "form", "gate"), CASES)
-def test_the_gate_keeps_the_mismatched_arm_out(name, form, gate):
-    assert _run(name, form, **gate) >= -PENETRATION
+def test_told_the_delay_the_gate_keeps_the_mismatched_arm_out(name, form, gate):
+    assert _run(name, form, **gate, **TOLD) >= -PENETRATION
+
+
+def test_untold_the_delay_the_first_case_goes_in():
+    """The defect the delay cures: the same case, the gate not told, goes 4.4 mm in."""
+    assert _run("crs_mismatch_reactive_case", "reactive", stop_model_error=0.2) < -1e-3
+
+
+LAGGED = [("crs_mismatch_reactive_case_3", "reactive"), ("crs_mismatch_local_case_2", "local")]
+
+
+@pytest.mark.parametrize(("name", "form"), LAGGED)
+def test_the_witness_keeps_the_lagged_cases_clear(name, form):
+    sc = read_scenario(DATA / f"{name}.toml")
+    brake = controllers.run(sc, method="observed-brake", plant="mismatch")
+    assert brake.metrics["min_clearance"] >= 0.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue 33: the observer's lag")
+@pytest.mark.parametrize(("name", "form"), LAGGED)
+def test_the_gate_keeps_the_arm_out_despite_the_observers_lag(name, form):
+    assert _run(name, form, **GATE, **TOLD) >= -PENETRATION

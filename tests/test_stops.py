@@ -22,8 +22,8 @@ from avoidance.stops import JointPath, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
 from avoidance.stops.levers import curvature_bound, lever_bounds
 from avoidance.stops.scaling import profile_at, time_at
-from controllers import ReactiveAvoidance, simulate
-from controllers.plants import make_plant
+from controllers import Mismatch, ReactiveAvoidance, ReactiveSettings, simulate
+from controllers.plants import make_plant, scaled_model
 
 POINTS = {
     "planar_2link": [Point("tool"), Point("link2")],
@@ -274,6 +274,38 @@ def test_the_plain_brake_rolled_out_is_the_brake_the_simulation_runs(planar):
     assert check.clearance <= truth + 1e-9
     assert check.clearance >= truth - 2e-5  # the same rollout, its chord bound aside
     assert 0.15 < check.duration < 0.3  # it comes to rest (the issue: 0.21 s)
+
+
+def test_told_of_a_heavier_plant_the_brake_is_rolled_out_on_it_too(planar):
+    """``stop_model_error = 0.2``: the rollout is the worse of the brake on the model and the
+    same law (its gravity error caught) run by ``simulate`` on a plant 20 % heavier, which
+    stops farther; no approach is lengthened."""
+    q0, v0 = np.array([2.004, 0.961]), np.array([3.70, 5.54])
+    points, lim = POINTS["planar_2link"], planar.effort_limit
+    m, d = planar.model, planar.model.createData()
+    heavy = scaled_model(planar, 1.2, 0.0)
+    hd = heavy.createData()
+
+    def brake(t, q, v):
+        M = pin.crba(m, d, q)
+        h = pin.nonLinearEffects(m, d, q, v)
+        h = h + pin.computeGeneralizedGravity(heavy, hd, q) - pin.computeGeneralizedGravity(m, d, q)
+        return plain_brake_torque(np.triu(M) + np.triu(M, 1).T, h, v, 60.0, lim)
+
+    run = simulate(planar, brake, duration=0.4, q0=q0, v0=v0, plant=Mismatch(mass_scale=1.2))
+    x = point_clearances(planar, run.q, [Wall((1, 0, 0), 0.0)], points)
+    assert 10 < np.argmin(x.min(axis=(1, 2))) < 300  # the tool comes closest on the way
+    wall = Wall((1, 0, 0), x.min() - 0.005)  # where the heavier arm comes 5 mm from it
+    on_heavy = point_clearances(planar, run.q, [wall], points).min()
+    on_model = roll_out_brake(
+        _gate("planar_2link", [wall]).gatekeeper.verifier, q0, v0, 0.0, 0.0, gain=60.0, dt=1e-3
+    ).clearance
+    told = dict(settings=ReactiveSettings(stop_model_error=0.2), reference=Hold((0, 0, 0), 1))
+    ctl = ReactiveAvoidance(planar, obstacles=[wall], points=points, kp=100.0, **told)
+    check = roll_out_brake(ctl.gatekeeper.verifier, q0, v0, 0.0, 0.0, gain=60.0, dt=1e-3)
+    assert on_heavy < on_model - 1e-3  # the heavier arm goes farther: the test can tell
+    assert check.clearance <= on_heavy + 1e-9
+    assert check.clearance >= on_heavy - 2e-5
 
 
 def test_a_stop_at_rest_needs_torque_for_gravity(planar):

@@ -55,6 +55,12 @@ def roll_out_brake(
 ) -> StopCheck:
     """The plain brake from ``(q, v)`` at ``start`` (s), on the model, checked down to ``level``.
 
+    Where the verifier is told the plant may be heavier (``verifier.heavy``), the brake is
+    rolled out on that plant too, the law still the model's (its gravity error taken as
+    caught, as the observer does at rest: the part of a mass error that goes with the
+    acceleration is what is left), and the worse of the two is the answer, with no approach
+    lengthened: the heavier plant's own rollout says how much farther it goes.
+
     Args:
         verifier: The model, points, obstacles and limits.
         q: Configuration (rad), (nq,).
@@ -66,7 +72,21 @@ def roll_out_brake(
         max_time: The longest rollout (s); still moving then, it is not verified.
         rest: At rest below this speed (rad/s, every joint).
     """
+    plants = [verifier.model] if verifier.heavy is None else [verifier.model, verifier.heavy]
+    error = None if verifier.heavy is None else 0.0
+    rolled = [
+        _rolled(verifier, plant, q, v, start, level, gain, dt, max_time, rest, error)
+        for plant in plants
+    ]
+    worst = min(rolled, key=lambda check: (check.ok, check.clearance))
+    return worst._replace(duration=max(check.duration for check in rolled))
+
+
+def _rolled(verifier, plant, q, v, start, level, gain, dt, max_time, rest, error) -> StopCheck:
+    """The brake (the model's law) rolled out on ``plant``; clearance with ``error``."""
     model, data = verifier.model, verifier.model.createData()
+    plant_data = plant.createData()
+    heavier = plant is not model
     limit = verifier.limit
     qs, vs, peaks, disp = [q.copy()], [v.copy()], [], [np.zeros(model.nv)]
     for _ in range(round(max_time / dt)):
@@ -74,8 +94,12 @@ def roll_out_brake(
             break
         M = pin.crba(model, data, q)
         M = np.triu(M) + np.triu(M, 1).T
-        tau = plain_brake_torque(M, pin.nonLinearEffects(model, data, q, v), v, gain, limit)
-        q, v, dq, peak = _step(model, data, q, v, tau, dt)
+        h = pin.nonLinearEffects(model, data, q, v)
+        if heavier:  # the gravity the plant adds, caught by the observer
+            h = h + pin.computeGeneralizedGravity(plant, plant_data, q)
+            h = h - pin.computeGeneralizedGravity(model, data, q)
+        tau = plain_brake_torque(M, h, v, gain, limit)
+        q, v, dq, peak = _step(plant, plant_data, q, v, tau, dt)
         qs.append(q), vs.append(v), peaks.append(peak), disp.append(disp[-1] + dq)
     moving = np.abs(v).max() >= rest
     K = len(qs)
@@ -91,7 +115,7 @@ def roll_out_brake(
         verifier.positions(qs[j], P[j])
     duration = (K - 1) * dt
     times = start + dt * np.arange(K)
-    clear = verifier.clearance.of_samples(steps, dt * np.arange(K), P, times)
+    clear = verifier.clearance.of_samples(steps, dt * np.arange(K), P, times, error)
     clear = min(clear, verifier.clearance.at_rest(P[-1], times[-1]))  # a moving obstacle after
     ok = (not moving) and clear >= level - verifier.tolerance
     why = "" if ok else ("still moving" if moving else "clearance")

@@ -169,13 +169,15 @@ class StopClearance:
                 return low
         return min(low, float(bounds[bounds >= floor].min(initial=np.inf)))
 
-    def chords(self, path: JointPath, s, P, D, t, D0, G=None) -> np.ndarray:
+    def chords(self, path: JointPath, s, P, D, t, D0, G=None, error=None) -> np.ndarray:
         """Each interval's lowest clearance by the chord bound (m), (K - 1,).
 
         ``D0`` (m, o): each pair's clearance where the stop starts (for the model error);
         ``G`` (K, m, o, 3): the clearances' gradients at the samples, for the still
-        obstacles' supporting planes (:func:`~.field_kernels.chord_clearance`), or None.
+        obstacles' supporting planes (:func:`~.field_kernels.chord_clearance`), or None;
+        ``error``: the model error to count (None: this side's own).
         """
+        error = self.error if error is None else error
         if G is None:
             G = self._no_gradient
         moved = np.zeros((len(s) - 1, len(self.obstacles)))
@@ -185,7 +187,7 @@ class StopClearance:
         out = np.empty(len(s) - 1)
         stages = (path.starts, path.vel, path.acc)
         chord_clearance(
-            s + path.origin, P, D, G, self.linear, self.levers, *stages, moved, D0, self.error, out
+            s + path.origin, P, D, G, self.linear, self.levers, *stages, moved, D0, error, out
         )
         return out
 
@@ -227,10 +229,16 @@ class StopClearance:
         moved = np.abs(np.diff(D, axis=0))
         return float(np.minimum(D.min(), (0.5 * (D[:-1] + D[1:] - moved)).min()))
 
-    def of_samples(self, path: JointPath, s, P, t) -> float:
-        """The lowest clearance bound (m) over samples, no interval halved (a rollout's)."""
+    def of_samples(self, path: JointPath, s, P, t, error: float | None = None) -> float:
+        """The lowest clearance bound (m) over samples, no interval halved (a rollout's).
+
+        ``error``: the model error to count (None: this side's own; 0 for a rollout on the
+        heavier plant itself).
+        """
         if self.empty:
             return np.inf
+        error = self.error if error is None else error
         D, G = self.fields(P, t)
-        low = float(robust_all(D, D[0], self.error).min())
-        return min(low, float(self.chords(path, s, P, D, t, D[0], G).min(initial=np.inf)))
+        low = float(robust_all(D, D[0], error).min())
+        chords = self.chords(path, s, P, D, t, D[0], G, error)
+        return min(low, float(chords.min(initial=np.inf)))

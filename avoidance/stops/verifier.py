@@ -38,6 +38,7 @@ from avoidance.stops.kernels import assess, at_rest, fill_batch, sample_points
 from avoidance.stops.levers import lever_bounds
 from avoidance.stops.paths import JointPath
 from robots.errors import InvalidParameter
+from robots.inertia import heavier_model
 
 __all__ = ["StopCheck", "StopVerifier"]
 
@@ -128,7 +129,8 @@ class StopVerifier:
         model_error: How much heavier than the model the plant may be (a fraction): a stop's
             approach to each obstacle is counted that much longer, and it counts on
             ``share / (1 + model_error)`` of the torque limits (the plant needs that much more
-            torque to follow it).
+            torque to follow it); the plain brake is rolled out on a plant that much heavier
+            too (``heavy``; :func:`~avoidance.stops.brake.roll_out_brake`).
 
     Attributes:
         clearance: The clearance side (:class:`~avoidance.stops.clearance.StopClearance`).
@@ -156,6 +158,8 @@ class StopVerifier:
         blend: np.ndarray | None = None,
     ) -> None:
         self.model, self.data = model, model.createData()
+        #: The heavier plant a brake is rolled out on too (None: the plant is the model).
+        self.heavy = heavier_model(model, 1.0 + model_error) if model_error > 0.0 else None
         self.pool = pin.ModelPool(model, 1)
         self.frame_ids = list(frame_ids)
         self.blend = None if blend is None else np.ascontiguousarray(blend, dtype=float)
@@ -174,6 +178,7 @@ class StopVerifier:
         #: much more for the same stop.
         self.usable = share * self.limit / (1.0 + model_error)
         self._low = -self.usable
+        self._shifted = (np.zeros(model.nv), np.zeros(model.nv))  # the limits less a bias
         self._zero = np.zeros(model.nv)
         self._unit = np.linspace(0.0, 1.0, samples + 1)
         self._batch = _Batch(model, samples + 1 + 2 * _MAX_STAGES)
@@ -262,7 +267,9 @@ class StopVerifier:
         if bias is None:
             lo, hi = self._low, self.usable
         else:
-            lo, hi = np.subtract(bias, self.usable), np.add(bias, self.usable)
+            lo, hi = self._shifted
+            np.subtract(bias, self.usable, out=lo)
+            np.add(bias, self.usable, out=hi)
         s_end = reach if reach > 0.0 else self._guess
         for attempt in range(6):
             s = self._sample_points(path, s_end)

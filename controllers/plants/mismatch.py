@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from controllers.plants.base import PinocchioPlant
 from robots.errors import InvalidParameter
+from robots.inertia import heavier_model
 from robots.robot import Robot
 from robots.settings import check_settings, setting
 
@@ -80,12 +81,7 @@ def scaled_model(robot: Robot, mass_scale: float, payload: float) -> pin.Model:
         mass_scale: Factor on each link's mass and rotational inertia (> 0).
         payload: Point mass at ``robot``'s tool frame (kg, >= 0).
     """
-    model = robot.model.copy()
-    for i in range(1, model.njoints):
-        inertia = model.inertias[i]
-        model.inertias[i] = pin.Inertia(
-            inertia.mass * mass_scale, inertia.lever.copy(), inertia.inertia * mass_scale
-        )
+    model = heavier_model(robot.model, mass_scale)
     if payload > 0.0:
         frame = model.frames[robot.ee_frame_id]
         point = pin.Inertia(payload, frame.placement.translation.copy(), np.zeros((3, 3)))
