@@ -44,9 +44,10 @@ the first backup's clearance)``, less ``stop_tolerance``. The first backup is th
 line's stop or, where that does not hold, the plain brake rolled out on the model (the one
 adversarial searches take to say a start can be kept clear). What it assumes: the plant is the
 model (the command's acceleration is what the arm does over the period; a plant that is not
-the model, or a late state, takes the arm off the stop by what the disturbance observer has not
-caught up with); a moving obstacle moves as its motion says, and the stop answers for it until
-the arm is at rest.
+the model takes the arm off the stop by what the disturbance observer has not caught up with);
+the state is now, or its delay is known (``state_delay``: the tick brings it forward,
+:mod:`~controllers.online.predictor`); a moving obstacle moves as its motion says, and the stop
+answers for it until the arm is at rest.
 """
 
 from __future__ import annotations
@@ -76,6 +77,7 @@ from controllers.online.setup import Setup
 __all__ = ["GateFigures", "Gatekeeper"]
 
 _NOT_CARRIED_OUT = ("torque limits", "still moving", "too many stages")  # a stop's why
+_OWN = ("command", "line")  # the paths the gate fills in place
 _SPACING = (0.01, 0.02)  # m: the capsules' spheres, the safety distance apart within these
 
 
@@ -157,6 +159,9 @@ class Gatekeeper:
         self._L, self._M = np.zeros((n, n)), np.zeros((n, n))
         self.reserve = self.limit - self.verifier.usable  # the torque a stop leaves (N m)
         self.row_sums, self._zero, self.flat = np.zeros(n), np.zeros(n), self._flat
+        self._step = tuple(np.empty(n) for _ in range(4))  # a, q1, v1, stepped: gate's own
+        rest = (pin.neutral(model), self._zero, self._zero)
+        self._quads = {k: [JointPath.quadratic(*rest), JointPath.quadratic(*rest)] for k in _OWN}
         self.reset()
 
     @classmethod
@@ -205,8 +210,16 @@ class Gatekeeper:
     def reset(self) -> None:
         """Forget the backup (a new motion)."""
         self.backup: StopCheck | None = None
-        self.figures = GateFigures()
+        self._command = "qp"  # the last tick's: its figures are made when read
         self._reach: dict[str, float] = {}  # each path's last stop length, the next's guess
+
+    @property
+    def figures(self) -> GateFigures:
+        """The last tick's :class:`GateFigures` (made when read, not every tick)."""
+        b = self.backup
+        if b is None:
+            return GateFigures()
+        return GateFigures(self._command, b.clearance, b.duration, b.kind)
 
     @property
     def level(self) -> float:
@@ -235,7 +248,7 @@ class Gatekeeper:
         """
         if self.backup is None:
             self._first(q, v, t)
-        a, q1, v1, stepped = (np.empty(self.model.nv) for _ in range(4))
+        a, q1, v1, stepped = self._step
         flat, dt = self._flat, self.dt  # what the torque does (a clipped one's is not the QP's)
         if not command_step(M, h, tau, q, v, dt, flat, self._L, a, q1, v1, stepped):
             a[:] = np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)
@@ -248,7 +261,7 @@ class Gatekeeper:
             check = offset_stop(plan, t, q1, v1, self._fit(level, M, bias))
             if check is not None:
                 self._keep(check, "qp")
-                return tau, a
+                return tau, a.copy()
         near = None if near is None or self.covered else (near, stepped)
         for kind, path in self._paths(q1, v1, a, plan):
             reach = self._reach.get(kind, 0.0)
@@ -259,10 +272,10 @@ class Gatekeeper:
                 self._reach[kind] = check.length
             if check.ok:
                 self._keep(check, "qp")
-                return tau, a
+                return tau, a.copy()
         if self._hopeless(level):
             self._keep(check, "qp")
-            return tau, a
+            return tau, a.copy()
         symmetric(M, self._M)
         out = self._backup_command(q, v, t, self._M, h)
         self._keep(self.backup, "backup")
@@ -305,12 +318,27 @@ class Gatekeeper:
         if plan is not None:
             path = plan.path
             yield "plan", path.moved_onto(self.model, path.origin, q1, v1, self.s.stop_blend)
-        yield "command", JointPath.quadratic(q1, v1, a)
-        yield "line", JointPath.quadratic(q1, v1, np.zeros_like(v1))
+        yield "command", self._quadratic("command", q1, v1, a)
+        yield "line", self._quadratic("line", q1, v1, None)
+
+    def _quadratic(self, kind: str, q, v, a) -> JointPath:
+        """A :meth:`~avoidance.stops.JointPath.quadratic` path of the gate's own, filled in place.
+
+        Two a kind, so that the one the backup follows is never overwritten; ``a`` None: the
+        line (its acceleration stays 0).
+        """
+        pair = self._quads[kind]
+        held = self.backup.path if self.backup is not None else None
+        path = pair[1] if pair[0] is held else pair[0]
+        path.base[:] = q
+        path.vel[0] = v
+        if a is not None:
+            path.acc[0] = a
+        return path
 
     def _keep(self, check: StopCheck, command: str) -> None:
         self.backup = check
-        self.figures = GateFigures(command, check.clearance, check.duration, check.kind)
+        self._command = command
 
     def _first(self, q, v, t: float) -> None:
         """The first backup: the straight line's stop, or the plain brake where that fails."""
