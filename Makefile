@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.armguard-installed
 
-.PHONY: demo test lint setup clean bench figures validation docs
+.PHONY: demo test test-fast durations lint setup clean bench figures validation docs
 
 setup: $(STAMP)
 
@@ -47,7 +47,16 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check $(PY_SOURCES)
 
 test: lint
-	$(BIN)/python -m pytest -n 2 --dist worksteal
+	$(BIN)/python -m pytest -n 2 --dist worksteal --durations=25
+
+# the inner loop (<= 2 minutes on 2 cores): no test recorded over 2 s in tests/data/durations.json,
+# no browser or network, a tenth of the property examples (tests/fast.py); make test runs all
+test-fast: lint
+	ARMGUARD_PROPERTY_SCALE=0.1 $(BIN)/python -m pytest -n 2 --dist worksteal --fast -q
+
+# the durations record test-fast chooses from, from a full run
+durations: $(STAMP)
+	$(BIN)/python -m pytest -n 2 --dist worksteal -q --record-durations tests/data/durations.json
 
 # the documentation (Sphinx, MyST pages, API from the docstrings): warnings are errors
 docs: $(STAMP)

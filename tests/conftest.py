@@ -6,6 +6,7 @@ import json
 import signal
 from pathlib import Path
 
+import fast
 import numpy as np
 import pytest
 
@@ -14,6 +15,7 @@ from avoidance.paths import Path as _Path
 
 DATA = Path(__file__).parent / "data"
 N_STATES = 250  # random states per arm for the Pinocchio vs closed-form comparisons
+_DURATIONS: dict[str, float] = {}  # test id -> seconds, for --record-durations
 
 
 @pytest.fixture(scope="session")
@@ -74,3 +76,32 @@ class JumpReference(_Path):
 
     def _sample(self, t: float):
         return (self.a if t < self.at else self.b).copy(), np.zeros(3), np.zeros(3)
+
+
+# ----------------------------------------------------------------------------- the fast loop
+def pytest_addoption(parser) -> None:
+    group = parser.getgroup("armguard")
+    group.addoption("--fast", action="store_true", help="leave out the slow tests (tests/fast.py)")
+    group.addoption(
+        "--record-durations", metavar="PATH", help="write each test's duration (s) as JSON"
+    )
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    if not config.getoption("--fast"):
+        return
+    record = fast.recorded()
+    out = [item for item in items if fast.left_out(item.nodeid, record)]
+    if out:
+        config.hook.pytest_deselected(items=out)
+        items[:] = [item for item in items if not fast.left_out(item.nodeid, record)]
+
+
+def pytest_runtest_logreport(report) -> None:
+    _DURATIONS[report.nodeid] = _DURATIONS.get(report.nodeid, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session) -> None:
+    path = session.config.getoption("--record-durations")
+    if path and not hasattr(session.config, "workerinput"):  # xdist's controller writes it
+        fast.write_record(Path(path), _DURATIONS)

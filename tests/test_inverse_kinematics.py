@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fast import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -11,7 +12,7 @@ import robots
 from robots.analytic import crs_3dof, planar_2link, wrap_angle
 from robots.errors import ArmguardError, InvalidParameter, SingularTargetError, UnreachableError
 
-PROPERTY = settings(max_examples=200, derandomize=True, deadline=None)
+PROPERTY = settings(max_examples=examples(200), derandomize=True, deadline=None)
 angles = st.floats(-np.pi, np.pi, allow_nan=False)
 
 

@@ -20,6 +20,7 @@ import dataclasses
 import functools
 
 import numpy as np
+from fast import examples
 from hypothesis import HealthCheck, assume, given, settings, target
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
@@ -45,7 +46,7 @@ def _cell(arm: str):
 
 def _settings(n: int) -> settings:
     return settings(
-        max_examples=n,
+        max_examples=examples(n),
         derandomize=True,
         deadline=None,
         database=None,

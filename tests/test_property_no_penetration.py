@@ -23,6 +23,7 @@ import functools
 import numpy as np
 import pytest
 from conftest import JumpReference
+from fast import examples
 from hypothesis import HealthCheck, given, settings, target
 from hypothesis import strategies as st
 from hypothesis.control import currently_in_test_context
@@ -145,7 +146,7 @@ def _check(
 
 def _settings(n: int) -> settings:
     return settings(
-        max_examples=n,
+        max_examples=examples(n),
         derandomize=True,
         deadline=None,
         database=None,

@@ -17,6 +17,7 @@ import functools
 
 import numpy as np
 from coal_oracle import solid_distances
+from fast import examples
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -94,7 +95,7 @@ def _check(seed: int, kind: str, form: type) -> None:
 
 
 _SETTINGS = settings(
-    max_examples=8,
+    max_examples=examples(8),
     derandomize=True,
     deadline=None,
     database=None,
@@ -114,7 +115,7 @@ def test_the_look_ahead_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
     _check(seed, kind, LocalAvoidance)
 
 
-_SWINGING = settings(_SETTINGS, max_examples=5)
+_SWINGING = settings(_SETTINGS, max_examples=examples(5))
 
 
 @_SWINGING
@@ -163,7 +164,7 @@ def _geometry_check(seed: int, kind: str, form: type, geometry: str = "collision
     )
 
 
-_GEOMETRY = settings(_SETTINGS, max_examples=6)
+_GEOMETRY = settings(_SETTINGS, max_examples=examples(6))
 
 
 @_GEOMETRY

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
+from fast import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -380,7 +381,7 @@ _VALUES = st.one_of(
 _KEYS = st.text("abcdefgh_-XYZ 0.é", min_size=1, max_size=6)
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(
     st.dictionaries(
         _KEYS, st.one_of(_VALUES, st.dictionaries(_KEYS, _VALUES, max_size=3)), max_size=5

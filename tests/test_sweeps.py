@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import interruptible
+from fast import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -140,7 +141,7 @@ def _check_layout(sc, v):
     assert robot.ee_position(q0) @ n - v["wall_offset"] >= RANDOM_LIMITS["start_clearance"]
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=examples(20), deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), arm=st.sampled_from(["fig4_7", "fig4_12"]))
 def test_random_layouts_are_reachable_cut_the_path_and_start_clear(seed, arm):
     sc = scenarios.get(arm)
