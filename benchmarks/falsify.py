@@ -1,8 +1,9 @@
 """Adversarial searches of the on-line forms, per arm and plant: issue 33's counts.
 
 For each cell (``fig4_7`` planar, ``fig4_12`` CRS, ``panda_wall`` Panda), each on-line form
-(``local``, ``reactive``) and each plant (``exact``; ``mismatch``: +20 % mass, 0.5 N m s/rad,
-the state a tick late, the gate told ``stop_model_error = 0.2``), :func:`falsify` runs CMA-ES
+(``local``, ``reactive``) and each plant (``exact``; ``mujoco``, MuJoCo's dynamics of the same
+URDF; ``mismatch``: +20 % mass, 0.5 N m s/rad,
+the state a tick late, the controller told :data:`MISMATCH_GATE`), :func:`falsify` runs CMA-ES
 searches of ``--budget`` cases, one per seed of ``--seeds`` (fresh searches spread wider than
 one long one, which settles on one region) (``controllers/experiments/falsify.py``: starts
 anywhere inside the joint limits, velocities up to 0.8 of the limits, a wall 0-20 mm past
@@ -32,12 +33,18 @@ from common import RESULTS, write
 CELLS = {"fig4_7": "planar_2link", "fig4_12": "crs_3dof", "panda_wall": "panda"}
 ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretches the arm
 FORMS = ("local", "reactive")
-PLANTS = ("exact", "mismatch")
+PLANTS = ("exact", "mismatch", "mujoco")
 PENETRATION = 5e-5  # m: 'went in'
-#: The gate's settings on the mismatched plant: a stop counts on a plant 20 % heavier, and
-#: keeps 40 % of the torque limits for the feedback that holds a late, heavier arm on it. Neither
-#: this nor the default 20 % holds: results/falsify.md's two mismatched runs say what went in.
-MISMATCH_GATE = {"stop_model_error": 0.2, "stop_torque_share": 0.6}
+#: The settings on the mismatched plant: a stop counts on a plant 20 % heavier and keeps 40 % of
+#: the torque limits for the feedback that holds a heavier arm on it; the tick is told the state
+#: is a tick late (it brings it forward, and the observer pairs each velocity change with the
+#: torque that made it), and the observer, paired right, runs at 600 rad/s (150 lags a stop).
+MISMATCH_GATE = {
+    "stop_model_error": 0.2,
+    "stop_torque_share": 0.6,
+    "state_delay": 1,
+    "disturbance_bandwidth": 600.0,
+}
 
 
 def _one(job: tuple[str, str, str, int, int]) -> dict:
@@ -103,7 +110,7 @@ def main() -> None:
         "--budget", default="500", help="cases per search: 500, or per cell: fig4_7=400,..."
     )
     parser.add_argument("--seeds", default="0", help="one search per seed (0)")
-    parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch")
+    parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch,mujoco")
     parser.add_argument("--cells", default=",".join(CELLS), help="fig4_7,fig4_12,panda_wall")
     parser.add_argument("--forms", default=",".join(FORMS), help="local,reactive")
     parser.add_argument(
@@ -190,8 +197,9 @@ def _write(run_lines: list[str], rows: list[str]) -> None:
         "as the plain one sinks there). 'near-singular' counts the viable starts with",
         "|sin q_elbow| < 0.1 (near-stretched or near-folded); 'in' counts the viable cases",
         "whose run went more than 0.05 mm into an obstacle. The mismatched plant: +20 % mass",
-        "and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the gate told",
-        "`stop_model_error = 0.2` and `stop_torque_share = 0.6` (the runs say which).",
+        "and inertia, 0.5 N m s/rad viscous friction, the state a tick late; the controller",
+        "told the settings its run's line gives (the last run's: the delay, a stop",
+        "counting on a plant 20 % heavier with 0.6 of the torque limits, the observer at 600).",
         "",
         *run_lines,
         "",
