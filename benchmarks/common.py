@@ -7,6 +7,7 @@ import os
 import platform
 import statistics
 import time
+import warnings
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
@@ -105,7 +106,10 @@ def wall_case(name: str, radius: float = 0.12, period: float = 2.0):
     circle's centre, so the tool is inside the wall half the time if nothing stops it.
     """
     import numpy as np
-    from controllers.runner import start_configuration  # the 0.1 path: revision.py runs 0.1 too
+
+    with warnings.catch_warnings():  # the 0.1 path (it warns): revision.py runs 0.1 too
+        warnings.simplefilter("ignore", DeprecationWarning)
+        from controllers.runner import start_configuration
 
     import robots
     from avoidance import Circle, Point, Wall

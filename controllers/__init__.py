@@ -28,7 +28,12 @@ keep(
         "controllers.static_html": "controllers.viz.static_html",
         "controllers.viewer_server": "controllers.viz.viewer_server",
         "controllers.snapshot": "controllers.viz.snapshot",
-    }
+    },
+    {
+        "controllers.local_avoidance": (
+            "; its LocalAvoidance is 0.2's two-rate controller, 0.1's is HorizonAvoidance"
+        )
+    },
 )
 
 from controllers import scenarios  # noqa: E402 (after the old paths are kept)

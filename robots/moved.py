@@ -3,7 +3,8 @@
 0.2 moved modules into subpackages that show the layers (``controllers.viz.static_html`` was
 ``controllers.static_html``). Code written against 0.1 imports the old paths; :func:`keep`
 installs an import hook that answers an old path with the module now at the new one (the same
-module object, so ``isinstance`` and monkeypatching see one module).
+module object, so ``isinstance`` and monkeypatching see one module), and warns
+(``DeprecationWarning``) with the new path.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import importlib
 import importlib.abc
 import importlib.util
 import sys
+import warnings
 from collections.abc import Mapping
 from types import ModuleType
 
@@ -23,6 +25,7 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def __init__(self) -> None:
         self.moved: dict[str, str] = {}
+        self.notes: dict[str, str] = {}  # what else an old path's warning says
 
     def find_spec(self, fullname: str, path: object = None, target: object = None):
         """A spec for an old path, None for every other."""
@@ -31,8 +34,15 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         return importlib.util.spec_from_loader(fullname, self)
 
     def create_module(self, spec) -> ModuleType:
-        """The module at the new path."""
-        return importlib.import_module(self.moved[spec.name])
+        """The module at the new path, with a :class:`DeprecationWarning` naming it."""
+        new = self.moved[spec.name]
+        note = self.notes.get(spec.name, "")
+        warnings.warn(
+            f"{spec.name} is {new} since armguard 0.2: import it from there{note}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return importlib.import_module(new)
 
     def exec_module(self, module: ModuleType) -> None:
         """Nothing: the module is already executed."""
@@ -41,8 +51,13 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 _ALIASES = _Aliases()
 
 
-def keep(moved: Mapping[str, str]) -> None:
-    """Answer every old module path of ``moved`` (old -> new) with the new one's module."""
+def keep(moved: Mapping[str, str], notes: Mapping[str, str] | None = None) -> None:
+    """Answer every old module path of ``moved`` (old -> new) with the new one's module.
+
+    Importing an old path warns (:class:`DeprecationWarning`), with ``notes[old]`` appended
+    where a name there changed meaning.
+    """
     _ALIASES.moved.update(moved)
+    _ALIASES.notes.update(notes or {})
     if _ALIASES not in sys.meta_path:
         sys.meta_path.append(_ALIASES)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import sys
 
 import numpy as np
 import pytest
@@ -152,6 +153,13 @@ def test_the_tick_report_is_a_frozen_mapping(planar):
         ("avoidance.sparse", "csc_with_map"),
     ],
 )
-def test_the_module_paths_of_0_1_still_import(old, name):
-    module = importlib.import_module(old)
+def test_the_module_paths_of_0_1_still_import_and_warn(old, name, monkeypatch):
+    monkeypatch.delitem(sys.modules, old, raising=False)  # imported before: import it again
+    new = {"local_avoidance": "online", "reactive": "online", "planner": "planning"}
+    with pytest.warns(DeprecationWarning, match=r"since armguard 0\.2") as seen:
+        module = importlib.import_module(old)
     assert callable(getattr(module, name))
+    tail = old.rsplit(".", 1)[1]
+    assert new.get(tail, "") in str(seen[0].message)
+    if old == "controllers.local_avoidance":  # the name that changed meaning says so
+        assert "HorizonAvoidance" in str(seen[0].message)
