@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.network  # the install resolves the dependencies from the index
+
 ROOT = Path(__file__).resolve().parent.parent
 ARMS = ("planar_2link", "crs_3dof")
 DATA = [f"robots/{arm}/{arm}.urdf" for arm in ARMS] + [f"robots/{arm}/README.md" for arm in ARMS]
