@@ -28,6 +28,7 @@ from controllers.online import kernels
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask
 
 __all__ = ["FusedFill", "numpy_state"]
 
@@ -273,21 +274,20 @@ class FusedFill:
             on = int(np.count_nonzero(self.state))
         return on, nearest
 
-    def qp(self, q, v, M, h, task: tuple, nearest: float, posture_error: np.ndarray) -> float:
+    def qp(self, q, v, M, h, task: TickTask, nearest: float, posture_error: np.ndarray) -> float:
         """The QP's data in place; returns the task error (m, or rad for a joint task).
 
-        ``task`` is ``("joint", (q_ref, v_ref, a_ref))`` or ``("tool", (x_ref, xd_ref,
-        xdd_ref))``.
+        ``task``: a :class:`~.tick_tasks.ToolTask`, :class:`~.tick_tasks.JointTask` or
+        :class:`~.tick_tasks.PlanAcceleration` (its error 0: the plan's law is in it).
         """
         fr, asm, setup = self.frames, self.asm, self.setup
         Px, qvec = asm.P.data, asm.linear
-        kind, (r0, r1, r2) = task
-        if kind == "joint" and r0 is q and r1 is v:  # a plan's acceleration (LocalAvoidance):
-            kernels.joint_task_cost(r2, self.Px_joint, Px, qvec)  # the PD terms are exactly 0
+        if isinstance(task, PlanAcceleration):
+            kernels.joint_task_cost(task.a, self.Px_joint, Px, qvec)
             task_error = 0.0
-        elif kind == "joint":
-            error = pin.difference(setup.robot.model, q, r0)
-            a_star = r2 + setup.joint_kv * (r1 - v) + setup.joint_kp * error
+        elif isinstance(task, JointTask):
+            error = pin.difference(setup.robot.model, q, task.q)
+            a_star = task.a + setup.joint_kv * (task.v - v) + setup.joint_kp * error
             kernels.joint_task_cost(a_star, self.Px_joint, Px, qvec)
             task_error = float(np.sqrt(error @ error))
         else:
@@ -296,9 +296,9 @@ class FusedFill:
                 fr.B,
                 fr.P,
                 v,
-                r0,
-                r1,
-                r2,
+                task.x,
+                task.xd,
+                task.xdd,
                 setup.kp,
                 setup.kv,
                 self.axis_w2,

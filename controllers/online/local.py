@@ -53,6 +53,7 @@ from controllers.online.settings import (
     tick_settings,
 )
 from controllers.online.setup import Setup
+from controllers.online.tick_tasks import PlanAcceleration
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 
@@ -274,7 +275,7 @@ class LocalAvoidance(OnlineController):
             self._tracking_mode(True)
             self.tick.stop_plan = None if self.tick.gatekeeper is None else self._path(plan, t)
             a_track = self._tracking(plan, q, v, t)
-            tau = self.tick.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_track, check=False)
+            tau = self.tick.track(PlanAcceleration(a_track), q, v, t)
             age = t - plan.requested
         self.ticks += 1
         elapsed = perf_counter() - started - waited

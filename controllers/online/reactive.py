@@ -71,6 +71,7 @@ from controllers.online.report import TickReport
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.solver import TickSolver
+from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask, ToolTask
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
@@ -173,29 +174,12 @@ class ReactiveAvoidance(OnlineController):
         self.acceleration = np.zeros(self.n)
         self.gatekeeper = Gatekeeper.made_for(self.frames, setup, self.s)
         self.stop_plan = None  # the plan tracked, as a path for the gate (LocalAvoidance's)
-        self._compile()
+        _warm_up(self)
 
     def pieces(self) -> tuple[list, list]:
         """The cost terms and row families of the single-step QP (:func:`single_step_pieces`)."""
         costs, rows = single_step_pieces(self.setup, self.s, self.a)
         return costs + _orientation_costs(self, self.orientation), rows
-
-    def _compile(self) -> None:
-        """Run every kernel once at rest (numba compiles it now, not in a tick)."""
-        q, zero, zero3 = pin.neutral(self.model), self._zero, self._zero3
-        M, h = self._kinematics(q, zero)
-        self.fill.pairs(0.0, M, h)
-        self.fill.qp(q, zero, M, h, ("tool", (zero3, zero3, zero3)), np.inf, zero)
-        self.fill.qp(q, zero, M, h, ("joint", (q, zero, zero)), np.inf, zero)
-        self.fill.finish(M, zero, h, np.zeros(self.n_rows), np.zeros(self.n))
-        self.solver.unconstrained()
-        self.solver.reset()
-        self.fill.forget()
-        if self.gatekeeper is not None:
-            self.gatekeeper.warm_up(q, M, h)
-        if self.observer is not None:
-            self.observer.correct(M, h, zero, 0.0)
-            self.observer.reset()
 
     def __repr__(self) -> str:
         return (
@@ -253,6 +237,15 @@ class ReactiveAvoidance(OnlineController):
         q, v, t, joint, cart, jref = self.inputs(
             q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=True
         )
+        return self.track(JointTask(*jref) if joint else ToolTask(*cart), q, v, t, started)
+
+    def track(self, task: TickTask, q, v, t: float, started: float | None = None) -> np.ndarray:
+        """Joint torques (N m), (nv,), for a typed ``task`` (:mod:`~.tick_tasks`) at ``(q, v)``.
+
+        The tick itself, its inputs taken as they are (checked, and brought to now where the
+        state is late); ``started`` (s, ``perf_counter``): when the call began, for its time.
+        """
+        started = perf_counter() if started is None else started
         if self.posture is None:
             self.posture = np.array(q, dtype=float)
         M, h = self._kinematics(q, v)
@@ -261,7 +254,6 @@ class ReactiveAvoidance(OnlineController):
         rows_on, nearest = self.fill.pairs(t, M, h)
         t2 = perf_counter()
         posture_error = pin.difference(self.model, q, self.posture) if self._pull else self._zero
-        task = ("joint", jref) if joint else ("tool", cart)
         task_error = self.fill.qp(q, v, M, h, task, nearest, posture_error)
         if not self.fill.fused:  # pieces added after the kernels' own fill themselves
             self.fill.extras(q, v, t, M, h, self.acceleration)
@@ -277,18 +269,10 @@ class ReactiveAvoidance(OnlineController):
             tau, self.acceleration = _gated(self, q, v, t, tau, M, h)
             t6 = perf_counter()
             self._tick = _timed(self._tick, t6 - started)  # the whole call, the gate's part too
-        self._phases(started, t1, t2, t3, t4, t5, t6)
+        _phases(self.phase_times, started, t1, t2, t3, t4, t5, t6)
         if self.sensing is not None:
             self.sensing.applied(tau)
         return tau
-
-    def _phases(
-        self, t0: float, t1: float, t2: float, t3: float, t4: float, t5: float, t6: float
-    ) -> None:
-        """The phases' wall times (s) from the tick's time stamps."""
-        times = self.phase_times
-        times[0], times[1], times[2] = t1 - t0, t2 - t1, t3 - t2
-        times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
 
     def _answer(self, result, M, h, v, started: float, tick: tuple) -> tuple[np.ndarray, float]:
         """The tick's torque and figures: the QP's answer, or the fallback's; and its end time.
@@ -382,6 +366,30 @@ class ReactiveAvoidance(OnlineController):
         tau = np.clip(tau, -self.torque_limit, self.torque_limit)
         self.acceleration = np.linalg.solve(M, tau - h)
         return tau, step, why
+
+
+def _warm_up(ctl: ReactiveAvoidance) -> None:
+    """Run every kernel of ``ctl`` once at rest (numba compiles it now, not in a tick)."""
+    q, zero, zero3 = pin.neutral(ctl.model), ctl._zero, ctl._zero3
+    M, h = ctl._kinematics(q, zero)
+    ctl.fill.pairs(0.0, M, h)
+    for task in (ToolTask(zero3, zero3, zero3), JointTask(q, zero, zero), PlanAcceleration(zero)):
+        ctl.fill.qp(q, zero, M, h, task, np.inf, zero)
+    ctl.fill.finish(M, zero, h, np.zeros(ctl.n_rows), np.zeros(ctl.n))
+    ctl.solver.unconstrained()
+    ctl.solver.reset()
+    ctl.fill.forget()
+    if ctl.gatekeeper is not None:
+        ctl.gatekeeper.warm_up(q, M, h)
+    if ctl.observer is not None:
+        ctl.observer.correct(M, h, zero, 0.0)
+        ctl.observer.reset()
+
+
+def _phases(times: np.ndarray, t0, t1, t2, t3, t4, t5, t6) -> None:
+    """The phases' wall times (s) into ``times`` (6,) from the tick's time stamps (s)."""
+    times[0], times[1], times[2] = t1 - t0, t2 - t1, t3 - t2
+    times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
 
 
 def _timed(figures: tuple, tick_time: float) -> tuple:
