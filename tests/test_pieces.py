@@ -27,6 +27,7 @@ import functools
 import numpy as np
 import pinocchio as pin
 import pytest
+from numpy_tick import numpy_state
 from scipy.optimize import linprog
 
 import robots
@@ -54,7 +55,6 @@ from avoidance.terms import (
 )
 from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
-from controllers.online.fused import numpy_state
 
 CASES = {
     "planar_2link": (
