@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from avoidance.qp.assembly import Assembly
-from controllers.online.report import FALLBACKS, LEVEL, TickReport
+from controllers.online.report import FALLBACKS, LEVEL, TickFigures, TickReport
 from controllers.online.setup import Setup
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
@@ -40,7 +40,7 @@ class OnlineController:
 
     assembly: Assembly
     #: The report's planning fields after ``pair_state`` (see :class:`~.report.TickReport`).
-    _report_extra: tuple = ()
+    _report_extra: dict = {}  # noqa: RUF012 (read only)
     observer: Any = None  # a DisturbanceObserver, in the forms that have one
     gatekeeper: Any = None  # the safety gate, in the forms that have one
     predictor: Any = None  # a StatePredictor where the state is late (``state_delay``)
@@ -63,7 +63,7 @@ class OnlineController:
         self.n_pairs = len(self.points) * len(self.obstacles) + extra
         self.failures = dict.fromkeys(FALLBACKS, 0)
         self.ticks = 0
-        self._tick: tuple | None = None
+        self._tick: TickFigures | None = None
         self._report: TickReport | None = None
         self._zero, self._zero3 = np.zeros(self.n), np.zeros(3)
 
@@ -91,12 +91,9 @@ class OnlineController:
         if self._report is None:
             if self._tick is None:
                 return {}
-            *head, pair_state = self._tick
             seen = 0.0 if self.observer is None else float(np.abs(self.observer.estimate).max())
             gate = {} if self.gatekeeper is None else self.gatekeeper.figures._asdict()
-            self._report = TickReport(
-                *head, pair_state.copy(), *self._report_extra, disturbance=seen, **gate
-            )
+            self._report = self._tick.report(**self._report_extra, disturbance=seen, **gate)
         return self._report
 
     def row_name(self, row: int) -> str:
@@ -109,8 +106,8 @@ class OnlineController:
         self.ticks += 1
         return LEVEL[level]
 
-    def _store(self, *figures: Any) -> None:
-        """Keep this tick's figures, in :class:`~.report.TickReport` order."""
+    def _store(self, figures: TickFigures) -> None:
+        """Keep this tick's figures (its report is made when ``diagnostics`` is read)."""
         self._tick = figures
         self._report = None
 

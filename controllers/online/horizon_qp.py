@@ -74,6 +74,7 @@ from controllers.online.horizon_pieces import horizon_pieces
 from controllers.online.plan import JointPlan
 from controllers.online.plan_geometry import with_plan_geometry
 from controllers.online.reactive import ReactiveAvoidance, checked_orientation
+from controllers.online.report import TickFigures
 from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
@@ -137,7 +138,7 @@ class HorizonAvoidance(OnlineController):
         memory: What the last tick left (:class:`PlanMemory`).
     """
 
-    _report_extra = (0.0,)  # plan_age: it plans in the tick itself
+    _report_extra = {"plan_age": 0.0}  # noqa: RUF012 (read only): it plans in the tick itself
 
     def __init__(
         self,
@@ -370,24 +371,25 @@ class HorizonAvoidance(OnlineController):
         y = self._y if outcome.level == "qp" else None
         pair_state, binding = asm.pair_state(self.n_pairs, on, y)
         inaccurate = int(outcome.level != "qp" or result.status != SOLVED)
-        self._store(
-            level,
-            outcome.level,
-            result.name,
-            primary,
-            outcome.iterations,
-            outcome.solve_time,
-            result.update_time,
-            elapsed,
-            outcome.violation,
-            inaccurate,
-            rows_on,
-            binding,
-            state.pairs.nearest,
-            state.task.error,
-            outcome.conflicts,
-            pair_state,
+        figures = TickFigures(
+            status=level,
+            fallback=outcome.level,
+            osqp_status=result.name,
+            primary_status=primary,
+            iterations=outcome.iterations,
+            solve_time=outcome.solve_time,
+            update_time=result.update_time,
+            tick_time=elapsed,
+            violation=outcome.violation,
+            inaccurate=inaccurate,
+            rows_on=rows_on,
+            rows_binding=binding,
+            min_distance=state.pairs.nearest,
+            task_error=state.task.error,
+            conflicts=outcome.conflicts,
+            pair_state=pair_state,
         )
+        self._store(figures)
 
     # ------------------------------------------------------------------ introspection
     def clearance(self, q: Any, t: float = 0.0) -> tuple[float, np.ndarray]:

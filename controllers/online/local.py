@@ -45,7 +45,7 @@ from controllers.online.plan import JointPlan, PlanRequest, plan_path, tracking
 from controllers.online.plan_stops import TrackedPlan
 from controllers.online.planners import MODES, make_planner
 from controllers.online.reactive import ReactiveAvoidance
-from controllers.online.report import TickReport
+from controllers.online.report import PlanFigures, TickReport
 from controllers.online.settings import (
     SINGLE_STEP_BRAKING,
     LocalSettings,
@@ -135,7 +135,7 @@ class LocalAvoidance(OnlineController):
         super().__init__(setup, LocalSettings() if settings is None else settings, LocalSettings)
         if planner not in MODES:
             raise InvalidParameter("planner", planner, " or ".join(map(repr, MODES)))
-        self._check_schedule()
+        _check_schedule(self.s, self.dt)
         self.mode = planner
         _check_class("planner_class", planner_class, HorizonAvoidance)
         _check_class("tick_class", tick_class, ReactiveAvoidance)
@@ -169,24 +169,13 @@ class LocalAvoidance(OnlineController):
         self.planner.stop_verifier = None if gate is None else gate.verifier
         self.planner.stop_count = self.s.replan_ticks + 2
 
-    def _check_schedule(self) -> None:
-        s, dt = self.s, self.dt
-        needed = (s.plan_latency + s.replan_ticks) * dt
-        if s.max_plan_age < needed:
-            raise InvalidParameter(
-                "max_plan_age",
-                s.max_plan_age,
-                f"at least (plan_latency + replan_ticks) * dt = {needed:g} s, or no plan is "
-                "ever young enough",
-            )
-
     def _forget(self) -> None:
         self.current_plan: JointPlan | None = None
         self._waiting: list[JointPlan] = []
         self._k, self._asked, self.ticks, self.plans, self._now = 0, -(10**9), 0, 0, 0.0
         self._plan_time = self._delay = self._elapsed = 0.0
         self._tracking_mode(False)
-        self._figures: tuple = (np.inf, 0.0, 0.0, 0.0, 0, "")
+        self._figures = PlanFigures()
         self._path = _PlanPaths(self.dt)  # the plan as a path for the tick's safety gate
         self._made: tuple | None = None  # (tick, its report), made when read
 
@@ -279,7 +268,9 @@ class LocalAvoidance(OnlineController):
             age = t - plan.requested
         self.ticks += 1
         elapsed = perf_counter() - started - waited
-        self._figures = (age, self._plan_time, waited, self._delay, self.plans, self.runner.status)
+        self._figures = PlanFigures(
+            age, self._plan_time, waited, self._delay, self.plans, self.runner.status
+        )
         self._elapsed = elapsed
         return tau
 
@@ -378,6 +369,18 @@ class _PlanPaths:
 def _check_class(field: str, given: Any, base: type) -> None:
     if not (isinstance(given, type) and issubclass(given, base)):
         raise InvalidParameter(field, given, f"controllers.{base.__name__} or a subclass")
+
+
+def _check_schedule(s: LocalSettings, dt: float) -> None:
+    """``max_plan_age`` long enough for a plan to be young when it is used, or refused."""
+    needed = (s.plan_latency + s.replan_ticks) * dt
+    if s.max_plan_age < needed:
+        raise InvalidParameter(
+            "max_plan_age",
+            s.max_plan_age,
+            f"at least (plan_latency + replan_ticks) * dt = {needed:g} s, or no plan is "
+            "ever young enough",
+        )
 
 
 def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> ReactiveSettings:

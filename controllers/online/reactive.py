@@ -34,7 +34,6 @@ For a look-ahead that brakes in time for what comes (and tracks far better near 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import fields
 from time import perf_counter
 from typing import Any
 
@@ -67,7 +66,7 @@ from controllers.online.fused import FusedFill
 from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
 from controllers.online.predictor import make_predictor
-from controllers.online.report import TickReport
+from controllers.online.report import TickFigures
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.solver import TickSolver
@@ -80,7 +79,6 @@ __all__ = ["ReactiveAvoidance", "single_step_pieces"]
 
 _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
 _TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holding every row
-_TICK_TIME = [f.name for f in fields(TickReport)].index("tick_time")  # in the stored figures
 
 
 class ReactiveAvoidance(OnlineController):
@@ -268,7 +266,7 @@ class ReactiveAvoidance(OnlineController):
         if self.gatekeeper is not None:
             tau, self.acceleration = _gated(self, q, v, t, tau, M, h)
             t6 = perf_counter()
-            self._tick = _timed(self._tick, t6 - started)  # the whole call, the gate's part too
+            self._tick = self._tick._replace(tick_time=t6 - started)  # the gate's part too
         _phases(self.phase_times, started, t1, t2, t3, t4, t5, t6)
         if self.sensing is not None:
             self.sensing.applied(tau)
@@ -292,24 +290,25 @@ class ReactiveAvoidance(OnlineController):
             tau, step, primary = self._fall_back(result, violation, bad, M, h, v)
             level = self._count(step.level)
             t6 = perf_counter()
-            self._store(
-                level,
-                step.level,
-                step.result.name,
-                primary,
-                step.iterations,
-                step.solve_time,
-                result.update_time,
-                t6 - started,
-                step.violation,
-                1,
-                rows_on,
-                0,
-                nearest,
-                task_error,
-                step.conflicts,
-                self.fill.state,
+            figures = TickFigures(
+                status=level,
+                fallback=step.level,
+                osqp_status=step.result.name,
+                primary_status=primary,
+                iterations=step.iterations,
+                solve_time=step.solve_time,
+                update_time=result.update_time,
+                tick_time=t6 - started,
+                violation=step.violation,
+                inaccurate=1,
+                rows_on=rows_on,
+                rows_binding=0,
+                min_distance=nearest,
+                task_error=task_error,
+                conflicts=step.conflicts,
+                pair_state=self.fill.state,
             )
+            self._store(figures)
             return tau, t6
         tau = np.empty(self.n)
         binding = self.fill.finish(M, result.x, h, result.y, tau)
@@ -317,25 +316,25 @@ class ReactiveAvoidance(OnlineController):
         self.failures["qp"] += 1
         self.ticks += 1
         t6 = perf_counter()
-        self._tick = (
-            0,
-            "qp",
-            result.name,
-            "",
-            result.iterations,
-            result.solve_time,
-            result.update_time,
-            t6 - started,
-            violation,
-            0 if trusted else 1,
-            rows_on,
-            binding,
-            nearest,
-            task_error,
-            (),
-            self.fill.state,
+        figures = TickFigures(
+            status=0,
+            fallback="qp",
+            osqp_status=result.name,
+            primary_status="",
+            iterations=result.iterations,
+            solve_time=result.solve_time,
+            update_time=result.update_time,
+            tick_time=t6 - started,
+            violation=violation,
+            inaccurate=0 if trusted else 1,
+            rows_on=rows_on,
+            rows_binding=binding,
+            min_distance=nearest,
+            task_error=task_error,
+            conflicts=(),
+            pair_state=self.fill.state,
         )
-        self._report = None
+        self._store(figures)
         return tau, t6
 
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -390,11 +389,6 @@ def _phases(times: np.ndarray, t0, t1, t2, t3, t4, t5, t6) -> None:
     """The phases' wall times (s) into ``times`` (6,) from the tick's time stamps (s)."""
     times[0], times[1], times[2] = t1 - t0, t2 - t1, t3 - t2
     times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
-
-
-def _timed(figures: tuple, tick_time: float) -> tuple:
-    """The stored figures with ``tick_time`` (s) the whole call's."""
-    return (*figures[:_TICK_TIME], tick_time, *figures[_TICK_TIME + 1 :])
 
 
 def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarray, np.ndarray]:

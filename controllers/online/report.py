@@ -15,11 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["FALLBACKS", "LEVEL", "REACTIVE_FALLBACKS", "TickReport"]
+__all__ = ["FALLBACKS", "LEVEL", "REACTIVE_FALLBACKS", "PlanFigures", "TickFigures", "TickReport"]
 
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
 FALLBACKS = ("qp", "single-step", "previous", "relaxed", "brake")
@@ -120,24 +120,9 @@ class TickReport(Mapping):
     def __len__(self) -> int:
         return len(_NAMES)
 
-    def with_plan(
-        self, tick_time: float, figures: tuple[float, float, float, float, int, str]
-    ) -> TickReport:
-        """This report with a planning loop's figures.
-
-        ``figures`` is ``(plan_age, plan_time, plan_wait, plan_delay, plans, planner_status)``.
-        """
-        age, plan_time, wait, delay, plans, status = figures
-        return replace(
-            self,
-            tick_time=tick_time,
-            plan_age=age,
-            plan_time=plan_time,
-            plan_wait=wait,
-            plan_delay=delay,
-            plans=plans,
-            planner_status=status,
-        )
+    def with_plan(self, tick_time: float, figures: PlanFigures) -> TickReport:
+        """This report with a planning loop's call time (s) and :class:`PlanFigures`."""
+        return replace(self, tick_time=tick_time, **figures._asdict())
 
     def as_dict(self) -> dict[str, Any]:
         """The report as a plain dict."""
@@ -145,3 +130,42 @@ class TickReport(Mapping):
 
 
 _NAMES = tuple(f.name for f in fields(TickReport))
+
+
+class TickFigures(NamedTuple):
+    """What a tick leaves, by keyword, for its :class:`TickReport` (made only when read).
+
+    The report's first fields, the same names and units; :meth:`report` adds the rest.
+    """
+
+    status: int
+    fallback: str
+    osqp_status: str
+    primary_status: str
+    iterations: int
+    solve_time: float
+    update_time: float
+    tick_time: float
+    violation: float
+    inaccurate: int
+    rows_on: int
+    rows_binding: int
+    min_distance: float
+    task_error: float
+    conflicts: tuple[str, ...]
+    pair_state: np.ndarray
+
+    def report(self, **rest: Any) -> TickReport:
+        """The :class:`TickReport` of these figures (``pair_state`` copied) and ``rest``."""
+        return TickReport(**self._replace(pair_state=self.pair_state.copy())._asdict(), **rest)
+
+
+class PlanFigures(NamedTuple):
+    """A planning loop's figures for its tick's report (:meth:`TickReport.with_plan`)."""
+
+    plan_age: float = np.inf
+    plan_time: float = 0.0
+    plan_wait: float = 0.0
+    plan_delay: float = 0.0
+    plans: int = 0
+    planner_status: str = ""
