@@ -91,10 +91,10 @@ def pytest_collection_modifyitems(config, items) -> None:
     if not config.getoption("--fast"):
         return
     record = fast.recorded()
-    out = [item for item in items if fast.left_out(item.nodeid, record)]
+    out = {item.nodeid for item in items if fast.left_out(item.nodeid, record)}
     if out:
-        config.hook.pytest_deselected(items=out)
-        items[:] = [item for item in items if not fast.left_out(item.nodeid, record)]
+        config.hook.pytest_deselected(items=[item for item in items if item.nodeid in out])
+        items[:] = [item for item in items if item.nodeid not in out]
 
 
 def pytest_runtest_logreport(report) -> None:

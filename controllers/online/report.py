@@ -14,7 +14,7 @@ plain dict for recording.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import MISSING, dataclass, fields, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -132,28 +132,20 @@ class TickReport(Mapping):
 _NAMES = tuple(f.name for f in fields(TickReport))
 
 
-class TickFigures(NamedTuple):
+#: The fields every tick sets (the report's without a default), as a NamedTuple's.
+_TickFields = NamedTuple(
+    "_TickFields", [(f.name, f.type) for f in fields(TickReport) if f.default is MISSING]
+)
+
+
+class TickFigures(_TickFields):
     """What a tick leaves, by keyword, for its :class:`TickReport` (made only when read).
 
-    The report's first fields, the same names and units; :meth:`report` adds the rest.
+    :class:`TickReport`'s fields without a default (``status`` ... ``pair_state``), the same
+    names and units; :meth:`report` adds the rest.
     """
 
-    status: int
-    fallback: str
-    osqp_status: str
-    primary_status: str
-    iterations: int
-    solve_time: float
-    update_time: float
-    tick_time: float
-    violation: float
-    inaccurate: int
-    rows_on: int
-    rows_binding: int
-    min_distance: float
-    task_error: float
-    conflicts: tuple[str, ...]
-    pair_state: np.ndarray
+    __slots__ = ()
 
     def report(self, **rest: Any) -> TickReport:
         """The :class:`TickReport` of these figures (``pair_state`` copied) and ``rest``."""
