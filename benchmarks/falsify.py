@@ -15,8 +15,8 @@ figures do not depend on the machine.
 
 Run: .venv/bin/python benchmarks/falsify.py [--budget 500 | fig4_7=460,fig4_12=1400,panda_wall=100]
 [--seeds 0,1] [--plants exact,mismatch] [--append: keep the rows this run does not redo]
-[--cells fig4_7,fig4_12] [--forms local,reactive] (writes results/falsify.md; every search's
-log under out/falsify-bench/)
+[--cells fig4_7,fig4_12] [--forms local,reactive] [--workers 2] (writes results/falsify.md;
+every search's log under out/falsify-bench/)
 """
 
 from __future__ import annotations
@@ -113,6 +113,7 @@ def main() -> None:
     parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch,mujoco")
     parser.add_argument("--cells", default=",".join(CELLS), help="fig4_7,fig4_12,panda_wall")
     parser.add_argument("--forms", default=",".join(FORMS), help="local,reactive")
+    parser.add_argument("--workers", type=int, default=2, help="searches at a time (2)")
     parser.add_argument(
         "--append", action="store_true", help="keep the rows of results/falsify.md this run has not"
     )
@@ -129,7 +130,7 @@ def main() -> None:
     jobs.sort(key=lambda j: j[0] == "panda_wall")  # the long ones last
     kept = _kept({(c, f, p) for c, f, p, _, _ in jobs}) if args.append else ([], [])
     started, runs = time.perf_counter(), []
-    with ProcessPoolExecutor(max_workers=2) as pool:
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
         for done in as_completed([pool.submit(_one, job) for job in jobs]):
             runs.append(done.result())  # the table so far, rewritten as each search ends
             wall = time.perf_counter() - started
@@ -190,8 +191,8 @@ def _rows(runs: list[dict]) -> list[str]:
 def _write(run_lines: list[str], rows: list[str]) -> None:
     """``results/falsify.md`` from the runs' lines and the table's rows."""
     lines = [
-        "CMA-ES searches, two at a time on the machine's two cores; test runs shared it now",
-        "and then (they slow a search, not its figures). A case is viable when the witness",
+        "CMA-ES searches, one or two at a time on the machine's two cores; test runs shared it",
+        "now and then (they slow a search, not its figures). A case is viable when the witness",
         "brake from its start, on its plant, keeps clear and comes to rest (the plain brake;",
         "on the other plants the plain brake with the on-line forms' disturbance observer,",
         "as the plain one sinks on the heavier one). 'near-singular' counts the viable starts with",

@@ -20,10 +20,12 @@ and 3.6 mm (``crs_mismatch_local_case.toml``); with a share of 0.6, 3.2 mm
 
 What is left, strict xfails: the observer's lag. Told everything, the search still found the
 CRS arm's single-step form 1.7 mm in (``crs_mismatch_reactive_case_3.toml``, a wall 17.2 mm
-past the witness) and the look-ahead form 0.084 mm (``crs_mismatch_local_case_2.toml``). On
-the CRS arm's light, coupled elbow a torque error of 0.3 N m is 50 rad/s^2: the estimate,
-two ticks behind a disturbance that follows the stop's own acceleration, leaves the heavier
-arm doing 0.75 of a 15 ms stop's deceleration, and it overshoots the stop's end.
+past the witness) and the look-ahead form 0.084 mm (``crs_mismatch_local_case_2.toml``). While
+a stop decelerates the arm the disturbance ramps (the friction, 0.5 N m s/rad at 220 rad/s^2),
+and the estimate followed it 3.2 periods behind, 0.28 N m off on the CRS arm's light, coupled
+elbow: 70 rad/s^2 there, and the heavier arm did 0.74 of a 15 ms stop's deceleration and
+overshot its end. Within the margin the docs state for the mismatched plant
+(``MISMATCH_MARGIN``, 2 mm) both hold, and that is an ordinary test.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ DATA = Path(__file__).parent / "data"
 PENETRATION = 0.05e-3  # m
 GATE = {"stop_model_error": 0.2, "stop_torque_share": 0.6}
 TOLD = {"state_delay": 1, "disturbance_bandwidth": 600.0}  # with GATE: benchmarks/falsify.py's
+#: How far into an obstacle the told mismatched plant may go (m): docs/guides/verified-stop.md.
+MISMATCH_MARGIN = 2e-3
 
 
 def _run(name: str, form: str, **gate) -> float:
@@ -93,3 +97,8 @@ def test_the_witness_keeps_the_lagged_cases_clear(name, form):
 @pytest.mark.parametrize(("name", "form"), LAGGED)
 def test_the_gate_keeps_the_arm_out_despite_the_observers_lag(name, form):
     assert _run(name, form, **GATE, **TOLD) >= -PENETRATION
+
+
+@pytest.mark.parametrize(("name", "form"), LAGGED)
+def test_the_lagged_cases_stay_within_the_stated_margin(name, form):
+    assert _run(name, form, **GATE, **TOLD) >= -MISMATCH_MARGIN
