@@ -7,11 +7,10 @@ compares with the kernels' data. Test-only: it lives here, not in the package (i
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pinocchio as pin
 
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import OSQP_INFINITY
 from avoidance.terms.formulas import joint_barrier_lower, joint_barrier_upper
 from avoidance.terms.nullspace import clearance_gradient
@@ -36,7 +35,7 @@ def joint_acceleration_bounds(q, v, fill, s) -> tuple:
     return np.maximum(lo, -OSQP_INFINITY), np.minimum(hi, OSQP_INFINITY)
 
 
-def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> SimpleNamespace:
+def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> TickState:
     """The single-step pieces' state at ``(q, v, t)``, computed with numpy, not the kernels.
 
     What :meth:`FusedFill.qp` fills from, in the form the pieces' own ``fill`` reads
@@ -85,7 +84,7 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Sim
     )
     gradient = clearance_gradient(pairs.d, pairs.rows, s.influence_distance)
     posture = pin.difference(model, q, ctl.posture) if ctl.posture is not None else 0.0 * v
-    return SimpleNamespace(
+    return TickState(
         q=q,
         v=v,
         t=t,

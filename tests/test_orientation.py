@@ -8,7 +8,6 @@ positions' tool rotations for the closed loop.
 from __future__ import annotations
 
 import functools
-from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -16,6 +15,7 @@ import pytest
 
 import robots
 from avoidance import InvalidParameter, Line, Wall
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Variables
 from avoidance.terms import Orientation, OrientationTask, orientation_error
 from controllers import ReactiveAvoidance, simulate
@@ -52,7 +52,7 @@ def test_the_cost_is_built_from_the_tool_frames_angular_motion():
     rng = np.random.default_rng(3)
     q, v = panda.q0 + rng.normal(scale=0.2, size=7), rng.normal(scale=0.5, size=7)
     H, lin = np.zeros((7, 7)), np.zeros(7)
-    task.fill(SimpleNamespace(q=q, v=v, t=0.0), H, lin)
+    task.fill(TickState(q=q, v=v, t=0.0), H, lin)
     h, R = 1e-6, _rotation(q)
     J = np.column_stack([pin.log3(R.T @ _rotation(q + h * e)) / h for e in np.eye(7)])
     drift = (_angular_velocity(q + v * 1e-4, v) - _angular_velocity(q - v * 1e-4, v)) / 2e-4

@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from avoidance.qp.pieces import Cost, Rows
 from avoidance.qp.sparse import csc_with_map
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block, Variables
 from avoidance.qp.workspace import OSQP_INFINITY
 from robots.errors import InvalidParameter
@@ -139,7 +139,7 @@ class Assembly:
         self._checked = np.flatnonzero(np.isfinite(self.tolerance))
 
     # ------------------------------------------------------------------ the tick
-    def fill(self, state: Any) -> None:
+    def fill(self, state: TickState) -> None:
         """Every piece fills for this tick: the costs (relaxed ones first), then the rows."""
         H, q = self.hessian, self.linear
         H.fill(0.0)

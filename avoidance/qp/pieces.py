@@ -19,10 +19,11 @@ A piece knows no other piece and no controller: it reads what it needs from the 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 
 __all__ = ["Cost", "Entries", "Rows", "Soft", "Tightest", "dense_entries", "diagonal_entries"]
@@ -103,14 +104,14 @@ class Rows:
         """A readable name of its row ``row`` (0-based within the family)."""
         return f"{self.name}[{row}]"
 
-    def fill_values(self, state: Any, out: np.ndarray) -> None:
+    def fill_values(self, state: TickState, out: np.ndarray) -> None:
         """Write this tick's entry values into ``out`` (constant entries: nothing to write)."""
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """This tick's ``(lower, upper)`` bounds, shape (size,) each."""
         raise NotImplementedError
 
-    def fill(self, state: Any) -> None:
+    def fill(self, state: TickState) -> None:
         """Write this tick's values and bounds into :attr:`values`, :attr:`lower`, :attr:`upper`."""
         self.fill_values(state, self.values)
         self.lower[:], self.upper[:] = self.bounds(state)
@@ -155,7 +156,7 @@ class Tightest(Rows):
         inner = self.families[0].label(row)
         return self.name + inner[inner.index("[") :] if "[" in inner else f"{self.name}[{row}]"
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """The tightest ``(lower, upper)`` of the families."""
         lower, upper = self.families[0].bounds(state)
         for family in self.families[1:]:
@@ -163,7 +164,7 @@ class Tightest(Rows):
             lower, upper = np.maximum(lower, lo), np.minimum(upper, hi)
         return lower, upper
 
-    def fill_values(self, state: Any, out: np.ndarray) -> None:
+    def fill_values(self, state: TickState, out: np.ndarray) -> None:
         """The first family's values."""
         self.families[0].fill_values(state, out)
 
@@ -183,7 +184,7 @@ class Cost:
         """The (row block, column block) pairs of ``P`` it writes, row block first in order."""
         raise NotImplementedError
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Add this tick's Hessian into the dense ``H`` (nx, nx) and its linear term into ``q``.
 
         A diagonal block may be written whole (symmetric); only its upper triangle is read.

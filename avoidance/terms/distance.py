@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from avoidance.qp.pieces import Entries, Rows, Soft, dense_entries
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 from avoidance.terms import formulas
 from avoidance.terms.pairs import PairNames
@@ -78,16 +79,16 @@ class PairRows(Rows):
         """``"barrier[tool, wall x = 0.3 m]"``."""
         return f"{self.name}[{self.names.label(row)}]"
 
-    def bound(self, state: Any) -> np.ndarray:
+    def bound(self, state: TickState) -> np.ndarray:
         """The lower bound of every pair's row (m/s^2), whether near or not."""
         raise NotImplementedError
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """``(lower, upper)``: the bound where the pair is near, no bound elsewhere."""
         lower = np.where(state.pairs.near, self.bound(state), -np.inf)
         return lower, np.full(self.size, np.inf)
 
-    def fill_values(self, state: Any, out: np.ndarray) -> None:
+    def fill_values(self, state: TickState, out: np.ndarray) -> None:
         """The rows ``g J``."""
         out[:] = state.pairs.rows.reshape(-1)
 
@@ -101,7 +102,7 @@ class DistanceBarrier(PairRows):
         super().__init__("barrier", names, block, **kw)
         self.c0, self.c1 = gains[0] * gains[1], gains[0] + gains[1]
 
-    def bound(self, state: Any) -> np.ndarray:
+    def bound(self, state: TickState) -> np.ndarray:
         """See :func:`~avoidance.terms.formulas.barrier_bound`."""
         p = state.pairs
         return formulas.barrier_bound(p.d - self.safety, p.d_dot, p.d_ddot0, self.c0, self.c1)
@@ -114,7 +115,7 @@ class NextTickDistance(PairRows):
         super().__init__("next_tick", names, block, **kw)
         self.dt = float(dt)
 
-    def bound(self, state: Any) -> np.ndarray:
+    def bound(self, state: TickState) -> np.ndarray:
         """See :func:`~avoidance.terms.formulas.next_tick_bound`."""
         p = state.pairs
         return formulas.next_tick_bound(p.d - self.safety, p.d_dot, p.d_ddot0, self.dt)
@@ -133,7 +134,7 @@ class BrakingApproach(PairRows):
         super().__init__("braking", names, block, **kw)
         self.b, self.k = float(deceleration), float(gain)
 
-    def bound(self, state: Any) -> np.ndarray:
+    def bound(self, state: TickState) -> np.ndarray:
         """See :func:`~avoidance.terms.formulas.braking_bound`."""
         p = state.pairs
         b = self.b if p.braking is None else p.braking
@@ -166,7 +167,7 @@ class KnotDistance(Rows):
         k, pair = divmod(row, max(self.names.count, 1))
         return f"{self.name}[knot {k + 1}, {self.names.label(pair)}]"
 
-    def fill(self, state: Any) -> None:
+    def fill(self, state: TickState) -> None:
         """Rows and bounds of ``state.knot_pairs`` (on rows only)."""
         kp = state.knot_pairs
         self.values[:] = kp.rows.reshape(-1)
@@ -209,7 +210,7 @@ class TerminalBraking(Rows):
         """``"terminal[tool, wall x = 0.3 m]"``."""
         return f"{self.name}[{self.names.label(row)}]"
 
-    def fill(self, state: Any) -> None:
+    def fill(self, state: TickState) -> None:
         """From the last knot of ``state.knot_pairs`` and the plan's last velocity."""
         kp = state.knot_pairs
         last = kp.rows[-1]

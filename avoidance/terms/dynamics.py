@@ -14,11 +14,11 @@ r"""The dynamics rows: the horizon's double integrator and the torque limits.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from avoidance.qp.pieces import Entries, Rows, dense_entries
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 
 __all__ = ["DoubleIntegrator", "PlanTorque", "TorqueLimits"]
@@ -81,7 +81,7 @@ class DoubleIntegrator(Rows):
         kind = "position" if i < self.n else "velocity"
         return f"{self.name}[stage {stage}, {kind}, {self.joints[i % self.n]}]"
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """Equalities: the first stage carries ``h_0 v`` and ``v``, the others 0."""
         rhs, n = self._rhs, self.n
         rhs[:n] = self.h[0] * state.v
@@ -125,11 +125,11 @@ class TorqueLimits(Rows):
         """``"torque[shoulder]"``."""
         return f"{self.name}[{self.joints[row]}]"
 
-    def fill_values(self, state: Any, out: np.ndarray) -> None:
+    def fill_values(self, state: TickState, out: np.ndarray) -> None:
         """The symmetric mass matrix ``state.M`` (kg m^2), row-major."""
         out[:] = state.M.reshape(-1)
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """The limits less the nonlinear effects ``state.h`` (N m)."""
         return -self.limit - state.h, self.limit - state.h
 
@@ -173,11 +173,11 @@ class PlanTorque(Rows):
         stage, i = divmod(row, self.n)
         return f"{self.name}[stage {stage + 1}, {self.joints[i]}]"
 
-    def fill_values(self, state: Any, out: np.ndarray) -> None:
+    def fill_values(self, state: TickState, out: np.ndarray) -> None:
         """The linearised rows, stage by stage."""
         out[:] = state.torque_rows.reshape(-1)
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """The limits less the linearisation's offset."""
         offset = state.torque_offset
         return (-self.limits - offset).reshape(-1), (self.limits - offset).reshape(-1)

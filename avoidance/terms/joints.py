@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from avoidance.qp.pieces import Entries, Rows, Soft, diagonal_entries
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 from avoidance.terms import formulas
 
@@ -82,7 +83,7 @@ class JointBarrier(_JointRows):
         self.b0, self.b1 = gains
         self.limited = limited and bool(np.any(np.isfinite(self.q_min) | np.isfinite(self.q_max)))
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """Where a limit exists, the barrier's bound; elsewhere none."""
         if not self.limited:
             return np.full(self.size, -np.inf), np.full(self.size, np.inf)
@@ -103,7 +104,7 @@ class NextTickVelocity(_JointRows):
         super().__init__(kw.pop("name", "next_tick_velocity"), [block], joints, **kw)
         self.v_max, self.dt = np.asarray(v_max, float), float(dt)
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """``(-v_max - v) / dt`` and ``(v_max - v) / dt`` (inf where there is no limit)."""
         v = state.v
         return (-self.v_max - v) / self.dt, (self.v_max - v) / self.dt
@@ -118,7 +119,7 @@ class JointPositionBounds(_JointRows):
         super().__init__("joint_position", knots, joints)
         self.q_min, self.q_max = np.asarray(q_min, float), np.asarray(q_max, float)
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """The limits relative to the measured ``state.q``."""
         count = len(self.blocks)
         if state.q.shape != self.q_min.shape:  # nq != nv: no position limits
@@ -133,6 +134,6 @@ class JointVelocityBounds(_JointRows):
         super().__init__("joint_velocity", knots, joints)
         self._upper = np.tile(np.asarray(v_max, float), len(knots))
 
-    def bounds(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, state: TickState) -> tuple[np.ndarray, np.ndarray]:
         """The velocity limits at every knot."""
         return -self._upper, self._upper

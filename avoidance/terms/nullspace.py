@@ -20,11 +20,11 @@ far below the task's (``projected=False``: the single-step form's soft priority)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from avoidance.qp.pieces import Cost
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 from avoidance.terms import formulas
 
@@ -110,13 +110,13 @@ class GradientProjection(Cost):
             eye = self._eyes[n] = np.eye(n)
         return eye
 
-    def _goal(self, state: Any, k: int) -> np.ndarray:
+    def _goal(self, state: TickState, k: int) -> np.ndarray:
         goal = self.gain * state.clearance_gradients[k]
         if self.posture_gain:
             goal = goal + self.posture_gain * state.posture_error
         return goal
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Per stage, ``B = 2 w N'N`` and its terms."""
         kd = self.damping
         for k, (a, v) in enumerate(self.stages):

@@ -25,6 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from avoidance.qp.pieces import Cost
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 from avoidance.terms.tasks import TaskTargets
 from robots.errors import InvalidParameter
@@ -119,7 +120,7 @@ class OrientationTask(Cost):
         """The applied acceleration's block."""
         return [(self.block, self.block)]
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Its Hessian ``2 w J^T W^2 J`` and linear term ``2 w J^T W^2 (drift - alpha*)``."""
         model, data, fid = self.model, self.data, self.frame
         zero = np.zeros(model.nv)

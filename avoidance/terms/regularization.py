@@ -8,11 +8,11 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
 from avoidance.qp.pieces import Cost
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 
 __all__ = ["Regularization", "Smoothing"]
@@ -32,7 +32,7 @@ class Regularization(Cost):
         """Each block with itself."""
         return [(b, b) for b in self._blocks]
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """``2 eps_k I`` on each block's diagonal."""
         for b, w in zip(self._blocks, self.weights, strict=True):
             H[b.slice, b.slice].flat[:: b.size + 1] += 2.0 * w  # the block's diagonal
@@ -50,7 +50,7 @@ class Smoothing(Cost):
         """The applied acceleration's block."""
         return [(self.block, self.block)]
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Its terms, when the last tick applied an acceleration."""
         if self.weight <= 0.0 or state.a_applied is None:
             return

@@ -15,13 +15,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import scipy.linalg
 
 from avoidance.geometry import Obstacle
 from avoidance.qp.pieces import Cost
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Block
 
 __all__ = [
@@ -191,7 +191,7 @@ class AccelerationTask(Cost):
         """The applied acceleration's block."""
         return [(self.block, self.block)]
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Its Hessian and linear term."""
         task, s, w2 = state.task, self.block.slice, 2.0 * self.weight
         WJ = task.weights[:, None] * task.jacobian
@@ -225,7 +225,7 @@ class KnotTracking(Cost):
         """Every knot's displacement and velocity block."""
         return [(b, b) for b in self.dq] + [(b, b) for b in self.v]
 
-    def fill(self, state: Any, H: np.ndarray, q: np.ndarray) -> None:
+    def fill(self, state: TickState, H: np.ndarray, q: np.ndarray) -> None:
         """Per knot, both terms."""
         task = state.task
         w = task.weights

@@ -10,14 +10,13 @@ assembly's (declared by the pieces); only the filling is fused, for speed.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pinocchio as pin
 
 from avoidance.collision import CapsulePairs
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import OSQP_INFINITY
 from avoidance.terms.braking import braking_scratch_shape
 from avoidance.terms.formulas import braking_peak
@@ -120,9 +119,7 @@ class FusedFill:
         last tick's acceleration).
         """
         asm = self.asm
-        state = SimpleNamespace(
-            q=q, v=v, t=t, M=np.triu(M) + np.triu(M, 1).T, h=h, a_applied=a_applied
-        )
+        state = TickState(q=q, v=v, t=t, M=np.triu(M) + np.triu(M, 1).T, h=h, a_applied=a_applied)
         if self.extra_rows:
             asm.A.data[self._std] = self.A.ravel()
             for piece in self.extra_rows:

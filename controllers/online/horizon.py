@@ -3,10 +3,10 @@
 :class:`Horizon` fixes the knot times (``h`` apart, the first ``fine_steps`` finer), the
 variable blocks of the horizon QP (accelerations ``a0 .. a(N-1)``, joint displacements
 ``dq1 .. dqN``, velocities ``v1 .. vN``, each in its unit), the PD error decay at the knots, and
-computes, every tick, the :class:`HorizonState` the pieces fill from: the linearisation point
-(the previous plan shifted by one tick and re-integrated from the measured state), the
-kinematics and dynamics at the measured state and at every knot of the plan, the pairs now and
-along the horizon, and what the task tracks.
+computes, every tick, the :class:`~avoidance.qp.tick_state.TickState` the pieces fill from:
+the linearisation point (the previous plan shifted by one tick and re-integrated from the
+measured state), the kinematics and dynamics at the measured state and at every knot of the
+plan, the pairs now and along the horizon, and what the task tracks.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from avoidance.geometry import tool_point
 from avoidance.points import PointSet
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Variables
 from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
 from avoidance.terms.orientation import Orientation, with_orientation
@@ -27,34 +28,7 @@ from controllers.online.plan_geometry import PlanGeometry
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 
-__all__ = ["Horizon", "HorizonState"]
-
-
-class HorizonState:
-    """What the horizon QP's pieces read, for one tick (see each piece for its attributes)."""
-
-    __slots__ = (
-        "M",
-        "a_applied",
-        "clearance_gradients",
-        "h",
-        "knot_pairs",
-        "nullspace_jacobians",
-        "pairs",
-        "plan",
-        "posture_error",
-        "q",
-        "t",
-        "task",
-        "torque_offset",
-        "torque_rows",
-        "v",
-    )
-
-    def __init__(self, **values: Any) -> None:
-        self.posture_error = None
-        for name, value in values.items():
-            setattr(self, name, value)
+__all__ = ["Horizon"]
 
 
 class Horizon:
@@ -106,7 +80,7 @@ class Horizon:
             self._turning = np.flatnonzero(orientation.weights > 0.0)
 
     # ------------------------------------------------------------------ the tick's state
-    def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> HorizonState:
+    def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> TickState:
         """The state of the tick at ``(q, v, t)`` after the ``memory`` of the previous one."""
         plan = self.linearisation(v, t, memory)
         self._now = (v, t)
@@ -135,7 +109,7 @@ class Horizon:
                 look_ahead=self.tau[-1] + s.braking_time,
             )
         task = self.task(q, v, t, bias[0], displacements, joint, cart, jref)
-        return HorizonState(
+        return TickState(
             q=q,
             v=v,
             t=t,

@@ -65,11 +65,12 @@ from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import Assembly, RelaxedProblem, WorkspaceFactory
 from avoidance.qp.active_set import ActiveSetWorkspace, default_workspace
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
-from controllers.online.horizon import Horizon, HorizonState
+from controllers.online.horizon import Horizon
 from controllers.online.horizon_pieces import horizon_pieces
 from controllers.online.plan import JointPlan
 from controllers.online.plan_geometry import with_plan_geometry
@@ -282,7 +283,7 @@ class HorizonAvoidance(OnlineController):
         self._report_tick(outcome, primary, state, perf_counter() - started)
         return plan
 
-    def _planned(self, outcome: Outcome, state: HorizonState, requested, started: float):
+    def _planned(self, outcome: Outcome, state: TickState, requested, started: float):
         """The QP's answer as a :class:`JointPlan`, kept as the next linearisation point."""
         a = outcome.x[: self.horizon.N * self.n].reshape(self.horizon.N, self.n)
         self.memory = PlanMemory(outcome.x, state.t, a[0].copy())
@@ -291,7 +292,7 @@ class HorizonAvoidance(OnlineController):
 
     def _solve(
         self, q, v, cart, t, jref, check: bool, rung: bool = False
-    ) -> tuple[Outcome, str, HorizonState]:
+    ) -> tuple[Outcome, str, TickState]:
         """The tick's state filled into the QP and the ladder descended.
 
         With the ``"single-step"`` rung when ``rung`` (a tick, not a plan for another
@@ -305,7 +306,7 @@ class HorizonAvoidance(OnlineController):
         outcome, primary = self._descend(state, task)
         return outcome, primary, state
 
-    def _descend(self, state: HorizonState, task: tuple | None = None) -> tuple[Outcome, str]:
+    def _descend(self, state: TickState, task: tuple | None = None) -> tuple[Outcome, str]:
         """The fallback ladder: the QP, the single-step QP, the previous plan, the relaxed QP.
 
         The single-step QP on the measured state is tried when ``task`` (the tick's) is given;
@@ -349,7 +350,7 @@ class HorizonAvoidance(OnlineController):
         solve_time = result.solve_time + step.result.solve_time
         return step._replace(iterations=iterations, solve_time=solve_time), primary
 
-    def _apply(self, outcome: Outcome, state: HorizonState) -> np.ndarray:
+    def _apply(self, outcome: Outcome, state: TickState) -> np.ndarray:
         """The torque of the level reached, and the memory the next tick starts from."""
         n, memory = self.n, self.memory
         if outcome.x is None:
@@ -364,7 +365,7 @@ class HorizonAvoidance(OnlineController):
         tau = pin.rnea(self.model, self.data, state.q, state.v, a0)
         return np.clip(tau, -self.torque_limit, self.torque_limit)
 
-    def _report_tick(self, outcome: Outcome, primary: str, state: HorizonState, elapsed: float):
+    def _report_tick(self, outcome: Outcome, primary: str, state: TickState, elapsed: float):
         asm, result = self.assembly, outcome.result
         level = self._count(outcome.level)
         on, rows_on = asm.pairs_on(self.n_pairs)

@@ -22,6 +22,7 @@ from typing import Any
 
 import pinocchio as pin
 
+from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
 from controllers.online.reactive import ReactiveAvoidance
@@ -62,8 +63,10 @@ class SingleStepRung:
         self.plan_braking = settings.tick_braking_deceleration
         self.model, self.data = robot.model, robot.model.createData()
 
-    def outcome(self, state: Any, task: tuple, result: SolveResult, has_plan: bool) -> Outcome:
-        """The rung's tick at the look-ahead QP's ``state`` (a ``HorizonState``).
+    def outcome(
+        self, state: TickState, task: tuple, result: SolveResult, has_plan: bool
+    ) -> Outcome:
+        """The rung's tick at the look-ahead QP's ``state`` .
 
         Args:
             state: The tick's state; its ``plan`` is the previous plan shifted to now.
