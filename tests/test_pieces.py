@@ -32,7 +32,7 @@ from scipy.optimize import linprog
 
 import robots
 from avoidance import Point, PointSet, Sphere, Wall
-from avoidance.qp import Tightest
+from avoidance.qp import Assembly, Tightest
 from avoidance.terms import (
     AccelerationTask,
     BrakingApproach,
@@ -55,6 +55,7 @@ from avoidance.terms import (
 )
 from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
+from controllers.online.fused import FusedFill
 
 CASES = {
     "planar_2link": (
@@ -509,6 +510,19 @@ def test_the_fused_kernels_give_the_pieces_own_data(name):
         for mine, theirs in zip((Px, qv, Ax, lower, upper), kernel, strict=True):
             mine = np.clip(mine, -1e30, 1e30)
             np.testing.assert_allclose(theirs, mine, rtol=1e-10, atol=1e-9)
+
+
+def test_the_kernels_fill_their_declared_pieces_and_refuse_another_order():
+    """The kernels' pieces are found by what they are, not by position; listed out of order,
+    the fill refuses the assembly."""
+    ctl = _controller(ReactiveAvoidance, next(iter(CASES)))
+    kernels, asm = ctl.kernel_pieces, ctl.assembly
+    assert [r is k for r, k in zip(asm.rows, kernels.rows, strict=True)] == [True] * 3
+    assert all(c is k for c, k in zip(asm.costs, kernels.costs, strict=False))
+    swapped = [kernels.torque, kernels.distance, kernels.joint_limits]
+    with pytest.raises(AssertionError, match="kernels' pieces first"):
+        bad = Assembly(asm.variables, list(kernels.costs), swapped)
+        FusedFill(bad, kernels, ctl.frames, ctl.setup, ctl.s)
 
 
 def test_every_piece_class_has_an_oracle():

@@ -10,12 +10,15 @@ assembly's (declared by the pieces); only the filling is fused, for speed.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
 from avoidance.collision import CapsulePairs
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
+from avoidance.qp.pieces import Cost, Rows
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import OSQP_INFINITY
 from avoidance.terms.braking import braking_scratch_shape
@@ -26,7 +29,41 @@ from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask
 
-__all__ = ["FusedFill"]
+__all__ = ["FusedFill", "KernelPieces"]
+
+
+class KernelPieces(NamedTuple):
+    """The single-step QP's pieces that the compiled kernels fill, by name.
+
+    The assembly must list them first, in this order (``costs`` then the other pieces' costs,
+    ``rows`` then theirs): :class:`FusedFill` checks it, and fills every other piece with its
+    own numpy ``fill``.
+    """
+
+    task: Cost
+    nullspace: Cost
+    regularization: Cost
+    distance: Rows
+    torque: Rows
+    joint_limits: Rows
+
+    @property
+    def costs(self) -> tuple[Cost, Cost, Cost]:
+        """The cost terms, in the kernels' order."""
+        return self.task, self.nullspace, self.regularization
+
+    @property
+    def rows(self) -> tuple[Rows, Rows, Rows]:
+        """The row families, in the kernels' order (pairs, torques, joints)."""
+        return self.distance, self.torque, self.joint_limits
+
+
+def _others(listed, kernels) -> list:
+    """The pieces of ``listed`` that are not ``kernels``' (which must come first, in order)."""
+    head = listed[: len(kernels)]
+    if len(head) != len(kernels) or any(a is not b for a, b in zip(head, kernels, strict=True)):
+        raise AssertionError("the single-step QP does not list the kernels' pieces first")
+    return [piece for piece in listed if not any(piece is k for k in kernels)]
 
 
 def _record(dtype: np.dtype, **values: float) -> np.ndarray:
@@ -42,6 +79,7 @@ class FusedFill:
 
     Args:
         assembly: The single-step QP (its buffers are written in place).
+        kernels: Its pieces the kernels fill (the assembly's first, in order).
         frames: The controller's point frames.
         setup: The controller's arguments.
         s: Its settings.
@@ -51,8 +89,16 @@ class FusedFill:
         data: What OSQP's update takes, ``(q, l, u, Px, Ax)``: the assembly's buffers.
     """
 
-    def __init__(self, assembly: Assembly, frames: PointFrames, setup: Setup, s: ReactiveSettings):
+    def __init__(
+        self,
+        assembly: Assembly,
+        kernels: KernelPieces,
+        frames: PointFrames,
+        setup: Setup,
+        s: ReactiveSettings,
+    ) -> None:
         self.asm, self.frames, self.setup = assembly, frames, setup
+        self.kernels = kernels
         n, self.point_pairs = setup.robot.nv, len(setup.points) * len(setup.obstacles)
         Pn = self.point_pairs + (0 if setup.collision is None else setup.collision.count)
         self.n, self.n_pairs = n, Pn
@@ -88,10 +134,10 @@ class FusedFill:
     def _layout(self, asm: Assembly, n: int, Pn: int) -> None:
         """Where the kernels write in ``A.data``; the pieces they do not fill (extras).
 
-        The kernels fill the first three row families (pairs, torques, joints) and the first
-        three cost terms; per column of ``A``, its pair rows, its torque rows and its joint row
-        come first (CSC order). Any family or term listed after them fills itself with numpy
-        every tick (:meth:`extras`), scattered into the same buffers.
+        The kernels fill their own pieces (:class:`KernelPieces`: the assembly lists them
+        first); per column of ``A``, its pair rows, its torque rows and its joint row come first
+        (CSC order). Any other family or term fills itself with numpy every tick
+        (:meth:`extras`), scattered into the same buffers.
         """
         width = Pn + n + 1  # per column: the pair rows, the torque rows, its joint row
         starts = asm.A.indptr[:-1]
@@ -99,7 +145,8 @@ class FusedFill:
         expected = np.concatenate([np.r_[np.arange(Pn + n), Pn + n + c] for c in range(n)])
         if not np.array_equal(asm.A.indices[std], expected):
             raise AssertionError("the single-step QP's first rows are not in the kernels' order")
-        self.extra_rows, self.extra_costs = asm.rows[3:], asm.costs[3:]
+        self.extra_rows = _others(asm.rows, self.kernels.rows)
+        self.extra_costs = _others(asm.costs, self.kernels.costs)
         #: Every piece is the kernels' (the fast path: nothing filled by numpy).
         self.fused = not (self.extra_rows or self.extra_costs)
         if not self.extra_rows:
@@ -108,7 +155,7 @@ class FusedFill:
         self.A, self._std = np.zeros((n, width)), std  # the kernels' own, then scattered
         position = np.empty(len(asm.a_perm), dtype=np.int64)
         position[asm.a_perm] = np.arange(len(asm.a_perm))  # entry -> its place in A.data
-        first = asm.rows[3].rows.start
+        first = self.extra_rows[0].rows.start
         self._extra_entries = np.flatnonzero(asm.a_rows >= first)
         self._extra_positions = position[self._extra_entries]
 

@@ -62,7 +62,7 @@ from controllers.online import kernels
 from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
-from controllers.online.fused import FusedFill
+from controllers.online.fused import FusedFill, KernelPieces
 from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
 from controllers.online.predictor import make_predictor
@@ -159,8 +159,10 @@ class ReactiveAvoidance(OnlineController):
         self.orientation = checked_orientation(orientation)
         self.variables = Variables()
         self.a = self.variables.add("a0", self.n)
+        #: The pieces the compiled kernels fill (:func:`single_step_pieces`).
+        self.kernel_pieces = single_step_pieces(setup, self.s, self.a)
         self.assembly = Assembly(self.variables, *self.pieces(), relaxed_block=self.a)
-        self.fill = FusedFill(self.assembly, self.frames, setup, self.s)
+        self.fill = FusedFill(self.assembly, self.kernel_pieces, self.frames, setup, self.s)
         s = self.s
         args = (s.disturbance_bandwidth, s.disturbance_limit, self.n, self.dt, self.torque_limit)
         self.observer = make_observer(*args)
@@ -175,9 +177,13 @@ class ReactiveAvoidance(OnlineController):
         _warm_up(self)
 
     def pieces(self) -> tuple[list, list]:
-        """The cost terms and row families of the single-step QP (:func:`single_step_pieces`)."""
-        costs, rows = single_step_pieces(self.setup, self.s, self.a)
-        return costs + _orientation_costs(self, self.orientation), rows
+        """The single-step QP's cost terms and row families, the kernels' own first.
+
+        After :func:`single_step_pieces`' come those the kernels do not fill (the tool's
+        orientation).
+        """
+        kernels = self.kernel_pieces
+        return [*kernels.costs, *_orientation_costs(self, self.orientation)], list(kernels.rows)
 
     def __repr__(self) -> str:
         return (
@@ -449,8 +455,8 @@ def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: Reactiv
     return main, relaxed
 
 
-def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> tuple[list, list]:
-    """The cost terms and row families of the single-step QP on the acceleration ``a``, in order.
+def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> KernelPieces:
+    """The single-step QP's pieces on the acceleration ``a`` that its compiled kernels fill.
 
     The weights follow the cost ``1/2 x' P x``: the task's is 1/2 (``1/2 |J a - x*|^2``).
     """
@@ -481,9 +487,15 @@ def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> tuple[lis
         a, joints, setup.q_min, setup.q_max, s.joint_barrier_gains, limited=flat
     )
     velocity = NextTickVelocity(a, joints, setup.v_max, dt)
-    rows = [
-        Tightest("distance", barrier, next_tick, braking, soft=Soft(1.0, 0.5 * w), tolerance=tol),
-        TorqueLimits(a, setup.torque_limit, joints, tolerance=torque_tol),
-        Tightest("joint_limits", position, velocity, soft=Soft(1.0, 0.5e3 * w), tolerance=tol),
-    ]
-    return costs, rows
+    return KernelPieces(
+        task=costs[0],
+        nullspace=costs[1],
+        regularization=costs[2],
+        distance=Tightest(
+            "distance", barrier, next_tick, braking, soft=Soft(1.0, 0.5 * w), tolerance=tol
+        ),
+        torque=TorqueLimits(a, setup.torque_limit, joints, tolerance=torque_tol),
+        joint_limits=Tightest(
+            "joint_limits", position, velocity, soft=Soft(1.0, 0.5e3 * w), tolerance=tol
+        ),
+    )
