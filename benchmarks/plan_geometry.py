@@ -2,7 +2,7 @@
 
 ``LocalAvoidance`` on every cell with collision geometry, the tick holding it as capsules; its
 plan blind to the geometry (``plan_geometry_pairs=0``, the points only) and with the capsules'
-nearest pair groups in its slots (the default, :mod:`controllers.online.plan_geometry`). The
+nearest pair groups in its slots (the default, :mod:`controllers.online.horizon.geometry`). The
 hulls (``geometry="collision"``) keep the blind plan: their row once, for reference. Reported:
 the max deviation from the wall-clipped path, the URDF geometry's least distance beyond the
 safety distance (from the recorded joint positions), the orientation error, fallback ticks and

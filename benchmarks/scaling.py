@@ -139,7 +139,8 @@ def main() -> None:
             ),
             "",
             "A row's own arithmetic (its distance terms, its bound, its column of the constraint "
-            "matrix) is compiled (controllers/online/kernels.py); what a row adds beyond it is "
+            "matrix) is compiled (controllers/online/single_step/kernels.py); what a row adds "
+            "beyond it is "
             "OSQP's work on a larger KKT system.",
             "",
             "## Tick against the number of joints (tool point, one wall)",

@@ -15,7 +15,7 @@ keep(
     {
         "controllers.local_avoidance": "controllers.online",
         "controllers.reactive": "controllers.online",
-        "controllers.reactive_kernels": "controllers.online.kernels",
+        "controllers.reactive_kernels": "controllers.online.single_step.kernels",
         "controllers.computed_torque": "controllers.laws.computed_torque",
         "controllers.thesis_local": "controllers.laws.thesis_local",
         "controllers.runner": "controllers.experiments.runner",
@@ -34,6 +34,29 @@ keep(
             "; its LocalAvoidance is 0.2's two-rate controller, 0.1's is HorizonAvoidance"
         )
     },
+)
+
+#: 0.2's on-line modules, before each form had its own folder.
+keep(
+    {
+        f"controllers.online.{old}": f"controllers.online.{new}"
+        for old, new in {
+            "reactive": "single_step.controller",
+            "fused": "single_step.fill",
+            "kernels": "single_step.kernels",
+            "gatekeeper": "single_step.gate",
+            "plan_stops": "single_step.tracked_plan",
+            "horizon": "horizon.knots",
+            "horizon_pieces": "horizon.pieces",
+            "horizon_qp": "horizon.qp",
+            "rung": "horizon.rung",
+            "plan": "horizon.plan",
+            "plan_geometry": "horizon.geometry",
+            "local": "two_rate.controller",
+            "planners": "two_rate.planners",
+        }.items()
+    },
+    since="0.3",
 )
 
 from controllers import scenarios  # noqa: E402 (after the old paths are kept)

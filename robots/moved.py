@@ -1,10 +1,11 @@
-"""Module paths of armguard 0.1 kept importable after the 0.2 layout.
+"""Old module paths kept importable after a layout change.
 
 0.2 moved modules into subpackages that show the layers (``controllers.viz.static_html`` was
-``controllers.static_html``). Code written against 0.1 imports the old paths; :func:`keep`
-installs an import hook that answers an old path with the module now at the new one (the same
-module object, so ``isinstance`` and monkeypatching see one module), and warns
-(``DeprecationWarning``) with the new path.
+``controllers.static_html``); 0.3 gave each on-line form its own folder
+(``controllers.online.single_step.gate`` was ``controllers.online.gatekeeper``). Code written
+against 0.1 imports the old paths; :func:`keep` installs an import hook that answers an old path
+with the module now at the new one (the same module object, so ``isinstance`` and monkeypatching see
+one module), and warns (``DeprecationWarning``) with the new path.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     def __init__(self) -> None:
         self.moved: dict[str, str] = {}
         self.notes: dict[str, str] = {}  # what else an old path's warning says
+        self.since: dict[str, str] = {}  # the version each old path moved in
 
     def find_spec(self, fullname: str, path: object = None, target: object = None):
         """A spec for an old path, None for every other."""
@@ -38,7 +40,8 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         new = self.moved[spec.name]
         note = self.notes.get(spec.name, "")
         warnings.warn(
-            f"{spec.name} is {new} since armguard 0.2: import it from there{note}",
+            f"{spec.name} is {new} since armguard {self.since[spec.name]}: import it from "
+            f"there{note}",
             DeprecationWarning,
             stacklevel=2,
         )
@@ -51,13 +54,16 @@ class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 _ALIASES = _Aliases()
 
 
-def keep(moved: Mapping[str, str], notes: Mapping[str, str] | None = None) -> None:
+def keep(
+    moved: Mapping[str, str], notes: Mapping[str, str] | None = None, since: str = "0.2"
+) -> None:
     """Answer every old module path of ``moved`` (old -> new) with the new one's module.
 
-    Importing an old path warns (:class:`DeprecationWarning`), with ``notes[old]`` appended
-    where a name there changed meaning.
+    Importing an old path warns (:class:`DeprecationWarning`), naming the version it moved in
+    (``since``), with ``notes[old]`` appended where a name there changed meaning.
     """
     _ALIASES.moved.update(moved)
+    _ALIASES.since.update(dict.fromkeys(moved, since))
     _ALIASES.notes.update(notes or {})
     if _ALIASES not in sys.meta_path:
         sys.meta_path.append(_ALIASES)

@@ -1,7 +1,7 @@
 """The single-step tick's state computed with numpy, not the kernels: the pieces' test oracle.
 
-:func:`numpy_state` is what :meth:`controllers.online.fused.FusedFill.qp` fills from, in the
-form the pieces' own ``fill`` reads; ``tests/test_pieces.py`` fills the assembly from it and
+:func:`numpy_state` is what :meth:`controllers.online.single_step.fill.FusedFill.qp` fills from, in
+the form the pieces' own ``fill`` reads; ``tests/test_pieces.py`` fills the assembly from it and
 compares with the kernels' data. Test-only: it lives here, not in the package (issue 34).
 """
 
@@ -16,13 +16,14 @@ from avoidance.terms.formulas import joint_barrier_lower, joint_barrier_upper
 from avoidance.terms.nullspace import clearance_gradient
 from avoidance.terms.pairs import Braking, pair_terms
 from avoidance.terms.tasks import TaskTargets
-from controllers.online import kernels
+from controllers.online.single_step import kernels
 
 
 def joint_acceleration_bounds(q, v, fill, s) -> tuple:
     """The joint rows' acceleration bounds (rad/s^2), ``(lo, hi)`` each (nv,), with numpy.
 
-    What :func:`~controllers.online.kernels.joint_bounds` computes, for the tests' state.
+    What :func:`~controllers.online.single_step.kernels.joint_bounds` computes, for the tests'
+    state.
     """
     q_min, q_max, v_max = fill.limits
     dt = fill.setup.dt

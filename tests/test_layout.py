@@ -2,7 +2,8 @@
 
 - Imports flow one way: ``robots`` <- ``avoidance`` <- ``controllers``; inside ``avoidance``:
   the base modules <- ``qp`` <- ``terms`` and ``planning``; inside ``controllers``: ``laws`` <-
-  ``online``, ``plants`` and ``simulation`` <- ``scenarios`` <- ``viz`` <- ``experiments`` <-
+  ``online`` (its shared parts <- ``single_step`` <- ``horizon`` <- ``two_rate``), ``plants``
+  and ``simulation`` <- ``scenarios`` <- ``viz`` <- ``experiments`` <-
   ``cli``. A module imports from its own layer or those before it, lazily or not; nothing
   imports ``benchmarks`` or ``tests``.
 - No function longer than 60 code lines (docstrings and comments not counted), no class longer
@@ -30,7 +31,10 @@ RANKS = {
     "avoidance.planning": 14,  # the planner's capsule rows are the collision layer's
     "controllers": 20,
     "controllers.laws": 20,
-    "controllers.online": 21,
+    "controllers.online": 21,  # the forms' shared parts
+    "controllers.online.single_step": 21.1,
+    "controllers.online.horizon": 21.2,  # its rung is a single-step tick
+    "controllers.online.two_rate": 21.3,  # its planner is the look-ahead QP
     "controllers.simulation": 21,
     "controllers.plants": 21,
     "controllers.scenarios": 22,
@@ -39,7 +43,7 @@ RANKS = {
     "controllers.cli": 25,
 }
 # modules that gather a package's names for its users: they import from every layer below
-GATHERING = {"controllers", "avoidance", "robots"}
+GATHERING = {"controllers", "avoidance", "robots", "controllers.online"}
 
 
 def _modules() -> list[tuple[str, Path]]:

@@ -163,3 +163,26 @@ def test_the_module_paths_of_0_1_still_import_and_warn(old, name, monkeypatch):
     assert new.get(tail, "") in str(seen[0].message)
     if old == "controllers.local_avoidance":  # the name that changed meaning says so
         assert "HorizonAvoidance" in str(seen[0].message)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "name"),
+    [
+        ("reactive", "single_step.controller", "ReactiveAvoidance"),
+        ("gatekeeper", "single_step.gate", "Gatekeeper"),
+        ("fused", "single_step.fill", "FusedFill"),
+        ("plan_stops", "single_step.tracked_plan", "offset_stop"),
+        ("horizon_qp", "horizon.qp", "HorizonAvoidance"),
+        ("plan", "horizon.plan", "JointPlan"),
+        ("local", "two_rate.controller", "LocalAvoidance"),
+        ("planners", "two_rate.planners", "WorkerPlanner"),
+    ],
+)
+def test_the_module_paths_of_0_2_import_the_forms_folders_and_warn(old, new, name, monkeypatch):
+    """0.3 gave each on-line form a folder: the 0.2 path is the same module, and warns."""
+    old, new = f"controllers.online.{old}", f"controllers.online.{new}"
+    monkeypatch.delitem(sys.modules, old, raising=False)
+    with pytest.warns(DeprecationWarning, match=r"since armguard 0\.3") as seen:
+        module = importlib.import_module(old)
+    assert module is importlib.import_module(new)
+    assert new in str(seen[0].message) and callable(getattr(module, name))

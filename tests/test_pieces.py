@@ -55,7 +55,7 @@ from avoidance.terms import (
 )
 from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
-from controllers.online.fused import FusedFill
+from controllers.online.single_step.fill import FusedFill
 
 CASES = {
     "planar_2link": (

@@ -1,4 +1,4 @@
-"""The look-ahead plan's collision-geometry slots (``controllers.online.plan_geometry``).
+"""The look-ahead plan's collision-geometry slots (``controllers.online.horizon.geometry``).
 
 Oracles: an independent :class:`~avoidance.collision.CapsulePairs` at the knots' configurations
 (each distance and row), a brute-force choice of the nearest groups, and the planned knots'
@@ -15,7 +15,7 @@ import robots
 from avoidance import Box
 from avoidance.collision import CapsulePairs
 from controllers import HorizonAvoidance, LocalAvoidance, LocalSettings
-from controllers.online.plan_geometry import PlanGeometry
+from controllers.online.horizon.geometry import PlanGeometry
 
 SAFETY = 0.005  # m
 

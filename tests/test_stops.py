@@ -340,8 +340,8 @@ def test_a_plan_carries_the_stops_the_tick_would_check(planar):
     takes them less its state's offset from the plan (a lever bound), where that fits."""
     from avoidance import Circle, thesis_reference
     from controllers import LocalAvoidance
-    from controllers.online.plan import plan_path
-    from controllers.online.plan_stops import TrackedPlan, offset_stop
+    from controllers.online.horizon.plan import plan_path
+    from controllers.online.single_step.tracked_plan import TrackedPlan, offset_stop
 
     wall = Wall((1, 0, 0), 0.3)
     ctl = LocalAvoidance(

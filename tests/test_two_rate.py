@@ -29,7 +29,7 @@ from controllers import (
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
-from controllers.online.planners import LIVENESS_CALLS
+from controllers.online.two_rate.planners import LIVENESS_CALLS
 from robots.errors import InvalidParameter
 
 WALL = Wall((1.0, 0.0, 0.0), 0.3)
@@ -264,8 +264,8 @@ def test_the_compiled_tracking_task_is_the_plan_sampled_on_the_lie_group(arm):
     space) equals the one from JointPlan.sample and Pinocchio's difference (the path a Lie
     group takes), inside the stages, at their seams and clamped past the plan's ends; the
     kernel's error is |q_p - q|; the arms integrate by addition, a continuous joint does not."""
-    from controllers.online import kernels
-    from controllers.online.plan import sampled_by_addition
+    from controllers.online.horizon.plan import sampled_by_addition
+    from controllers.online.single_step import kernels
 
     robot = robots.load(arm)
     model, n = robot.model, robot.nv

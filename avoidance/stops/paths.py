@@ -70,7 +70,7 @@ class JointPath:
         """A plan's stages from its start ``q0``, its end velocity held after ``duration`` (s).
 
         ``starts`` (N,), ``dq``, ``vel``, ``acc`` (N, nv): as
-        :class:`~controllers.online.plan.JointPlan` holds them.
+        :class:`~controllers.online.horizon.plan.JointPlan` holds them.
         """
         last = duration - starts[-1]
         d_end = dq[-1] + last * vel[-1] + 0.5 * last * last * acc[-1]

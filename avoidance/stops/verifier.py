@@ -1,8 +1,8 @@
 r"""A stop checked on the model: the arm slowed to rest along a joint path, kept clear.
 
 :class:`StopVerifier` answers one question for the tick's safety gate
-(:mod:`controllers.online.gatekeeper`): from a state, does slowing down along a given joint path
-(:class:`~avoidance.stops.paths.JointPath`) bring the arm to rest within its torque, velocity
+(:mod:`controllers.online.single_step.gate`): from a state, does slowing down along a given joint
+path (:class:`~avoidance.stops.paths.JointPath`) bring the arm to rest within its torque, velocity
 and position limits while every checked point keeps its clearance? It samples the path (two
 batched Pinocchio RNEA columns a sample give the torque's coefficients there, one forward
 kinematics pass per sample the points' places), finds the largest constant path deceleration

@@ -62,7 +62,7 @@ class RunSetup:
         margin: Planned clearance of the global methods (m), or None.
         update_step: The thesis law's update step (s).
         planner: Where ``"local"`` makes its plans (``"inline"``, ``"worker"``; see
-            :mod:`controllers.online.planners`).
+            :mod:`controllers.online.two_rate.planners`).
     """
 
     scenario: Scenario

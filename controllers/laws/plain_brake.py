@@ -3,7 +3,7 @@
 ``tau = clip(M (-k v) + h, -limit, limit)`` (:func:`avoidance.stops.brake.plain_brake_torque`):
 the law adversarial searches run from a start state to tell whether some controller can keep
 the arm clear of an obstacle (``armguard falsify``), and the safety gate's first backup where
-no path's stop holds (:mod:`controllers.online.gatekeeper`). It knows no obstacle and no joint
+no path's stop holds (:mod:`controllers.online.single_step.gate`). It knows no obstacle and no joint
 limit. ``controllers.run(scenario, "plain-brake")`` runs it; ``"observed-brake"`` runs it with the
 on-line forms' disturbance observer (their default bandwidth and bound), the witness on a plant
 that is not the model, where the plain brake compensates the model's gravity and the arm sinks.

@@ -1,23 +1,29 @@
-"""The on-line avoidance controllers: look-ahead, its planner, and the single-step form.
+"""The on-line avoidance controllers, one folder a form, on shared parts.
 
-:class:`LocalAvoidance` makes look-ahead plans beside the loop and tracks them every tick;
-:class:`HorizonAvoidance` is its planner, also usable as a controller that plans every tick
-(0.1's look-ahead form); :class:`ReactiveAvoidance` is the single-step form.
+- :mod:`.single_step`: :class:`ReactiveAvoidance`, one QP on this tick's accelerations, and its
+  safety gate;
+- :mod:`.horizon`: the look-ahead QP over a horizon of knots
+  (:class:`~controllers.online.horizon.qp.HorizonAvoidance`), the planner of the two-rate form;
+- :mod:`.two_rate`: :class:`LocalAvoidance`, look-ahead plans made beside the loop and tracked
+  every tick by the single-step tick.
 
-Both are built from the pieces of :mod:`avoidance.terms` on :mod:`avoidance.qp`, share their
-setup (:mod:`.setup`), settings validator (:mod:`.settings`), fallback ladder (:mod:`.fallback`)
-and tick report (:mod:`.report`).
+Shared by them: the setup (:mod:`.setup`), settings (:mod:`.settings`), base class
+(:mod:`.base`), fallback ladder (:mod:`.fallback`), tick report (:mod:`.report`), the tick's
+task values (:mod:`.tick_tasks`), the point frames (:mod:`.frames`), the disturbance observer
+(:mod:`.observer`), the late state's predictor (:mod:`.predictor`) and the tick's solver
+(:mod:`.solver`). They are built from the pieces of :mod:`avoidance.terms` on
+:mod:`avoidance.qp`.
 """
 
 from avoidance.terms.nullspace import clearance_criterion
-from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory
-from controllers.online.local import LocalAvoidance, tick_settings
-from controllers.online.plan import JointPlan
-from controllers.online.planners import MODES as PLANNER_MODES
-from controllers.online.reactive import ReactiveAvoidance
+from controllers.online.horizon.plan import JointPlan
+from controllers.online.horizon.qp import HorizonAvoidance, PlanMemory
 from controllers.online.report import FALLBACKS, LEVEL, REACTIVE_FALLBACKS, TickReport
-from controllers.online.settings import LocalSettings, ReactiveSettings
+from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
 from controllers.online.setup import Setup, arm_limits
+from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.two_rate.controller import LocalAvoidance
+from controllers.online.two_rate.planners import MODES as PLANNER_MODES
 
 __all__ = [
     "FALLBACKS",

@@ -4,9 +4,9 @@
 point with an offset becomes a new frame on its parent joint), resolves the ids once, and knows
 which joint columns move each frame (its support). Every tick :meth:`PointFrames.update` runs
 one Pinocchio pass (``computeJointJacobiansTimeVariation``, frame placements) and the compiled
-:func:`~controllers.online.kernels.frame_terms`, which gives every frame's position, velocity,
-LOCAL_WORLD_ALIGNED Jacobian and classical acceleration at zero joint acceleration from the
-world joint Jacobian and its time derivative. Frame 0 is the tool.
+:func:`~controllers.online.single_step.kernels.frame_terms`, which gives every frame's position,
+velocity, LOCAL_WORLD_ALIGNED Jacobian and classical acceleration at zero joint acceleration from
+the world joint Jacobian and its time derivative. Frame 0 is the tool.
 """
 
 from __future__ import annotations

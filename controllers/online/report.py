@@ -72,7 +72,7 @@ class TickReport(Mapping):
         disturbance: The largest joint torque the disturbance observer estimates the model
             misses (N m, the max over the joints of its estimate's magnitude; 0 when off:
             :mod:`~controllers.online.observer`).
-        command: What the safety gate sent (:mod:`~controllers.online.gatekeeper`): ``"qp"``,
+        command: What the safety gate sent (:mod:`~controllers.online.single_step.gate`): ``"qp"``,
             the tick's own torque (its stop verified), or ``"backup"``, the kept stop's; ``""``
             with the gate off.
         stop_clearance: The kept stop's verified clearance (m; inf with the gate off).

@@ -124,7 +124,7 @@ class LocalSettings:
             tick; :class:`~controllers.HorizonAvoidance` alone does not).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
             nearest over the horizon) get rows in the plan, now and at every knot
-            (:mod:`~controllers.online.plan_geometry`); the tick holds every pair. 0: the plan
+            (:mod:`~controllers.online.horizon.geometry`); the tick holds every pair. 0: the plan
             sees the points only (as it does with the hulls).
     """
 
@@ -242,7 +242,7 @@ class ReactiveSettings:
             (:mod:`avoidance.qp.unconstrained`). False: OSQP every tick.
         verified_stop: Send a torque only when a stop from the state it leads to is verified on
             the model, else the last verified stop's own command
-            (:mod:`~controllers.online.gatekeeper`). False: the rows alone.
+            (:mod:`~controllers.online.single_step.gate`). False: the rows alone.
         stop_torque_share: The share of the torque limits a verified stop may use; the rest is
             the reserve for the feedback that keeps the arm on it.
         stop_samples: The intervals a stop's torque is checked on (its clearance: 2, halved

@@ -1,6 +1,7 @@
 """The single-step QP's data, filled in place every tick by the compiled kernels.
 
-:class:`FusedFill` holds what the kernels of :mod:`controllers.online.kernels` need, fixed once
+:class:`FusedFill` holds what the kernels of :mod:`controllers.online.single_step.kernels` need,
+fixed once
 (their constants as named records, views of the assembly's buffers, the limits), and runs them:
 :meth:`~FusedFill.pairs` (every pair's terms and row bound), :meth:`~FusedFill.qp` (cost, torque
 and joint rows, the constraint matrix) and :meth:`~FusedFill.finish` (the torque of the accepted
@@ -10,52 +11,24 @@ assembly's (declared by the pieces); only the filling is fused, for speed.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pinocchio as pin
 
 from avoidance.collision import CapsulePairs
 from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
-from avoidance.qp.pieces import Cost, Rows
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import OSQP_INFINITY
 from avoidance.terms.braking import braking_scratch_shape
 from avoidance.terms.formulas import braking_peak
-from controllers.online import kernels
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.single_step import kernels
+from controllers.online.single_step.pieces import KernelPieces
 from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask
 
-__all__ = ["FusedFill", "KernelPieces"]
-
-
-class KernelPieces(NamedTuple):
-    """The single-step QP's pieces that the compiled kernels fill, by name.
-
-    The assembly must list them first, in this order (``costs`` then the other pieces' costs,
-    ``rows`` then theirs): :class:`FusedFill` checks it, and fills every other piece with its
-    own numpy ``fill``.
-    """
-
-    task: Cost
-    nullspace: Cost
-    regularization: Cost
-    distance: Rows
-    torque: Rows
-    joint_limits: Rows
-
-    @property
-    def costs(self) -> tuple[Cost, Cost, Cost]:
-        """The cost terms, in the kernels' order."""
-        return self.task, self.nullspace, self.regularization
-
-    @property
-    def rows(self) -> tuple[Rows, Rows, Rows]:
-        """The row families, in the kernels' order (pairs, torques, joints)."""
-        return self.distance, self.torque, self.joint_limits
+__all__ = ["FusedFill"]
 
 
 def _others(listed, kernels) -> list:

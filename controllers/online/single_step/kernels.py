@@ -201,7 +201,7 @@ def plan_task(starts, a, dq, vel, q0, s, q, v, kp, kv, out):
 
     The plan holds acceleration ``a[k]`` (N, nv) over stage ``k`` from ``starts[k]`` (N,)
     with displacement ``dq[k]`` and velocity ``vel[k]`` at the stage's start, from ``q0``
-    (:class:`~controllers.online.plan.JointPlan`). ``out`` (nv,) gets
+    (:class:`~controllers.online.horizon.plan.JointPlan`). ``out`` (nv,) gets
     ``a_plan + kv (v_plan - v) + kp (q_plan - q)`` (rad/s^2); returns ``|q_plan - q|`` (rad).
     Valid where the configuration space is one (``integrate(q, dq) = q + dq``), which the
     caller checks.

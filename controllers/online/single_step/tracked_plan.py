@@ -1,7 +1,7 @@
 """A plan's stops, verified where the plan is made: the tick then checks only what it changes.
 
-Tracking a look-ahead plan, the tick's safety gate (:mod:`~controllers.online.gatekeeper`) asks
-for a stop along the plan's path from the state its command leads to. The planner, beside the
+Tracking a look-ahead plan, the tick's safety gate (:mod:`~controllers.online.single_step.gate`)
+asks for a stop along the plan's path from the state its command leads to. The planner, beside the
 loop, knows the plan before any tick tracks it, and checks the stop along the plan's own path
 from every tick it may be tracked at (:func:`plan_stops`: ``count`` of them, one period apart).
 The tick then only bounds how far its state is off the plan (:func:`offset_stop`): a PD law
@@ -73,7 +73,7 @@ def offset_stop(plan: TrackedPlan, t: float, q1, v1, gate) -> StopCheck | None:
     A :class:`~avoidance.stops.StopCheck` whose clearance is the planner's less the offset's
     (module docstring), or None where the plan has no verified stop from there or the offset
     does not fit (:func:`~avoidance.stops.kernels.offset_fit`). ``plan.path``'s origin is the
-    end of the tick; ``gate``: the :class:`~controllers.online.gatekeeper.Gatekeeper` (its
+    end of the tick; ``gate``: the :class:`~controllers.online.single_step.gate.Gatekeeper` (its
     model, levers, gains, and this tick's ``floor``, mass matrix ``row_sums``, observer
     ``bias`` and torque ``reserve``).
     """

@@ -2,12 +2,13 @@ r"""Look-ahead avoidance in a 1 kHz loop: a plan made beside the loop, tracked e
 
 :class:`LocalAvoidance` runs at two rates, as model-predictive control stacks on real arms do:
 
-- **the plan** (:meth:`~controllers.online.horizon_qp.HorizonAvoidance.plan`, the look-ahead
+- **the plan** (:meth:`~controllers.online.horizon.qp.HorizonAvoidance.plan`, the look-ahead
   QP over 16 knots and 96 ms): asked for every ``replan_ticks`` ticks from the measured state,
   and used ``plan_latency`` ticks later. It starts from the state the arm is predicted to have
   then (the measured state carried along the plan in use), is stamped with its times
-  (:class:`~controllers.online.plan.JointPlan`) and runs in the loop's call, in a worker process
-  beside the loop, or in that worker against the wall clock (``planner=``, :mod:`.planners`);
+  (:class:`~controllers.online.horizon.plan.JointPlan`) and runs in the loop's call, in a worker
+  process beside the loop, or in that worker against the wall clock (``planner=``,
+  :mod:`.planners`);
 - **the tick** (:class:`~controllers.ReactiveAvoidance`'s single-step QP, tens of
   microseconds): every tick it tracks the plan at the current time, the task
   ``a* = a_plan + K_v (v_plan - v) + K_p (q_plan - q)`` (``tracking_kp``, ``tracking_kv``),
@@ -40,11 +41,8 @@ from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import prefixed_roles
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
-from controllers.online.horizon_qp import HorizonAvoidance, PlanMemory, horizon_pieces
-from controllers.online.plan import JointPlan, PlanRequest, plan_path, tracking
-from controllers.online.plan_stops import TrackedPlan
-from controllers.online.planners import MODES, make_planner
-from controllers.online.reactive import ReactiveAvoidance
+from controllers.online.horizon.plan import JointPlan, PlanRequest, plan_path, tracking
+from controllers.online.horizon.qp import HorizonAvoidance, PlanMemory
 from controllers.online.report import PlanFigures, TickReport
 from controllers.online.settings import (
     SINGLE_STEP_BRAKING,
@@ -53,11 +51,14 @@ from controllers.online.settings import (
     tick_settings,
 )
 from controllers.online.setup import Setup
+from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.tracked_plan import TrackedPlan
 from controllers.online.tick_tasks import PlanAcceleration
+from controllers.online.two_rate.planners import MODES, make_planner
 from robots.errors import InvalidParameter
 from robots.robot import Robot
 
-__all__ = ["LocalAvoidance", "PlanMemory", "horizon_pieces", "tick_settings"]
+__all__ = ["LocalAvoidance"]
 
 
 class LocalAvoidance(OnlineController):
@@ -90,16 +91,17 @@ class LocalAvoidance(OnlineController):
         geometry: The URDF's collision geometry kept clear by the tick's hard rows
             (``"collision"``, ``"capsules"`` or a list of names; :class:`ReactiveAvoidance`'s);
             with ``"capsules"`` the plan holds the nearest pairs of the same capsules
-            (``settings.plan_geometry_pairs``, :mod:`~controllers.online.plan_geometry`); with
+            (``settings.plan_geometry_pairs``, :mod:`~controllers.online.horizon.geometry`); with
             the hulls it sees the points only (a plan holding capsules, which hold more than
             the hulls, cannot be kept by a tick that lets the hulls nearer).
         self_collision: The tick keeps those geometries clear of each other too.
 
     Attributes:
-        planner: The look-ahead QP (:class:`~controllers.online.horizon_qp.HorizonAvoidance`).
+        planner: The look-ahead QP (:class:`~controllers.online.horizon.qp.HorizonAvoidance`).
         tick: The tracking tick (:class:`~controllers.ReactiveAvoidance`).
         runner: Where the plans are made (:mod:`.planners`).
-        current_plan: The plan tracked now (:class:`~controllers.online.plan.JointPlan`), or None.
+        current_plan: The plan tracked now
+            (:class:`~controllers.online.horizon.plan.JointPlan`), or None.
         assembly: The tick's QP.
     """
 

@@ -16,7 +16,7 @@
 
 The worker and the loop exchange flat float arrays (:class:`Codec`), not pickled objects: a
 request or a plan crosses the pipe in some ten microseconds. The prediction of the start state
-(:func:`~controllers.online.plan.predicted`) is the planner's work, not the loop's.
+(:func:`~controllers.online.horizon.plan.predicted`) is the planner's work, not the loop's.
 
 A worker that dies is noticed (its pipe closes) at the next call that sends or waits, and in
 the real-time mode within :data:`LIVENESS_CALLS` calls (the loop looks at the pipe only when the
@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from controllers.online.plan import JointPlan, PlanRequest, answer
-from controllers.online.plan_stops import PlanStops
+from controllers.online.horizon.plan import JointPlan, PlanRequest, answer
+from controllers.online.single_step.tracked_plan import PlanStops
 
 __all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
 
@@ -53,7 +53,7 @@ class InlinePlanner:
     """Plans in the caller's thread (see the module docstring).
 
     Args:
-        planner: A :class:`~controllers.online.horizon_qp.HorizonAvoidance`.
+        planner: A :class:`~controllers.online.horizon.qp.HorizonAvoidance`.
     """
 
     realtime = False
@@ -99,7 +99,7 @@ class Codec:
     """Requests and plans as flat float64 buffers (both sides know the model and the knots).
 
     Args:
-        planner: The :class:`~controllers.online.horizon_qp.HorizonAvoidance` both sides have.
+        planner: The :class:`~controllers.online.horizon.qp.HorizonAvoidance` both sides have.
     """
 
     KINDS = ("path", "tool", "joint")
@@ -120,7 +120,7 @@ class Codec:
         return np.concatenate([head, r.q, r.v, *r.ref]).tobytes()
 
     def read_request(self, data: bytes) -> PlanRequest:
-        """The :class:`~controllers.online.plan.PlanRequest` of ``data``."""
+        """The :class:`~controllers.online.horizon.plan.PlanRequest` of ``data``."""
         x = np.frombuffer(data, dtype=float)
         nq, nv = self.nq, self.nv
         kind = self.KINDS[int(x[3])]
@@ -172,7 +172,7 @@ class WorkerPlanner:
     """Plans in a forked worker process (see the module docstring).
 
     Args:
-        planner: A :class:`~controllers.online.horizon_qp.HorizonAvoidance`; the worker gets a
+        planner: A :class:`~controllers.online.horizon.qp.HorizonAvoidance`; the worker gets a
             copy of it as it is at the fork (the parent's is never used to plan).
         realtime: Never wait for a plan (the wall-clock loop); else wait at its due tick.
         timeout: The longest wait for a due plan (s) before the worker counts as hung (it is

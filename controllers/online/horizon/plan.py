@@ -1,6 +1,6 @@
 """A joint trajectory made by the look-ahead planner, stamped with its time, and sampled by it.
 
-:class:`JointPlan` is what :meth:`~controllers.online.horizon_qp.HorizonAvoidance.plan` returns:
+:class:`JointPlan` is what :meth:`~controllers.online.horizon.qp.HorizonAvoidance.plan` returns:
 the horizon's accelerations, held over each stage, from a start state ``(q0, v0)`` at time
 ``t0``. :meth:`JointPlan.sample` gives the position, velocity and acceleration of the plan at
 any time inside it (exactly the double integrator the QP planned with);
@@ -18,8 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from avoidance.stops import JointPath
-from controllers.online import kernels
-from controllers.online.plan_stops import plan_stops
+from controllers.online.single_step import kernels
+from controllers.online.single_step.tracked_plan import plan_stops
 
 __all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition", "tracking"]
 
@@ -43,7 +43,8 @@ class JointPlan:
         level: The planner's ladder level (``"qp"``).
         seq: The number of the request it answers.
         stops: Its stops from the ticks that may track it
-            (:class:`~controllers.online.plan_stops.PlanStops`), where the planner checks them.
+            (:class:`~controllers.online.single_step.tracked_plan.PlanStops`), where the planner
+            checks them.
         stage_starts: ``starts`` as an array (s), (N,), for compiled code.
     """
 
@@ -133,7 +134,7 @@ class JointPlan:
 
         Where ``model``'s configuration space is a vector space (``flat``,
         :func:`sampled_by_addition`) one compiled call writes it into ``out``
-        (:func:`~controllers.online.kernels.plan_task`); else the plan is sampled on the
+        (:func:`~controllers.online.single_step.kernels.plan_task`); else the plan is sampled on the
         model's Lie group (:meth:`sample`).
         """
         if flat:
@@ -237,7 +238,7 @@ def answer(planner: Any, request: PlanRequest, plans: dict[int, JointPlan]) -> J
     """The plan of ``request``: the state predicted, the reference carried to it, then planned.
 
     ``plans`` holds the plans made so far by number (the one in use among them); ``planner`` is
-    a :class:`~controllers.online.horizon_qp.HorizonAvoidance`.
+    a :class:`~controllers.online.horizon.qp.HorizonAvoidance`.
     """
     model, ahead = planner.model, request.ahead
     q1, v1 = predicted(model, plans.get(request.base), request.q, request.v, request.t, ahead)

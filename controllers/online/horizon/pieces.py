@@ -1,7 +1,7 @@
 """The look-ahead QP's pieces: its cost terms and row families, in row order.
 
-:func:`horizon_pieces` lays out :class:`~controllers.online.horizon_qp.HorizonAvoidance`'s QP on
-a :class:`~controllers.online.horizon.Horizon`'s variables (a subclass may add to them through
+:func:`horizon_pieces` lays out :class:`~controllers.online.horizon.qp.HorizonAvoidance`'s QP on
+a :class:`~controllers.online.horizon.knots.Horizon`'s variables (a subclass may add to them through
 its ``pieces()``).
 """
 
@@ -28,7 +28,7 @@ from avoidance.terms import (
     TerminalBraking,
     TorqueLimits,
 )
-from controllers.online.horizon import Horizon
+from controllers.online.horizon.knots import Horizon
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 

@@ -1,14 +1,14 @@
 """The arm's collision geometry in the look-ahead plan: its nearest pairs in fixed rows.
 
 The tick (:class:`~controllers.ReactiveAvoidance`) holds every collision pair by its hard rows.
-The plan (:class:`~controllers.online.horizon_qp.HorizonAvoidance`) sees the geometry too, so
+The plan (:class:`~controllers.online.horizon.qp.HorizonAvoidance`) sees the geometry too, so
 that the arm it plans is one the tick can follow: every body held by its capsule
 (:class:`~avoidance.collision.CapsulePairs`: smooth distances, which the plan's linearisation
 about its last plan needs, at a microsecond a pair), but only the ``slots`` pairs nearest over
 the horizon get rows, at every knot and now. :class:`~controllers.LocalAvoidance` puts them in
 its plan when its tick holds the same capsules (a tick that holds the hulls lets them nearer
 than the capsules, and the plan cannot be kept); where OSQP stalls on these rows, DAQP solves
-the same QP (:mod:`~controllers.online.horizon_qp`). Each slot is a
+the same QP (:mod:`~controllers.online.horizon.qp`). Each slot is a
 dense row over the joints, so the plan's sparsity is the same whichever pair fills it: the
 QP's size stays fixed and its factorisation's pattern too.
 

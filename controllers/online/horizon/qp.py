@@ -5,12 +5,12 @@ Called as a controller (:meth:`~HorizonAvoidance.torque`, 0.1's ``LocalAvoidance
 the first acceleration through ``tau = RNEA(q, v, a_0)`` and starts again at the next tick from
 the measured state (receding horizon, one solve a tick: 1.5-3 ms, longer than a 1 kHz tick).
 Called as a planner (:meth:`~HorizonAvoidance.plan`) it returns the whole
-:class:`~controllers.online.plan.JointPlan`, which :class:`~controllers.LocalAvoidance` makes
-beside its 1 kHz loop and tracks every tick. With ``horizon=1`` it is the classic
+:class:`~controllers.online.horizon.plan.JointPlan`, which :class:`~controllers.LocalAvoidance`
+makes beside its 1 kHz loop and tracks every tick. With ``horizon=1`` it is the classic
 reactive acceleration QP; with a longer horizon it looks ahead along the known reference and
 starts to leave a path that runs into a wall before it gets there, which a reactive law cannot.
 
-Variables (:class:`~controllers.online.horizon.Horizon`), for knots :math:`k = 1..N` at times
+Variables (:class:`~controllers.online.horizon.knots.Horizon`), for knots :math:`k = 1..N` at times
 :math:`\tau_1 = dt` and :math:`\tau_k = \tau_{k-1} + h`: the accelerations
 :math:`a_0 .. a_{N-1}` (held over each interval), the joint displacements :math:`\delta_k` from
 the measured configuration and the velocities :math:`v_k`. The QP is the pieces listed in
@@ -70,18 +70,19 @@ from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
-from controllers.online.horizon import Horizon
-from controllers.online.horizon_pieces import horizon_pieces
-from controllers.online.plan import JointPlan
-from controllers.online.plan_geometry import with_plan_geometry
-from controllers.online.reactive import ReactiveAvoidance, checked_orientation
+from controllers.online.horizon.geometry import with_plan_geometry
+from controllers.online.horizon.knots import Horizon
+from controllers.online.horizon.pieces import horizon_pieces
+from controllers.online.horizon.plan import JointPlan
+from controllers.online.horizon.rung import SingleStepRung
 from controllers.online.report import TickFigures
-from controllers.online.rung import SingleStepRung
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
+from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.pieces import checked_orientation
 from robots.robot import Robot
 
-__all__ = ["HorizonAvoidance", "PlanMemory", "horizon_pieces"]
+__all__ = ["HorizonAvoidance", "PlanMemory"]
 
 _SLACK_UNIT = 1e-4  # m: the relaxed fallback's slacks are solved in units of 0.1 mm
 
@@ -135,7 +136,7 @@ class HorizonAvoidance(OnlineController):
         diagnostics: The last tick's :class:`~controllers.online.report.TickReport`.
         single_step: The rung's controller, or None.
         assembly: The horizon QP (:class:`~avoidance.qp.Assembly`).
-        horizon: Its knots and variables (:class:`~controllers.online.horizon.Horizon`).
+        horizon: Its knots and variables (:class:`~controllers.online.horizon.knots.Horizon`).
         memory: What the last tick left (:class:`PlanMemory`).
     """
 

@@ -19,11 +19,11 @@ look-ahead), on the acceleration level, with hard rows. Its pieces (:meth:`piece
 
 The tick is written for speed: frame ids resolved once (:class:`~.frames.PointFrames`), one
 Pinocchio pass for every point's Jacobian and acceleration, the arithmetic in compiled calls
-(:mod:`controllers.online.kernels`) writing the assembly's buffers in place, fixed sparsity.
-When the cost's own minimum holds every row it is the answer, exactly, and OSQP is not called
-(:mod:`~controllers.online.solver`); else OSQP's C solver is updated in place and warm-started
-from the last answer. A *solved* answer is trusted to OSQP's tolerance, any other is checked
-row by row; should it fail, the ladder goes on in the same tick: ``"relaxed"``
+(:mod:`controllers.online.single_step.kernels`) writing the assembly's buffers in place, fixed
+sparsity. When the cost's own minimum holds every row it is the answer, exactly, and OSQP is not
+called (:mod:`~controllers.online.solver`); else OSQP's C solver is updated in place and
+warm-started from the last answer. A *solved* answer is trusted to OSQP's tolerance, any other is
+checked row by row; should it fail, the ladder goes on in the same tick: ``"relaxed"``
 (:mod:`avoidance.qp.relaxed`: distance and joint rows softened, the rows in conflict
 reported) and then ``"brake"``.
 
@@ -42,40 +42,32 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, Block, RelaxedProblem, Soft, Tightest, Variables
+from avoidance.qp import Assembly, Block, RelaxedProblem, Variables
 from avoidance.qp.active_set import default_workspace
 from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, UNCONSTRAINED, WorkspaceFactory
-from avoidance.terms import (
-    AccelerationTask,
-    BrakingApproach,
-    DistanceBarrier,
-    GradientProjection,
-    JointBarrier,
-    NextTickDistance,
-    NextTickVelocity,
-    PairNames,
-    Regularization,
-    TorqueLimits,
-)
-from avoidance.terms.orientation import Orientation, OrientationTask
-from controllers.online import kernels
+from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
 from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
-from controllers.online.fused import FusedFill, KernelPieces
-from controllers.online.gatekeeper import Gatekeeper
 from controllers.online.observer import make_observer
 from controllers.online.predictor import make_predictor
 from controllers.online.report import TickFigures
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.single_step import kernels
+from controllers.online.single_step.fill import FusedFill
+from controllers.online.single_step.gate import Gatekeeper
+from controllers.online.single_step.pieces import (
+    checked_orientation,
+    orientation_costs,
+    single_step_pieces,
+)
 from controllers.online.solver import TickSolver
 from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask, ToolTask
-from robots.errors import InvalidParameter
 from robots.robot import Robot
 from robots.validate import as_scalar
 
-__all__ = ["ReactiveAvoidance", "single_step_pieces"]
+__all__ = ["ReactiveAvoidance"]
 
 _CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
 _TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holding every row
@@ -183,7 +175,9 @@ class ReactiveAvoidance(OnlineController):
         orientation).
         """
         kernels = self.kernel_pieces
-        return [*kernels.costs, *_orientation_costs(self, self.orientation)], list(kernels.rows)
+        return [*kernels.costs, *orientation_costs(self.robot, self.a, self.orientation)], list(
+            kernels.rows
+        )
 
     def __repr__(self) -> str:
         return (
@@ -406,21 +400,6 @@ def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarra
     return ctl.gatekeeper.gate(q, v, t, ctl.acceleration, tau, M, h, plan, bias, near)
 
 
-def checked_orientation(orientation: Any) -> Orientation | None:
-    """``orientation``, or an :class:`~robots.errors.InvalidParameter` if it is not one."""
-    if orientation is not None and not isinstance(orientation, Orientation):
-        raise InvalidParameter("orientation", orientation, "an avoidance.terms.Orientation or None")
-    return orientation
-
-
-def _orientation_costs(ctl: ReactiveAvoidance, orientation: Orientation | None) -> list:
-    """The tool orientation cost, after the kernels' own (it fills itself with numpy)."""
-    if orientation is None:
-        return []
-    tool = ctl.robot.frame_id(ctl.robot.ee_frame)
-    return [OrientationTask(ctl.a, ctl.model, tool, orientation)]
-
-
 def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: ReactiveSettings) -> tuple:
     """The single-step QP's workspace and its relaxed fallback, set up once."""
     main = workspace(
@@ -453,49 +432,3 @@ def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: Reactiv
         eps_dual_inf=1e-12,
     )
     return main, relaxed
-
-
-def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> KernelPieces:
-    """The single-step QP's pieces on the acceleration ``a`` that its compiled kernels fill.
-
-    The weights follow the cost ``1/2 x' P x``: the task's is 1/2 (``1/2 |J a - x*|^2``).
-    """
-    dt, joints = setup.dt, setup.robot.joint_names
-    extra = () if setup.collision is None else setup.collision.labels()
-    pairs = PairNames.of(setup.points, setup.obstacles, extra)
-    tol, w = s.violation_tolerance, s.acceleration_slack_weight
-    limit = setup.torque_limit
-    torque_tol = tol * (1.0 + np.where(np.isfinite(limit), limit, 0.0))  # relative, N m
-    near = {"safety": s.safety_distance}
-    flat = setup.robot.model.nq == setup.robot.nv  # position limits apply
-    null = {
-        "gain": s.nullspace_gain,
-        "damping": s.nullspace_damping,
-        "projected": False,
-        "posture_gain": s.posture_gain,
-        "relaxed": True,
-    }
-    costs = [
-        AccelerationTask(a, 0.5),
-        GradientProjection([(a, None)], 0.5 * s.nullspace_weight, **null),
-        Regularization([a], 0.5 * s.regularization),
-    ]
-    barrier = DistanceBarrier(pairs, a, s.barrier_gains, **near)
-    next_tick = NextTickDistance(pairs, a, dt, **near)
-    braking = BrakingApproach(pairs, a, s.braking_deceleration, s.braking_gain, **near)
-    position = JointBarrier(
-        a, joints, setup.q_min, setup.q_max, s.joint_barrier_gains, limited=flat
-    )
-    velocity = NextTickVelocity(a, joints, setup.v_max, dt)
-    return KernelPieces(
-        task=costs[0],
-        nullspace=costs[1],
-        regularization=costs[2],
-        distance=Tightest(
-            "distance", barrier, next_tick, braking, soft=Soft(1.0, 0.5 * w), tolerance=tol
-        ),
-        torque=TorqueLimits(a, setup.torque_limit, joints, tolerance=torque_tol),
-        joint_limits=Tightest(
-            "joint_limits", position, velocity, soft=Soft(1.0, 0.5e3 * w), tolerance=tol
-        ),
-    )

@@ -25,8 +25,8 @@ import pinocchio as pin
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
-from controllers.online.reactive import ReactiveAvoidance
 from controllers.online.settings import SINGLE_STEP_BRAKING, LocalSettings, tick_settings
+from controllers.online.single_step.controller import ReactiveAvoidance
 from robots.robot import Robot
 
 __all__ = ["SingleStepRung"]

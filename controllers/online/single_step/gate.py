@@ -70,9 +70,9 @@ from avoidance.stops.kernels import (
 )
 from avoidance.stops.scaling import profile_at
 from controllers.online.frames import PointFrames
-from controllers.online.plan_stops import TrackedPlan, offset_stop
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.single_step.tracked_plan import TrackedPlan, offset_stop
 
 __all__ = ["GateFigures", "Gatekeeper"]
 
@@ -307,7 +307,7 @@ class Gatekeeper:
         return level < 0.0 and self.verifier.clearance.moving
 
     def _fit(self, level: float, M, bias) -> Gatekeeper:
-        """This tick's figures for :func:`~controllers.online.plan_stops.offset_stop`."""
+        """This tick's figures for :func:`~.tracked_plan.offset_stop`."""
         self.floor = level - self.s.stop_tolerance
         row_sums(M, self.row_sums)
         self.bias = self._zero if bias is None else bias

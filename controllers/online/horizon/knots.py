@@ -24,7 +24,7 @@ from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
 from avoidance.terms.orientation import Orientation, with_orientation
 from avoidance.terms.pairs import knot_pairs, pair_terms
 from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
-from controllers.online.plan_geometry import PlanGeometry
+from controllers.online.horizon.geometry import PlanGeometry
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 
