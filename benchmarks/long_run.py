@@ -24,8 +24,9 @@ from common import write
 
 import robots
 from avoidance.paths import Sequence
-from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, scenarios
+from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
 from controllers.experiments.runner import start_configuration
+from controllers.online.horizon.qp import HorizonAvoidance
 
 TICKS, WARM = 100_000, 10_000
 

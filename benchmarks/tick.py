@@ -34,7 +34,8 @@ import numpy as np
 import pinocchio as pin
 from common import CASE_POINTS, Replay, median, percentile, record, wall_case, write
 
-from controllers import HorizonAvoidance, LocalAvoidance, ReactiveAvoidance, ReactiveSettings
+from controllers import LocalAvoidance, ReactiveAvoidance, ReactiveSettings
+from controllers.online.horizon.qp import HorizonAvoidance
 
 ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
 KP = 100.0

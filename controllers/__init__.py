@@ -72,7 +72,6 @@ from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker  # n
 from controllers.online import (  # noqa: E402
     FALLBACKS,
     REACTIVE_FALLBACKS,
-    HorizonAvoidance,
     JointPlan,
     LocalAvoidance,
     LocalSettings,
@@ -103,7 +102,6 @@ __all__ = [
     "ArmguardError",
     "ComputedTorque",
     "DisturbanceObserver",
-    "HorizonAvoidance",
     "InvalidParameter",
     "JointPlan",
     "LocalAvoidance",
@@ -132,3 +130,10 @@ __all__ = [
     "sweep",
     "write_scenario",
 ]
+
+
+def __getattr__(name: str):
+    """``HorizonAvoidance``, with a warning: a baseline that does not hold the wall (0.3)."""
+    from controllers.online import baseline
+
+    return baseline(name, "controllers")

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 import robots
-from controllers import scenarios
 from controllers.cli_help import DESCRIPTION, subcommand
+from controllers.experiments.catalogue import print_methods, print_robots, print_scenarios
 from controllers.experiments.compare import compare, markdown_table, write_comparison
 from controllers.experiments.falsify_cli import add_falsify, falsify_command
 from controllers.experiments.methods import method_names
@@ -72,7 +72,10 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     _add_check(sub)
     subcommand(sub, "robots", "list the robots robots.load() offers")
-    subcommand(sub, "list", "list the registered scenarios")
+    listing = subcommand(sub, "list", "list the registered scenarios (or the methods)")
+    listing.add_argument(
+        "--methods", action="store_true", help="the methods instead, the baselines marked"
+    )
     _add_run(sub)
     _add_compare(sub)
     _add_sweep(sub)
@@ -286,28 +289,6 @@ def _check(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _robots() -> int:
-    for name in robots.available():
-        e = robots.entry(name)
-        print(f"{name:28s} tool frame {e.ee_frame:20s} {e.description}")
-    return 0
-
-
-def _list() -> int:
-    names = scenarios.names()
-    width = max(len(n) for n in names)
-    for name in names:
-        sc = scenarios.get(name)
-        kv = "2 sqrt(Kp)" if sc.kv is None else f"{sc.kv:g}"
-        obstacles = ", ".join(w.name for w in sc.walls)
-        gains = f"Kp {sc.kp:g} Kv {kv}"
-        print(
-            f"{name:{width}s}  {sc.robot:12s}  {sc.method:15s}  {gains:20s}  "
-            f"{sc.duration:6.2f} s  {obstacles}"
-        )
-    return 0
-
-
 _SUMMARY = (
     ("max_penetration", "max penetration", 1e3, "mm"),
     ("max_deviation", "max deviation from the clipped path", 1e3, "mm"),
@@ -475,7 +456,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "check":
             return _check(args)
         if args.command == "list":
-            return _list()
+            return print_methods() if args.methods else print_scenarios()
         if args.command == "compare":
             return _compare(args)
         if args.command == "run":
@@ -487,7 +468,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "export":
             sys.stdout.write(scenario_text(resolve_scenario(args.name)))
             return 0
-        return _robots()
+        return print_robots()
     except ArmguardError as exc:
         sys.stderr.write(f"armguard: error: {exc}\n")
         return 2

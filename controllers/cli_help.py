@@ -36,6 +36,7 @@ examples:
     "list": """\
 examples:
   armguard list                     # every registered scenario, one line each
+  armguard list --methods           # every method, the baselines marked
 """,
     "run": """\
 examples:

@@ -251,3 +251,15 @@ def test_run_with_capsules_is_the_api_s_run_with_them(tmp_path):
     key = "min_geometry_clearance"
     assert written[key] == pytest.approx(api[key], rel=1e-9)
     assert abs(written[key] - hulls[key]) > 1e-3  # the capsules keep more room: another run
+
+
+def test_list_methods_marks_the_baselines():
+    from controllers.experiments.methods import method, method_names
+
+    out = _armguard("list", "--methods")
+    assert out.returncode == 0, out.stderr
+    rows = {line.split()[0]: line for line in out.stdout.splitlines()}
+    assert set(rows) == set(method_names())
+    for name, line in rows.items():
+        assert (" baseline " in line) == method(name).baseline, line
+    assert method("horizon").baseline and not method("local").baseline

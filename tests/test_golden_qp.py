@@ -19,9 +19,10 @@ import scipy.sparse as sp
 
 import robots
 from avoidance.qp import OsqpWorkspace
-from controllers import HorizonAvoidance, ReactiveAvoidance, ReactiveSettings, scenarios
+from controllers import ReactiveAvoidance, ReactiveSettings, scenarios
 from controllers.experiments.methods import start_configuration
 from controllers.online import PlanMemory
+from controllers.online.horizon.qp import HorizonAvoidance
 
 GOLDEN = Path(__file__).parent / "data" / "golden_qp.npz"
 SCENARIOS = (

@@ -186,3 +186,17 @@ def test_the_module_paths_of_0_2_import_the_forms_folders_and_warn(old, new, nam
         module = importlib.import_module(old)
     assert module is importlib.import_module(new)
     assert new in str(seen[0].message) and callable(getattr(module, name))
+
+
+def test_no_exported_controller_is_a_baseline_and_the_old_name_warns():
+    """``controllers.__all__`` offers the controllers that hold the wall; the look-ahead QP
+    alone (a baseline: it goes into the wall on straight moves) is still reachable, warned."""
+    import controllers
+    from controllers.online.horizon.qp import HorizonAvoidance
+
+    assert "HorizonAvoidance" not in controllers.__all__
+    assert "HorizonAvoidance" not in controllers.online.__all__
+    with pytest.warns(FutureWarning, match="baseline"):
+        assert controllers.HorizonAvoidance is HorizonAvoidance
+    with pytest.raises(AttributeError):
+        controllers.NoSuchController  # noqa: B018

@@ -53,8 +53,9 @@ from avoidance.terms import (
     TorqueLimits,
     clearance_criterion,
 )
-from controllers import HorizonAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings
+from controllers import LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
+from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.single_step.fill import FusedFill
 
 CASES = {

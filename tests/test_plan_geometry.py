@@ -14,8 +14,9 @@ import pytest
 import robots
 from avoidance import Box
 from avoidance.collision import CapsulePairs
-from controllers import HorizonAvoidance, LocalAvoidance, LocalSettings
+from controllers import LocalAvoidance, LocalSettings
 from controllers.online.horizon.geometry import PlanGeometry
+from controllers.online.horizon.qp import HorizonAvoidance
 
 SAFETY = 0.005  # m
 

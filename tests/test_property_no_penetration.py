@@ -32,7 +32,6 @@ import robots
 from avoidance import Point, PointSet, Wall
 from avoidance.paths import Hold, Line
 from controllers import (
-    HorizonAvoidance,
     LocalAvoidance,
     LocalSettings,
     ReactiveAvoidance,
@@ -40,6 +39,7 @@ from controllers import (
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
+from controllers.online.horizon.qp import HorizonAvoidance
 
 PENETRATION = 0.05e-3  # m
 _KINDS = ("hold", "line", "jump")  # the references drawn: held, a straight move, a jump

@@ -21,7 +21,6 @@ import robots
 from avoidance import Wall
 from avoidance.paths import Hold, Line
 from controllers import (
-    HorizonAvoidance,
     JointPlan,
     LocalAvoidance,
     LocalSettings,
@@ -29,6 +28,7 @@ from controllers import (
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
+from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.two_rate.planners import LIVENESS_CALLS
 from robots.errors import InvalidParameter
 

@@ -22,12 +22,12 @@ from controllers.laws import ComputedTorque, PlainBrake, ThesisLocal, Trajectory
 from controllers.online import (
     FALLBACKS,
     REACTIVE_FALLBACKS,
-    HorizonAvoidance,
     LocalAvoidance,
     LocalSettings,
     ReactiveAvoidance,
     ReactiveSettings,
 )
+from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.observer import make_observer
 from controllers.scenarios import Scenario
 from robots.errors import InvalidParameter
@@ -100,6 +100,9 @@ class Method:
         walls_only: It takes walls only (no spheres or solids).
         build: ``build(setup) -> Built``.
         description: One line.
+        baseline: A yardstick, not a method to put on an arm: it does not hold the walls on
+            known cases (the look-ahead QP alone, the thesis's law) or ignores them (the
+            brakes).
     """
 
     name: str
@@ -110,6 +113,7 @@ class Method:
     walls_only: bool
     build: Callable[[RunSetup], Built]
     description: str
+    baseline: bool = False
 
 
 _REGISTRY: dict[str, Method] = {}
@@ -357,7 +361,9 @@ for _m in (
         "tick",
         False,
         _online(HorizonAvoidance),
-        "the look-ahead QP solved every tick (HorizonAvoidance, 0.1's local)",
+        "the look-ahead QP alone, solved every tick (HorizonAvoidance, 0.1's local): goes into "
+        "the wall on straight moves where its QP stalls",
+        baseline=True,
     ),
     Method(
         "reactive",
@@ -378,6 +384,7 @@ for _m in (
         True,
         _thesis_law,
         "the thesis's local law: clip and invert every update step",
+        baseline=True,
     ),
     Method(
         "plain-brake",
@@ -387,7 +394,8 @@ for _m in (
         "loop",
         False,
         _plain_brake,
-        "computed torque toward rest within the torque limits, blind to obstacles (a baseline)",
+        "computed torque toward rest within the torque limits, blind to obstacles",
+        baseline=True,
     ),
     Method(
         "observed-brake",
@@ -398,6 +406,7 @@ for _m in (
         False,
         _observed_brake,
         "the plain brake with the on-line forms' disturbance observer (a plant not the model)",
+        baseline=True,
     ),
 ):
     register_method(_m)

@@ -17,7 +17,7 @@ task values (:mod:`.tick_tasks`), the point frames (:mod:`.frames`), the disturb
 
 from avoidance.terms.nullspace import clearance_criterion
 from controllers.online.horizon.plan import JointPlan
-from controllers.online.horizon.qp import HorizonAvoidance, PlanMemory
+from controllers.online.horizon.qp import PlanMemory
 from controllers.online.report import FALLBACKS, LEVEL, REACTIVE_FALLBACKS, TickReport
 from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
 from controllers.online.setup import Setup, arm_limits
@@ -30,7 +30,6 @@ __all__ = [
     "LEVEL",
     "PLANNER_MODES",
     "REACTIVE_FALLBACKS",
-    "HorizonAvoidance",
     "JointPlan",
     "LocalAvoidance",
     "LocalSettings",
@@ -43,3 +42,33 @@ __all__ = [
     "clearance_criterion",
     "tick_settings",
 ]
+
+#: Names these packages gave before 0.3 that are baselines now, and where they live.
+_BASELINES = {"HorizonAvoidance": "controllers.online.horizon.qp"}
+
+
+def baseline(name: str, package: str):
+    """The baseline ``name`` that ``package`` used to export, with a :class:`FutureWarning`.
+
+    ``HorizonAvoidance``, the look-ahead QP solved every tick, is the two-rate form's planner;
+    alone it goes into the wall on straight moves where its QP stalls, so it is no longer one
+    of the controllers (``armguard list --methods`` marks its method a baseline).
+    """
+    if name not in _BASELINES:
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+    import importlib
+    import warnings
+
+    where = _BASELINES[name]
+    warnings.warn(
+        f"{package}.{name} is a baseline since armguard 0.3, not a controller that holds the "
+        f"wall: import it from {where}",
+        FutureWarning,
+        stacklevel=3,
+    )
+    return getattr(importlib.import_module(where), name)
+
+
+def __getattr__(name: str):
+    """``HorizonAvoidance``, with a warning (:func:`baseline`)."""
+    return baseline(name, "controllers.online")

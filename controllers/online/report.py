@@ -61,7 +61,8 @@ class TickReport(Mapping):
         plan_age: Age of the plan the tick tracked (s): now minus the time of the measured
             state it was planned from; ``inf`` when the tick tracked the reference itself (the
             single-step form always; :class:`~controllers.LocalAvoidance` without a young
-            enough plan); 0 for :class:`~controllers.HorizonAvoidance`, which plans in the tick.
+            enough plan); 0 for :class:`~controllers.online.horizon.qp.HorizonAvoidance`, which
+            plans in the tick.
         plan_time: Wall time the newest plan took to make (s).
         plan_wait: Wall time this tick waited for a due plan (s; the ``"worker"`` planner in a
             simulation), not counted in ``tick_time``.

@@ -106,12 +106,12 @@ class LocalSettings:
             model (1.0 lets a CRS arm 20 % heavier than its model 0.23 mm into the wall,
             5729054/line; on a plant up to a fraction ``e`` heavier, use at most ``1/(1+e)``).
         planner_polish: OSQP's polishing in :class:`~controllers.LocalAvoidance`'s plans (``polish``
-            is :class:`~controllers.HorizonAvoidance`'s own). Off by default: the tick's hard
-            rows hold the plan's safety, the deviations are the same to the micrometre on every
-            scenario, and the Panda's plan takes 2.6 ms instead of 4.3.
+            is :class:`~controllers.online.horizon.qp.HorizonAvoidance`'s own). Off by default: the
+            tick's hard rows hold the plan's safety, the deviations are the same to the micrometre
+            on every scenario, and the Panda's plan takes 2.6 ms instead of 4.3.
         disturbance_bandwidth: Bandwidth of the tick's disturbance observer (rad/s,
             :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
-            look-ahead QP alone (:class:`~controllers.HorizonAvoidance`) has none.
+            look-ahead QP alone (:class:`~controllers.online.horizon.qp.HorizonAvoidance`) has none.
         disturbance_limit: Bound on its estimate, a fraction of each joint's torque limit.
         verified_stop: The tick's safety gate (:class:`ReactiveSettings`'s): every torque sent
             is part of a stop verified on the model, the plan's path the first tried.
@@ -121,7 +121,7 @@ class LocalSettings:
             (:class:`ReactiveSettings`'s).
         state_delay: How many periods old the measured state is (:class:`ReactiveSettings`'s;
             :class:`~controllers.LocalAvoidance` brings the state forward for its plans and its
-            tick; :class:`~controllers.HorizonAvoidance` alone does not).
+            tick; :class:`~controllers.online.horizon.qp.HorizonAvoidance` alone does not).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
             nearest over the horizon) get rows in the plan, now and at every knot
             (:mod:`~controllers.online.horizon.geometry`); the tick holds every pair. 0: the plan

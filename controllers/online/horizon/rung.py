@@ -1,8 +1,9 @@
 """The look-ahead QP's ``"single-step"`` fallback: the single-step QP on the measured state.
 
-When the look-ahead QP's answer cannot be used, :class:`~controllers.HorizonAvoidance` does not
-apply a plan made for another state (0.1 did, and went into the wall). It asks a
-:class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with its own hard
+When the look-ahead QP's answer cannot be used,
+:class:`~controllers.online.horizon.qp.HorizonAvoidance` does not apply a plan made for another
+state (0.1 did, and went into the wall). It asks a :class:`~controllers.ReactiveAvoidance` on the
+same arm, obstacles and task, with its own hard
 rows on the measured state:
 
 - with a previous plan, to track that plan's acceleration now (the plan is re-integrated from

@@ -16,7 +16,6 @@ from avoidance import Point, PointSet, Sphere, Wall
 from avoidance.paths import Hold
 from controllers import (
     FALLBACKS,
-    HorizonAvoidance,
     LocalAvoidance,
     LocalSettings,
     ReactiveAvoidance,
@@ -24,6 +23,7 @@ from controllers import (
     simulate,
 )
 from controllers.online import clearance_criterion
+from controllers.online.horizon.qp import HorizonAvoidance
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure
 
 WALL = Wall((1.0, 0.0, 0.0), 0.3)
