@@ -210,6 +210,9 @@ class Gatekeeper:
     def reset(self) -> None:
         """Forget the backup (a new motion)."""
         self.backup: StopCheck | None = None
+        #: The first backup's clearance, at most the safety distance (m): the floor no kept
+        #: stop's level goes below, so that the tolerance does not add up (None: no backup yet).
+        self.anchor: float | None = None
         self._command = "qp"  # the last tick's: its figures are made when read
         self._reach: dict[str, float] = {}  # each path's last stop length, the next's guess
 
@@ -223,9 +226,13 @@ class Gatekeeper:
 
     @property
     def level(self) -> float:
-        """The clearance a new stop must keep (m): the safety distance, or the backup's."""
-        held = self.backup.clearance if self.backup is not None else np.inf
-        return min(self.s.safety_distance, held)
+        """The clearance a new stop must keep (m): the safety distance, or the backup's.
+
+        Never below the first backup's (:attr:`anchor`).
+        """
+        if self.backup is None:
+            return self.s.safety_distance
+        return min(self.s.safety_distance, max(self.backup.clearance, self.anchor))
 
     def gate(
         self, q, v, t: float, a, tau, M, h, plan: TrackedPlan | None = None, bias=None, near=None
@@ -284,14 +291,18 @@ class Gatekeeper:
     def _level(self, t: float) -> float:
         """The clearance a new stop must keep (m): the safety distance, or the backup's.
 
-        With obstacles that move, the backup's clearance is taken again from now (the rest of
-        its stop, and the arm at rest after it for ``stop_hold`` s): an obstacle coming at the
-        arm may take more of it than was known when it was kept, and a new stop then need not
-        do better than the backup.
+        With still obstacles, never below the first backup's (:attr:`anchor`): a stop is
+        verified to its level less ``stop_tolerance``, and were the level the last backup's,
+        each new backup could keep that much less than the one before (on the Panda the kept
+        clearance walked down 10 um at a time, to 0.057 mm into the wall). With obstacles that
+        move, the backup's clearance is taken again from now (the rest of its stop, and the arm
+        at rest after it for ``stop_hold`` s): an obstacle coming at the arm may take more of
+        it than was known when it was kept, and a new stop then need not do better than the
+        backup.
         """
         b = self.backup
         if not self.verifier.clearance.moving:
-            return min(self.s.safety_distance, b.clearance)
+            return min(self.s.safety_distance, max(b.clearance, self.anchor))
         return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
 
     def _hopeless(self, level: float) -> bool:
@@ -347,6 +358,7 @@ class Gatekeeper:
         )
         if line.ok:
             self.backup = line
+            self.anchor = min(self.s.safety_distance, line.clearance)
             return
         brake = roll_out_brake(
             self.verifier,
@@ -358,6 +370,7 @@ class Gatekeeper:
             dt=self.dt,
         )
         self.backup = brake if brake.clearance > line.clearance else line
+        self.anchor = min(self.s.safety_distance, self.backup.clearance)
 
     def _midway(self, q, v, a, M, h):
         """``M`` and ``h`` at the middle of the period ``a`` is held over (the plant's mean).

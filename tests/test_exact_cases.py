@@ -1,0 +1,52 @@
+"""Cases the adversarial search found on the exact plant (issue 33), pinned.
+
+``benchmarks/falsify.py`` (CMA-ES, 450 cases a search) found the Panda's look-ahead form going
+0.057 mm into the adversarial wall (``panda_exact_local_case.toml``) from a fast start that the
+plain brake keeps 7.1 mm clear. The arm slid along the wall at the safety distance, and the
+gate's level was the last backup's clearance: a new stop is verified to its level less
+``stop_tolerance`` (10 um), so each new backup could keep 10 um less than the one before, and
+the kept clearance walked down, -0.012, -0.024 ... -0.059 mm. The level now never goes below
+the first backup's clearance (``Gatekeeper.anchor``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import controllers
+from controllers.experiments.scenario_files import read_scenario
+from controllers.online.single_step.gate import Gatekeeper
+
+DATA = Path(__file__).parent / "data"
+PENETRATION = 0.05e-3  # m
+
+
+def _case():
+    return read_scenario(DATA / "panda_exact_local_case.toml")
+
+
+def test_the_witness_keeps_the_case_clear():
+    brake = controllers.run(_case(), method="plain-brake")
+    assert brake.metrics["min_clearance"] > 5e-3
+
+
+@pytest.mark.parametrize("form", ["local", "reactive"])
+def test_both_forms_keep_out_of_the_wall(form):
+    assert controllers.run(_case(), method=form).metrics["min_clearance"] >= -PENETRATION
+
+
+def test_the_kept_level_never_walks_below_the_first_backups(monkeypatch):
+    """The defect: the level as the last backup's clearance lets the arm in, 10 um a backup."""
+    seen = []
+
+    def walking(self, t):  # the level before the anchor: the last backup's, down it goes
+        level = min(self.s.safety_distance, self.backup.clearance)
+        seen.append(level)
+        return level
+
+    monkeypatch.setattr(Gatekeeper, "_level", walking)
+    run = controllers.run(_case(), method="local")
+    assert run.metrics["min_clearance"] < -PENETRATION
+    assert min(seen) < -4e-5  # several tolerances below where it started
