@@ -2,7 +2,8 @@
 
 ``benchmarks/falsify.py`` (CMA-ES, 450 cases a search) found the Panda's look-ahead form going
 0.057 mm into the adversarial wall (``panda_exact_local_case.toml``) from a fast start that the
-plain brake keeps 7.1 mm clear. The arm slid along the wall at the safety distance, and the
+plain brake keeps 7.1 mm clear, and its single-step form 0.059 mm from a start near rest that
+the brake keeps 0.106 mm clear (``panda_exact_reactive_case.toml``). The arm slid along the wall at the safety distance, and the
 gate's level was the last backup's clearance: a new stop is verified to its level less
 ``stop_tolerance`` (10 um), so each new backup could keep 10 um less than the one before, and
 the kept clearance walked down, -0.012, -0.024 ... -0.059 mm. The level now never goes below
@@ -23,18 +24,24 @@ DATA = Path(__file__).parent / "data"
 PENETRATION = 0.05e-3  # m
 
 
-def _case():
-    return read_scenario(DATA / "panda_exact_local_case.toml")
+CASES = ["panda_exact_local_case", "panda_exact_reactive_case"]
 
 
-def test_the_witness_keeps_the_case_clear():
-    brake = controllers.run(_case(), method="plain-brake")
-    assert brake.metrics["min_clearance"] > 5e-3
+def _case(name: str = CASES[0]):
+    return read_scenario(DATA / f"{name}.toml")
 
 
+@pytest.mark.parametrize("name", CASES)
+def test_the_witness_keeps_the_case_clear(name):
+    brake = controllers.run(_case(name), method="plain-brake")
+    assert brake.metrics["min_clearance"] > 0.1e-3
+
+
+@pytest.mark.parametrize("name", CASES)
 @pytest.mark.parametrize("form", ["local", "reactive"])
-def test_both_forms_keep_out_of_the_wall(form):
-    assert controllers.run(_case(), method=form).metrics["min_clearance"] >= -PENETRATION
+def test_both_forms_keep_out_of_the_wall(name, form):
+    run = controllers.run(_case(name), method=form)
+    assert run.metrics["min_clearance"] >= -PENETRATION
 
 
 def test_the_kept_level_never_walks_below_the_first_backups(monkeypatch):
