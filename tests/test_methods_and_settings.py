@@ -200,3 +200,19 @@ def test_no_exported_controller_is_a_baseline_and_the_old_name_warns():
         assert controllers.HorizonAvoidance is HorizonAvoidance
     with pytest.raises(AttributeError):
         controllers.NoSuchController  # noqa: B018
+
+
+def test_a_setting_both_forms_have_has_one_unit():
+    """A setting named in both forms' settings is one quantity: the same unit in each (the
+    look-ahead's ``nullspace_gain`` said rad/s^2 where the single-step's said 1/s^2)."""
+    import dataclasses
+
+    from controllers import LocalSettings, ReactiveSettings
+
+    units = [
+        {f.name: f.metadata.get("unit") for f in dataclasses.fields(kind)}
+        for kind in (LocalSettings, ReactiveSettings)
+    ]
+    shared = set(units[0]) & set(units[1])
+    assert len(shared) > 10
+    assert {n: (units[0][n], units[1][n]) for n in shared if units[0][n] != units[1][n]} == {}

@@ -42,7 +42,8 @@ class LocalSettings:
             target at the velocity limits.
         acceleration_weight: Weight of the first-stage tool-acceleration PD term ((m/s^2)^-2).
         nullspace_weight: Weight of the gradient-projection term ((rad/s^2)^-2).
-        nullspace_gain: ``k_H`` (rad/s^2 per unit of grad H, which is 1/m * m/rad).
+        nullspace_gain: ``k_H``, gain on the clearance gradient (1/s^2: rad/s^2 of goal
+            acceleration per 1/rad of ``grad_q H``, radians counted as 1).
         nullspace_damping: ``k_d`` (1/s), the self-motion damping.
         influence_distance: ``d_inf`` of the clearance criterion (m).
         regularization: Weight of ``|a_k|^2`` ((rad/s^2)^-2).
@@ -136,7 +137,7 @@ class LocalSettings:
     velocity_weight: float = setting(3e-3, "nonnegative", "s^2")
     acceleration_weight: float = setting(1e-4, "nonnegative", "(m/s^2)^-2")
     nullspace_weight: float = setting(1e-2, "nonnegative", "(rad/s^2)^-2")
-    nullspace_gain: float = setting(20.0, "nonnegative", "rad/s^2")
+    nullspace_gain: float = setting(20.0, "nonnegative", "1/s^2")
     nullspace_damping: float = setting(10.0, "nonnegative", "1/s")
     influence_distance: float = setting(0.1, "positive", "m")
     regularization: float = setting(1e-5, "nonnegative", "(rad/s^2)^-2")
@@ -194,7 +195,8 @@ class ReactiveSettings:
 
     Attributes:
         nullspace_weight: Weight of the null-space term against the task's 1 (dimensionless).
-        nullspace_gain: ``k_g``, gain on the clearance gradient (1/s^2 per unit of ``H``).
+        nullspace_gain: ``k_g``, gain on the clearance gradient (1/s^2: rad/s^2 of goal
+            acceleration per 1/rad of ``grad_q H``, radians counted as 1).
         nullspace_damping: ``k_d`` (1/s).
         posture_gain: ``k_p`` of the posture pull (1/s^2); 0: none. The posture is the first
             configuration the controller sees unless ``posture=`` is given.
@@ -269,12 +271,12 @@ class ReactiveSettings:
             (:mod:`~controllers.online.predictor`). 0: the state is now.
     """
 
-    nullspace_weight: float = setting(1e-4, "positive")
+    nullspace_weight: float = setting(1e-4, "positive", "(rad/s^2)^-2")
     nullspace_gain: float = setting(20.0, "nonnegative", "1/s^2")
     nullspace_damping: float = setting(10.0, "nonnegative", "1/s")
     posture_gain: float = setting(0.0, "nonnegative", "1/s^2")
     influence_distance: float = setting(0.1, "positive", "m")
-    regularization: float = setting(1e-8, "positive")
+    regularization: float = setting(1e-8, "positive", "(rad/s^2)^-2")
     barrier_gains: tuple[float, float] = setting((400.0, 400.0), "gains", "1/s")
     joint_barrier_gains: tuple[float, float] = setting((40.0, 40.0), "gains", "1/s")
     safety_distance: float = setting(0.0, "nonnegative", "m")
