@@ -10,12 +10,17 @@ its status; penetration must be bounded and must go away once the problem is fea
 from __future__ import annotations
 
 import ast
+import fcntl
 import http.server
 import json
 import os
+import pty
+import re
 import signal
+import struct
 import subprocess
 import sys
+import termios
 import threading
 import time
 import tracemalloc
@@ -172,24 +177,71 @@ def test_simulate_returns_the_ticks_before_an_interrupt(planar):
 
 
 # the look-ahead QP solved every tick: about 25 s of work, long enough to be interrupted
-_SLOW_RUN = ("--method", "horizon", "--no-plot", "--no-progress")
+_SLOW_RUN = ("--method", "horizon", "--no-plot")
+
+
+class _Terminal:
+    """A terminal for the run's stderr, read as it comes: :meth:`wait_for_ticks` waits on the
+    progress bar the command draws there (on a terminal only).
+
+    The event waited on is the simulation's own progress, not a time: the run is interrupted
+    once it is well into its ticks, however slow the machine.
+    """
+
+    def __init__(self) -> None:
+        self.master, self.slave = pty.openpty()
+        size = struct.pack("HHHH", 24, 120, 0, 0)  # a new terminal is 0 wide: tqdm draws nothing
+        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, size)
+        self.text, self._ticks, self._reached = "", 0, threading.Event()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+
+    def start(self) -> None:
+        """After the process has the terminal: read it until the process closes it."""
+        os.close(self.slave)
+        self._thread.start()
+
+    def _read(self) -> None:
+        while True:
+            try:
+                chunk = os.read(self.master, 1024)
+            except OSError:  # the process closed its end
+                break
+            if not chunk:
+                break
+            self.text += chunk.decode(errors="replace")
+            counts = re.findall(r"(\d+)/(\d+) \[", self.text[-400:])
+            if self._ticks and counts and int(counts[-1][0]) >= self._ticks:
+                self._reached.set()
+        self._reached.set()  # nothing more will come
+
+    def wait_for_ticks(self, ticks: int, timeout: float = 120.0) -> None:
+        self._ticks = ticks
+        assert self._reached.wait(timeout), "the run showed no progress"
+
+    def all(self, timeout: float = 60.0) -> str:
+        self._thread.join(timeout)
+        os.close(self.master)
+        return self.text
 
 
 def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
     exe = Path(sys.executable).with_name("armguard")
+    err = _Terminal()
     proc = subprocess.Popen(
         [str(exe), "run", "fig4_8", *_SLOW_RUN, "--out", str(tmp_path)],
         stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
+        stderr=err.slave,
         text=True,
         preexec_fn=interruptible,
     )
-    time.sleep(8.0)  # imports, IK, then well into the 12 s simulation (about 25 s of work)
+    err.start()
+    err.wait_for_ticks(200)  # well into the 12 s simulation (the bar shows after 1 s)
     assert proc.poll() is None, "the run ended before the interrupt"
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err
+    out = proc.stdout.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 130, err.all()
+    assert "Traceback" not in err.all()
     assert "interrupted at t = " in out
     result = SimulationResult.load(tmp_path / "fig4_8" / "trajectory.npz")
     assert result.metadata["interrupted"] is True
