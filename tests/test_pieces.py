@@ -57,6 +57,7 @@ from controllers import LocalSettings, ReactiveAvoidance, ReactiveSettings
 from controllers.online import PlanMemory
 from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.single_step.fill import FusedFill
+from controllers.online.tick_tasks import ToolTask
 
 CASES = {
     "planar_2link": (
@@ -118,7 +119,8 @@ class Tick:
             plan = np.zeros(ctl.nx)
             plan[: ctl.horizon.N * ctl.n] = rng.uniform(-3.0, 3.0, ctl.horizon.N * ctl.n)
             memory = PlanMemory(plan, self.t - ctl.dt, rng.uniform(-1.0, 1.0, ctl.n))
-            self.state = ctl.horizon.state(self.q, self.v, self.t, memory, False, self.cart, ())
+            task = ToolTask(*self.cart)
+            self.state = ctl.horizon.state(self.q, self.v, self.t, memory, task)
         else:
             self.state = numpy_state(ctl, self.q, self.v, self.t, self.cart)
         ctl.assembly.fill(self.state)

@@ -19,12 +19,11 @@ import numpy as np
 from avoidance.qp.assembly import Assembly
 from controllers.online.report import FALLBACKS, LEVEL, TickFigures, TickReport
 from controllers.online.setup import Setup
+from controllers.online.tick_tasks import JointTask, PathTask, TickInputs, ToolTask
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar, as_vector
 
 __all__ = ["OnlineController"]
-
-_NO_REFERENCE = (None, None, None)  # no reference of this kind (Cartesian, or joint) given
 
 
 class OnlineController:
@@ -125,13 +124,13 @@ class OnlineController:
         *,
         check: bool,
         sample: bool,
-    ) -> tuple:
-        """A tick's inputs checked (``check``) and completed.
+    ) -> TickInputs:
+        """A tick's inputs checked (``check``) and completed, as one :class:`TickInputs`.
 
-        Returns ``(q, v, t, joint, (x_ref, xd_ref, xdd_ref), (q_ref, v_ref, a_ref))``, ``(q,
-        v)`` brought forward where the state is late (``predictor``): missing
-        velocities and accelerations of a reference are 0; without ``x_ref`` the reference
-        path is sampled at ``t`` when ``sample``, else left None (the form samples it).
+        ``(q, v)`` is brought forward where the state is late (``predictor``). The task: a
+        :class:`JointTask` with ``q_ref``, a :class:`ToolTask` with ``x_ref`` (missing rates of
+        a reference are 0), else the reference path: sampled at ``t`` when ``sample``
+        (a :class:`ToolTask`), else a :class:`PathTask` (the form samples it).
 
         Raises:
             InvalidParameter: a bad input, or no reference at all.
@@ -149,18 +148,18 @@ class OnlineController:
                 a_ref = None if a_ref is None else r.check_velocity(a_ref, "a_ref")
             v_ref = self._zero if v_ref is None else v_ref
             a_ref = self._zero if a_ref is None else a_ref
-            return q, v, t, True, _NO_REFERENCE, (q_ref, v_ref, a_ref)
+            return TickInputs(q, v, t, JointTask(q_ref, v_ref, a_ref))
         if x_ref is None:
             if self.reference is None:
                 raise InvalidParameter(
                     "x_ref", None, "a (3,) tool reference, or reference= at init"
                 )
-            cart = self.reference.sample(t) if sample else _NO_REFERENCE
-            return q, v, t, False, cart, _NO_REFERENCE
+            task = ToolTask(*self.reference.sample(t)) if sample else PathTask()
+            return TickInputs(q, v, t, task)
         if check:
             x_ref = as_vector("x_ref", x_ref, 3)
             xd_ref = None if xd_ref is None else as_vector("xd_ref", xd_ref, 3)
             xdd_ref = None if xdd_ref is None else as_vector("xdd_ref", xdd_ref, 3)
         xd_ref = self._zero3 if xd_ref is None else xd_ref
         xdd_ref = self._zero3 if xdd_ref is None else xdd_ref
-        return q, v, t, False, (x_ref, xd_ref, xdd_ref), _NO_REFERENCE
+        return TickInputs(q, v, t, ToolTask(x_ref, xd_ref, xdd_ref))

@@ -27,6 +27,7 @@ from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joi
 from controllers.online.horizon.geometry import PlanGeometry
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
+from controllers.online.tick_tasks import JointTask, PathTask, ReferenceTask, ToolTask
 
 __all__ = ["Horizon"]
 
@@ -80,7 +81,7 @@ class Horizon:
             self._turning = np.flatnonzero(orientation.weights > 0.0)
 
     # ------------------------------------------------------------------ the tick's state
-    def state(self, q, v, t, memory, joint: bool, cart: tuple, jref: tuple) -> TickState:
+    def state(self, q, v, t, memory, task: ReferenceTask) -> TickState:
         """The state of the tick at ``(q, v, t)`` after the ``memory`` of the previous one."""
         plan = self.linearisation(v, t, memory)
         self._now = (v, t)
@@ -108,7 +109,7 @@ class Horizon:
                 activation=s.activation_distance,
                 look_ahead=self.tau[-1] + s.braking_time,
             )
-        task = self.task(q, v, t, bias[0], displacements, joint, cart, jref)
+        targets = self.task(q, v, t, bias[0], displacements, task)
         return TickState(
             q=q,
             v=v,
@@ -119,7 +120,7 @@ class Horizon:
             h=h,
             pairs=pairs,
             knot_pairs=kp,
-            task=task,
+            task=targets,
             clearance_gradients=self._gradients(pairs, kp),
             nullspace_jacobians=self._nullspace_jacobians(),
             torque_rows=torque_rows,
@@ -231,11 +232,11 @@ class Horizon:
         return H, grad
 
     # ------------------------------------------------------------------ the task
-    def task(self, q, v, t, bias, displacements, joint: bool, cart: tuple, jref: tuple):
+    def task(self, q, v, t, bias, displacements, task: ReferenceTask):
         """What the task terms track this tick (:class:`~avoidance.terms.tasks.TaskTargets`)."""
         s, setup = self.s, self.setup
-        if joint:
-            q_ref, v_ref, a_ref = jref
+        if isinstance(task, JointTask):
+            q_ref, v_ref, a_ref = task
             e0 = capped(pin.difference(self.model, q, q_ref), s.max_joint_error)
             return joint_targets(
                 e0,
@@ -249,7 +250,7 @@ class Horizon:
             )
         J0, tool = self.J[0, 0].copy(), self.P[0, 0].copy()  # the buffers change next tick
         v_tool = J0 @ v
-        (p0, v0, acc0), knots, speeds = self._samples(t, cart)
+        (p0, v0, acc0), knots, speeds = self._samples(t, task)
         raw = p0 - tool
         e0 = capped(raw, s.max_task_error)
         knots = knots - (raw - e0)  # a far reference is dragged to within the cap
@@ -286,14 +287,14 @@ class Horizon:
             return rows
         return np.concatenate([rows, self.Jw[: self.N][:, self._turning]], axis=1)
 
-    def _samples(self, t: float, cart: tuple) -> tuple:
+    def _samples(self, t: float, task: ToolTask | PathTask) -> tuple:
         """Tool reference now ``(p, v, a)``, and its positions and velocities at the knots."""
-        x_ref, xd_ref, xdd_ref = cart
-        if x_ref is None:
+        if isinstance(task, PathTask):
             ref = self.setup.reference
             now = ref.sample(t)
             rows = [ref.sample(t + tk) for tk in self.tau]
             return now, np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+        x_ref, xd_ref, xdd_ref = task
         tau = self.tau[:, None]
         knots = x_ref + xd_ref * tau + 0.5 * xdd_ref * tau * tau
         return (x_ref, xd_ref, xdd_ref), knots, xd_ref + xdd_ref * tau

@@ -20,6 +20,7 @@ import pinocchio as pin
 from avoidance.stops import JointPath
 from controllers.online.single_step import kernels
 from controllers.online.single_step.tracked_plan import plan_stops
+from controllers.online.tick_tasks import JointTask, ReferenceTask, ToolTask
 
 __all__ = ["JointPlan", "PlanRequest", "answer", "predicted", "sampled_by_addition", "tracking"]
 
@@ -187,9 +188,8 @@ class PlanRequest(NamedTuple):
         ahead: The plan starts this much later (s), from the state predicted then.
         q: Measured configuration (rad), (nq,).
         v: Measured velocity (rad/s), (nv,).
-        kind: ``"path"`` (the controller's reference path), ``"tool"`` (``ref`` is the tool's
-            ``(x, xd, xdd)`` now, m, m/s, m/s^2) or ``"joint"`` (``ref`` is ``(q, v, a)``).
-        ref: The reference now, or ``()`` for ``"path"``.
+        task: What the plan tracks (:data:`~controllers.online.tick_tasks.ReferenceTask`): the
+            controller's reference path, or the tool's or the joints' reference now.
         base: ``seq`` of the plan tracked now (the prediction follows it), or -1.
     """
 
@@ -198,8 +198,7 @@ class PlanRequest(NamedTuple):
     ahead: float
     q: np.ndarray
     v: np.ndarray
-    kind: str
-    ref: tuple
+    task: ReferenceTask
     base: int
 
 
@@ -244,11 +243,12 @@ def answer(planner: Any, request: PlanRequest, plans: dict[int, JointPlan]) -> J
     q1, v1 = predicted(model, plans.get(request.base), request.q, request.v, request.t, ahead)
     kwargs: dict[str, Any] = dict(t=request.t + ahead, requested=request.t, check=False)
     args: tuple = (q1, v1)
-    if request.kind == "joint":
-        qr, vr, ar = request.ref
+    task = request.task
+    if isinstance(task, JointTask):  # the references carried to the plan's start
+        qr, vr, ar = task
         kwargs.update(q_ref=pin.integrate(model, qr, vr * ahead), v_ref=vr, a_ref=ar)
-    elif request.kind == "tool":
-        x, xd, xdd = request.ref
+    elif isinstance(task, ToolTask):
+        x, xd, xdd = task
         args += (x + xd * ahead + 0.5 * xdd * ahead * ahead, xd + xdd * ahead, xdd)
     plan = planner.plan(*args, **kwargs)
     if plan is not None:

@@ -80,6 +80,7 @@ from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step.controller import ReactiveAvoidance
 from controllers.online.single_step.pieces import checked_orientation
+from controllers.online.tick_tasks import ReferenceTask, TickInputs
 from robots.robot import Robot
 
 __all__ = ["HorizonAvoidance", "PlanMemory"]
@@ -247,9 +248,10 @@ class HorizonAvoidance(OnlineController):
             SolverFailure: in ``strict`` mode, when the QP fails.
         """
         started = perf_counter()
-        outcome, primary, state = self._solve(
-            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check, rung=True
+        inputs = self.inputs(
+            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
         )
+        outcome, primary, state = self._solve(inputs, rung=True)
         tau = self._apply(outcome, state)
         self._report_tick(outcome, primary, state, perf_counter() - started)
         return tau
@@ -277,9 +279,10 @@ class HorizonAvoidance(OnlineController):
         linearisation point and None comes back (``diagnostics`` says why).
         """
         started = perf_counter()
-        outcome, primary, state = self._solve(
-            q, v, (x_ref, xd_ref, xdd_ref), t, (q_ref, v_ref, a_ref), check
+        inputs = self.inputs(
+            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
         )
+        outcome, primary, state = self._solve(inputs)
         plan = None if outcome.level != "qp" else self._planned(outcome, state, requested, started)
         self._report_tick(outcome, primary, state, perf_counter() - started)
         return plan
@@ -291,23 +294,19 @@ class HorizonAvoidance(OnlineController):
         when, spent = state.t if requested is None else requested, perf_counter() - started
         return JointPlan.from_stages(state.t, state.q, state.v, self.horizon.h, a, when, spent)
 
-    def _solve(
-        self, q, v, cart, t, jref, check: bool, rung: bool = False
-    ) -> tuple[Outcome, str, TickState]:
+    def _solve(self, inputs: TickInputs, rung: bool = False) -> tuple[Outcome, str, TickState]:
         """The tick's state filled into the QP and the ladder descended.
 
         With the ``"single-step"`` rung when ``rung`` (a tick, not a plan for another
         controller's tick).
         """
-        args = self.inputs(q, v, *cart, t, *jref, check=check, sample=False)
-        q, v, t, joint, cart, jref = args
-        state = self.horizon.state(q, v, t, self.memory, joint, cart, jref)
+        q, v, t, task = inputs
+        state = self.horizon.state(q, v, t, self.memory, task)
         self.assembly.fill(state)
-        task = (joint, cart, jref) if rung else None
-        outcome, primary = self._descend(state, task)
+        outcome, primary = self._descend(state, task if rung else None)
         return outcome, primary, state
 
-    def _descend(self, state: TickState, task: tuple | None = None) -> tuple[Outcome, str]:
+    def _descend(self, state: TickState, task: ReferenceTask | None = None) -> tuple[Outcome, str]:
         """The fallback ladder: the QP, the single-step QP, the previous plan, the relaxed QP.
 
         The single-step QP on the measured state is tried when ``task`` (the tick's) is given;

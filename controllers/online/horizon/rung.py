@@ -28,6 +28,7 @@ from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
 from controllers.online.settings import SINGLE_STEP_BRAKING, LocalSettings, tick_settings
 from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.tick_tasks import PathTask, PlanAcceleration, ReferenceTask, ToolTask
 from robots.robot import Robot
 
 __all__ = ["SingleStepRung"]
@@ -65,13 +66,13 @@ class SingleStepRung:
         self.model, self.data = robot.model, robot.model.createData()
 
     def outcome(
-        self, state: TickState, task: tuple, result: SolveResult, has_plan: bool
+        self, state: TickState, task: ReferenceTask, result: SolveResult, has_plan: bool
     ) -> Outcome:
         """The rung's tick at the look-ahead QP's ``state`` .
 
         Args:
             state: The tick's state; its ``plan`` is the previous plan shifted to now.
-            task: ``(joint, cart, jref)`` of the tick's inputs.
+            task: What the tick's call asked to track.
             result: The look-ahead QP's failed solve (reported as the primary status).
             has_plan: Whether ``state.plan`` comes from a previous plan.
 
@@ -82,15 +83,12 @@ class SingleStepRung:
         ctl, q, v, t = self.controller, state.q, state.v, state.t
         if has_plan:
             ctl.set_braking_deceleration(self.plan_braking)
-            a_plan = state.plan[: len(v)]
-            tau = ctl.torque(q, v, t=t, q_ref=q, v_ref=v, a_ref=a_plan, check=False)
+            tau = ctl.track(PlanAcceleration(state.plan[: len(v)]), q, v, t)
         else:
             ctl.set_braking_deceleration(SINGLE_STEP_BRAKING)
-            joint, cart, (q_ref, v_ref, a_ref) = task
-            if joint:
-                tau = ctl.torque(q, v, t=t, q_ref=q_ref, v_ref=v_ref, a_ref=a_ref, check=False)
-            else:
-                tau = ctl.torque(q, v, *cart, t=t, check=False)
+            if isinstance(task, PathTask):  # the reference path, now
+                task = ToolTask(*ctl.reference.sample(t))
+            tau = ctl.track(task, q, v, t)
         d = ctl.diagnostics
         plan = state.plan.copy()
         plan[: len(v)] = pin.aba(self.model, self.data, q, v, tau)

@@ -232,10 +232,10 @@ class ReactiveAvoidance(OnlineController):
             SolverFailure: in ``strict`` mode, when the QP fails.
         """
         started = perf_counter()
-        q, v, t, joint, cart, jref = self.inputs(
+        inputs = self.inputs(
             q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=True
         )
-        return self.track(JointTask(*jref) if joint else ToolTask(*cart), q, v, t, started)
+        return self.track(inputs.task, inputs.q, inputs.v, inputs.t, started)
 
     def track(self, task: TickTask, q, v, t: float, started: float | None = None) -> np.ndarray:
         """Joint torques (N m), (nv,), for a typed ``task`` (:mod:`~.tick_tasks`) at ``(q, v)``.

@@ -53,7 +53,7 @@ from controllers.online.settings import (
 from controllers.online.setup import Setup
 from controllers.online.single_step.controller import ReactiveAvoidance
 from controllers.online.single_step.tracked_plan import TrackedPlan
-from controllers.online.tick_tasks import PlanAcceleration
+from controllers.online.tick_tasks import PathTask, PlanAcceleration, ReferenceTask, ToolTask
 from controllers.online.two_rate.planners import MODES, make_planner
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -246,21 +246,22 @@ class LocalAvoidance(OnlineController):
             SolverFailure: in ``strict`` mode, when the tick's QP fails.
         """
         started = perf_counter()
-        q, v, t, joint, cart, jref = self.inputs(
+        q, v, t, task = self.inputs(
             q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
         )
         k, self._now = self._k, t
         self._k += 1
         waited = self._collect(k)  # the plan due now first: the next is predicted along it
-        self._ask(k, q, v, t, cart, jref if joint else None)
+        self._ask(k, q, v, t, task)
         if not self.s.plan_latency:
             waited += self._collect(k)
         plan = self._plan_at(t)
         if plan is None:
             self._tracking_mode(False)
             self.tick.stop_plan = None
-            qr, vr, ar = jref
-            tau = self.tick.torque(q, v, *cart, t=t, q_ref=qr, v_ref=vr, a_ref=ar, check=False)
+            if isinstance(task, PathTask):  # the reference path, now
+                task = ToolTask(*self.reference.sample(t))
+            tau = self.tick.track(task, q, v, t)
             age = np.inf
         else:
             self._tracking_mode(True)
@@ -276,7 +277,7 @@ class LocalAvoidance(OnlineController):
         self._elapsed = elapsed
         return tau
 
-    def _ask(self, k: int, q, v, t: float, cart: tuple, jref: tuple | None) -> None:
+    def _ask(self, k: int, q, v, t: float, task: ReferenceTask) -> None:
         """Ask for a plan on the ticks it is due, to start ``plan_latency`` ticks on."""
         s = self.s
         if self.runner.realtime:
@@ -285,13 +286,8 @@ class LocalAvoidance(OnlineController):
         elif k % s.replan_ticks:
             return
         self._asked = k
-        kind, ref = "path", ()
-        if jref is not None:
-            kind, ref = "joint", jref
-        elif cart[0] is not None:
-            kind, ref = "tool", cart
         base = -1 if self.current_plan is None else self.current_plan.seq
-        request = PlanRequest(k, t, s.plan_latency * self.dt, q, v, kind, ref, base)
+        request = PlanRequest(k, t, s.plan_latency * self.dt, q, v, task, base)
         self.runner.submit(k + s.plan_latency, request)
 
     def _collect(self, k: int) -> float:

@@ -39,6 +39,7 @@ import numpy as np
 
 from controllers.online.horizon.plan import JointPlan, PlanRequest, answer
 from controllers.online.single_step.tracked_plan import PlanStops
+from controllers.online.tick_tasks import JointTask, PathTask, ReferenceTask, ToolTask
 
 __all__ = ["MODES", "Codec", "InlinePlanner", "WorkerPlanner", "make_planner"]
 
@@ -102,7 +103,7 @@ class Codec:
         planner: The :class:`~controllers.online.horizon.qp.HorizonAvoidance` both sides have.
     """
 
-    KINDS = ("path", "tool", "joint")
+    KINDS = (PathTask, ToolTask, JointTask)  # a request's task, by its index
 
     def __init__(self, planner: Any) -> None:
         model, hz = planner.model, planner.horizon
@@ -116,8 +117,9 @@ class Codec:
 
     def request(self, r: PlanRequest) -> bytes:
         """``r`` as bytes."""
-        head = np.array([r.seq, r.t, r.ahead, self.KINDS.index(r.kind), r.base], dtype=float)
-        return np.concatenate([head, r.q, r.v, *r.ref]).tobytes()
+        kind = self.KINDS.index(type(r.task))
+        head = np.array([r.seq, r.t, r.ahead, kind, r.base], dtype=float)
+        return np.concatenate([head, r.q, r.v, *r.task]).tobytes()
 
     def read_request(self, data: bytes) -> PlanRequest:
         """The :class:`~controllers.online.horizon.plan.PlanRequest` of ``data``."""
@@ -125,12 +127,12 @@ class Codec:
         nq, nv = self.nq, self.nv
         kind = self.KINDS[int(x[3])]
         q, v, rest = x[5 : 5 + nq], x[5 + nq : 5 + nq + nv], x[5 + nq + nv :]
-        ref: tuple = ()
-        if kind == "tool":
-            ref = (rest[:3], rest[3:6], rest[6:9])
-        elif kind == "joint":
-            ref = (rest[:nq], rest[nq : nq + nv], rest[nq + nv :])
-        return PlanRequest(int(x[0]), float(x[1]), float(x[2]), q, v, kind, ref, int(x[4]))
+        task: ReferenceTask = PathTask()
+        if kind is ToolTask:
+            task = ToolTask(rest[:3], rest[3:6], rest[6:9])
+        elif kind is JointTask:
+            task = JointTask(rest[:nq], rest[nq : nq + nv], rest[nq + nv :])
+        return PlanRequest(int(x[0]), float(x[1]), float(x[2]), q, v, task, int(x[4]))
 
     def plan(self, p: JointPlan) -> bytes:
         """``p`` as bytes."""
