@@ -237,9 +237,8 @@ def test_the_backup_law_carries_out_the_stop_it_verified(name):
         for k in range(int(check.duration / 1e-3) + 40):
             qk, vk = plant.state()
             M = pin.crba(m, d, qk)
-            tau, _ = gate._backup_command(
-                qk, vk, k * 1e-3, np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(m, d, qk, vk)
-            )
+            M, h = np.triu(M) + np.triu(M, 1).T, pin.nonLinearEffects(m, d, qk, vk)
+            tau, _ = gate.law.command(check, qk, vk, k * 1e-3, M, h)
             assert np.all(np.abs(tau) < robot.effort_limit * (1 - 1e-9)), (k, tau)
             plant.step(tau, 1e-3)
             lowest = min(

@@ -44,17 +44,16 @@ from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
 from avoidance.qp import Assembly, Block, RelaxedProblem, Variables
 from avoidance.qp.active_set import default_workspace
-from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, UNCONSTRAINED, WorkspaceFactory
+from avoidance.qp.workspace import SOLVED, WorkspaceFactory
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
-from controllers.online.fallback import accept, brake_torque, failure, relaxed_step
 from controllers.online.frames import PointFrames
 from controllers.online.observer import make_observer
 from controllers.online.predictor import make_predictor
-from controllers.online.report import TickFigures
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step import kernels
+from controllers.online.single_step.answer import CHECKED, answer
 from controllers.online.single_step.fill import FusedFill
 from controllers.online.single_step.gate import Gatekeeper
 from controllers.online.single_step.pieces import (
@@ -68,9 +67,6 @@ from robots.robot import Robot
 from robots.validate import as_scalar
 
 __all__ = ["ReactiveAvoidance"]
-
-_CHECKED = (SOLVED_INACCURATE, 7, 8)  # inaccurate, iteration or time limit: used if rows hold
-_TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holding every row
 
 
 class ReactiveAvoidance(OnlineController):
@@ -262,7 +258,7 @@ class ReactiveAvoidance(OnlineController):
         else:
             t4 = t3  # no update: the unconstrained answer's time counts as the solve's
         t5 = perf_counter()
-        tau, t6 = self._answer(result, M, h, v, started, (rows_on, nearest, task_error))
+        tau, t6 = answer(self, result, M, h, v, started, (rows_on, nearest, task_error))
         if self.gatekeeper is not None:
             tau, self.acceleration = _gated(self, q, v, t, tau, M, h)
             t6 = perf_counter()
@@ -272,99 +268,11 @@ class ReactiveAvoidance(OnlineController):
             self.sensing.applied(tau)
         return tau
 
-    def _answer(self, result, M, h, v, started: float, tick: tuple) -> tuple[np.ndarray, float]:
-        """The tick's torque and figures: the QP's answer, or the fallback's; and its end time.
-
-        A *solved* answer is trusted to OSQP's tolerance, the unconstrained optimum as it is
-        (its rows were checked exactly); any other usable one is checked row by row
-        (:func:`~controllers.online.fallback.accept`). ``tick`` is ``(rows on, nearest
-        distance, task error)``.
-        """
-        rows_on, nearest, task_error = tick
-        trusted = result.status in _TRUSTED
-        if trusted:
-            ok, violation, bad = True, result.primal_residual / self.s.violation_tolerance, ()
-        else:
-            ok, violation, bad = accept(result, self.assembly, usable=_CHECKED)
-        if not ok:
-            tau, step, primary = self._fall_back(result, violation, bad, M, h, v)
-            level = self._count(step.level)
-            t6 = perf_counter()
-            figures = TickFigures(
-                status=level,
-                fallback=step.level,
-                osqp_status=step.result.name,
-                primary_status=primary,
-                iterations=step.iterations,
-                solve_time=step.solve_time,
-                update_time=result.update_time,
-                tick_time=t6 - started,
-                violation=step.violation,
-                inaccurate=1,
-                rows_on=rows_on,
-                rows_binding=0,
-                min_distance=nearest,
-                task_error=task_error,
-                conflicts=step.conflicts,
-                pair_state=self.fill.state,
-            )
-            self._store(figures)
-            return tau, t6
-        tau = np.empty(self.n)
-        binding = self.fill.finish(M, result.x, h, result.y, tau)
-        self.acceleration = result.x
-        self.failures["qp"] += 1
-        self.ticks += 1
-        t6 = perf_counter()
-        figures = TickFigures(
-            status=0,
-            fallback="qp",
-            osqp_status=result.name,
-            primary_status="",
-            iterations=result.iterations,
-            solve_time=result.solve_time,
-            update_time=result.update_time,
-            tick_time=t6 - started,
-            violation=violation,
-            inaccurate=0 if trusted else 1,
-            rows_on=rows_on,
-            rows_binding=binding,
-            min_distance=nearest,
-            task_error=task_error,
-            conflicts=(),
-            pair_state=self.fill.state,
-        )
-        self._store(figures)
-        return tau, t6
-
     def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Every frame's terms from one Pinocchio pass; ``(M, h)`` (M's upper triangle set)."""
         self.frames.update(q, v, kernels)
         model, data = self.model, self.data
         return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
-
-    def _fall_back(self, result, worst: float, bad: list, M, h, v) -> tuple:
-        """The relaxed QP, then the brake; returns ``(tau, outcome, why the QP was not used)``."""
-        why = result.name
-        if result.finite and result.status != -1:
-            why = f"{result.name}, rows missed by {worst:.3g} tolerances"
-        self.workspace.warm_start(self._zero, np.zeros(self.n_rows))  # no stale start after it
-        M = np.triu(M) + np.triu(M, 1).T  # Pinocchio's CRBA: the upper triangle
-        self.assembly.relaxed_from_data()
-        step = relaxed_step(self.relaxed, self.assembly)
-        if self.strict:  # the rows missed, or with no answer to check those that give way
-            raise failure(why, result, self.assembly, bad, step.conflicts)
-        step = step._replace(
-            iterations=result.iterations + step.result.iterations,
-            solve_time=result.solve_time + step.result.solve_time,
-        )
-        if step.x is not None:
-            tau = M @ step.x + h
-        else:
-            tau = brake_torque(M, h, v, self.s.brake_gain, np.full(self.n, np.inf))
-        tau = np.clip(tau, -self.torque_limit, self.torque_limit)
-        self.acceleration = np.linalg.solve(M, tau - h)
-        return tau, step, why
 
 
 def _warm_up(ctl: ReactiveAvoidance) -> None:
@@ -421,7 +329,7 @@ def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: Reactiv
         a,
         workspace=workspace,
         slack_unit=1.0,
-        usable=(SOLVED, *_CHECKED),
+        usable=(SOLVED, *CHECKED),
         conflict_tolerance=s.violation_tolerance,
         eps_abs=s.eps,
         eps_rel=s.eps,

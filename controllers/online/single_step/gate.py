@@ -16,8 +16,8 @@ order:
 
 The first that holds is the new *backup*: its torque is sent, and its stop is kept. When none
 holds, the tick sends the backup's own command instead (``diagnostics["command"]`` is
-``"backup"``): the kept stop, tracked by computed torque (the stop's velocity change over
-the period, with the model at the period's middle: the mean the held torque must give) and a
+``"backup"``): the kept stop, tracked by computed torque (:mod:`.backup`: the stop's velocity change
+over the period, with the model at the period's middle: the mean the held torque must give) and a
 PD law (``stop_kp``, ``stop_kv``), or the plain brake (:mod:`avoidance.stops.brake`) when
 that is the backup.
 
@@ -59,7 +59,7 @@ import pinocchio as pin
 
 from avoidance.collision import CapsulePairs
 from avoidance.stops import JointPath, StopCheck, StopVerifier
-from avoidance.stops.brake import plain_brake_torque, roll_out_brake
+from avoidance.stops.brake import roll_out_brake
 from avoidance.stops.cover import Cover, capsule_cover
 from avoidance.stops.kernels import (
     acceleration_of,
@@ -68,10 +68,10 @@ from avoidance.stops.kernels import (
     row_sums,
     symmetric,
 )
-from avoidance.stops.scaling import profile_at
 from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
+from controllers.online.single_step.backup import BackupLaw
 from controllers.online.single_step.tracked_plan import TrackedPlan, offset_stop
 
 __all__ = ["GateFigures", "Gatekeeper"]
@@ -154,6 +154,8 @@ class Gatekeeper:
         self.model, self.dt, self.s = model, setup.dt, s
         self.limit = np.minimum(setup.torque_limit, 1e30)
         self.kp, self.kv = s.stop_kp, s.stop_kv
+        #: The backup's own command (:class:`~.backup.BackupLaw`).
+        self.law = BackupLaw(model, self.verifier.data, setup.dt, self.limit, s)
         self._flat = frames.model.nq == frames.model.nv
         n = frames.model.nv
         self._L, self._M = np.zeros((n, n)), np.zeros((n, n))
@@ -197,7 +199,7 @@ class Gatekeeper:
             ver.clearance.along(path, s, P, lambda x: x, -1e9)
             ver.clearance.far_bound(s, np.zeros((n, 3)), np.zeros((ver.points, 1)), zero)
             self.backup = check._replace(beta=max(check.beta, 1.0))
-            self._backup_command(q, v, 0.0, M, h)
+            self.law.command(self.backup, q, v, 0.0, M, h)
         acceleration_of(M, h, h, self._L, np.zeros(n))
         row_sums(M, self.row_sums)
         z, R = np.zeros(n), ver.levers
@@ -284,7 +286,7 @@ class Gatekeeper:
             self._keep(check, "qp")
             return tau, a.copy()
         symmetric(M, self._M)
-        out = self._backup_command(q, v, t, self._M, h)
+        out = self.law.command(self.backup, q, v, t, self._M, h)
         self._keep(self.backup, "backup")
         return out
 
@@ -371,44 +373,3 @@ class Gatekeeper:
         )
         self.backup = brake if brake.clearance > line.clearance else line
         self.anchor = min(self.s.safety_distance, self.backup.clearance)
-
-    def _midway(self, q, v, a, M, h):
-        """``M`` and ``h`` at the middle of the period ``a`` is held over (the plant's mean).
-
-        The torque is held while the state moves: taken at the period's middle, the model's
-        mass matrix and bias give the acceleration asked on average over it, not only at its
-        start. The observer's estimate stays in ``h``.
-        """
-        half = 0.5 * self.dt
-        q_mid = (
-            q + half * (v + 0.5 * half * a)
-            if self._flat
-            else pin.integrate(self.model, q, half * (v + 0.5 * half * a))
-        )
-        v_mid = v + half * a
-        d = self.verifier.data
-        h_model = pin.nonLinearEffects(self.model, d, q, v)
-        M_mid = pin.crba(self.model, d, q_mid)
-        M_mid = np.triu(M_mid) + np.triu(M_mid, 1).T
-        h_mid = pin.nonLinearEffects(self.model, d, q_mid, v_mid) + (h - h_model)
-        return M_mid, h_mid
-
-    def _reference(self, b: StopCheck, e: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The stop ``b``'s configuration, velocity and acceleration ``e`` s after its start."""
-        s, sd, sdd = profile_at(b.beta, e) if b.beta > 0.0 else (0.0, 0.0, 0.0)
-        q_r, qd, qdd = b.path.state(self.model, s)  # at rest: the configuration held
-        return q_r, qd * sd, qd * sdd + qdd * sd * sd
-
-    def _backup_command(self, q, v, t: float, M, h) -> tuple[np.ndarray, np.ndarray]:
-        """The backup's torque now and its acceleration (N m, rad/s^2); ``M`` symmetric."""
-        b = self.backup
-        if b.kind == "brake":
-            tau = plain_brake_torque(M, h, v, self.s.plain_brake_gain, self.limit)
-            return tau, np.linalg.solve(M, tau - h)
-        e, dt = t - b.start, self.dt
-        q_r, v_r, _ = self._reference(b, e)
-        _, v_next, _ = self._reference(b, e + dt)
-        a = (v_next - v_r) / dt + self.kp * pin.difference(self.model, q, q_r) + self.kv * (v_r - v)
-        M, h = self._midway(q, v, a, M, h)
-        tau = np.clip(M @ a + h, -self.limit, self.limit)
-        return tau, np.linalg.solve(M, tau - h)
