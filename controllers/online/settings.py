@@ -100,16 +100,13 @@ class LocalSettings:
             form's own 5 m/s^2 would hold the arm back from a plan it can follow. Without a
             plan the tick's rows are the single-step form's.
         braking_share: The share of the torque limits' deceleration the tick's braking row
-            counts on (:class:`ReactiveSettings`'s). 0.8: the plan brakes in time, so the tick
-            may count on more than the single-step form's 0.5 (which holds the tick back from
-            the plan: Fig 4.8 0.52 mm, and a folding planar arm, 53737/line, 0.19 mm into the
-            wall), and the fifth it leaves over is the margin for a plant heavier than the
-            model (1.0 lets a CRS arm 20 % heavier than its model 0.23 mm into the wall,
-            5729054/line; on a plant up to a fraction ``e`` heavier, use at most ``1/(1+e)``).
+            counts on (:class:`ReactiveSettings`'s): more than the single-step form's, as the
+            plan brakes in time; the rest is the margin for a plant heavier than the model (on
+            a plant up to a fraction ``e`` heavier, use at most ``1/(1+e)``). Why 0.8: the
+            CHANGELOG.
         planner_polish: OSQP's polishing in :class:`~controllers.LocalAvoidance`'s plans (``polish``
-            is :class:`~controllers.online.horizon.qp.HorizonAvoidance`'s own). Off by default: the
-            tick's hard rows hold the plan's safety, the deviations are the same to the micrometre
-            on every scenario, and the Panda's plan takes 2.6 ms instead of 4.3.
+            is :class:`~controllers.online.horizon.qp.HorizonAvoidance`'s own). Off by default:
+            the tick's hard rows hold the plan's safety, and a plan is faster without it.
         disturbance_bandwidth: Bandwidth of the tick's disturbance observer (rad/s,
             :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
             look-ahead QP alone (:class:`~controllers.online.horizon.qp.HorizonAvoidance`) has none.
@@ -232,11 +229,10 @@ class ReactiveSettings:
             ``check_tolerance``).
         disturbance_bandwidth: Bandwidth of the disturbance observer (rad/s,
             :mod:`~controllers.online.observer`): the joint torque the model does not explain,
-            estimated and compensated in the torque and the torque rows; 0: off. 150 (a 7 ms
-            lag): on the mismatched plant the rows then see the friction of an arm that speeds
-            up in time to brake for it (at 50, 3 of 150 random CRS cases of the no-penetration
-            property went in with the look-ahead form, up to 9.5 mm; at 150, 1 by 0.7 mm), and
-            the deviations stay within the mismatch bounds (``benchmarks/robustness.py``).
+            estimated and compensated in the torque and the torque rows; 0: off. 150 is a 7 ms
+            lag; with a known ``state_delay`` it can be faster (600 on the mismatched plant,
+            ``benchmarks/falsify.py``). The figures behind both: the CHANGELOG and
+            ``benchmarks/results/robustness.md``.
         disturbance_limit: Bound on that estimate, as a fraction of each joint's torque limit.
         unconstrained_first: Try the cost's own minimum before OSQP: when it holds every row it
             is the QP's answer exactly (every multiplier 0; ``diagnostics["osqp_status"]`` is
