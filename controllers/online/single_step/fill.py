@@ -47,6 +47,49 @@ def _record(dtype: np.dtype, **values: float) -> np.ndarray:
     return out
 
 
+def _kernel_constants(s: ReactiveSettings, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' constants as their named records: the pairs' and the QP's."""
+    a0, a1 = s.barrier_gains
+    b, w = s.braking_deceleration, s.nullspace_weight
+    pc = _record(
+        kernels.PAIR_CONSTANTS,
+        c0=a0 * a1,
+        c1=a0 + a1,
+        dt=dt,
+        safety=s.safety_distance,
+        brake_b=b,
+        brake_share=s.braking_share / braking_peak(a0 * a1, a0 + a1),
+        brake_k=s.braking_gain,
+        look_ahead=s.activation_time,
+        activation=s.activation_distance,
+    )
+    qc = _record(
+        kernels.QP_CONSTANTS,
+        w_damp=w * s.nullspace_damping,
+        w_grad=w * s.nullspace_gain,
+        w_posture=w * s.posture_gain,
+        influence=s.influence_distance,
+        b0=s.joint_barrier_gains[0],
+        b1=s.joint_barrier_gains[1],
+        inv_dt=1.0 / dt,
+        binding=BINDING,
+    )
+    return pc, qc
+
+
+def _static_walls(setup: Setup, n_pairs: int, radii: np.ndarray) -> tuple:
+    """The walls' normals (o, 3) and offsets grown by each point's radius (m, (m, o)).
+
+    Static walls only, the common case: the pair terms are a few products. Else ``(None,
+    None)``.
+    """
+    obstacles = setup.obstacles
+    if not (n_pairs and all(isinstance(ob, Wall) and not ob.moving for ob in obstacles)):
+        return None, None
+    offsets = np.array([ob.offset for ob in obstacles])
+    return np.array([ob.normal for ob in obstacles]), offsets[None, :] + radii[:, None]
+
+
 class FusedFill:
     """The kernels' data for one controller (see the module docstring).
 
@@ -96,13 +139,13 @@ class FusedFill:
         self.joints = np.zeros((2, n))  # the joints' acceleration bounds (rad/s^2)
         self.brake_last = np.zeros(Pn)  # the last tick's b (m/s^2; 0: none yet)
         self.last_time = -np.inf  # the last tick's time (s)
-        self._constants(s)
+        self.pc, self.qc = _kernel_constants(s, setup.dt)
         bound = np.minimum(setup.torque_limit, OSQP_INFINITY)  # no limit: OSQP's infinity
         self.torque_bounds = np.array([-bound, bound])
         self.limits = np.array([setup.q_min, setup.q_max, setup.v_max])
         self.flat = bool(setup.robot.model.nq == n)  # position limits apply
         self.axis_w2 = setup.axis_weights * setup.axis_weights
-        self._static_walls(setup)
+        self.walls, self.wall_offsets = _static_walls(setup, self.n_pairs, frames.radii)
 
     def _layout(self, asm: Assembly, n: int, Pn: int) -> None:
         """Where the kernels write in ``A.data``; the pieces they do not fill (extras).
@@ -151,33 +194,6 @@ class FusedFill:
                 cost.fill(state, H, q)
             asm.P.data += H[self.p_rows, self.p_cols]
             asm.linear += q
-
-    def _constants(self, s: ReactiveSettings) -> None:
-        a0, a1 = s.barrier_gains
-        b, w, dt = s.braking_deceleration, s.nullspace_weight, self.setup.dt
-        self.pc = _record(
-            kernels.PAIR_CONSTANTS,
-            c0=a0 * a1,
-            c1=a0 + a1,
-            dt=dt,
-            safety=s.safety_distance,
-            brake_b=b,
-            brake_share=s.braking_share / braking_peak(a0 * a1, a0 + a1),
-            brake_k=s.braking_gain,
-            look_ahead=s.activation_time,
-            activation=s.activation_distance,
-        )
-        self.qc = _record(
-            kernels.QP_CONSTANTS,
-            w_damp=w * s.nullspace_damping,
-            w_grad=w * s.nullspace_gain,
-            w_posture=w * s.posture_gain,
-            influence=s.influence_distance,
-            b0=s.joint_barrier_gains[0],
-            b1=s.joint_barrier_gains[1],
-            inv_dt=1.0 / dt,
-            binding=BINDING,
-        )
 
     def _point_pairs(self, t: float) -> None:
         """The (point, obstacle) pairs' terms, the first ``point_pairs`` entries."""
@@ -240,15 +256,6 @@ class FusedFill:
         a tick that tracks the reference itself (:class:`~controllers.LocalAvoidance`).
         """
         self.pc["brake_b"] = b
-
-    def _static_walls(self, setup: Setup) -> None:
-        """Static walls only: the pair terms are a few products (the common case)."""
-        obstacles = setup.obstacles
-        self.walls = None
-        if self.n_pairs and all(isinstance(ob, Wall) and not ob.moving for ob in obstacles):
-            self.walls = np.array([ob.normal for ob in obstacles])
-            offsets = np.array([ob.offset for ob in obstacles])
-            self.wall_offsets = offsets[None, :] + self.frames.radii[:, None]
 
     def pairs(self, t: float, M: np.ndarray, h: np.ndarray) -> tuple[int, float]:
         """Every pair's terms and row bound; returns (rows on, nearest in m).
