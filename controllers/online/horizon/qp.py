@@ -63,15 +63,21 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle, Point
 from avoidance.paths import Path
-from avoidance.qp import Assembly, RelaxedProblem, WorkspaceFactory
-from avoidance.qp.active_set import ActiveSetWorkspace, default_workspace
+from avoidance.qp import Assembly, WorkspaceFactory
+from avoidance.qp.active_set import default_workspace
 from avoidance.qp.tick_state import TickState
-from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE
+from avoidance.qp.workspace import SOLVED
 from avoidance.terms.orientation import Orientation
 from controllers.online.base import OnlineController
-from controllers.online.fallback import Outcome, accept, brake_torque, failure, relaxed_step
+from controllers.online.fallback import Outcome, brake_torque
 from controllers.online.horizon.geometry import with_plan_geometry
 from controllers.online.horizon.knots import Horizon
+from controllers.online.horizon.ladder import (
+    descend,
+    exact_workspace,
+    osqp_options,
+    relaxed_problem,
+)
 from controllers.online.horizon.pieces import horizon_pieces
 from controllers.online.horizon.plan import JointPlan
 from controllers.online.horizon.rung import SingleStepRung
@@ -80,12 +86,10 @@ from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step.controller import ReactiveAvoidance
 from controllers.online.single_step.pieces import checked_orientation
-from controllers.online.tick_tasks import ReferenceTask, TickInputs
+from controllers.online.tick_tasks import TickInputs
 from robots.robot import Robot
 
 __all__ = ["HorizonAvoidance", "PlanMemory"]
-
-_SLACK_UNIT = 1e-4  # m: the relaxed fallback's slacks are solved in units of 0.1 mm
 
 
 @dataclass
@@ -182,10 +186,10 @@ class HorizonAvoidance(OnlineController):
         costs, rows = self.pieces()
         a0 = self.horizon.a[0]
         self.assembly = Assembly(self.horizon.variables, costs, rows, relaxed_block=a0)
-        options = _osqp_options(self.s)
+        options = osqp_options(self.s)
         self.workspace = workspace(self.assembly.P, self.assembly.A, role="main", **options)
-        self.relaxed = _relaxed_problem(self.assembly, a0, workspace, self.s, options)
-        self.exact = _exact_workspace(self.assembly, self.horizon)
+        self.relaxed = relaxed_problem(self.assembly, a0, workspace, self.s, options)
+        self.exact = exact_workspace(self.assembly, self.horizon)
         self.memory = PlanMemory()
         self._y: np.ndarray | None = None
 
@@ -303,52 +307,8 @@ class HorizonAvoidance(OnlineController):
         q, v, t, task = inputs
         state = self.horizon.state(q, v, t, self.memory, task)
         self.assembly.fill(state)
-        outcome, primary = self._descend(state, task if rung else None)
+        outcome, primary = descend(self, state, task if rung else None)
         return outcome, primary, state
-
-    def _descend(self, state: TickState, task: ReferenceTask | None = None) -> tuple[Outcome, str]:
-        """The fallback ladder: the QP, the single-step QP, the previous plan, the relaxed QP.
-
-        The single-step QP on the measured state is tried when ``task`` (the tick's) is given;
-        then its own ladder ends the descent. Last comes the brake.
-        """
-        asm, ws = self.assembly, self.workspace
-        D = asm.scale
-        data = Px, q, Ax, lower, upper = asm.data()
-        ws.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
-        ws.warm_start(x=state.plan / D)
-        result = ws.solve()
-        ok, worst, bad = accept(result, asm, usable=(SOLVED, SOLVED_INACCURATE))
-        if not ok and self.exact is not None:  # OSQP stalled: the same QP by DAQP
-            result, (ok, worst, bad) = _exactly(self.exact, asm, data, result, (ok, worst, bad))
-        self._y = np.array(result.y) if ok else None
-        if ok:
-            return Outcome(
-                "qp",
-                np.array(result.x) * D,
-                result,
-                worst,
-                (),
-                result.iterations,
-                result.solve_time,
-            ), ""
-        primary = result.name
-        if bad:
-            primary += ", but rows missed: " + ", ".join(asm.row_name(r) for r in bad[:3])
-        if self.strict:
-            raise failure(primary, result, asm, bad)
-        if task is not None and self.rung is not None:
-            return self.rung.outcome(state, task, result, self.memory.plan is not None), primary
-        if self.memory.plan is not None:
-            miss, _ = asm.worst_miss(state.plan / D)
-            if miss <= 1.0:
-                return Outcome(
-                    "previous", state.plan, result, miss, (), result.iterations, result.solve_time
-                ), primary
-        step = relaxed_step(self.relaxed, asm)
-        iterations = result.iterations + step.result.iterations
-        solve_time = result.solve_time + step.result.solve_time
-        return step._replace(iterations=iterations, solve_time=solve_time), primary
 
     def _apply(self, outcome: Outcome, state: TickState) -> np.ndarray:
         """The torque of the level reached, and the memory the next tick starts from."""
@@ -401,64 +361,3 @@ class HorizonAvoidance(OnlineController):
         cost ascends.
         """
         return self.horizon.clearance(self.robot.check_configuration(q), t)
-
-
-def _osqp_options(s: LocalSettings) -> dict[str, Any]:
-    """The look-ahead QP's OSQP settings."""
-    return dict(
-        eps_abs=s.eps_abs,
-        eps_rel=s.eps_rel,
-        max_iter=s.max_iter,
-        polishing=s.polish,
-        warm_starting=True,
-        adaptive_rho=True,
-        rho=s.rho,
-        adaptive_rho_interval=s.adaptive_rho_interval,
-        check_termination=10,
-    )
-
-
-def _relaxed_problem(assembly, a0, workspace, s: LocalSettings, options: dict) -> RelaxedProblem:
-    """The relaxed fallback QP on the first stage ``a0``.
-
-    It is tiny and feasible by construction: its own tolerances, and OSQP's infeasibility test
-    all but off (deep inside a wall the slacks are huge, and the default tolerances then
-    mistake slow progress for a certificate of infeasibility).
-    """
-    options = dict(options, polishing=False, eps_abs=1e-7, eps_rel=1e-7, max_iter=2000)
-    options.update(eps_prim_inf=1e-12, eps_dual_inf=1e-12)
-    return RelaxedProblem(
-        assembly,
-        a0,
-        workspace=workspace,
-        slack_unit=_SLACK_UNIT,
-        usable=(SOLVED,),
-        conflict_tolerance=s.check_tolerance,
-        **options,
-    )
-
-
-def _exact_workspace(assembly: Assembly, horizon: Horizon) -> ActiveSetWorkspace | None:
-    """DAQP on the look-ahead QP when it holds the geometry's slots, else None.
-
-    OSQP stalls on those rows where the arm presses on an obstacle: 7,550 iterations on the
-    Panda pressed on a table, where DAQP took 10, in 11 ms.
-    """
-    if horizon.geometry is None:
-        return None
-    return ActiveSetWorkspace(assembly.P, assembly.A, role="exact")
-
-
-def _exactly(
-    exact: ActiveSetWorkspace, asm: Assembly, data: tuple, result: Any, checked: tuple
-) -> tuple:
-    """The QP of ``data`` (``asm.data()``'s) by DAQP where OSQP's ``result`` was not accepted.
-
-    Returns DAQP's ``(result, accept(...))`` if accepted (the QP's answer, level ``"qp"``), else
-    OSQP's ``result`` and ``checked``.
-    """
-    Px, q, Ax, lower, upper = data
-    exact.update(q=q, l=lower, u=upper, Px=Px, Ax=Ax)
-    second = exact.solve()
-    again = accept(second, asm, usable=(SOLVED, SOLVED_INACCURATE))
-    return (second, again) if again[0] else (result, checked)
