@@ -21,13 +21,14 @@ from avoidance.points import PointSet
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Variables
 from avoidance.terms.nullspace import clearance_criterion, clearance_gradient
-from avoidance.terms.orientation import Orientation, with_orientation
+from avoidance.terms.orientation import Orientation
 from avoidance.terms.pairs import knot_pairs, pair_terms
-from avoidance.terms.tasks import capped, cartesian_targets, goals_clear_of, joint_targets, pd_decay
+from avoidance.terms.tasks import pd_decay
 from controllers.online.horizon.geometry import PlanGeometry
+from controllers.online.horizon.targets import knot_targets
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
-from controllers.online.tick_tasks import JointTask, PathTask, ReferenceTask, ToolTask
+from controllers.online.tick_tasks import ReferenceTask
 
 __all__ = ["Horizon"]
 
@@ -109,7 +110,7 @@ class Horizon:
                 activation=s.activation_distance,
                 look_ahead=self.tau[-1] + s.braking_time,
             )
-        targets = self.task(q, v, t, bias[0], displacements, task)
+        targets = knot_targets(self, q, v, t, bias[0], displacements, task)
         return TickState(
             q=q,
             v=v,
@@ -231,70 +232,9 @@ class Horizon:
             grad += np.einsum("m,mj,mjn->n", dH, g[0], J[1:])
         return H, grad
 
-    # ------------------------------------------------------------------ the task
-    def task(self, q, v, t, bias, displacements, task: ReferenceTask):
-        """What the task terms track this tick (:class:`~avoidance.terms.tasks.TaskTargets`)."""
-        s, setup = self.s, self.setup
-        if isinstance(task, JointTask):
-            q_ref, v_ref, a_ref = task
-            e0 = capped(pin.difference(self.model, q, q_ref), s.max_joint_error)
-            return joint_targets(
-                e0,
-                v_ref - v,
-                v_ref,
-                a_ref,
-                setup.joint_kp,
-                setup.joint_kv,
-                self.tau,
-                self._decay_joint,
-            )
-        J0, tool = self.J[0, 0].copy(), self.P[0, 0].copy()  # the buffers change next tick
-        v_tool = J0 @ v
-        (p0, v0, acc0), knots, speeds = self._samples(t, task)
-        raw = p0 - tool
-        e0 = capped(raw, s.max_task_error)
-        knots = knots - (raw - e0)  # a far reference is dragged to within the cap
-        x_star = acc0 + setup.kv * (v0 - v_tool) + setup.kp * e0
-        if s.horizon == 1:  # reactive: the knot follows the PD command x_star exactly
-            tau = self.tau[:, None]
-            knots = tool + v_tool * tau + 0.5 * x_star * tau * tau
-            speeds = v_tool + x_star * tau
-        clearance = s.safety_distance + self.tool_radius
-        goals, speeds = goals_clear_of(knots, speeds, setup.obstacles, t + self.tau, clearance)
-        targets = cartesian_targets(
-            tool,
-            J0,
-            bias,
-            setup.axis_weights,
-            x_star,
-            self.P[1:, 0].copy(),
-            self.J[1:, 0].copy(),
-            displacements,
-            goals,
-            speeds,
-            p0,
-        )
-        if self.orientation is None:
-            return targets
-        times = t + np.concatenate([[0.0], self.tau])
-        frames = (self.R, self.Jw, self._drift, v, times, displacements)
-        return with_orientation(targets, self.orientation, *frames)  # it copies what it keeps
-
     def _nullspace_jacobians(self) -> np.ndarray:
         """The task rows whose null space the gradient projection acts in, per stage."""
         rows = self.J[: self.N, 0][:, list(self.setup.task_axes)]
         if self.orientation is None:
             return rows
         return np.concatenate([rows, self.Jw[: self.N][:, self._turning]], axis=1)
-
-    def _samples(self, t: float, task: ToolTask | PathTask) -> tuple:
-        """Tool reference now ``(p, v, a)``, and its positions and velocities at the knots."""
-        if isinstance(task, PathTask):
-            ref = self.setup.reference
-            now = ref.sample(t)
-            rows = [ref.sample(t + tk) for tk in self.tau]
-            return now, np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
-        x_ref, xd_ref, xdd_ref = task
-        tau = self.tau[:, None]
-        knots = x_ref + xd_ref * tau + 0.5 * xdd_ref * tau * tau
-        return (x_ref, xd_ref, xdd_ref), knots, xd_ref + xdd_ref * tau
