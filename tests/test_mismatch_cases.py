@@ -24,8 +24,13 @@ past the witness) and the look-ahead form 0.084 mm (``crs_mismatch_local_case_2.
 a stop decelerates the arm the disturbance ramps (the friction, 0.5 N m s/rad at 220 rad/s^2),
 and the estimate followed it 3.2 periods behind, 0.28 N m off on the CRS arm's light, coupled
 elbow: 70 rad/s^2 there, and the heavier arm did 0.74 of a 15 ms stop's deceleration and
-overshot its end. Within the margin the docs state for the mismatched plant
-(``MISMATCH_MARGIN``, 2 mm) both hold, and that is an ordinary test.
+overshot its end. The wider Panda search then found the look-ahead form 0.43 mm in
+(``panda_mismatch_local_case.toml``) from a start the witness keeps only 0.048 mm clear: the
+first backup, the brake rolled out on the heavier plant, goes 2.7 mm in, the gate sends it
+throughout, and the arm carried out by the observer at 600 rad/s and the predicted state ends
+0.48 mm deeper than the witness's brake (the observer at 150, the late state as it is). Within
+the margin the docs state for the mismatched plant (``MISMATCH_MARGIN``, 2 mm) all three hold,
+and that is an ordinary test.
 """
 
 from __future__ import annotations
@@ -83,7 +88,11 @@ def test_untold_the_delay_the_first_case_goes_in():
     assert _run("crs_mismatch_reactive_case", "reactive", stop_model_error=0.2) < -1e-3
 
 
-LAGGED = [("crs_mismatch_reactive_case_3", "reactive"), ("crs_mismatch_local_case_2", "local")]
+LAGGED = [
+    ("crs_mismatch_reactive_case_3", "reactive"),
+    ("crs_mismatch_local_case_2", "local"),
+    ("panda_mismatch_local_case", "local"),
+]
 
 
 @pytest.mark.parametrize(("name", "form"), LAGGED)
