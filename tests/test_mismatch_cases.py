@@ -25,11 +25,12 @@ a stop decelerates the arm the disturbance ramps (the friction, 0.5 N m s/rad at
 and the estimate followed it 3.2 periods behind, 0.28 N m off on the CRS arm's light, coupled
 elbow: 70 rad/s^2 there, and the heavier arm did 0.74 of a 15 ms stop's deceleration and
 overshot its end. The wider Panda search then found the look-ahead form 0.43 mm in
-(``panda_mismatch_local_case.toml``) from a start the witness keeps only 0.048 mm clear: the
+(``panda_mismatch_local_case.toml``; the single-step form 0.28 mm from another,
+``panda_mismatch_reactive_case.toml``) from a start the witness keeps only 0.048 mm clear: the
 first backup, the brake rolled out on the heavier plant, goes 2.7 mm in, the gate sends it
 throughout, and the arm carried out by the observer at 600 rad/s and the predicted state ends
 0.48 mm deeper than the witness's brake (the observer at 150, the late state as it is). Within
-the margin the docs state for the mismatched plant (``MISMATCH_MARGIN``, 2 mm) all three hold,
+the margin the docs state for the mismatched plant (``MISMATCH_MARGIN``, 2 mm) all four hold,
 and that is an ordinary test.
 """
 
@@ -92,6 +93,7 @@ LAGGED = [
     ("crs_mismatch_reactive_case_3", "reactive"),
     ("crs_mismatch_local_case_2", "local"),
     ("panda_mismatch_local_case", "local"),
+    ("panda_mismatch_reactive_case", "reactive"),
 ]
 
 
