@@ -40,7 +40,7 @@ The argument. A stop is kept only when verified; the backup's command follows it
 it leads to lies on a stop that is still verified (the rest of the same stop). Starting from a
 state with a verified stop, the arm therefore never leaves the states that have one, and never
 comes nearer an obstacle than the level the stops were verified to: ``min(safety_distance,
-the first backup's clearance)``, less ``stop_tolerance``. The first backup is the straight
+the first backup's clearance)``, less twice ``stop_tolerance``. The first backup is the straight
 line's stop or, where that does not hold, the plain brake rolled out on the model (the one
 adversarial searches take to say a start can be kept clear). What it assumes: the plant is the
 model (the command's acceleration is what the arm does over the period; a plant that is not
@@ -212,8 +212,9 @@ class Gatekeeper:
     def reset(self) -> None:
         """Forget the backup (a new motion)."""
         self.backup: StopCheck | None = None
-        #: The first backup's clearance, at most the safety distance (m): the floor no kept
-        #: stop's level goes below, so that the tolerance does not add up (None: no backup yet).
+        #: The first backup's clearance, at most the safety distance (m): less a tolerance, the
+        #: floor no kept stop's level goes below, so that the tolerance does not add up (None:
+        #: no backup yet).
         self.anchor: float | None = None
         self._command = "qp"  # the last tick's: its figures are made when read
         self._reach: dict[str, float] = {}  # each path's last stop length, the next's guess
@@ -227,14 +228,22 @@ class Gatekeeper:
         return GateFigures(self._command, b.clearance, b.duration, b.kind)
 
     @property
+    def _floor(self) -> float:
+        """The lowest level a kept stop sets (m): the first backup's clearance less a tolerance.
+
+        A backup verified to it stays within two tolerances of the first.
+        """
+        return self.anchor - self.s.stop_tolerance
+
+    @property
     def level(self) -> float:
         """The clearance a new stop must keep (m): the safety distance, or the backup's.
 
-        Never below the first backup's (:attr:`anchor`).
+        Never below the first backup's (:attr:`anchor`) less a tolerance.
         """
         if self.backup is None:
             return self.s.safety_distance
-        return min(self.s.safety_distance, max(self.backup.clearance, self.anchor))
+        return min(self.s.safety_distance, max(self.backup.clearance, self._floor))
 
     def gate(
         self, q, v, t: float, a, tau, M, h, plan: TrackedPlan | None = None, bias=None, near=None
@@ -293,18 +302,19 @@ class Gatekeeper:
     def _level(self, t: float) -> float:
         """The clearance a new stop must keep (m): the safety distance, or the backup's.
 
-        With still obstacles, never below the first backup's (:attr:`anchor`): a stop is
-        verified to its level less ``stop_tolerance``, and were the level the last backup's,
-        each new backup could keep that much less than the one before (on the Panda the kept
-        clearance walked down 10 um at a time, to 0.057 mm into the wall). With obstacles that
-        move, the backup's clearance is taken again from now (the rest of its stop, and the arm
+        With still obstacles, never below the first backup's (:attr:`anchor`) less one
+        ``stop_tolerance``: a stop is verified to its level less that tolerance, and were the
+        level always the last backup's, each new backup could keep that much less than the one
+        before (on the Panda the kept clearance walked down 10 um at a time, to 0.057 mm into
+        the wall). So a kept stop stays within two tolerances of the first backup. With obstacles
+        that move, the backup's clearance is taken again from now (the rest of its stop, and the arm
         at rest after it for ``stop_hold`` s): an obstacle coming at the arm may take more of
         it than was known when it was kept, and a new stop then need not do better than the
         backup.
         """
         b = self.backup
         if not self.verifier.clearance.moving:
-            return min(self.s.safety_distance, max(b.clearance, self.anchor))
+            return min(self.s.safety_distance, max(b.clearance, self._floor))
         return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
 
     def _hopeless(self, level: float) -> bool:
