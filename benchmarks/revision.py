@@ -6,6 +6,8 @@ alternating subprocesses pinned to the same core (each records its own closed lo
 wall case and replays it four times; the median after a warm-up), nine rounds each, so that
 machine noise hits both alike. Both sides run this tree's Python environment; only the package
 code differs.
+
+Run: .venv/bin/python benchmarks/revision.py REV [--rounds 7,5]  (writes results/revision.md)
 """
 
 from __future__ import annotations
@@ -95,3 +97,53 @@ def tick_medians(
             new.append(_median_tick(ROOT, arm, form))
         out[arm] = (old, new)
     return out
+
+
+def table(rev: str, medians: dict[str, dict[str, tuple[list[float], list[float]]]]) -> str:
+    """The before/after table of ``{form: tick_medians(rev, ...)}``, in microseconds."""
+    from statistics import median
+
+    lines = [
+        f"| form | arm | {rev}, median of runs (us) | this tree | ratio | {rev}, best run (us) "
+        "| this tree | ratio |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for form, arms in medians.items():
+        for arm, (old, new) in arms.items():
+            mo, mn, bo, bn = median(old), median(new), min(old), min(new)
+            lines.append(
+                f"| {form} | {arm} | {mo * 1e6:.1f} | {mn * 1e6:.1f} | {mn / mo:.3f} | "
+                f"{bo * 1e6:.1f} | {bn * 1e6:.1f} | {bn / bo:.3f} |"
+            )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    """``revision.py REV [--rounds 7,5]``: both forms' ticks at REV and here, to results/."""
+    import argparse
+
+    from common import write
+
+    parser = argparse.ArgumentParser(description="the ticks at REV beside this tree's")
+    parser.add_argument("rev", help="a commit, tag or branch")
+    parser.add_argument("--rounds", default="7,5", help="runs per side: reactive,local (7,5)")
+    args = parser.parse_args()
+    rounds = dict(zip(("reactive", "local"), map(int, args.rounds.split(",")), strict=True))
+    arms = ["planar_2link", "crs_3dof", "panda"]
+    medians = {form: tick_medians(args.rev, arms, form, n) for form, n in rounds.items()}
+    body = "\n\n".join(
+        [
+            table(args.rev, medians),
+            "Alternating subprocess runs per side, pinned to one core (each the median tick of "
+            "its own recorded closed loop on the arm's wall case: four replays for the "
+            "single-step form, the first 1,200 ticks of LocalAvoidance with its planner in line "
+            "for the look-ahead form). A process now and then runs some 40 % slower "
+            "throughout on these machines: the median of the runs and the best run are both "
+            "given.",
+        ]
+    )
+    write("revision", f"The ticks at {args.rev} and at this tree", body)
+
+
+if __name__ == "__main__":
+    main()
