@@ -49,7 +49,7 @@ lint: $(STAMP)
 test: lint
 	$(BIN)/python -m pytest -n 2 --dist worksteal --durations=25
 
-# the inner loop (<= 2 minutes on 2 cores): no test recorded over 2 s in tests/data/durations.json,
+# the inner loop (<= 2 minutes on 2 cores): no test recorded over 1 s in tests/data/durations.json,
 # no browser or network, a tenth of the property examples (tests/fast.py); make test runs all
 test-fast: lint
 	ARMGUARD_PROPERTY_SCALE=0.1 $(BIN)/python -m pytest -n 2 --dist worksteal --fast -q

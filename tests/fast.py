@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 
 RECORD = Path(__file__).parent / "data" / "durations.json"
-FAST_LIMIT = 2.0  # s: a test recorded slower than this is left to the full suite
+FAST_LIMIT = 1.0  # s: a test recorded slower than this is left to the full suite
 OUTSIDE = ("test_playback.py", "test_wheel.py")  # headless Chromium; the network (marked)
 
 
