@@ -202,7 +202,7 @@ def test_no_exported_controller_is_a_baseline_and_the_old_name_warns():
         controllers.NoSuchController  # noqa: B018
 
 
-def test_a_setting_both_forms_have_has_one_unit():
+def test_a_setting_shared_by_both_forms_has_one_unit():
     """A setting named in both forms' settings is one quantity: the same unit in each (the
     look-ahead's ``nullspace_gain`` said rad/s^2 where the single-step's said 1/s^2)."""
     import dataclasses

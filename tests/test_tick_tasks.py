@@ -94,3 +94,16 @@ def test_a_plan_request_crosses_to_the_worker_with_its_task(kind):
     for mine, theirs in zip(got.task, task, strict=True):
         np.testing.assert_array_equal(mine, theirs)
     np.testing.assert_array_equal(got.q, sent.q)
+
+
+def test_a_path_task_is_sampled_now_and_the_others_pass_through():
+    from avoidance.paths import Line
+    from controllers.online.tick_tasks import PathTask, sampled
+
+    line = Line((0.4, 0.0, 0.0), (0.6, 0.2, 0.0), 0.5)
+    now = sampled(PathTask(), line, 0.2)
+    assert isinstance(now, ToolTask)
+    for mine, theirs in zip(now, line.sample(0.2), strict=True):
+        np.testing.assert_array_equal(mine, theirs)
+    joint = JointTask(np.zeros(2), np.ones(2), np.zeros(2))
+    assert sampled(joint, line, 0.2) is joint

@@ -27,6 +27,7 @@ __all__ = [
     "TickInputs",
     "TickTask",
     "ToolTask",
+    "sampled",
 ]
 
 
@@ -76,3 +77,11 @@ class TickInputs(NamedTuple):
     v: np.ndarray
     t: float
     task: ReferenceTask
+
+
+def sampled(task: ReferenceTask, reference, t: float) -> ToolTask | JointTask:
+    """``task`` as a single-step tick takes it (a tool or joint task is itself).
+
+    A :class:`PathTask` becomes the ``reference`` path's :class:`ToolTask` at ``t`` (s).
+    """
+    return ToolTask(*reference.sample(t)) if isinstance(task, PathTask) else task

@@ -3,8 +3,7 @@
 When the look-ahead QP's answer cannot be used,
 :class:`~controllers.online.horizon.qp.HorizonAvoidance` does not apply a plan made for another
 state (0.1 did, and went into the wall). It asks a :class:`~controllers.ReactiveAvoidance` on the
-same arm, obstacles and task, with its own hard
-rows on the measured state:
+same arm, obstacles and task, with its own hard rows on the measured state:
 
 - with a previous plan, to track that plan's acceleration now (the plan is re-integrated from
   the measured state, so its position and velocity are the arm's), with the braking row of a
@@ -28,7 +27,7 @@ from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
 from controllers.online.settings import SINGLE_STEP_BRAKING, LocalSettings, tick_settings
 from controllers.online.single_step.controller import ReactiveAvoidance
-from controllers.online.tick_tasks import PathTask, PlanAcceleration, ReferenceTask, ToolTask
+from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, sampled
 from robots.robot import Robot
 
 __all__ = ["SingleStepRung"]
@@ -86,9 +85,7 @@ class SingleStepRung:
             tau = ctl.track(PlanAcceleration(state.plan[: len(v)]), q, v, t)
         else:
             ctl.set_braking_deceleration(SINGLE_STEP_BRAKING)
-            if isinstance(task, PathTask):  # the reference path, now
-                task = ToolTask(*ctl.reference.sample(t))
-            tau = ctl.track(task, q, v, t)
+            tau = ctl.track(sampled(task, ctl.reference, t), q, v, t)
         d = ctl.diagnostics
         plan = state.plan.copy()
         plan[: len(v)] = pin.aba(self.model, self.data, q, v, tau)

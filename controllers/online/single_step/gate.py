@@ -16,10 +16,10 @@ order:
 
 The first that holds is the new *backup*: its torque is sent, and its stop is kept. When none
 holds, the tick sends the backup's own command instead (``diagnostics["command"]`` is
-``"backup"``): the kept stop, tracked by computed torque (:mod:`.backup`: the stop's velocity change
-over the period, with the model at the period's middle: the mean the held torque must give) and a
-PD law (``stop_kp``, ``stop_kv``), or the plain brake (:mod:`avoidance.stops.brake`) when
-that is the backup.
+``"backup"``): the kept stop, tracked by computed torque (:mod:`.backup`: the stop's
+velocity change over the period, with the model at the period's middle, the mean the held
+torque must give) and a PD law (``stop_kp``, ``stop_kv``), or the plain brake
+(:mod:`avoidance.stops.brake`) when that is the backup.
 
 Where the backup cannot be carried out (torque limits too weak to bring the arm to rest and hold
 it against gravity: no stop is verified from anywhere), the tick sends its own torque. Where

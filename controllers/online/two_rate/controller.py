@@ -53,7 +53,7 @@ from controllers.online.settings import (
 from controllers.online.setup import Setup
 from controllers.online.single_step.controller import ReactiveAvoidance
 from controllers.online.single_step.tracked_plan import TrackedPlan
-from controllers.online.tick_tasks import PathTask, PlanAcceleration, ReferenceTask, ToolTask
+from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, sampled
 from controllers.online.two_rate.planners import MODES, make_planner
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -259,9 +259,7 @@ class LocalAvoidance(OnlineController):
         if plan is None:
             self._tracking_mode(False)
             self.tick.stop_plan = None
-            if isinstance(task, PathTask):  # the reference path, now
-                task = ToolTask(*self.reference.sample(t))
-            tau = self.tick.track(task, q, v, t)
+            tau = self.tick.track(sampled(task, self.reference, t), q, v, t)
             age = np.inf
         else:
             self._tracking_mode(True)
