@@ -98,30 +98,27 @@ def test_run_bad_input_is_one_line_and_exit_code_2(args):
     assert len(lines) == 1 and lines[0].startswith("armguard: error:"), run.stderr
 
 
-def test_run_local_methods_print_the_solver_figures(tmp_path):
+def test_run_writes_real_figures_and_the_api_s_metrics(tmp_path):
     import json
+
+    import matplotlib.image
 
     import controllers
 
-    run = _armguard("run", "fig4_12", "--method", "thesis-local", "--out", str(tmp_path))
+    quiet = ("--method", "thesis-local", "--no-plot", "--out", str(tmp_path / "quiet"))
+    run = _armguard("run", "fig4_12", *quiet)
     assert run.returncode == 0, run.stderr
-    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    assert not list((tmp_path / "quiet" / "fig4_12").glob("*.png"))
+    written = json.loads((tmp_path / "quiet" / "fig4_12" / "metrics.json").read_text())
     api = controllers.run("fig4_12", "thesis-local").metrics
     assert written["metrics"]["max_deviation"] == pytest.approx(api["max_deviation"], rel=1e-9)
     run = _armguard("run", "fig4_12", "--out", str(tmp_path))  # the scenario's method: local
     assert run.returncode == 0, run.stderr
     assert "median tick time" in run.stdout and "fallback ticks" in run.stdout
-    written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
+    folder = tmp_path / "fig4_12"
+    written = json.loads((folder / "metrics.json").read_text())
     assert written["metadata"]["method"] == "local"
     assert written["metrics"]["max_penetration"] <= 0.05e-3
-
-
-def test_run_writes_real_figures(tmp_path):
-    import matplotlib.image
-
-    run = _armguard("run", "fig4_12", "--out", str(tmp_path))
-    assert run.returncode == 0, run.stderr
-    folder = tmp_path / "fig4_12"
     sizes = {
         "path.png": (550, 1200),
         "clearance.png": (450, 800),
@@ -132,11 +129,6 @@ def test_run_writes_real_figures(tmp_path):
         image = matplotlib.image.imread(folder / name)
         assert image.shape[:2] == (h, w), name
         assert image[..., :3].std() > 0.05, f"{name} is blank"
-    run = _armguard(
-        "run", "fig4_12", "--method", "thesis-local", "--no-plot", "--out", str(tmp_path / "quiet")
-    )
-    assert run.returncode == 0, run.stderr
-    assert not list((tmp_path / "quiet" / "fig4_12").glob("*.png"))
 
 
 def test_compare_writes_the_table_equal_to_the_api(tmp_path):

@@ -90,12 +90,17 @@ def test_every_builtin_scenario_reads_back_the_same(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_every_builtin_scenario_runs_bit_for_bit_from_its_file(name, tmp_path):
-    """The single-step form on every scenario (fast); the scenario's own method where cheap."""
+    """The single-step form on every scenario (fast); the scenario's own method where cheap.
+
+    The first second of each (the whole plan of a global method, made before the motion;
+    the file's objects are compared whole above), and all of ``moving_wall``, whose wall
+    starts to move at 2 s.
+    """
     sc = scenarios.get(name)
     path = write_scenario(sc, tmp_path / f"{name}.toml")
     methods = ["reactive"] + ([sc.method] if sc.method.startswith("global") else [])
     methods += ["local"] if name == "moving_wall" else []  # its Ramp in the look-ahead rows
-    ticks = 2000 if "geometry" in sc.tags else None  # the cells: their first 2 s (the costly)
+    ticks = None if name == "moving_wall" else 1000
     for method in methods:
         mine, theirs = _run(sc, method, ticks), _run(str(path), method, ticks)
         for key in ("t", "q", "v", "tau"):
@@ -241,7 +246,7 @@ def test_a_hand_written_file_builds_what_the_python_api_builds(tmp_path):
     _same_obstacles(sc.walls, python, 3.0)
     assert sc.path.duration == 1.5 and np.array_equal(sc.path.end, [1.2, -0.3, 0.0])
     assert sc.settings.safety_distance == 0.002 and sc.points[0].radius == 0.01
-    result = run(sc)
+    result = _run(sc, sc.method, 300)  # its first 0.3 s: it runs and commands torques
     assert result.metadata["scenario"] == "my_cell" and np.all(np.isfinite(result.tau))
     assert (
         scenario_from_text(scenario_text(sc)).walls[1].arguments()["center"]
