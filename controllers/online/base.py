@@ -12,6 +12,7 @@ never reads it never pays for it).
 
 from __future__ import annotations
 
+from time import perf_counter
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,9 @@ class OnlineController:
     gatekeeper: Any = None  # the safety gate, in the forms that have one
     predictor: Any = None  # a StatePredictor where the state is late (``state_delay``)
     predicts = True  # whether inputs() brings a late state forward (not a form's inner tick)
+    #: Whether a tick samples the ``reference`` path at ``t`` (a :class:`ToolTask`), or hands
+    #: the form a :class:`PathTask` (the look-ahead forms sample it along their horizon).
+    samples_reference = True
 
     def __init__(self, setup: Setup, settings: Any, settings_type: type) -> None:
         if not isinstance(settings, settings_type):
@@ -70,8 +74,48 @@ class OnlineController:
         """The simulation policy form: ``torque(q, v, t=t)`` along the ``reference``."""
         return self.torque(q, v, t=t)
 
-    def torque(self, q: Any, v: Any, *args: Any, **kwargs: Any) -> np.ndarray:
-        """Joint torques (N m) for the measured state: the form's own."""
+    def torque(
+        self,
+        q: Any,
+        v: Any,
+        x_ref: Any = None,
+        xd_ref: Any = None,
+        xdd_ref: Any = None,
+        *,
+        t: float = 0.0,
+        q_ref: Any = None,
+        v_ref: Any = None,
+        a_ref: Any = None,
+        check: bool = True,
+    ) -> np.ndarray:
+        """Joint torques (N m), shape (nv,), for the measured state ``(q, v)`` at time ``t`` (s).
+
+        Args:
+            q: Configuration (rad), (nq,).
+            v: Joint velocity (rad/s), (nv,).
+            x_ref: The tool position reference now (m), (3,); default the ``reference`` path
+                (the look-ahead forms sample it along their horizon, and extrapolate a given
+                ``x_ref`` with constant acceleration).
+            xd_ref: Its velocity (m/s), (3,); default 0.
+            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
+            t: Time (s): for the reference path, moving obstacles and the plans' stamps.
+            q_ref: A joint-space reference (rad), (nq,), in place of the tool's on this tick
+                (and in the plans asked for on it); the distance and limit rows still apply.
+            v_ref: Its velocity (rad/s), (nv,); default 0.
+            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
+            check: Validate the inputs (a loop with its own clean arrays may pass False).
+
+        Raises:
+            InvalidParameter: bad input (NaN, shape), or no reference at all.
+            SolverFailure: in ``strict`` mode, when the QP fails.
+        """
+        started = perf_counter()
+        references = (x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref)
+        inputs = self.inputs(q, v, *references, check=check, sample=self.samples_reference)
+        return self._torque_for(inputs, started)
+
+    def _torque_for(self, inputs: TickInputs, started: float) -> np.ndarray:
+        """The form's tick on checked inputs; ``started``: the call's start (``perf_counter``)."""
         raise NotImplementedError
 
     @property

@@ -89,12 +89,36 @@ class Setup:
         reach: float = 0.15,
         look_ahead: float = 0.1,
     ) -> Setup:
-        """Check the arguments (see :class:`~controllers.LocalAvoidance` for their meaning).
+        """The on-line controllers' shared arguments, checked: their meaning is given here once.
 
-        ``geometry`` (``"collision"`` or a list of the URDF's collision geometry names: their
-        convex hulls; ``"capsules"``: one capsule per body holding its geometry) and
-        ``self_collision`` give :attr:`collision`, its broad phase at ``reach`` (m), the hulls'
-        look-ahead witnesses ``look_ahead`` (s) ahead.
+        Args:
+            robot: The arm; its model is the controller's model.
+            obstacles: What the arm keeps clear of (any :class:`~avoidance.geometry.Obstacle`:
+                walls, spheres, boxes, capsules...), possibly moving.
+            points: Robot points kept clear (default the tool point, the thesis's choice;
+                ``[]`` with ``geometry``).
+            kp: Cartesian position gain (1/s^2), scalar or per world axis (3,).
+            kv: Cartesian velocity gain (1/s), scalar or (3,); default ``2 sqrt(kp)``.
+            dt: Control period (s), in (0, 0.1].
+            reference: The tool reference path (world, m), sampled when ``torque`` is called
+                without ``x_ref``; or None.
+            task_axes: World axes of the tool position tracked (indices into x, y, z;
+                default all three; ``(1, 2)`` is the CRS arm's redundant 2-D task).
+            torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort
+                limits (``inf`` or 0 in the model means none).
+            joint_kp: Gain of a joint-space reference (``q_ref``) (1/s^2), scalar or (nv,);
+                default the Cartesian gain's mean.
+            joint_kv: Its damping (1/s); default ``2 sqrt(joint_kp)``, or the Cartesian one's
+                mean.
+            strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
+            geometry: The URDF's collision geometry kept clear too: ``"collision"`` (every
+                geometry, as convex hulls, :class:`~avoidance.collision.CollisionPairs`) or a
+                list of their names; ``"capsules"`` (every body as a capsule that holds its
+                geometry, cheaper a tick, :class:`~avoidance.collision.CapsulePairs`); None:
+                the points only.
+            self_collision: Keep those geometries clear of each other too.
+            reach: The geometry's broad phase (m): pairs farther apart are not computed.
+            look_ahead: The hulls' witnesses are taken this far ahead (s).
 
         Raises:
             InvalidParameter: the first bad argument, named.

@@ -110,24 +110,13 @@ class PlanMemory:
 class HorizonAvoidance(OnlineController):
     """The look-ahead QP on the joint accelerations, solved by OSQP at every call.
 
+    The arguments every on-line controller takes (``robot``, ``obstacles``, ``points``, ``kp``,
+    ``kv``, ``dt``, ``reference``, ``task_axes``, ``torque_limit``, ``joint_kp``, ``joint_kv``,
+    ``strict``) mean what :meth:`~controllers.online.setup.Setup.check` says, written there
+    once.
+
     Args:
-        robot: The arm; its model is the controller's model.
-        obstacles: Walls and spheres (:class:`~avoidance.geometry.Obstacle`), possibly moving.
-        points: Robot points kept clear; None means the tool point (the thesis's choice).
-        kp: Cartesian position gain (1/s^2), scalar or shape (3,).
-        kv: Cartesian velocity gain (1/s), scalar or (3,); default ``2 sqrt(kp)``.
-        dt: Control period (s): the time of the first knot.
-        reference: The tool reference path (world, m); when given, ``torque`` needs only
-            ``q, v, t`` and the knots look ahead along it.
-        task_axes: World axes of the tool position the task tracks (indices into x, y, z);
-            default all three. ``(1, 2)`` is the CRS arm's redundant 2-D task.
-        torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort limits
-            (``inf`` or 0 in the model means none).
-        joint_kp: Gain of the joint-space task (1/s^2), used on the ticks given a ``q_ref``;
-            default the Cartesian gain's mean.
-        joint_kv: Its damping (1/s); default ``2 sqrt(joint_kp)``, or the Cartesian one's mean.
         settings: :class:`LocalSettings`.
-        strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
         workspace: The QP solver factory (default
             :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
         single_step: Keep the ``"single-step"`` rung of the ladder (a
@@ -216,45 +205,9 @@ class HorizonAvoidance(OnlineController):
             self.single_step.reset()
 
     # ------------------------------------------------------------------ the tick
-    def torque(
-        self,
-        q: Any,
-        v: Any,
-        x_ref: Any = None,
-        xd_ref: Any = None,
-        xdd_ref: Any = None,
-        *,
-        t: float = 0.0,
-        q_ref: Any = None,
-        v_ref: Any = None,
-        a_ref: Any = None,
-        check: bool = True,
-    ) -> np.ndarray:
-        """Joint torques (N m), shape (nv,), for the measured state at time ``t`` (s).
+    samples_reference = False  # the knots sample the path along the horizon
 
-        Args:
-            q: Configuration (rad), shape (nq,).
-            v: Joint velocity (rad/s), shape (nv,).
-            x_ref: The tool reference now (m), (3,); the knots extrapolate it with constant
-                acceleration. Default: the ``reference`` path sampled along the horizon.
-            xd_ref: Its velocity (m/s), (3,); default 0.
-            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
-            t: Time (s): for the reference path and moving obstacles.
-            q_ref: A joint-space reference (rad), (nq,), replacing the Cartesian task on this
-                tick (e.g. to leave a singular start configuration, as the thesis's hold phase
-                does); distance and limit rows still apply.
-            v_ref: Its velocity (rad/s), (nv,); default 0.
-            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
-            check: Validate the inputs (a loop producing its own arrays may pass False).
-
-        Raises:
-            InvalidParameter: bad input (NaN, shape), or no reference at all.
-            SolverFailure: in ``strict`` mode, when the QP fails.
-        """
-        started = perf_counter()
-        inputs = self.inputs(
-            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
-        )
+    def _torque_for(self, inputs: TickInputs, started: float) -> np.ndarray:
         outcome, primary, state = self._solve(inputs, rung=True)
         tau = self._apply(outcome, state)
         self._report_tick(outcome, primary, state, perf_counter() - started)

@@ -62,7 +62,13 @@ from controllers.online.single_step.pieces import (
     single_step_pieces,
 )
 from controllers.online.solver import TickSolver
-from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask, ToolTask
+from controllers.online.tick_tasks import (
+    JointTask,
+    PlanAcceleration,
+    TickInputs,
+    TickTask,
+    ToolTask,
+)
 from robots.robot import Robot
 from robots.validate import as_scalar
 
@@ -72,28 +78,16 @@ __all__ = ["ReactiveAvoidance"]
 class ReactiveAvoidance(OnlineController):
     """Single-step acceleration-level avoidance QP on OSQP (the module docstring).
 
+    The arguments every on-line controller takes (``robot``, ``obstacles``, ``points``, ``kp``,
+    ``kv``, ``dt``, ``reference``, ``task_axes``, ``torque_limit``, ``joint_kp``, ``joint_kv``,
+    ``strict``, ``geometry``, ``self_collision``) mean what
+    :meth:`~controllers.online.setup.Setup.check` says, written there once.
+
     Args:
-        robot: The arm.
-        obstacles: Walls, spheres, boxes... (any :class:`~avoidance.geometry.Obstacle`).
-        points: Robot points kept clear (default: the tool point; ``[]`` with ``geometry``).
-        kp: Cartesian position gain (1/s^2), scalar or per axis (3,).
-        kv: Velocity gain (1/s); default ``2 sqrt(kp)``.
-        dt: Control period (s): the next-tick rows use it.
-        reference: A tool path, sampled when ``torque`` is called without ``x_ref``.
-        task_axes: World axes of the tool tracked (default all three).
-        torque_limit: Torque limits (N m), scalar or (nv,); default the model's effort limits.
-        joint_kp: Gain of a joint reference (``q_ref``) (1/s^2), default the task's mean.
-        joint_kv: Its damping (1/s).
         posture: Configuration of the posture pull (default the first q seen).
         settings: :class:`ReactiveSettings`.
-        strict: Raise :class:`~robots.errors.SolverFailure` instead of falling back.
         workspace: The QP solver factory (default
             :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
-        geometry: ``"collision"`` (every collision geometry of the URDF, as convex hulls) or a
-            list of their names, kept clear too (:class:`~avoidance.collision.CollisionPairs`);
-            ``"capsules"``: every body as a capsule that holds its geometry, cheaper a tick
-            (:class:`~avoidance.collision.CapsulePairs`); None: points.
-        self_collision: Keep those geometries clear of each other too.
         orientation: The tool frame's orientation held too (:class:`~avoidance.terms.Orientation`).
 
     Attributes:
@@ -195,42 +189,7 @@ class ReactiveAvoidance(OnlineController):
         self.fill.set_braking(as_scalar("b", b, low=0.0, low_open=True))
 
     # ------------------------------------------------------------------ the tick
-    def torque(
-        self,
-        q: Any,
-        v: Any,
-        x_ref: Any = None,
-        xd_ref: Any = None,
-        xdd_ref: Any = None,
-        *,
-        t: float = 0.0,
-        q_ref: Any = None,
-        v_ref: Any = None,
-        a_ref: Any = None,
-        check: bool = True,
-    ) -> np.ndarray:
-        """Joint torques (N m), shape (nv,), for the state ``(q, v)`` at time ``t`` (s).
-
-        Args:
-            q: Configuration (rad), (nq,).
-            v: Joint velocity (rad/s), (nv,).
-            x_ref: Tool position reference (m), (3,); default ``reference.sample(t)``.
-            xd_ref: Its velocity (m/s), (3,); default 0.
-            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
-            t: Time (s), for the reference and moving obstacles.
-            q_ref: A joint reference instead of the tool's (rad), (nq,).
-            v_ref: Its velocity (rad/s), (nv,); default 0.
-            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
-            check: Validate the inputs (a loop with its own clean arrays may pass False).
-
-        Raises:
-            InvalidParameter: bad input, or no reference at all.
-            SolverFailure: in ``strict`` mode, when the QP fails.
-        """
-        started = perf_counter()
-        inputs = self.inputs(
-            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=True
-        )
+    def _torque_for(self, inputs: TickInputs, started: float) -> np.ndarray:
         return self.track(inputs.task, inputs.q, inputs.v, inputs.t, started)
 
     def track(self, task: TickTask, q, v, t: float, started: float | None = None) -> np.ndarray:

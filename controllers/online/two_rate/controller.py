@@ -53,7 +53,7 @@ from controllers.online.settings import (
 from controllers.online.setup import Setup
 from controllers.online.single_step.controller import ReactiveAvoidance
 from controllers.online.single_step.tracked_plan import TrackedPlan
-from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, sampled
+from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, TickInputs, sampled
 from controllers.online.two_rate.planners import MODES, make_planner
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -64,25 +64,17 @@ __all__ = ["LocalAvoidance"]
 class LocalAvoidance(OnlineController):
     """On-line avoidance with look-ahead for a 1 kHz loop (the module docstring).
 
+    The arguments every on-line controller takes (``robot``, ``obstacles``, ``points``, ``kp``,
+    ``kv``, ``dt``, ``reference``, ``task_axes``, ``torque_limit``, ``joint_kp``, ``joint_kv``,
+    ``strict``) mean what :meth:`~controllers.online.setup.Setup.check` says, written there
+    once.
+
     Args:
-        robot: The arm; its model is the controller's model.
-        obstacles: Walls and spheres (:class:`~avoidance.geometry.Obstacle`), possibly moving.
-        points: Robot points kept clear; None means the tool point (the thesis's choice).
-        kp: Cartesian position gain (1/s^2), scalar or (3,), of the plan's task (and of the
-            tick's, when it tracks the reference itself).
-        kv: Cartesian velocity gain (1/s), scalar or (3,); default ``2 sqrt(kp)``.
-        dt: Control period (s).
-        reference: The tool reference path (world, m); with it ``torque`` needs ``q, v, t``.
-        task_axes: World axes of the tool position the task tracks (default all three).
-        torque_limit: Torque bound (N m), scalar or (nv,); default the model's effort limits.
-        joint_kp: Gain of the joint-space task (1/s^2) of the ticks given a ``q_ref``.
-        joint_kv: Its damping (1/s).
         settings: :class:`LocalSettings` (the plan's, the schedule and the tracking).
         tick_settings: The tick's :class:`ReactiveSettings` (default :func:`tick_settings`).
         planner: ``"inline"`` (deterministic, the asking call plans), ``"worker"``
             (deterministic, a worker process plans, the due tick waits for it) or
             ``"realtime"`` (the worker, and the tick never waits): :mod:`.planners`.
-        strict: Raise :class:`~robots.errors.SolverFailure` when the tick's QP fails.
         workspace: The QP solver factory; the planner's roles are ``"planner.main"`` and
             ``"planner.relaxed"``, the tick's ``"main"`` and ``"relaxed"``.
         planner_class: The planner's class: :class:`HorizonAvoidance` or a subclass (its own
@@ -211,44 +203,10 @@ class LocalAvoidance(OnlineController):
         self.close()
 
     # ------------------------------------------------------------------ the tick
-    def torque(
-        self,
-        q: Any,
-        v: Any,
-        x_ref: Any = None,
-        xd_ref: Any = None,
-        xdd_ref: Any = None,
-        *,
-        t: float = 0.0,
-        q_ref: Any = None,
-        v_ref: Any = None,
-        a_ref: Any = None,
-        check: bool = True,
-    ) -> np.ndarray:
-        """Joint torques (N m), shape (nv,), for the measured state at time ``t`` (s).
+    samples_reference = False  # the plans sample the path along their horizon
 
-        Args:
-            q: Configuration (rad), shape (nq,).
-            v: Joint velocity (rad/s), shape (nv,).
-            x_ref: The tool reference now (m), (3,); the plan extrapolates it with constant
-                acceleration. Default: the ``reference`` path.
-            xd_ref: Its velocity (m/s), (3,); default 0.
-            xdd_ref: Its acceleration (m/s^2), (3,); default 0.
-            t: Time (s): for the reference path, moving obstacles and the plans' stamps.
-            q_ref: A joint-space reference (rad), (nq,), replacing the Cartesian task in the
-                plans asked for on this tick (and on the tick itself while it has no plan).
-            v_ref: Its velocity (rad/s), (nv,); default 0.
-            a_ref: Its acceleration (rad/s^2), (nv,); default 0.
-            check: Validate the inputs (a loop producing its own arrays may pass False).
-
-        Raises:
-            InvalidParameter: bad input (NaN, shape), or no reference at all.
-            SolverFailure: in ``strict`` mode, when the tick's QP fails.
-        """
-        started = perf_counter()
-        q, v, t, task = self.inputs(
-            q, v, x_ref, xd_ref, xdd_ref, t, q_ref, v_ref, a_ref, check=check, sample=False
-        )
+    def _torque_for(self, inputs: TickInputs, started: float) -> np.ndarray:
+        q, v, t, task = inputs
         k, self._now = self._k, t
         self._k += 1
         waited = self._collect(k)  # the plan due now first: the next is predicted along it
