@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from avoidance.geometry import DistanceTerms, Obstacle, Translation
 from avoidance.motions import own_rate
+from avoidance.obstacle import DistanceTerms, Obstacle, Translation
 from avoidance.turns import Rotation
 from robots.errors import InvalidParameter
 from robots.validate import as_vector

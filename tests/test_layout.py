@@ -41,6 +41,7 @@ RANKS = {
     "controllers.viz": 23,
     "controllers.experiments": 24,
     "controllers.cli": 25,
+    "controllers.cli_parser": 25,  # the command's parser, beside it
 }
 # modules that gather a package's names for its users: they import from every layer below
 GATHERING = {"controllers", "avoidance", "robots", "controllers.online"}
