@@ -22,7 +22,7 @@ What the scene holds (meshcat paths under ``/meshcat/armguard``, world axes of t
 
 The scene root ``/meshcat/armguard`` is turned so that gravity points down the screen (the
 planar arm, whose gravity is world -y, is shown in its vertical plane) and shifted so that the
-middle of the motion sits at the origin, where the camera looks.
+middle of the motion sits at the origin, where the camera looks (:mod:`.framing`).
 
 Visualisation stays out of the control loop: it only reads a recorded result.
 """
@@ -42,6 +42,7 @@ from avoidance.points import PointSet
 from avoidance.shapes import ConvexSolid
 from controllers.scenarios import Scenario, get
 from controllers.simulation import SimulationResult
+from controllers.viz.framing import Framing, framing, keyframes, wall_axes
 from controllers.viz.meshcat_import import Animation, mg
 from controllers.viz.solids import solid_geometry, solid_placement
 from controllers.viz.static_html import SceneRecorder
@@ -97,6 +98,7 @@ class Playback:
             ``result.t[frame_ticks[k]]``.
         duration: Length of the animation (s).
         root_transform: Placement of the robot's world in meshcat's world (4 x 4).
+        framing: The scene's root and camera (:class:`~controllers.viz.framing.Framing`).
         nodes: The meshcat paths of the robot's visual nodes, by geometry name.
     """
 
@@ -128,25 +130,36 @@ class Playback:
         self.obstacles = list(obstacles if obstacles is not None else (sc.walls if sc else ()))
         pts = points if points is not None else (sc.points if sc else None)
         self.points = list(pts) if pts is not None else [tool_point(robot)]
-        self._frames()
-        self._layout()
+        self.frame_ticks, self.frame_times = keyframes(result.t, self.fps)
+        self.duration = float(self.frame_times[-1])
+        self._frame(framing(robot, result.q[self.frame_ticks], self._framed()))
         self._states = self._point_states(len(self.points))
         self.recorder = SceneRecorder()
         self._build(self.recorder.visualizer())
 
+    def _framed(self) -> list[np.ndarray]:
+        """The framed points besides the arm's (m, (k, 3) each): the reference, the centres."""
+        ref = self.result.ee_ref
+        extra = [ref[np.all(np.isfinite(ref), axis=1)]]
+        solid = (Sphere, ConvexSolid)
+        return extra + [ob.center.reshape(1, 3) for ob in self.obstacles if isinstance(ob, solid)]
+
+    def _frame(self, framed: Framing) -> None:
+        self.framing = framed
+        self.span, self.root_transform = framed.span, framed.root_transform
+        self.planar, self.camera = framed.planar, framed.camera
+
     # ------------------------------------------------------------------ public
     def html(self) -> str:
         """The scene and its animation as one self-contained HTML page."""
-        return self.recorder.html(
-            title=_title(self.result, self.robot),
-            overlay=_legend(
-                _title(self.result, self.robot),
-                self.duration,
-                self.robot,
-                self.result.metadata,
-                self._states is not None,
-            ),
-        )
+        return self.recorder.html(**self._page())
+
+    def _page(self) -> dict[str, str]:
+        """The page's title and legend."""
+        title = _title(self.result, self.robot)
+        states = self._states is not None
+        meta = self.result.metadata
+        return dict(title=title, overlay=_legend(title, self.duration, self.robot, meta, states))
 
     def _repr_html_(self) -> str:
         """In a notebook: the playback inline (the page in an iframe, no server)."""
@@ -157,17 +170,7 @@ class Playback:
         """Write :meth:`html` to ``path`` (e.g. ``out/fig4_7/playback.html``); returns it."""
         path = FilePath(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.recorder.write_html(
-            path,
-            title=_title(self.result, self.robot),
-            overlay=_legend(
-                _title(self.result, self.robot),
-                self.duration,
-                self.robot,
-                self.result.metadata,
-                self._states is not None,
-            ),
-        )
+        self.recorder.write_html(path, **self._page())
         return path
 
     def serve(
@@ -197,57 +200,6 @@ class Playback:
         self.recorder.replay(visualizer)
         if loop:
             visualizer.set_animation(self._animation, play=True, repetitions=math.inf)
-
-    # ------------------------------------------------------------------ layout
-    def _frames(self) -> None:
-        t = self.result.t
-        if t.size < 1:
-            raise InvalidParameter("result", "an empty recording", "at least one tick")
-        count = math.floor((t[-1] - t[0]) * self.fps + 1e-9) + 1
-        wanted = t[0] + np.arange(count) / self.fps
-        ticks = np.clip(np.searchsorted(t, wanted - 1e-12), 0, t.size - 1)
-        ticks = np.unique(ticks)
-        self.frame_ticks = ticks
-        self.frame_times = t[ticks] - t[0]
-        self.duration = float(self.frame_times[-1])
-
-    def _layout(self) -> None:
-        """Root placement (gravity down the screen, the motion centred) and the camera."""
-        robot, q = self.robot, self.result.q[self.frame_ticks]
-        model, data = robot.model, robot.model.createData()
-        joints = []
-        for qk in q:
-            pin.forwardKinematics(model, data, qk)
-            joints.append([m.translation.copy() for m in data.oMi])
-        joints = np.asarray(joints).reshape(-1, 3)
-        extra = [self.result.ee_ref[np.all(np.isfinite(self.result.ee_ref), axis=1)]]
-        extra += [
-            ob.center.reshape(1, 3) for ob in self.obstacles if isinstance(ob, Sphere | ConvexSolid)
-        ]
-        cloud = np.vstack([joints, *extra])
-        lo, hi = cloud.min(axis=0), cloud.max(axis=0)
-        centre = 0.5 * (lo + hi)
-        self.span = max(float(np.linalg.norm(hi - lo)), 0.2)
-        up = -np.asarray(model.gravity.linear, dtype=float)
-        up = up / np.linalg.norm(up) if np.linalg.norm(up) > 0 else np.array([0.0, 0.0, 1.0])
-        R = _rotation_between(up, np.array([0.0, 0.0, 1.0]))
-        T = np.eye(4)
-        T[:3, :3] = R
-        T[:3, 3] = -R @ centre
-        self.root_transform = T
-        # the camera: square on the plane of a planar motion, else a three-quarter view
-        spread = np.linalg.svd(joints - joints.mean(axis=0), compute_uv=True)
-        normal = spread[2][-1]
-        planar = spread[1][-1] < 1e-6 * max(spread[1][0], 1e-12)
-        self._plane_normal = normal if planar else None
-        if planar:
-            view = R @ normal
-            if view[1] > 0:  # look from the side that keeps the motion's x to the right
-                view = -view
-        else:
-            view = np.array([1.0, -1.4, 0.8])
-        self.planar = bool(planar)
-        self.camera = 1.2 * self.span * view / np.linalg.norm(view)
 
     def _key(self, k: int) -> float:
         """Meshcat's frame number of keyframe ``k``: its recorded time times fps (fractional)."""
@@ -299,10 +251,10 @@ class Playback:
         size, depth = 1.2 * self.span, 0.2 * self.span
         # a planar motion is seen square on: a thin slab shows the wall as a band, not a box
         across = 0.25 * self.span if self.planar else size
-        centre = -self.root_transform[:3, :3].T @ self.root_transform[:3, 3]
+        centre, plane = self.framing.centre, self.framing.plane_normal
         for i, ob in enumerate(self.obstacles):
             path = f"{ROOT}/obstacles/{_node_name(ob.name, i)}"
-            R = _wall_axes(ob.normal, self._plane_normal) if isinstance(ob, Wall) else None
+            R = wall_axes(ob.normal, plane) if isinstance(ob, Wall) else None
             placement = _obstacle_node(vis[path], ob, R, centre, (depth, size, across))
             if placement is None:  # a user's own obstacle type: nothing we know how to draw
                 continue
@@ -437,28 +389,3 @@ def _obstacle_node(node: Any, ob: Any, R: np.ndarray | None, centre: np.ndarray,
 def _node_name(name: str, index: int) -> str:
     clean = "".join(c if c.isalnum() or c in "-_" else "_" for c in name)
     return f"{index}_{clean}" if clean else str(index)
-
-
-def _wall_axes(normal: np.ndarray, plane_normal: np.ndarray | None) -> np.ndarray:
-    """Axes of a wall's slab: x along the wall normal, z along the motion plane's normal."""
-    x = normal / np.linalg.norm(normal)
-    z = np.array([0.0, 0.0, 1.0]) if plane_normal is None else np.asarray(plane_normal, float)
-    z = z - (z @ x) * x
-    if np.linalg.norm(z) < 1e-6:  # the wall is parallel to the plane: any z across it
-        z = np.cross(x, [1.0, 0.0, 0.0]) if abs(x[0]) < 0.9 else np.cross(x, [0.0, 1.0, 0.0])
-    z = z / np.linalg.norm(z)
-    return np.column_stack([x, np.cross(z, x), z])
-
-
-def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking unit vector ``a`` to unit vector ``b`` (3 x 3)."""
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    c = float(a @ b)
-    if c > 1.0 - 1e-12:
-        return np.eye(3)
-    if c < -1.0 + 1e-12:  # half turn about any axis orthogonal to a
-        axis = np.cross(a, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(a, [0.0, 1.0, 0.0])
-        return pin.AngleAxis(math.pi, axis / np.linalg.norm(axis)).matrix()
-    return pin.Quaternion.FromTwoVectors(a, b).matrix()
