@@ -50,18 +50,13 @@ import numpy as np
 import pinocchio as pin
 
 from avoidance.collision.kernels import witness_rows
+from avoidance.collision.robot_geometry import RobotGeometry, self_collision_pairs
 from avoidance.collision.selection import (
-    as_transform,
     joint_supports,
-    select_geometry,
-    srdf_link_pairs,
 )
 from avoidance.collision.twins import (
-    bounding_ball,
     coal_twin,
-    link_hull,
     obstacle_motion,
-    robot_shape,
 )
 from avoidance.geometry import Obstacle
 from avoidance.shapes import ConvexSolid
@@ -164,15 +159,10 @@ class CollisionPairs:
         self.obstacles = tuple(obstacles)
         self.reach, self.look_ahead = float(reach), float(look_ahead)
         self._ahead_data = self.model.createData()
-        objects = select_geometry(robot, geometry)
-        if per_link:
-            self._merge(objects)
-        else:
-            self.names = [g.name for g in objects]
-            self.joints = np.array([g.parentJoint for g in objects])
-            self.placements = [g.placement for g in objects]  # in the parent joint's frame
-            self.shapes = [robot_shape(g.geometry) for g in objects]
-        self.balls = np.array([bounding_ball(s) for s in self.shapes])  # (G, 4): centre, radius
+        self.geometry = RobotGeometry(robot, geometry, per_link)
+        g = self.geometry
+        self.names, self.joints, self.shapes, self.balls = g.names, g.joints, g.shapes, g.balls
+        self.placements = g.placements  # in the parent joint's frame
         self.twins = [coal_twin(ob) for ob in self.obstacles]
         self.support = joint_supports(self.model)
         self.request = coal.DistanceRequest()
@@ -182,7 +172,8 @@ class CollisionPairs:
         obstacles = range(len(self.obstacles))
         self.pairs = [(i, j, kind) for i in moving for j in obstacles for kind in kinds]
         if self_collision:
-            self.pairs += [(i, k, SELF) for i, k in self._self_pairs()]
+            own, self.self_source = self_collision_pairs(robot, self.geometry, self.request)
+            self.pairs += [(i, k, SELF) for i, k in own]
         self._results = [coal.DistanceResult() for _ in self.pairs]
         index = np.array(self.pairs, dtype=int).reshape(-1, 3)
         self.first, self.second, self.kind = index[:, 0], index[:, 1], index[:, 2]
@@ -194,28 +185,9 @@ class CollisionPairs:
         self._per_obstacle = [(rows, self.first[rows]) for rows in against]  # pairs, geometries
         mine = np.flatnonzero(self.own)
         self._self_rows = (mine, self.first[mine], self.second[mine])
-        self._placement_R = np.array([g.rotation for g in self.placements]).reshape(-1, 3, 3)
-        self._placement_p = np.array([g.translation for g in self.placements]).reshape(-1, 3)
-        self._moving_joints = sorted({int(j) for j in self.joints})
-        self._joint_R = np.tile(np.eye(3), (self.model.njoints, 1, 1))
-        self._joint_p = np.zeros((self.model.njoints, 3))
         self._obstacle_velocity = np.zeros((len(self.pairs), 3))
         self._obstacle_acceleration = np.zeros((len(self.pairs), 3))
         self._partner = np.flatnonzero(self.ahead)  # the look-ahead witnesses (after their pair)
-
-    def _merge(self, objects: list) -> None:
-        """One geometry per link: the hull of its geometries, named after the first."""
-        joints = sorted({int(g.parentJoint) for g in objects})
-        groups = [[g for g in objects if g.parentJoint == j] for j in joints]
-        self.names = [
-            group[0].name if len(group) == 1 else f"{group[0].name}+{len(group) - 1}"
-            for group in groups
-        ]
-        self.joints = np.array(joints)
-        self.placements = [pin.SE3.Identity() for _ in joints]
-        self.shapes = [
-            link_hull([g.geometry for g in group], [g.placement for g in group]) for group in groups
-        ]
 
     @property
     def count(self) -> int:
@@ -230,39 +202,9 @@ class CollisionPairs:
             out.append(f"{self.names[i]} | {other}" + (" (ahead)" if kind == AHEAD else ""))
         return out
 
-    def _self_pairs(self) -> list[tuple[int, int]]:
-        parents = self.model.parents
-        q = pin.neutral(self.model)
-        frames = self._geometry_frames(q)
-        enabled = srdf_link_pairs(self.robot)
-        self.self_source = "neutral" if enabled is None else "srdf"
-        out = []
-        for i in range(len(self.names)):
-            for k in range(i + 1, len(self.names)):
-                a, b = int(self.joints[i]), int(self.joints[k])
-                if a == b or parents[a] == b or parents[b] == a:
-                    continue
-                if enabled is not None and (min(a, b), max(a, b)) not in enabled:
-                    continue
-                if self._distance(self.shapes[i], frames[i], self.shapes[k], frames[k])[0] > 0.0:
-                    out.append((i, k))
-        return out
-
     #: Where the self-collision pairs come from: ``"srdf"``, ``"neutral"`` (the module
     #: docstring), or None without them.
     self_source: str | None = None
-
-    def _geometry_frames(self, q: np.ndarray) -> list[pin.SE3]:
-        """Each geometry's world placement at ``q`` (forward kinematics done here)."""
-        pin.forwardKinematics(self.model, self.data, q)
-        return [
-            self.data.oMi[int(j)] * p for j, p in zip(self.joints, self.placements, strict=True)
-        ]
-
-    def _distance(self, s1: Any, T1: Any, s2: Any, T2: Any) -> tuple[float, Any]:
-        result = coal.DistanceResult()
-        d = coal.distance(s1, as_transform(T1), s2, as_transform(T2), self.request, result)
-        return float(d), result
 
     def contacts(self, q: Any, t: float = 0.0) -> tuple[Contact, ...]:
         """Every pair's :class:`Contact` at configuration ``q`` (rad) and time ``t`` (s)."""
@@ -281,7 +223,7 @@ class CollisionPairs:
             data = self.data
             pin.computeJointJacobiansTimeVariation(model, data, q, v)  # placements, J and dJ
         self._now = data
-        R, p = self._geometry_placements(data)
+        R, p = self.geometry.placed(data)
         centres = np.einsum("gij,gj->gi", R, self.balls[:, :3]) + p
         d, normals, points = self._broad_phase(centres, t)
         near = d <= self.reach
@@ -320,7 +262,7 @@ class CollisionPairs:
         T, (R, p), (d, normals, points) = self.look_ahead, now, out
         ahead = pin.integrate(self.model, q, v * T)
         pin.forwardKinematics(self.model, self._ahead_data, ahead)
-        R2, p2 = self._geometry_placements(self._ahead_data)
+        R2, p2 = self.geometry.placed(self._ahead_data)
         placed = [coal.Transform3s(R2[g], p2[g]) for g in range(len(R2))]
         obstacles = [twin[1](t + T) for twin in self.twins]
         for k in pairs:
@@ -335,16 +277,6 @@ class CollisionPairs:
                 zero = np.zeros_like(w)
                 dist, g, _, _ = ob.distance_terms_many(w, zero, zero, t, np.zeros(len(w)))
                 d[mine], normals[mine], points[mine, 1] = dist, -g, w - dist[:, None] * g
-
-    def _geometry_placements(self, data: Any) -> tuple[np.ndarray, np.ndarray]:
-        """Each geometry's world rotation (G, 3, 3) and position (G, 3) (m) from ``data.oMi``."""
-        Rj, pj = self._joint_R, self._joint_p
-        for j in self._moving_joints:
-            M = data.oMi[j]
-            Rj[j], pj[j] = M.rotation, M.translation
-        Rg, pg = Rj[self.joints], pj[self.joints]
-        R = np.matmul(Rg, self._placement_R)
-        return R, np.einsum("gij,gj->gi", Rg, self._placement_p) + pg
 
     def _broad_phase(self, centres: np.ndarray, t: float):
         """Every pair's bounding balls: distances, normals and closest points.
