@@ -11,7 +11,7 @@ when it plans); joint position limits; rest at the start. Iterated (Levenberg-Ma
 proximal weight) until the distance constraints hold on the non-linearised model, at every tick and
 at ``check_factor`` times finer sampling. It keeps whole-arm points clear and works for redundant
 arms, where ``"global-clip"`` cannot. Every QP is solved by an
-:class:`~avoidance.qp.OsqpWorkspace`, one per mode, set up once.
+:class:`~avoidance.qp.OsqpWorkspace`, one per mode, set up once (:mod:`.subproblem`).
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from avoidance.planning.clip import grid, initial_configurations
 from avoidance.planning.result import Plan, PlanningError
 from avoidance.planning.rows import CapsuleRows, PointRows, RowsSideBySide
 from avoidance.planning.structure import OptimizeStructure
+from avoidance.planning.subproblem import Subproblems
 from avoidance.points import PointSet
-from avoidance.qp.workspace import SOLVED, SOLVED_INACCURATE, OsqpWorkspace
 from avoidance.trajectory import JointTrajectory, central_differences
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -117,8 +117,9 @@ class SequentialQP:
         targets, _, _ = clear.sample_many(self.t)
         self.q_guess = initial_configurations(robot, targets, branch, q_start, clear)
         self.layout = OptimizeStructure(self.K, self.n, self.clear.count)
-        self.workspaces: dict[str, OsqpWorkspace] = {}
         s = settings
+        self.subproblems = Subproblems(self.layout, s.eps, s.slack_penalty * dt)
+        self.workspaces = self.subproblems.workspaces  # one OSQP per mode
         self.wp = dt / s.position_scale**2
         self.ww = dt / (s.acceleration_scale * dt * dt) ** 2  # w = a dt^2
         self.wpost = dt / s.posture_scale**2
@@ -212,53 +213,6 @@ class SequentialQP:
         c[: (K + 1) * n] = (base_c - 2.0 * mu * qbar).ravel()
         return p_vals, c
 
-    def _solve(self, mode: str, Px, c, Ax, l_vec, u_vec, x0) -> tuple[np.ndarray | None, dict]:
-        """Solve the plain or elastic QP with its own persistent workspace."""
-        L = self.layout
-        qp = L.qp[mode]
-        n_w = L.n_wall_rows
-        if mode == "elastic":
-            Ax = np.concatenate([Ax[: L.n_entries], np.ones(2 * n_w)])[qp["a_perm"]]
-            c = np.concatenate([c, np.full(n_w, self.s.slack_penalty * self.dt)])
-            l_vec = np.concatenate([l_vec, np.zeros(n_w)])
-            u_vec = np.concatenate([u_vec, np.full(n_w, np.inf)])
-            x0 = np.concatenate([x0, np.zeros(n_w)])
-        else:
-            Ax = Ax[qp["a_perm"]]
-        Px = Px[qp["p_perm"]]
-        ws = self.workspaces.get(mode)
-        if ws is None:
-            P, A = qp["P"], qp["A"]
-            P.data, A.data = Px, Ax
-            ws = self.workspaces[mode] = OsqpWorkspace(
-                P,
-                A,
-                role=f"plan-{mode}",
-                q=c,
-                l=l_vec,
-                u=u_vec,
-                eps_abs=self.s.eps,
-                eps_rel=self.s.eps,
-                max_iter=20000,
-                polishing=True,
-                warm_starting=True,
-                adaptive_rho=True,
-            )
-        else:
-            ws.update(q=c, l=l_vec, u=u_vec, Px=Px, Ax=Ax)
-        ws.warm_start(x=x0)
-        res = ws.solve()
-        x = None
-        if res.status in (SOLVED, SOLVED_INACCURATE) and res.finite:
-            x = np.array(res.x[: L.nx])
-        info = {
-            "mode": mode,
-            "osqp_status": res.name,
-            "osqp_iterations": int(res.iterations),
-            "solve_time": float(res.solve_time),
-        }
-        return x, info
-
     # ------------------------------------------------------------------ the iterations
     def _start(self) -> np.ndarray:
         """The first iterate: the initial guess, velocities and accelerations by differences."""
@@ -284,10 +238,10 @@ class SequentialQP:
         base_P, base_c = self._gauss_newton(qbar)
         for _attempt in range(8):
             p_vals, c = self._cost(base_P, base_c, qbar, mu)
-            x_new, info = self._solve("plain", p_vals, c, coef, l_vec, u_vec, x)
+            x_new, info = self.subproblems.solve("plain", p_vals, c, coef, l_vec, u_vec, x)
             if x_new is None:
                 history.append(info | {"accepted": False, "proximal": mu})
-                x_new, info = self._solve("elastic", p_vals, c, coef, l_vec, u_vec, x)
+                x_new, info = self.subproblems.solve("elastic", p_vals, c, coef, l_vec, u_vec, x)
             if x_new is None:
                 history.append(info | {"accepted": False, "proximal": mu})
                 mu = min(10.0 * mu, mu_max)
