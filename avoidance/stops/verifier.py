@@ -33,11 +33,9 @@ import pinocchio as pin
 
 from avoidance.geometry import Obstacle
 from avoidance.stops.clearance import StopClearance
-from avoidance.stops.field_kernels import body_points
 from avoidance.stops.kernels import assess, at_rest, fill_batch, sample_points
-from avoidance.stops.levers import lever_bounds
 from avoidance.stops.paths import JointPath
-from robots.errors import InvalidParameter
+from avoidance.stops.places import CheckedPlaces
 from robots.inertia import heavier_model
 
 __all__ = ["StopCheck", "StopVerifier"]
@@ -124,8 +122,7 @@ class StopVerifier:
         refinements: How many halvings the clearance bound may take in all (``2**``).
         max_time: The longest stop verified (s): a slower one is not.
         hold: How long the arm at rest after a stop is checked against moving obstacles (s).
-        blend: Points blended from the frames, ``P = blend @ frames`` (m, f), each on the
-            segment between two frames of one body (a capsule's axis): None, the frames.
+        blend: Points blended from the frames (m, f; :class:`~.places.CheckedPlaces`).
         model_error: How much heavier than the model the plant may be (a fraction): a stop's
             approach to each obstacle is counted that much longer, and it counts on
             ``share / (1 + model_error)`` of the torque limits (the plant needs that much more
@@ -161,12 +158,9 @@ class StopVerifier:
         #: The heavier plant a brake is rolled out on too (None: the plant is the model).
         self.heavy = heavier_model(model, 1.0 + model_error) if model_error > 0.0 else None
         self.pool = pin.ModelPool(model, 1)
-        self.frame_ids = list(frame_ids)
-        self.blend = None if blend is None else np.ascontiguousarray(blend, dtype=float)
-        self.levers = blended_levers(lever_bounds(model, self.frame_ids), self.blend)
-        #: How many points are checked: the frames', or the blend's rows.
-        self.points = len(self.frame_ids) if blend is None else len(self.blend)
-        self._groups = None if blend is None else _body_groups(model, self.frame_ids, self.blend)
+        places = self.places = CheckedPlaces(model, frame_ids, blend)
+        self.frame_ids, self.blend, self.levers = places.frame_ids, places.blend, places.levers
+        self.points = places.count  # how many are checked: the frames, or the blend's rows
         self.clearance = StopClearance(
             self._places, radii, self.levers, obstacles, refinements, hold, model_error
         )
@@ -190,17 +184,7 @@ class StopVerifier:
     # ------------------------------------------------------------------ the samples
     def positions(self, q: np.ndarray, out: np.ndarray) -> None:
         """The points' places (m) at ``q`` into ``out`` (m, 3)."""
-        model, data = self.model, self.data
-        pin.forwardKinematics(model, data, q)
-        if self._groups is not None:  # blended: each point from its joint's placement
-            joints, owner, local, R, t = self._groups
-            for i, joint in enumerate(joints):
-                placement = data.oMi[joint]
-                R[i], t[i] = placement.rotation, placement.translation
-            body_points(R, t, owner, local, out)
-            return
-        for k, fid in enumerate(self.frame_ids):
-            out[k] = pin.updateFramePlacement(model, data, fid).translation
+        self.places.positions(q, out)
 
     def _places(self, path: JointPath, s: float, out: np.ndarray) -> None:
         self.positions(path.state(self.model, s)[0], out)
@@ -369,46 +353,6 @@ class StopVerifier:
             return StopCheck(kind, False, clear, 0.0, 0.0, start, held, "torque limits")
         ok = clear >= level - self.tolerance
         return StopCheck(kind, ok, clear, 0.0, 0.0, start, held, "" if ok else "clearance")
-
-
-def _body_groups(model: pin.Model, frame_ids: list[int], blend: np.ndarray) -> tuple:
-    """The blended points by joint: ``(joints, owner, local, R, t)``.
-
-    ``joints`` the distinct joints, ``owner`` (m,) each point's row among them, ``local``
-    (m, 3) its place in that joint's frame; ``R`` (j, 3, 3), ``t`` (j, 3): buffers for their
-    placements. Every point blends frames of one joint (the ends of a capsule's axis, or a
-    point's own frame).
-
-    Raises:
-        InvalidParameter: a point blends frames of two joints.
-    """
-    parent = np.array([model.frames[f].parentJoint for f in frame_ids])
-    offsets = np.array([model.frames[f].placement.translation for f in frame_ids])
-    owner = np.zeros(len(blend), dtype=np.int64)
-    for k, row in enumerate(blend):
-        used = set(parent[row != 0.0].tolist())
-        if len(used) != 1:
-            raise InvalidParameter("blend", k, "each point blended from the frames of one joint")
-        owner[k] = used.pop()
-    joints = sorted(set(owner.tolist()))
-    rows = np.array([joints.index(j) for j in owner], dtype=np.int64)
-    R, t = np.zeros((len(joints), 3, 3)), np.zeros((len(joints), 3))
-    return [int(j) for j in joints], rows, np.ascontiguousarray(blend @ offsets), R, t
-
-
-def blended_levers(R: np.ndarray, blend: np.ndarray | None) -> np.ndarray:
-    """The levers (m) of points blended from frames: ``blend`` (m, f) of the frames' ``R``.
-
-    A point on the segment between two frames fixed to one body is no farther from a joint's
-    axis than the farther of the two (the distance to a line is convex), so its lever is the
-    larger of theirs; shape (m, nv). ``blend`` None: the frames' own.
-    """
-    if blend is None:
-        return R
-    out = np.zeros((len(blend), R.shape[1]))
-    for k, row in enumerate(blend):
-        out[k] = R[row != 0.0].max(axis=0)
-    return out
 
 
 def _stop_times(start: float, beta: float):
