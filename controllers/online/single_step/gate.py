@@ -101,6 +101,27 @@ def _covered(collision) -> bool:
     return isinstance(collision, CapsulePairs) and not np.any(collision.own)
 
 
+def _stop_verifier(checked: Cover, setup: Setup, s: ReactiveSettings) -> StopVerifier:
+    """The verifier of the gate's stops: the checked places, the arm's limits, the settings."""
+    return StopVerifier(
+        checked.model,
+        checked.frame_ids,
+        checked.radii,
+        setup.obstacles,
+        torque_limit=setup.torque_limit,
+        q_min=setup.q_min,
+        q_max=setup.q_max,
+        v_max=setup.v_max,
+        share=s.stop_torque_share,
+        samples=s.stop_samples,
+        tolerance=s.stop_tolerance,
+        max_time=s.stop_max_time,
+        hold=s.stop_hold,
+        model_error=s.stop_model_error,
+        blend=checked.blend,
+    )
+
+
 class GateFigures(NamedTuple):
     """What the gate did on a tick (the report's stop fields).
 
@@ -133,23 +154,7 @@ class Gatekeeper:
     def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
         checked = _checked_places(frames, setup, s)
         model, blend = checked.model, checked.blend
-        self.verifier = StopVerifier(
-            model,
-            checked.frame_ids,
-            checked.radii,
-            setup.obstacles,
-            torque_limit=setup.torque_limit,
-            q_min=setup.q_min,
-            q_max=setup.q_max,
-            v_max=setup.v_max,
-            share=s.stop_torque_share,
-            samples=s.stop_samples,
-            tolerance=s.stop_tolerance,
-            max_time=s.stop_max_time,
-            hold=s.stop_hold,
-            model_error=s.stop_model_error,
-            blend=blend,
-        )
+        self.verifier = _stop_verifier(checked, setup, s)
         self.covered = blend is not None  # the tick's own distances are the points' alone
         self.model, self.dt, self.s = model, setup.dt, s
         self.limit = np.minimum(setup.torque_limit, 1e30)
@@ -312,9 +317,9 @@ class Gatekeeper:
         it than was known when it was kept, and a new stop then need not do better than the
         backup.
         """
-        b = self.backup
         if not self.verifier.clearance.moving:
-            return min(self.s.safety_distance, max(b.clearance, self._floor))
+            return self.level
+        b = self.backup
         return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
 
     def _hopeless(self, level: float) -> bool:
