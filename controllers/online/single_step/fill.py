@@ -1,12 +1,12 @@
 """The single-step QP's data, filled in place every tick by the compiled kernels.
 
 :class:`FusedFill` holds what the kernels of :mod:`controllers.online.single_step.kernels` need,
-fixed once
-(their constants as named records, views of the assembly's buffers, the limits), and runs them:
-:meth:`~FusedFill.pairs` (every pair's terms and row bound), :meth:`~FusedFill.qp` (cost, torque
-and joint rows, the constraint matrix) and :meth:`~FusedFill.finish` (the torque of the accepted
-solution and its binding rows). The rows, their names, tolerances and the fallback are the
-assembly's (declared by the pieces); only the filling is fused, for speed.
+fixed once (their constants as named records, views of the assembly's buffers, the limits), and
+runs them: :meth:`~FusedFill.pairs` (every pair's terms, :mod:`.pair_terms`, and its row bound),
+:meth:`~FusedFill.qp` (cost, torque and joint rows, the constraint matrix) and
+:meth:`~FusedFill.finish` (the torque of the accepted solution and its binding rows). The rows,
+their names, tolerances and the fallback are the assembly's (declared by the pieces); only the
+filling is fused, for speed.
 """
 
 from __future__ import annotations
@@ -14,8 +14,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from avoidance.collision import CapsulePairs
-from avoidance.geometry import Wall
 from avoidance.qp.assembly import BINDING, Assembly
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import OSQP_INFINITY
@@ -25,6 +23,7 @@ from controllers.online.frames import PointFrames
 from controllers.online.settings import ReactiveSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step import kernels
+from controllers.online.single_step.pair_terms import TickPairs
 from controllers.online.single_step.pieces import KernelPieces
 from controllers.online.tick_tasks import JointTask, PlanAcceleration, TickTask
 
@@ -77,19 +76,6 @@ def _kernel_constants(s: ReactiveSettings, dt: float) -> tuple[np.ndarray, np.nd
     return pc, qc
 
 
-def _static_walls(setup: Setup, n_pairs: int, radii: np.ndarray) -> tuple:
-    """The walls' normals (o, 3) and offsets grown by each point's radius (m, (m, o)).
-
-    Static walls only, the common case: the pair terms are a few products. Else ``(None,
-    None)``.
-    """
-    obstacles = setup.obstacles
-    if not (n_pairs and all(isinstance(ob, Wall) and not ob.moving for ob in obstacles)):
-        return None, None
-    offsets = np.array([ob.offset for ob in obstacles])
-    return np.array([ob.normal for ob in obstacles]), offsets[None, :] + radii[:, None]
-
-
 class FusedFill:
     """The kernels' data for one controller (see the module docstring).
 
@@ -115,8 +101,8 @@ class FusedFill:
     ) -> None:
         self.asm, self.frames, self.setup = assembly, frames, setup
         self.kernels = kernels
-        n, self.point_pairs = setup.robot.nv, len(setup.points) * len(setup.obstacles)
-        Pn = self.point_pairs + (0 if setup.collision is None else setup.collision.count)
+        self.terms = terms = TickPairs(frames, setup)
+        n, self.point_pairs, Pn = setup.robot.nv, terms.point_pairs, terms.count
         self.n, self.n_pairs = n, Pn
         self._layout(assembly, n, Pn)
         self.data = (
@@ -133,7 +119,7 @@ class FusedFill:
         self.p_reg = (s.nullspace_weight + s.regularization) * diag  # the constant diagonal
         self.Px_joint = (1.0 + s.nullspace_weight + s.regularization) * diag
         self.state = np.zeros(Pn, dtype=np.int8)
-        self.gJ, self.d, self.dd, self.ddd = np.zeros((Pn, n)), *np.zeros((3, Pn))
+        self.gJ, self.d, self.dd, self.ddd = terms.gJ, terms.d, terms.dd, terms.ddd
         self.brake = np.zeros(Pn)  # each pair's braking deceleration, m/s^2
         self.brake_work = np.zeros(braking_scratch_shape(n))  # its linear program's scratch
         self.joints = np.zeros((2, n))  # the joints' acceleration bounds (rad/s^2)
@@ -145,7 +131,7 @@ class FusedFill:
         self.limits = np.array([setup.q_min, setup.q_max, setup.v_max])
         self.flat = bool(setup.robot.model.nq == n)  # position limits apply
         self.axis_w2 = setup.axis_weights * setup.axis_weights
-        self.walls, self.wall_offsets = _static_walls(setup, self.n_pairs, frames.radii)
+        self.walls = terms.walls  # still walls: a compiled product (None: not all are)
 
     def _layout(self, asm: Assembly, n: int, Pn: int) -> None:
         """Where the kernels write in ``A.data``; the pieces they do not fill (extras).
@@ -195,45 +181,6 @@ class FusedFill:
             asm.P.data += H[self.p_rows, self.p_cols]
             asm.linear += q
 
-    def _point_pairs(self, t: float) -> None:
-        """The (point, obstacle) pairs' terms, the first ``point_pairs`` entries."""
-        k = self.point_pairs
-        if not k:
-            return
-        fr, d, dd, ddd, gJ = self.frames, self.d[:k], self.dd[:k], self.ddd[:k], self.gJ[:k]
-        if self.walls is not None:
-            args = (fr.Jp, fr.B, fr.P, fr.Pd, fr.point_frames, self.walls, self.wall_offsets)
-            kernels.wall_pairs(*args, gJ, d, dd, ddd)
-            return
-        rows, obstacles = fr.point_frames, self.setup.obstacles
-        m, o = len(rows), len(obstacles)
-        G = np.empty((m, o, 3))
-        P, Pd, B = fr.P[rows], fr.Pd[rows], fr.B[rows]
-        for j, ob in enumerate(obstacles):
-            d[j::o], G[:, j], dd[j::o], ddd[j::o] = ob.distance_terms_many(P, Pd, B, t, fr.radii)
-        gJ[:] = np.matmul(G, fr.Jp[rows]).reshape(m * o, self.n)
-
-    def _geometry_pairs(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The collision geometry's pairs' terms, after the point pairs.
-
-        Returns the rows to merge into others, the rows they go into, and their norms' ratios.
-        """
-        k, fr, collision = self.point_pairs, self.frames, self.setup.collision
-        if isinstance(collision, CapsulePairs):  # written in place
-            collision.fill(
-                fr.q, fr.v, t, fr.data, self.d[k:], self.gJ[k:], self.dd[k:], self.ddd[k:]
-            )
-            source, target, scale = collision.merged
-            return k + source, k + target, scale
-        terms = collision.terms(fr.q, fr.v, t, data=fr.data)
-        self.d[k:], self.gJ[k:], self.dd[k:], self.ddd[k:] = (
-            terms.d,
-            terms.rows,
-            terms.d_dot,
-            terms.d_ddot0,
-        )
-        return k + terms.merge, k + terms.merge - 1, terms.scale
-
     def _merge(self, source: np.ndarray, target: np.ndarray, scale: np.ndarray) -> None:
         """Nearly parallel rows into the rows they are nearly like (the tighter bound)."""
         lower, state = self.asm.lower, self.state
@@ -269,8 +216,7 @@ class FusedFill:
         if abs(t - self.last_time - self.setup.dt) > 1e-3 * self.setup.dt:
             self.brake_last[:] = 0.0
         self.last_time = t
-        self._point_pairs(t)
-        merge = None if self.setup.collision is None else self._geometry_pairs(t)
+        merge = self.terms.compute(t)
         asm, bounds, work, fr = self.asm, self.torque_bounds, self.brake_work, self.frames
         kernels.joint_bounds(fr.q, fr.v, self.qc, self.limits, self.flat, self.joints)
         on, nearest = kernels.pair_bounds(
