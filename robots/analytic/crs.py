@@ -14,18 +14,18 @@ from robots.analytic.common import (
     INCH,
     REACH_RTOL,
     SINGULAR_ATOL,
+    ClosedFormArm,
     as_point,
     branch_error,
     wrap_angle,
 )
 from robots.errors import InvalidParameter, SingularTargetError, UnreachableError
-from robots.validate import as_vector
 
 __all__ = ["CrsThreeDof", "crs_3dof"]
 
 
 @dataclass(frozen=True)
-class CrsThreeDof:
+class CrsThreeDof(ClosedFormArm):
     """The thesis's 3-DOF articulated (CRS-like) arm (SPEC 1.2, 2.2, 3.2, 4.3).
 
     Attributes:
@@ -65,9 +65,6 @@ class CrsThreeDof:
     def base_height(self) -> float:
         """World z of the shoulder, the thesis's frame 0 (m)."""
         return self.l1
-
-    def _q(self, q: Any, name: str = "q") -> np.ndarray:
-        return as_vector(name, q, 3)
 
     def _reach_terms(self, q: np.ndarray) -> tuple[float, float]:
         """(rho, sigma): horizontal reach and height below the shoulder of the tool (m)."""
@@ -276,15 +273,6 @@ class CrsThreeDof:
         g3 = -self.g * 0.5 * self.m3 * self.l3 * c23
         g2 = -self.g * (0.5 * self.m2 + self.m3) * self.l2 * c2 + g3
         return np.array([0.0, g2, g3])
-
-    def inverse_dynamics(self, q: Any, v: Any, a: Any) -> np.ndarray:
-        """Joint torques ``tau = M(q) a + C(q, v) v + G(q)`` (N m), shape (3,)."""
-        return self.mass_matrix(q) @ self._q(a, "a") + self.coriolis(q, v) + self.gravity(q)
-
-    def forward_dynamics(self, q: Any, v: Any, tau: Any) -> np.ndarray:
-        """Joint accelerations ``M^-1 (tau - C v - G)`` (rad/s^2), shape (3,)."""
-        rhs = self._q(tau, "tau") - self.coriolis(q, v) - self.gravity(q)
-        return np.linalg.solve(self.mass_matrix(q), rhs)
 
 
 #: The thesis's CRS-like arm with SPEC's parameters (10 in links, 1 kg, 200e-6 kg m^2 motors).

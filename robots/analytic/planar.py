@@ -11,18 +11,18 @@ from robots.analytic.common import (
     G0,
     REACH_RTOL,
     SINGULAR_ATOL,
+    ClosedFormArm,
     as_point,
     branch_error,
     wrap_angle,
 )
 from robots.errors import InvalidParameter, SingularTargetError, UnreachableError
-from robots.validate import as_vector
 
 __all__ = ["PlanarTwoLink", "planar_2link"]
 
 
 @dataclass(frozen=True)
-class PlanarTwoLink:
+class PlanarTwoLink(ClosedFormArm):
     """The thesis's 2-link planar arm (SPEC 1.1, 2.1, 3.1, 4.2).
 
     Attributes:
@@ -43,9 +43,6 @@ class PlanarTwoLink:
     n: ClassVar[int] = 2
     #: IK branch names: ``"plus"`` has q2 in [0, pi], ``"minus"`` its mirror image.
     branches: ClassVar[tuple[str, ...]] = ("plus", "minus")
-
-    def _q(self, q: Any, name: str = "q") -> np.ndarray:
-        return as_vector(name, q, 2)
 
     # ---------------------------------------------------------------- kinematics
     def fk(self, q: Any) -> np.ndarray:
@@ -194,15 +191,6 @@ class PlanarTwoLink:
         return np.array(
             [g * ((0.5 * m1 + m2) * l1 * c1 + 0.5 * m2 * l2 * c12), g * 0.5 * m2 * l2 * c12]
         )
-
-    def inverse_dynamics(self, q: Any, v: Any, a: Any) -> np.ndarray:
-        """Joint torques ``tau = M(q) a + C(q, v) v + G(q)`` (N m), shape (2,)."""
-        return self.mass_matrix(q) @ self._q(a, "a") + self.coriolis(q, v) + self.gravity(q)
-
-    def forward_dynamics(self, q: Any, v: Any, tau: Any) -> np.ndarray:
-        """Joint accelerations ``M^-1 (tau - C v - G)`` (rad/s^2), shape (2,)."""
-        rhs = self._q(tau, "tau") - self.coriolis(q, v) - self.gravity(q)
-        return np.linalg.solve(self.mass_matrix(q), rhs)
 
 
 #: The thesis's planar arm with SPEC's parameters (1 m links, 1 kg, g = 9.81).
