@@ -37,7 +37,7 @@ bench: $(BENCH_STAMP)
 # the random validation of both on-line forms on both thesis arms (about 75 minutes on 2 cores;
 # resumable: make validation RESUME=--resume)
 validation: $(STAMP)
-	cd benchmarks && ../$(BIN)/python sweeps.py validation --count 1000 --method reactive $(RESUME) \
+	cd benchmarks && ../$(BIN)/python sweeps.py validation --count 1000 --method single-step $(RESUME) \
 	  && ../$(BIN)/python sweeps.py validation --count 500 --method local $(RESUME)
 
 PY_SOURCES := robots avoidance controllers tests benchmarks

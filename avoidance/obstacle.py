@@ -118,7 +118,7 @@ class Obstacle(ABC):
     def distance_terms_many(
         self, p: np.ndarray, p_dot: np.ndarray, p_ddot: np.ndarray, t: float, radius: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`distance_terms` of ``m`` points at once (the reactive tick's batch).
+        """:meth:`distance_terms` of ``m`` points at once (the single-step tick's batch).
 
         Args:
             p: Positions (m), shape (m, 3).

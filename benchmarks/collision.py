@@ -6,7 +6,7 @@
    URDF's meshes and finger boxes) or each URDF geometry (16: meshes and boxes). The cost of a
    pair is the slope of a least-squares line through the medians against the pair count.
    Also the bodies as capsules (``CapsulePairs``, 10 moving capsules).
-2. The tick: ``ReactiveAvoidance`` on the Panda with the three checked points and four walls of
+2. The tick: ``SingleStepAvoidance`` on the Panda with the three checked points and four walls of
    ``benchmarks/common.py`` (today's tick), against the same controller with ``points=[]`` and
    ``geometry="collision"`` (hulls) or ``geometry="capsules"``, a table and a box on it and
    self-collision, each replaying its own recorded closed loop, interleaved in blocks of 200
@@ -24,7 +24,7 @@ from common import Replay, interleave, median, record, wall_case, write
 
 from avoidance import Box, Capsule, ConvexMesh, Line, Wall
 from avoidance.collision import CapsulePairs, CollisionPairs
-from controllers import ReactiveAvoidance
+from controllers import SingleStepAvoidance
 
 US = 1e6
 
@@ -108,29 +108,29 @@ def tick_lines() -> list[str]:
         Wall((0.0, 1.0, 0.0), -0.6, name="side y = -0.6"),
         Wall((0.0, -1.0, 0.0), -0.6, name="side y = 0.6"),
     ]
-    today = ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0)
+    today = SingleStepAvoidance(robot, obstacles=walls, points=points, kp=100.0)
     ticks_today = record(robot, today, path, q0)
     x0 = robot.ee_position(q0)
     table = Box(x0 + np.array([0.1, 0.0, -0.35]), (0.3, 0.4, 0.02), name="table")
     box = Box(x0 + np.array([0.25, 0.0, -0.28]), (0.05, 0.05, 0.05), name="box")
     reach = Line(x0, x0 + np.array([0.15, 0.0, -0.2]), 2.0)
     geometry = dict(geometry="collision", self_collision=True)
-    cell = ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **geometry)
+    cell = SingleStepAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **geometry)
     ticks_cell = record(robot, cell, reach, q0, duration=3.0)
     cases = {
         "today: 3 points, 4 walls": Replay(
-            ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0), ticks_today
+            SingleStepAvoidance(robot, obstacles=walls, points=points, kp=100.0), ticks_today
         ),
         "collision geometry: table, box, self-collision": Replay(
-            ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **geometry),
+            SingleStepAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **geometry),
             ticks_cell,
         ),
     }
     capsules = dict(geometry="capsules", self_collision=True)
-    fitted = ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules)
+    fitted = SingleStepAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules)
     ticks_capsules = record(robot, fitted, reach, q0, duration=3.0)
     cases["capsules: table, box, self-collision"] = Replay(
-        ReactiveAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules),
+        SingleStepAvoidance(robot, obstacles=[table, box], points=[], kp=100.0, **capsules),
         ticks_capsules,
     )
     interleave(cases, 200)
@@ -158,7 +158,7 @@ def main() -> None:
             "for boxes and cylinders), a convex mesh through coal; a far pair is one distance "
             "from the capsule's bounding ball.",
             "",
-            "## The tick (ReactiveAvoidance, Panda)",
+            "## The tick (SingleStepAvoidance, Panda)",
             "",
             *tick_lines(),
         ]

@@ -1,7 +1,7 @@
 """Adversarial searches of the on-line forms, per arm and plant: issue 33's counts.
 
 For each cell (``fig4_7`` planar, ``fig4_12`` CRS, ``panda_wall`` Panda), each on-line form
-(``local``, ``reactive``) and each plant (``exact``; ``mujoco``, MuJoCo's dynamics of the same
+(``local``, ``single-step``) and each plant (``exact``; ``mujoco``, MuJoCo's dynamics of the same
 URDF; ``mismatch``: +20 % mass, 0.5 N m s/rad,
 the state a tick late, the controller told :data:`MISMATCH_GATE`), :func:`falsify` runs CMA-ES
 searches of ``--budget`` cases, one per seed of ``--seeds`` (fresh searches spread wider than
@@ -15,7 +15,7 @@ figures do not depend on the machine.
 
 Run: .venv/bin/python benchmarks/falsify.py [--budget 500 | fig4_7=460,fig4_12=1400,panda_wall=100]
 [--seeds 0,1] [--plants exact,mismatch] [--append: keep the rows this run does not redo]
-[--cells fig4_7,fig4_12] [--forms local,reactive] [--workers 2] (writes results/falsify.md;
+[--cells fig4_7,fig4_12] [--forms local,single-step] [--workers 2] (writes results/falsify.md;
 every search's log under out/falsify-bench/)
 """
 
@@ -32,7 +32,7 @@ from common import RESULTS, write
 
 CELLS = {"fig4_7": "planar_2link", "fig4_12": "crs_3dof", "panda_wall": "panda"}
 ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretches the arm
-FORMS = ("local", "reactive")
+FORMS = ("local", "single-step")
 PLANTS = ("exact", "mismatch", "mujoco")
 PENETRATION = 5e-5  # m: 'went in'
 #: The settings on the mismatched plant: a stop counts on a plant 20 % heavier and keeps 40 % of
@@ -48,14 +48,14 @@ MISMATCH_GATE = {
 
 
 def _one(job: tuple[str, str, str, int, int]) -> dict:
-    from controllers import LocalSettings, ReactiveSettings
+    from controllers import LocalSettings, SingleStepSettings
     from controllers.experiments.falsify import falsify
     from controllers.scenarios.registry import get
 
     cell, form, plant, budget, seed = job
     sc = get(cell)
     if plant == "mismatch":  # the gate counts on a plant up to 20 % heavier
-        kind = LocalSettings if form == "local" else ReactiveSettings
+        kind = LocalSettings if form == "local" else SingleStepSettings
         sc = dataclasses.replace(sc, settings=kind(**MISMATCH_GATE))
     started = time.perf_counter()
     out = f"out/falsify-bench/{cell}-{form}-{plant}-{seed}"
@@ -112,7 +112,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0", help="one search per seed (0)")
     parser.add_argument("--plants", default="exact,mismatch", help="exact,mismatch,mujoco")
     parser.add_argument("--cells", default=",".join(CELLS), help="fig4_7,fig4_12,panda_wall")
-    parser.add_argument("--forms", default=",".join(FORMS), help="local,reactive")
+    parser.add_argument("--forms", default=",".join(FORMS), help="local,single-step")
     parser.add_argument("--workers", type=int, default=2, help="searches at a time (2)")
     parser.add_argument(
         "--append", action="store_true", help="keep the rows of results/falsify.md this run has not"

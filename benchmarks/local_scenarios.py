@@ -4,7 +4,7 @@ For each scenario: max penetration, max deviation from the wall-clipped path, RM
 torque on the path, solver fallbacks, median and p99 tick time and OSQP's own median solve time,
 for ``local`` (LocalAvoidance at two rates, its planner in a worker process: the tick time is
 the loop's own call, the plan's median time beside it), ``horizon`` (the same look-ahead QP
-solved in every call, 0.1's ``local``) and ``reactive``; the thesis-style law at its 10 ms and
+solved in every call, 0.1's ``local``) and ``single-step``; the thesis-style law at its 10 ms and
 1 ms update steps on the thesis scenarios; side by side in one run. And for the redundant
 scenarios, the clearance that the gradient-projection term gains at unchanged task error (the
 same run with its weight set to 0), for both look-ahead forms.
@@ -25,7 +25,7 @@ from controllers.experiments.metrics import point_clearances
 THESIS = ("fig4_7", "fig4_8", "fig4_12")
 REDUNDANT = {"crs_redundant": 1, "panda_wall": 1}  # scenario: index of the point compared
 MOVING = ("moving_wall", "sphere_obstacle")
-ONLINE = ("local", "horizon", "reactive")
+ONLINE = ("local", "horizon", "single-step")
 
 
 def _mm(x: float) -> str:

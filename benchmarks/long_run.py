@@ -8,7 +8,7 @@ switching on and off every loop) with its own integrator (ABA, semi-implicit Eul
 recording, so what grows would be the controller's). The resident set size (RSS, from
 /proc/self/statm) is read after 10,000 ticks (warm) and at the end; tracemalloc is not used
 here, it would slow the look-ahead form 15 times (tests/test_reliability.py runs 10,000 ticks of
-each, with tracemalloc for the reactive form and RSS for the look-ahead one).
+each, with tracemalloc for the single-step form and RSS for the look-ahead one).
 
 Run: .venv/bin/python benchmarks/long_run.py  (writes results/long_run.md; ~6 minutes)
 """
@@ -24,7 +24,7 @@ from common import write
 
 import robots
 from avoidance.paths import Sequence
-from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
+from controllers import LocalAvoidance, SingleStepAvoidance, scenarios
 from controllers.experiments.runner import start_configuration
 from controllers.online.horizon.qp import HorizonAvoidance
 
@@ -41,7 +41,7 @@ def main() -> None:
     sc = scenarios.get("fig4_7")
     loops = Sequence([sc.path] * (TICKS // 780 + 2))
     rows = []
-    for form in (ReactiveAvoidance, LocalAvoidance, HorizonAvoidance):
+    for form in (SingleStepAvoidance, LocalAvoidance, HorizonAvoidance):
         ctl = form(robot, obstacles=sc.walls, kp=95.0, reference=loops)
         model, data = robot.model, robot.model.createData()
         q, v = start_configuration(robot, sc), np.zeros(2)

@@ -4,7 +4,7 @@ The task (benchmarks/common.py): the Panda's tool follows a circle that crosses 
 it behind the wall), a posture term keeps the arm near its start, three points (the tool,
 link4, link6, with radii 0, 6, 6 cm) must stay clear of the wall; 1 ms steps, two loops.
 
-- armguard ``ReactiveAvoidance`` (acceleration level, one persistent OSQP workspace), its
+- armguard ``SingleStepAvoidance`` (acceleration level, one persistent OSQP workspace), its
   controller tick alone (no plant), replayed on its own recorded closed loop; and the same with
   the fourth point (link5: 4 wall rows), as in benchmarks/tick.py; and with a safety distance
   above the margin pink's barriers keep (the same margin or more, at armguard's speed).
@@ -12,7 +12,7 @@ link4, link6, with radii 0, 6, 6 cm) must stay clear of the wall; 1 ms steps, tw
   for the barrier cases, one ``PositionBarrier`` per point on the wall's axis, then
   ``Configuration.integrate_inplace``: its step (velocity level, kinematic), with its fastest
   solver (daqp) and with osqp (armguard's solver), with and without the barriers.
-- qpsolvers backends on armguard's own QP (200 snapshots of the reactive QP taken along the
+- qpsolvers backends on armguard's own QP (200 snapshots of the single-step QP taken along the
   run): osqp re-created per call (as qpsolvers does), proxqp, daqp and quadprog against the
   persistent OSQP workspace, with each one's distance to the exact solution (quadprog's, an
   active-set dual method; cross-checked against proxqp at 1e-12) and its worst row violation.
@@ -36,7 +36,7 @@ import pinocchio as pin
 from common import Replay, interleave, median, percentile, record, wall_case, write
 
 from avoidance import PointSet
-from controllers import ReactiveAvoidance, ReactiveSettings
+from controllers import SingleStepAvoidance, SingleStepSettings
 
 WARMUP, BLOCK = 300, 250
 PINK_POINTS = ("panda_hand_tcp", "panda_link4", "panda_link6")
@@ -45,8 +45,8 @@ SAFETY = 0.03  # m: a safety distance above the margin pink's barriers keep
 
 
 def _armguard(robot, points, wall, q0, safety: float = 0.0):
-    settings = ReactiveSettings(posture_gain=10.0, safety_distance=safety)
-    return ReactiveAvoidance(
+    settings = SingleStepSettings(posture_gain=10.0, safety_distance=safety)
+    return SingleStepAvoidance(
         robot, obstacles=[wall], points=points, kp=100.0, posture=q0, settings=settings
     )
 
@@ -139,9 +139,9 @@ def main() -> None:
     duration = 2 * path.duration
     # armguard: its closed loop (behaviour), then replays of it (timing)
     ours = {  # name: (points, safety distance)
-        "armguard ReactiveAvoidance, 3 wall rows": (points3, 0.0),
-        "armguard ReactiveAvoidance, 4 wall rows": (points4, 0.0),
-        f"armguard ReactiveAvoidance, 3 wall rows, {SAFETY * 1e3:.0f} mm safety distance": (
+        "armguard SingleStepAvoidance, 3 wall rows": (points3, 0.0),
+        "armguard SingleStepAvoidance, 4 wall rows": (points4, 0.0),
+        f"armguard SingleStepAvoidance, 3 wall rows, {SAFETY * 1e3:.0f} mm safety distance": (
             points3,
             SAFETY,
         ),
@@ -166,10 +166,10 @@ def main() -> None:
             for (b, solver), case in pink.items()
         },
     }
-    rec3 = recordings["armguard ReactiveAvoidance, 3 wall rows"]  # pink's step count
+    rec3 = recordings["armguard SingleStepAvoidance, 3 wall rows"]  # pink's step count
     interleave(cases, BLOCK)
     us = 1e6
-    base = median(cases["armguard ReactiveAvoidance, 3 wall rows"].times)
+    base = median(cases["armguard SingleStepAvoidance, 3 wall rows"].times)
     lines = [
         "| controller | step median (us) | p99 (us) | step / armguard's (3 rows) | "
         "min wall margin (mm) | tool RMS error (mm) | failed steps |",
@@ -191,7 +191,7 @@ def main() -> None:
         )
     # qpsolvers backends on armguard's own QP
     snap_ctl = _armguard(robot, points4, wall, q0)
-    snaps = _capture(snap_ctl, recordings["armguard ReactiveAvoidance, 4 wall rows"])
+    snaps = _capture(snap_ctl, recordings["armguard SingleStepAvoidance, 4 wall rows"])
     backends = ["osqp", "proxqp", "daqp", "quadprog"]
     qp_lines = [
         "| backend | solve median (us) | / persistent OSQP | distance to the exact "

@@ -172,7 +172,7 @@ class _Gravity:
 
 
 def loop(kind: str, name: str) -> dict:
-    """One scenario run of ``kind`` (local, reactive or horizon) against the wall clock."""
+    """One scenario run of ``kind`` (local, single-step or horizon) against the wall clock."""
     sc = scenarios.get(name)
     robot = sc.load_robot()
     ticks = round(sc.duration / sc.dt) + 1
@@ -315,8 +315,8 @@ def main() -> None:
     load_before = os.getloadavg()
     stops, longest = stalls(12.0)
     busy_stops, busy_longest = stalls_beside_a_busy_core(12.0) if PIN else (0, 0.0)
-    cases = [("panda_wall", "local"), ("panda_wall", "reactive"), ("fig4_7", "local")]
-    cases += [("fig4_7", "reactive"), ("panda_wall", "gravity")]
+    cases = [("panda_wall", "local"), ("panda_wall", "single-step"), ("fig4_7", "local")]
+    cases += [("fig4_7", "single-step"), ("panda_wall", "gravity")]
     if not args.quick:
         cases += [("panda_wall", "horizon")]
     rows, medians, fifo = [], {}, False
@@ -337,7 +337,7 @@ def main() -> None:
         medians[(name, kind)] = np.median(np.concatenate([r["calls"] for r in results]))
     ratios = [
         f"- {name}: the look-ahead loop's median call is "
-        f"{medians[(name, 'local')] / medians[(name, 'reactive')]:.2f}x the single-step "
+        f"{medians[(name, 'local')] / medians[(name, 'single-step')]:.2f}x the single-step "
         "form's, measured in the same run."
         for name in ("panda_wall", "fig4_7")
     ]

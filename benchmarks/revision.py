@@ -28,13 +28,17 @@ import json, sys, time
 import numpy as np
 sys.path.insert(0, sys.argv[2])
 from common import record, wall_case
-from controllers import LocalAvoidance, ReactiveAvoidance
+from controllers import LocalAvoidance
+try:
+    from controllers import SingleStepAvoidance
+except ImportError:  # before 0.3 it was ReactiveAvoidance
+    from controllers import ReactiveAvoidance as SingleStepAvoidance
 robot, points, wall, path, q0 = wall_case(sys.argv[1])
 def make(cls):
     return cls(robot, obstacles=[wall], points=points, kp=100.0)
-ticks = record(robot, make(ReactiveAvoidance), path, q0)
+ticks = record(robot, make(SingleStepAvoidance), path, q0)
 local = sys.argv[3] == "local"
-c = make(LocalAvoidance if local else ReactiveAvoidance)
+c = make(LocalAvoidance if local else SingleStepAvoidance)
 replays, count, warmup = (1, 1200, 200) if local else (4, len(ticks), 500)
 times = []
 for _ in range(replays):
@@ -64,7 +68,7 @@ def worktree(rev: str) -> Path:
     return path
 
 
-def _median_tick(tree: Path, arm: str, form: str = "reactive") -> float:
+def _median_tick(tree: Path, arm: str, form: str = "single-step") -> float:
     env = {**os.environ, "PYTHONPATH": str(tree)}
     core = max(os.sched_getaffinity(0))
     out = subprocess.run(
@@ -79,11 +83,11 @@ def _median_tick(tree: Path, arm: str, form: str = "reactive") -> float:
 
 
 def tick_medians(
-    rev: str, arms: list[str], form: str = "reactive", rounds: int = 9
+    rev: str, arms: list[str], form: str = "single-step", rounds: int = 9
 ) -> dict[str, tuple[list[float], list[float]]]:
     """Per arm: the median tick (s) of every run of ``rev`` and of this tree, interleaved.
 
-    ``form``: ``"reactive"`` (four replays of the whole recording per run) or ``"local"`` (the
+    ``form``: ``"single-step"`` (four replays of the whole recording per run) or ``"local"`` (the
     look-ahead form, its first 1,200 ticks once per run). A run is a process: on these machines
     a process now and then runs every phase some 40 % slower throughout, so the caller quotes
     the median of the runs and their best (the run least disturbed) side by side.
@@ -126,9 +130,9 @@ def main() -> None:
 
     parser = argparse.ArgumentParser(description="the ticks at REV beside this tree's")
     parser.add_argument("rev", help="a commit, tag or branch")
-    parser.add_argument("--rounds", default="7,5", help="runs per side: reactive,local (7,5)")
+    parser.add_argument("--rounds", default="7,5", help="runs per side: single-step,local (7,5)")
     args = parser.parse_args()
-    rounds = dict(zip(("reactive", "local"), map(int, args.rounds.split(",")), strict=True))
+    rounds = dict(zip(("single-step", "local"), map(int, args.rounds.split(",")), strict=True))
     arms = ["planar_2link", "crs_3dof", "panda"]
     medians = {form: tick_medians(args.rev, arms, form, n) for form, n in rounds.items()}
     body = "\n\n".join(

@@ -4,7 +4,7 @@ Plants (``controllers.plants``): ``exact`` (the controller's own model), ``mujoc
 the same URDF: it must equal ``exact``), ``mismatch`` (every link's mass and rotational inertia
 +20 %, 0.5 N m s/rad of viscous friction on every joint, the state one tick late) and, on the
 Panda, ``payload`` (that and 0.5 kg at the tool). Controllers: ``local`` (LocalAvoidance),
-``reactive`` (ReactiveAvoidance), each with its disturbance observer (the default, 150 rad/s)
+``single-step`` (SingleStepAvoidance), each with its disturbance observer (the default, 150 rad/s)
 and, on the mismatched plants, without it (``disturbance_bandwidth = 0``), to show what it
 does. Every scenario of ``armguard list`` the on-line forms run (walls and spheres).
 
@@ -24,11 +24,11 @@ from concurrent.futures import ProcessPoolExecutor
 
 from common import write
 
-from controllers import ReactiveSettings, scenarios
+from controllers import SingleStepSettings, scenarios
 
 SCENARIOS = tuple(scenarios.names())  # every registered one: the thesis's and beyond
 QUICK = ("fig4_7", "fig4_12", "panda_wall")
-CONTROLLERS = ("local", "reactive")
+CONTROLLERS = ("local", "single-step")
 ROBOT = {"fig4_12": "crs_3dof", "crs_redundant": "crs_3dof", "panda_wall": "panda"}
 
 
@@ -43,10 +43,10 @@ def _plants(name: str) -> list[str]:
 
 def _one(case: tuple[str, str, str, bool]) -> dict:
     """One run: ``(scenario, plant, method, observer on)`` to its figures."""
-    from controllers import LocalSettings, ReactiveSettings, run
+    from controllers import LocalSettings, SingleStepSettings, run
 
     name, plant, method, observer = case
-    kind = LocalSettings if method == "local" else ReactiveSettings
+    kind = LocalSettings if method == "local" else SingleStepSettings
     settings = None if observer else kind(disturbance_bandwidth=0.0)
     m = run(name, method, plant=plant, settings=settings).metrics
     return dict(
@@ -118,7 +118,7 @@ def main() -> None:
             "same URDF), `mismatch` (+20 % link mass and inertia, 0.5 N m s/rad viscous joint "
             "friction, state one tick late), `payload` (that and 0.5 kg at the Panda's tool). "
             "Observer: the controllers' disturbance observer "
-            f"({ReactiveSettings().disturbance_bandwidth:g} rad/s, the default) on or off "
+            f"({SingleStepSettings().disturbance_bandwidth:g} rad/s, the default) on or off "
             "(`disturbance_bandwidth = 0`). The deviation is from the wall-clipped reference; "
             "'/ exact' divides by the same controller's deviation on the exact plant (observer "
             "on). The figures are simulated: they do not depend on the machine.",

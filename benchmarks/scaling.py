@@ -1,7 +1,7 @@
 """How the tick grows: with the number of (point, obstacle) rows, with the number of joints; and
 the global planner's time against the length of its horizon.
 
-1. Rows: ``ReactiveAvoidance`` on the Panda's circle across a wall (benchmarks/common.py), with
+1. Rows: ``SingleStepAvoidance`` on the Panda's circle across a wall (benchmarks/common.py), with
    1 checked point (the tool) and 1..64 walls, and with 4 points and 1..16 walls (4..64 rows).
    The extra walls stand around the workspace at 0.05..0.3 m from the tool's circle, so some of
    their rows switch on. The marginal cost of a row is the slope of a least-squares line
@@ -27,7 +27,7 @@ from collision import per_pair_lines
 from common import Replay, interleave, median, record, repeat, wall_case, write
 
 from avoidance import Circle, Point, PointSet, Wall, plan
-from controllers import ReactiveAvoidance, scenarios
+from controllers import SingleStepAvoidance, scenarios
 
 WARMUP, BLOCK = 300, 200
 
@@ -48,7 +48,7 @@ def _walls(
 
 
 def _case(robot, points, walls, ticks) -> Replay:
-    controller = ReactiveAvoidance(robot, obstacles=walls, points=points, kp=100.0)
+    controller = SingleStepAvoidance(robot, obstacles=walls, points=points, kp=100.0)
     return Replay(controller, ticks, warmup=WARMUP, count=3000)
 
 
@@ -63,7 +63,7 @@ def main() -> None:
     rng = np.random.default_rng(7)
     robot, points4, wall, path, q0 = wall_case("panda")
     ticks = record(
-        robot, ReactiveAvoidance(robot, obstacles=[wall], points=points4, kp=100.0), path, q0
+        robot, SingleStepAvoidance(robot, obstacles=[wall], points=points4, kp=100.0), path, q0
     )
     pts = PointSet(robot, points4)
     positions = np.array([pts.positions_at(q) for _, q, *_ in ticks])
@@ -98,7 +98,7 @@ def main() -> None:
     joint_cases = {}
     for arm in ("planar_2link", "crs_3dof", "ur5", "panda"):
         r, pts, w, p, q = wall_case(arm)
-        t = record(r, ReactiveAvoidance(r, obstacles=[w], points=pts[:1], kp=100.0), p, q)
+        t = record(r, SingleStepAvoidance(r, obstacles=[w], points=pts[:1], kp=100.0), p, q)
         joint_cases[arm] = _case(r, pts[:1], [w], t)
     interleave(joint_cases, BLOCK)
     joint_lines = ["| arm | joints | tick median (us) |", "|---|---|---|"]
@@ -128,7 +128,7 @@ def main() -> None:
         )
     body = "\n".join(
         [
-            "## Tick against the number of (point, obstacle) rows (ReactiveAvoidance, Panda)",
+            "## Tick against the number of (point, obstacle) rows (SingleStepAvoidance, Panda)",
             "",
             *rows_lines,
             "",

@@ -172,10 +172,10 @@ def scaling(rounds: int = 3) -> None:
     from dask.distributed import Client, LocalCluster
 
     grid = {"kp": [80.0, 95.0]}
-    count = 12  # 24 variants of ~0.4 s (the reactive form)
+    count = 12  # 24 variants of ~0.4 s (the single-step form)
     n = 2 * count
-    kwargs = dict(method="reactive", grid=grid, random=count, seed=7, frame=False)
-    sweep("fig4_7", method="reactive", grid=grid, random=1, workers=0, frame=False)  # warm-up
+    kwargs = dict(method="single-step", grid=grid, random=count, seed=7, frame=False)
+    sweep("fig4_7", method="single-step", grid=grid, random=1, workers=0, frame=False)  # warm-up
     warm = {k: _cluster_process(k) for k in (1, 2)}  # clusters that stay up, elsewhere
     for k, (_, address) in warm.items():  # their workers warmed by a first sweep
         sweep("fig4_7", scheduler=address, **{**kwargs, "random": k})
@@ -230,7 +230,7 @@ def scaling(rounds: int = 3) -> None:
     over_cold = (med["1 worker, cold cluster"] - med[serial]) / n
     over_warm = (med["1 worker, warm cluster"] - med[serial]) / n
     body = (
-        f"{n} variants (fig4_7 in the reactive form, 12 random layouts x kp 80, 95; "
+        f"{n} variants (fig4_7 in the single-step form, 12 random layouts x kp 80, 95; "
         f"{med[serial] / n:.2f} s each serially), each execution {rounds} times, "
         "interleaved. A cold cluster is the default `sweep(..., workers=K)`: it starts a "
         "local cluster, its workers import Pinocchio and load the robot on their first "
@@ -268,7 +268,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("part", choices=("step-size", "validation", "scaling"))
     p.add_argument("--count", type=int, default=1000, help="random layouts per arm (1000)")
-    p.add_argument("--method", default="reactive", help="local controller (reactive)")
+    p.add_argument("--method", default="single-step", help="local controller (single-step)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted validation")
     p.add_argument("--workers", type=int, help="local workers (default one per core)")
     a = p.parse_args()

@@ -8,7 +8,7 @@ which reproduces the same QPs and warm starts without timing the plant. The arms
 interleaved in blocks of 250 ticks, so machine noise hits every case alike; the first 500 ticks
 of each are warm-up and are not counted.
 
-- ``ReactiveAvoidance`` (the single-step form, the form pink and mink have): its phases as the
+- ``SingleStepAvoidance`` (the single-step form, the form pink and mink have): its phases as the
   controller times them (``phase_times``: kinematics and Jacobians, distances and rows, QP data,
   OSQP update, OSQP solve as Python sees it (the unconstrained optimum's step on the ticks it
   answers, OSQP then not called: update 0); OSQP's own solve timer beside it; the rest:
@@ -22,7 +22,7 @@ of each are warm-up and are not counted.
   ``LocalAvoidance``), all in one run.
 
 Run: .venv/bin/python benchmarks/tick.py [--before REV]  (writes results/tick.md; with
-``--before``, the reactive tick of revision REV beside this tree's, benchmarks/revision.py)
+``--before``, the single-step tick of revision REV beside this tree's, benchmarks/revision.py)
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from common import CASE_POINTS, Replay, median, percentile, record, wall_case, write
 
-from controllers import LocalAvoidance, ReactiveAvoidance, ReactiveSettings
+from controllers import LocalAvoidance, SingleStepAvoidance, SingleStepSettings
 from controllers.online.horizon.qp import HorizonAvoidance
 
 ARMS = ("planar_2link", "crs_3dof", "ur5", "panda")
@@ -42,9 +42,9 @@ KP = 100.0
 WARMUP, BLOCK = 500, 250
 
 
-def _reactive(robot, points, wall, observer: bool = True):
-    settings = None if observer else ReactiveSettings(disturbance_bandwidth=0.0)
-    return ReactiveAvoidance(robot, obstacles=[wall], points=points, kp=KP, settings=settings)
+def _single_step(robot, points, wall, observer: bool = True):
+    settings = None if observer else SingleStepSettings(disturbance_bandwidth=0.0)
+    return SingleStepAvoidance(robot, obstacles=[wall], points=points, kp=KP, settings=settings)
 
 
 def _local(robot, points, wall):
@@ -57,7 +57,7 @@ def _horizon(robot, points, wall):
 
 def _pinocchio_only(robot, frames):
     """The tick's Pinocchio calls alone (kinematics with the Jacobians and their time
-    derivative, frame placements, CRBA, NLE), per state, as ReactiveAvoidance makes them."""
+    derivative, frame placements, CRBA, NLE), per state, as SingleStepAvoidance makes them."""
     model, data = robot.model, robot.model.createData()
     ids = [model.getFrameId(f) for f in frames]
     oMf = data.oMf
@@ -85,7 +85,7 @@ def _before_after(rev: str) -> list[str]:
         "| after | ratio |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for form, rounds in (("reactive", 9), ("local", 5)):
+    for form, rounds in (("single-step", 9), ("local", 5)):
         for arm, (old, new) in tick_medians(rev, list(ARMS), form, rounds).items():
             mo, mn, bo, bn = median(old), median(new), min(old), min(new)
             lines.append(
@@ -108,23 +108,23 @@ def _before_after(rev: str) -> list[str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--before", metavar="REV", help="also time the reactive tick at REV")
+    parser.add_argument("--before", metavar="REV", help="also time the single-step tick at REV")
     args = parser.parse_args()
     cases = {}
     for arm in ARMS:
         robot, points, wall, path, q0 = wall_case(arm)
-        ticks = record(robot, _reactive(robot, points, wall), path, q0)
+        ticks = record(robot, _single_step(robot, points, wall), path, q0)
         cases[arm] = (robot, points, wall, ticks)
         print(f"{arm}: recorded {len(ticks)} ticks", flush=True)
     replays = {}
     for arm, (robot, points, wall, ticks) in cases.items():
         n = len(ticks)
-        for key, check in (("reactive", False), ("reactive+check", True)):
+        for key, check in (("single-step", False), ("single-step+check", True)):
             replays[(arm, key)] = Replay(
-                _reactive(robot, points, wall), ticks, check=check, warmup=WARMUP, count=2 * n
+                _single_step(robot, points, wall), ticks, check=check, warmup=WARMUP, count=2 * n
             )
-        replays[(arm, "reactive-no-observer")] = Replay(
-            _reactive(robot, points, wall, observer=False), ticks, warmup=WARMUP, count=2 * n
+        replays[(arm, "single-step-no-observer")] = Replay(
+            _single_step(robot, points, wall, observer=False), ticks, warmup=WARMUP, count=2 * n
         )
         replays[(arm, "local")] = Replay(
             _local(robot, points, wall), ticks, warmup=WARMUP, count=2 * n
@@ -148,7 +148,7 @@ def main() -> None:
                 pin_times[arm].append(time.perf_counter() - started)
         r += 1
     us = 1e6
-    phase_names = ReactiveAvoidance.PHASES
+    phase_names = SingleStepAvoidance.PHASES
     head = (
         "| arm | nv | rows | "
         + " | ".join(phase_names)
@@ -157,8 +157,8 @@ def main() -> None:
     )
     lines = [head, "|" + "---|" * (len(phase_names) + 10)]
     for arm in ARMS:
-        rep, chk = replays[(arm, "reactive")], replays[(arm, "reactive+check")]
-        blind = replays[(arm, "reactive-no-observer")]
+        rep, chk = replays[(arm, "single-step")], replays[(arm, "single-step+check")]
+        blind = replays[(arm, "single-step-no-observer")]
         phases = np.median(np.array(rep.phases), axis=0) * us
         robot = cases[arm][0]
         lines.append(
@@ -178,11 +178,11 @@ def main() -> None:
     for arm in ARMS:
         rep, hz = replays[(arm, "local")], replays[(arm, "horizon")]
         c = hz.c
-        reactive = median(replays[(arm, "reactive")].times)
+        single_step = median(replays[(arm, "single-step")].times)
         plan = np.array(rep.plan_times) * 1e3
         local_lines.append(
             f"| {arm} | **{median(rep.times) * us:.0f}** | {percentile(rep.times, 99) * us:.0f} | "
-            f"{max(rep.times) * us:.0f} | {median(rep.times) / reactive:.2f}x | "
+            f"{max(rep.times) * us:.0f} | {median(rep.times) / single_step:.2f}x | "
             f"{np.median(plan):.2f} / {np.percentile(plan, 99):.2f} | {c.nx} x {c.n_rows} | "
             f"{median(hz.times) * us:.0f} | {percentile(hz.times, 99) * us:.0f} | "
             f"{median(hz.times) / median(rep.times):.1f}x | {len(rep.times)} |"
@@ -191,7 +191,7 @@ def main() -> None:
         replays[(arm, "local")].c.close()
     body = "\n".join(
         [
-            "## ReactiveAvoidance (single step), microseconds per tick, medians",
+            "## SingleStepAvoidance (single step), microseconds per tick, medians",
             "",
             *lines,
             "",

@@ -71,12 +71,13 @@ from controllers.experiments.sweeps import SweepInterrupted, sweep  # noqa: E402
 from controllers.laws import ComputedTorque, ThesisLocal, TrajectoryTracker  # noqa: E402
 from controllers.online import (  # noqa: E402
     FALLBACKS,
-    REACTIVE_FALLBACKS,
+    RENAMED,
+    SINGLE_STEP_FALLBACKS,
     JointPlan,
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
     TickReport,
 )
 from controllers.online.observer import DisturbanceObserver  # noqa: E402
@@ -91,13 +92,14 @@ from controllers.plants import (  # noqa: E402
 from controllers.simulation import SimulationResult, simulate  # noqa: E402
 from controllers.viz import Playback, ViewerServer  # noqa: E402
 from robots.errors import ArmguardError, InvalidParameter, SolverFailure  # noqa: E402
+from robots.moved import renamed  # noqa: E402
 
 __all__ = [
     "FALLBACKS",
     "LOCAL_METHODS",
     "METHODS",
     "PLANTS",
-    "REACTIVE_FALLBACKS",
+    "SINGLE_STEP_FALLBACKS",
     "ApproachThenTrack",
     "ArmguardError",
     "ComputedTorque",
@@ -111,10 +113,10 @@ __all__ = [
     "PinocchioPlant",
     "Plant",
     "Playback",
-    "ReactiveAvoidance",
-    "ReactiveSettings",
     "ScenarioFileError",
     "SimulationResult",
+    "SingleStepAvoidance",
+    "SingleStepSettings",
     "SolverFailure",
     "SweepInterrupted",
     "ThesisLocal",
@@ -132,8 +134,12 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+def _baseline(name: str):
     """``HorizonAvoidance``, with a warning: a baseline that does not hold the wall (0.3)."""
     from controllers.online import baseline
 
     return baseline(name, "controllers")
+
+
+#: 0.2's names of the single-step form, kept for one release (a DeprecationWarning).
+__getattr__ = renamed(__name__, RENAMED, otherwise=_baseline)

@@ -41,7 +41,7 @@ examples:
     "run": """\
 examples:
   armguard run fig4_7                               # the scenario's own method, figures in out/
-  armguard run fig4_8 --method reactive --no-plot   # the single-step QP, no figures
+  armguard run fig4_8 --method single-step --no-plot   # the single-step QP, no figures
   armguard run panda_wall --method local --plant mismatch --html
   armguard run panda_table --geometry capsules      # the arm's bodies as capsules (a fast tick)
   armguard run fig4_12 --meshcat --loop             # a live viewer on 127.0.0.1 until Ctrl-C
@@ -56,7 +56,7 @@ examples:
     "sweep": """\
 examples:
   armguard sweep fig4_8 --grid kp=35,95,200 --grid dt=0.001,0.002
-  armguard sweep fig4_7 --random 50 --seed 1 --method reactive --workers 2
+  armguard sweep fig4_7 --random 50 --seed 1 --method single-step --workers 2
   armguard sweep fig4_7 --random 50 --seed 1 --resume   # run only what is missing
   armguard sweep fig4_8 --parameters                    # what a grid may set
   armguard sweep cell.toml --grid kp=50,100             # a scenario file

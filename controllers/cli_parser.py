@@ -17,7 +17,7 @@ from importlib import metadata
 import robots
 from controllers.cli_help import DESCRIPTION, subcommand
 from controllers.experiments.falsify_cli import add_falsify
-from controllers.experiments.methods import method_names
+from controllers.experiments.methods import canonical_method, method_names
 from controllers.plants import PLANTS
 
 __all__ = ["build_parser", "parse_grid"]
@@ -65,7 +65,9 @@ def _add_check(sub: argparse._SubParsersAction) -> None:
 def _add_run(sub: argparse._SubParsersAction) -> None:
     run = subcommand(sub, "run", "run a scenario and report its figures")
     run.add_argument("name", help=_NAME)
-    run.add_argument("--method", choices=method_names(), help="default: the scenario's")
+    run.add_argument(
+        "--method", type=canonical_method, choices=method_names(), help="default: the scenario's"
+    )
     run.add_argument("--kp", type=float, help="position gain (1/s^2)")
     run.add_argument("--kv", type=float, help="velocity gain (1/s); default 2 sqrt(kp)")
     run.add_argument("--dt", type=float, help="control period (s)")
@@ -148,7 +150,9 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
         help="N seeded random layouts (wall, path centre, start state)",
     )
     swp.add_argument("--seed", type=int, default=0, help="seed of the random layouts (0)")
-    swp.add_argument("--method", choices=method_names(), help="default: the scenario's")
+    swp.add_argument(
+        "--method", type=canonical_method, choices=method_names(), help="default: the scenario's"
+    )
     swp.add_argument(
         "--workers",
         type=int,
@@ -171,7 +175,7 @@ def _add_sweep(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_grid(items: Sequence[str]) -> dict[str, list]:
-    """``["kp=35,95", "method=local,reactive"]`` as ``{"kp": [35, 95], "method": [...]}``.
+    """``["kp=35,95", "method=local,single-step"]`` as ``{"kp": [35, 95], "method": [...]}``.
 
     Values are ints, floats, ``true``/``false``, or else strings.
     """

@@ -1,4 +1,4 @@
-"""A controller in your own loop: ``ReactiveAvoidance.torque(q, v, t=...)`` every millisecond.
+"""A controller in your own loop: ``SingleStepAvoidance.torque(q, v, t=...)`` every millisecond.
 
     python examples/own_loop.py [--quick]
 
@@ -15,7 +15,7 @@ import numpy as np
 
 import robots
 from avoidance import Line, Point, Wall
-from controllers import ReactiveAvoidance
+from controllers import SingleStepAvoidance
 
 ticks = 300 if "--quick" in sys.argv else 2000
 arm = robots.load("panda")
@@ -24,7 +24,7 @@ tool = arm.ee_position(q)
 wall = Wall((0.0, 0.0, 1.0), tool[2] - 0.05, name="table")  # 5 cm under the tool
 reference = Line(tool, tool + np.array([0.1, 0.0, -0.15]), 0.3)  # 10 cm into the table
 points = [Point("panda_hand_tcp", radius=0.01), Point("panda_link6", radius=0.06)]
-ctl = ReactiveAvoidance(arm, obstacles=[wall], points=points, kp=100.0, reference=reference)
+ctl = SingleStepAvoidance(arm, obstacles=[wall], points=points, kp=100.0, reference=reference)
 lowest = np.inf
 for k in range(ticks):
     tau = ctl.torque(q, v, t=k * dt)  # N m, (7,)

@@ -16,7 +16,7 @@ quick = "--quick" in sys.argv
 table = controllers.sweep(
     "fig4_8",
     grid={"kp": [60.0, 200.0] if quick else [35.0, 95.0, 200.0, 400.0]},
-    method="reactive",
+    method="single-step",
     workers=0 if quick else None,
     out="out",
     overwrite=True,

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt
 import controllers
 
 quick = "--quick" in sys.argv
-ours = "reactive" if quick else "local"
+ours = "single-step" if quick else "local"
 runs = {m: controllers.run("fig4_7", m) for m in ("thesis-local", ours)}
 fig, ax = plt.subplots(figsize=(5, 5))
 for method, result in runs.items():

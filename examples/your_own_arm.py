@@ -5,7 +5,7 @@
 Writes ``three_link.urdf`` (a planar arm of 0.35, 0.3 and 0.2 m links, gravity off: it lies on
 a table), runs ``LocalAvoidance`` sweeping the tool along a line that passes through a ball,
 with the last link and the tool kept clear, and writes ``playback.html``. ``--quick`` runs the
-single-step ``ReactiveAvoidance`` instead: with no look-ahead it stays pressed on the ball while
+single-step ``SingleStepAvoidance`` instead: with no look-ahead it stays pressed on the ball while
 the reference moves on (218 mm off the line at most, against 82 mm for the look-ahead).
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 
 import robots
 from avoidance import Line, Point, Sphere
-from controllers import LocalAvoidance, Playback, ReactiveAvoidance, simulate
+from controllers import LocalAvoidance, Playback, SingleStepAvoidance, simulate
 from controllers.experiments.metrics import point_clearances
 
 LINKS = (0.35, 0.3, 0.2)  # m
@@ -55,7 +55,7 @@ start = arm.ee_position(q0)
 ball = Sphere(start + np.array([0.15, 0.05, 0.0]), 0.05, name="ball")
 reference = Line(start, start + np.array([0.3, 0.1, 0.0]), 1.5)  # through the ball
 points = [Point("tool", radius=0.01), Point("link3", radius=0.02)]
-form = ReactiveAvoidance if "--quick" in sys.argv else LocalAvoidance
+form = SingleStepAvoidance if "--quick" in sys.argv else LocalAvoidance
 ctl = form(arm, obstacles=[ball], points=points, kp=100.0, reference=reference)
 result = simulate(arm, ctl, duration=2.0, q0=q0, reference=reference)
 clearance = point_clearances(arm, result.q, [ball], points)  # m, per tick, point and obstacle

@@ -5,7 +5,8 @@
 (``controllers.online.single_step.gate`` was ``controllers.online.gatekeeper``). Code written
 against 0.1 imports the old paths; :func:`keep` installs an import hook that answers an old path
 with the module now at the new one (the same module object, so ``isinstance`` and monkeypatching see
-one module), and warns (``DeprecationWarning``) with the new path.
+one module), and warns (``DeprecationWarning``) with the new path. :func:`renamed` does the same
+for a name inside a module (0.3's ``SingleStepAvoidance`` was ``ReactiveAvoidance``).
 """
 
 from __future__ import annotations
@@ -15,10 +16,11 @@ import importlib.abc
 import importlib.util
 import sys
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from types import ModuleType
+from typing import Any
 
-__all__ = ["keep"]
+__all__ = ["keep", "renamed"]
 
 
 class _Aliases(importlib.abc.MetaPathFinder, importlib.abc.Loader):
@@ -67,3 +69,32 @@ def keep(
     _ALIASES.notes.update(notes or {})
     if _ALIASES not in sys.meta_path:
         sys.meta_path.append(_ALIASES)
+
+
+def renamed(
+    module: str,
+    names: Mapping[str, str],
+    since: str = "0.3",
+    otherwise: Callable[[str], Any] | None = None,
+) -> Callable[[str], Any]:
+    """A module ``__getattr__``: each old name of ``names`` (old -> new) gives the new one's.
+
+    It warns (:class:`DeprecationWarning`) with the new name. ``otherwise``: what answers any
+    other missing name (else :class:`AttributeError`).
+    """
+
+    def attribute(name: str) -> Any:
+        if name in names:
+            new = names[name]
+            warnings.warn(
+                f"{module}.{name} is {module}.{new} since armguard {since}; the old name is "
+                "kept for one release",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            return getattr(sys.modules[module], new)
+        if otherwise is not None:
+            return otherwise(name)
+        raise AttributeError(f"module {module!r} has no attribute {name!r}")
+
+    return attribute

@@ -1,7 +1,7 @@
 """Settings as flat frozen dataclasses, checked by one field validator.
 
 Every tuning dataclass of armguard (:class:`~controllers.LocalSettings`,
-:class:`~controllers.ReactiveSettings`, :class:`~avoidance.OptimizeSettings`) declares each field
+:class:`~controllers.SingleStepSettings`, :class:`~avoidance.OptimizeSettings`) declares each field
 with :func:`setting`, which says what the field holds (a positive number, an integer of at least
 some value, a pair of positive gains, a flag) and its unit; :func:`check_settings`, called from
 ``__post_init__``, checks and normalises every field the same way and raises

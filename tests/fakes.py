@@ -67,14 +67,14 @@ def osqp_every_tick(form: type) -> dict:
     """``form``'s keyword arguments that make its tick run OSQP on every tick.
 
     By default a tick whose rows all hold at the cost's own minimum takes that and does not
-    call OSQP (``ReactiveSettings.unconstrained_first``); a test that spoils OSQP's solves, or
+    call OSQP (``SingleStepSettings.unconstrained_first``); a test that spoils OSQP's solves, or
     makes one run long, needs them called whether a row binds or not.
     """
     from dataclasses import replace
 
-    from controllers import LocalAvoidance, LocalSettings, ReactiveSettings
+    from controllers import LocalAvoidance, LocalSettings, SingleStepSettings
     from controllers.online.settings import tick_settings
 
     if issubclass(form, LocalAvoidance):
         return {"tick_settings": replace(tick_settings(LocalSettings()), unconstrained_first=False)}
-    return {"settings": ReactiveSettings(unconstrained_first=False)}
+    return {"settings": SingleStepSettings(unconstrained_first=False)}

@@ -41,7 +41,7 @@ def numpy_state(ctl, q: np.ndarray, v: np.ndarray, t: float, cart: tuple) -> Tic
 
     What :meth:`FusedFill.qp` fills from, in the form the pieces' own ``fill`` reads
     (``state.pairs``, ``state.task``, ``state.M``...): the tests fill the assembly from it and
-    compare with the kernels' data. ``ctl`` is a :class:`~controllers.ReactiveAvoidance`;
+    compare with the kernels' data. ``ctl`` is a :class:`~controllers.SingleStepAvoidance`;
     ``cart`` the tool reference ``(x_ref, xd_ref, xdd_ref)`` (m, m/s, m/s^2).
     """
     s, fr, setup, fill = ctl.s, ctl.frames, ctl.setup, ctl.fill

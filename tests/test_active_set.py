@@ -69,7 +69,7 @@ def test_an_infeasible_qp_is_primal_infeasible():
 
 
 def test_the_relaxed_qp_osqp_could_not_finish_is_solved_exactly():
-    """A relaxed fallback QP taken from the Panda's hand resting on a table (the reactive
+    """A relaxed fallback QP taken from the Panda's hand resting on a table (the single-step
     collision-geometry test): its slacks cost 10^6, its task 10^-4 to 1."""
     d = np.load(DATA / "relaxed_qp_panda_on_table.npz")
     P, A = sp.csc_matrix(np.triu(d["P"])), sp.csc_matrix(d["A"])

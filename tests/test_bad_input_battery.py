@@ -21,8 +21,8 @@ from controllers import (
     ComputedTorque,
     LocalAvoidance,
     Playback,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
     run,
     simulate,
 )
@@ -54,9 +54,9 @@ def _local(**kw):
     return LocalAvoidance(_planar(), **args)
 
 
-def _reactive(**kw):
+def _single_step(**kw):
     args = {"obstacles": [_wall()], "kp": 95.0, **kw}
-    return ReactiveAvoidance(_planar(), **args)
+    return SingleStepAvoidance(_planar(), **args)
 
 
 def _urdf(tmp: Path, text: str) -> Path:
@@ -123,11 +123,11 @@ CASES = [
     ),
     # controllers: construction
     ("string gain", lambda tmp: _local(kp="95"), InvalidParameter, "kp"),
-    ("negative gain", lambda tmp: _reactive(kp=-1.0), InvalidParameter, "kp"),
+    ("negative gain", lambda tmp: _single_step(kp=-1.0), InvalidParameter, "kp"),
     ("zero gain", lambda tmp: _local(kp=0.0), InvalidParameter, "kp"),
-    ("NaN gain", lambda tmp: _reactive(kv=NAN), InvalidParameter, "kv"),
+    ("NaN gain", lambda tmp: _single_step(kv=NAN), InvalidParameter, "kv"),
     ("dt <= 0", lambda tmp: _local(dt=0.0), InvalidParameter, "dt"),
-    ("dt beyond 0.1 s", lambda tmp: _reactive(dt=0.5), InvalidParameter, "dt"),
+    ("dt beyond 0.1 s", lambda tmp: _single_step(dt=0.5), InvalidParameter, "dt"),
     (
         "torque limit of the wrong shape",
         lambda tmp: _local(torque_limit=[1.0, 2.0, 3.0]),
@@ -136,21 +136,21 @@ CASES = [
     ),
     (
         "negative torque limit",
-        lambda tmp: _reactive(torque_limit=-5.0),
+        lambda tmp: _single_step(torque_limit=-5.0),
         InvalidParameter,
         "torque_limit",
     ),
     (
         "an obstacle that is not one",
-        lambda tmp: _reactive(obstacles=[(1, 0, 0)]),
+        lambda tmp: _single_step(obstacles=[(1, 0, 0)]),
         InvalidParameter,
         "obstacles[0]",
     ),
     ("task axes out of range", lambda tmp: _local(task_axes=(0, 3)), InvalidParameter, "task_axes"),
-    ("bad settings type", lambda tmp: _reactive(settings="fast"), InvalidParameter, "settings"),
+    ("bad settings type", lambda tmp: _single_step(settings="fast"), InvalidParameter, "settings"),
     (
         "NaN in the settings",
-        lambda tmp: ReactiveSettings(barrier_gains=(NAN, 1.0)),
+        lambda tmp: SingleStepSettings(barrier_gains=(NAN, 1.0)),
         InvalidParameter,
         "barrier_gains",
     ),
@@ -169,13 +169,13 @@ CASES = [
     ),
     (
         "inf v in a tick",
-        lambda tmp: _reactive().torque([0.1, 1.0], [INF, 0], [1, 0, 0]),
+        lambda tmp: _single_step().torque([0.1, 1.0], [INF, 0], [1, 0, 0]),
         InvalidParameter,
         "v",
     ),
     (
         "NaN reference",
-        lambda tmp: _reactive().torque([0.1, 1.0], [0, 0], [NAN, 0, 0]),
+        lambda tmp: _single_step().torque([0.1, 1.0], [0, 0], [NAN, 0, 0]),
         InvalidParameter,
         "x_ref",
     ),
@@ -187,7 +187,7 @@ CASES = [
     ),
     (
         "no reference at all",
-        lambda tmp: _reactive().torque([0.1, 1.0], [0, 0]),
+        lambda tmp: _single_step().torque([0.1, 1.0], [0, 0]),
         InvalidParameter,
         "x_ref",
     ),
@@ -267,7 +267,7 @@ def test_the_battery_has_at_least_40_cases():
 
 
 def test_an_int_gain_works_where_a_float_does():
-    a, b = _reactive(kp=95), _reactive(kp=95.0)
+    a, b = _single_step(kp=95), _single_step(kp=95.0)
     x = [1.2, 0.4, 0.0]
     np.testing.assert_array_equal(a.torque([0.1, 1.0], [0, 0], x), b.torque([0.1, 1.0], [0, 0], x))
 

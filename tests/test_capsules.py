@@ -24,7 +24,7 @@ from avoidance.collision import COAL_TOLERANCE, CapsulePairs, LinkCapsule, coal_
 from avoidance.collision import capsule_kernels as ck
 from avoidance.collision.capsule_pairs import _z_along
 from avoidance.collision.twins import shape_points
-from controllers import ReactiveAvoidance, scenarios
+from controllers import SingleStepAvoidance, scenarios
 
 OBSTACLE_KINDS = ("wall", "sphere", "box", "capsule", "cylinder", "mesh")
 
@@ -217,13 +217,13 @@ def test_nearly_parallel_rows_go_into_an_earlier_one_that_stays():
 
 def test_a_controller_takes_capsules_and_refuses_a_bad_geometry(panda):
     table = Box((0.5, 0.0, 0.15), (0.35, 0.45, 0.02), name="table")
-    ctl = ReactiveAvoidance(panda, obstacles=[table], points=[], kp=100.0, geometry="capsules")
+    ctl = SingleStepAvoidance(panda, obstacles=[table], points=[], kp=100.0, geometry="capsules")
     assert isinstance(ctl.setup.collision, CapsulePairs)
     q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
     tau = ctl.torque(q, np.zeros(7), panda.ee_position(q), np.zeros(3), np.zeros(3), t=0.0)
     assert np.all(np.isfinite(tau))
     with pytest.raises(InvalidParameter) as err:
-        ReactiveAvoidance(panda, obstacles=[table], points=[], kp=100.0, geometry="capsule")
+        SingleStepAvoidance(panda, obstacles=[table], points=[], kp=100.0, geometry="capsule")
     assert err.value.name == "geometry" and "capsules" in str(err.value)
 
 

@@ -179,13 +179,13 @@ def test_run_on_a_mismatched_plant_is_the_api_s_run(tmp_path):
     import controllers
 
     run = _armguard(
-        "run", "fig4_12", "--method", "reactive", "--plant", "mismatch", "--no-plot",
+        "run", "fig4_12", "--method", "single-step", "--plant", "mismatch", "--no-plot",
         "--out", str(tmp_path),
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert "plant mismatch" in run.stdout
     written = json.loads((tmp_path / "fig4_12" / "metrics.json").read_text())
-    api = controllers.run("fig4_12", "reactive", plant="mismatch")
+    api = controllers.run("fig4_12", "single-step", plant="mismatch")
     assert written["metrics"]["max_deviation"] == api.metrics["max_deviation"]
     assert written["metadata"]["plant"] == api.metadata["plant"]
     assert written["metadata"]["plant"]["mass_scale"] == 1.2
@@ -201,9 +201,9 @@ def test_compare_puts_the_exact_and_the_mismatched_runs_side_by_side(tmp_path):
     assert run.returncode == 0, run.stderr
     rows = json.loads((tmp_path / "fig4_12" / "compare.json").read_text())["rows"]
     pairs = {(r["method"], r["plant"]): r for r in rows}
-    methods = ["global-clip", "thesis-local", "global-optimize", "local", "reactive"]
+    methods = ["global-clip", "thesis-local", "global-optimize", "local", "single-step"]
     assert set(pairs) == {(m, p) for m in methods for p in ("exact", "mismatch")}
-    for m in ("local", "reactive"):  # the on-line forms, with their observer
+    for m in ("local", "single-step"):  # the on-line forms, with their observer
         exact, heavy = pairs[(m, "exact")], pairs[(m, "mismatch")]
         assert heavy["max_deviation_m"] <= 1.5 * exact["max_deviation_m"] + 1e-3
     assert "| plant |" in run.stdout and "| mismatch |" in run.stdout

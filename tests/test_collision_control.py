@@ -18,7 +18,7 @@ import pytest
 import robots
 from avoidance import Box, InvalidParameter, Line
 from avoidance.collision import CollisionPairs
-from controllers import LocalAvoidance, ReactiveAvoidance, ReactiveSettings, simulate
+from controllers import LocalAvoidance, SingleStepAvoidance, SingleStepSettings, simulate
 
 TABLE = Box((0.5, 0.0, 0.2), (0.3, 0.4, 0.02), name="table")
 
@@ -62,7 +62,7 @@ def _pinocchio_distances(q_rows: np.ndarray) -> np.ndarray:
 
 def test_the_tick_is_filled_with_the_collision_pairs_terms():
     panda = _panda()
-    ctl = ReactiveAvoidance(
+    ctl = SingleStepAvoidance(
         panda, obstacles=[TABLE], points=[], kp=100.0, geometry="collision", self_collision=True
     )
     oracle = CollisionPairs(
@@ -85,7 +85,7 @@ def test_the_tick_is_filled_with_the_collision_pairs_terms():
     assert ctl.row_name(0) == f"distance[{oracle.labels()[0]}]"
 
 
-@pytest.mark.parametrize("form", ["reactive", "local", "local capsules"])
+@pytest.mark.parametrize("form", ["single-step", "local", "local capsules"])
 def test_the_arm_and_hand_stay_off_the_table(form):
     """The tool led 0.5 m down through a table at 0.25 m/s: no URDF geometry goes in.
 
@@ -95,8 +95,10 @@ def test_the_arm_and_hand_stay_off_the_table(form):
     panda, reference = _panda(), _down_through_the_table(2.0)
     common = dict(obstacles=[TABLE], points=[], kp=100.0, reference=reference)
     common.update(geometry="collision", self_collision=True)
-    if form == "reactive":
-        ctl = ReactiveAvoidance(panda, **common, settings=ReactiveSettings(safety_distance=0.005))
+    if form == "single-step":
+        ctl = SingleStepAvoidance(
+            panda, **common, settings=SingleStepSettings(safety_distance=0.005)
+        )
         floor = 0.005 - 1e-3  # measured 4.61 mm: the faceted hulls' closest points jump
     else:
         if form == "local capsules":
@@ -114,7 +116,7 @@ def test_the_arm_and_hand_stay_off_the_table(form):
 def test_without_the_geometry_the_hand_goes_into_the_table():
     """The same motion with the tool point only: the case above is not one that holds anyway."""
     panda, reference = _panda(), _down_through_the_table(2.0)
-    blind = ReactiveAvoidance(panda, obstacles=[TABLE], kp=100.0, reference=reference)
+    blind = SingleStepAvoidance(panda, obstacles=[TABLE], kp=100.0, reference=reference)
     res = simulate(panda, blind, duration=2.3, q0=_start(), v0=np.zeros(7))
     assert _pinocchio_distances(res.q[::20]).min() < -0.01
 
@@ -122,8 +124,8 @@ def test_without_the_geometry_the_hand_goes_into_the_table():
 def test_bad_geometry_arguments_are_named():
     panda = _panda()
     with pytest.raises(InvalidParameter) as err:
-        ReactiveAvoidance(panda, obstacles=[TABLE], kp=100.0, self_collision=True)
+        SingleStepAvoidance(panda, obstacles=[TABLE], kp=100.0, self_collision=True)
     assert err.value.name == "self_collision"
     with pytest.raises(InvalidParameter) as err:
-        ReactiveAvoidance(panda, obstacles=[TABLE], kp=100.0, geometry=["no such link"])
+        SingleStepAvoidance(panda, obstacles=[TABLE], kp=100.0, geometry=["no such link"])
     assert err.value.name == "geometry"

@@ -3,11 +3,11 @@
 ``benchmarks/falsify.py`` (CMA-ES, 450 cases a search) found the Panda's look-ahead form going
 0.057 mm into the adversarial wall (``panda_exact_local_case.toml``) from a fast start that the
 plain brake keeps 7.1 mm clear, and its single-step form 0.059 mm from a start near rest that
-the brake keeps 0.106 mm clear (``panda_exact_reactive_case.toml``). The arm slid along the wall at
-the safety distance, and the gate's level was the last backup's clearance: a new stop is verified to
-its level less ``stop_tolerance`` (10 um), so each new backup could keep 10 um less than the one
-before, and the kept clearance walked down, -0.012, -0.024 ... -0.059 mm. The level now never goes
-below the first backup's clearance (``Gatekeeper.anchor``).
+the brake keeps 0.106 mm clear (``panda_exact_single_step_case.toml``). The arm slid along the
+wall at the safety distance, and the gate's level was the last backup's clearance: a new stop is
+verified to its level less ``stop_tolerance`` (10 um), so each new backup could keep 10 um less
+than the one before, and the kept clearance walked down, -0.012, -0.024 ... -0.059 mm. The level
+now never goes below the first backup's clearance (``Gatekeeper.anchor``).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ DATA = Path(__file__).parent / "data"
 PENETRATION = 0.05e-3  # m
 
 
-CASES = ["panda_exact_local_case", "panda_exact_reactive_case"]
+CASES = ["panda_exact_local_case", "panda_exact_single_step_case"]
 
 
 def _case(name: str = CASES[0]):
@@ -38,7 +38,7 @@ def test_the_witness_keeps_the_case_clear(name):
 
 
 @pytest.mark.parametrize("name", CASES)
-@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("form", ["local", "single-step"])
 def test_both_forms_keep_out_of_the_wall(name, form):
     run = controllers.run(_case(name), method=form)
     assert run.metrics["min_clearance"] >= -PENETRATION

@@ -19,7 +19,7 @@ import scipy.sparse as sp
 
 import robots
 from avoidance.qp import OsqpWorkspace
-from controllers import ReactiveAvoidance, ReactiveSettings, scenarios
+from controllers import SingleStepAvoidance, SingleStepSettings, scenarios
 from controllers.experiments.methods import start_configuration
 from controllers.online import PlanMemory
 from controllers.online.horizon.qp import HorizonAvoidance
@@ -37,6 +37,7 @@ SCENARIOS = (
     "sphere_obstacle",
 )
 ROUND_OFF = 1e-12  # relative to the largest entry of each array
+RECORDED = {"local": "local", "single-step": "reactive"}  # the forms' keys as 0.2 recorded them
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +71,8 @@ def _controller(form: str, sc):
     # the QP as recorded at cdf77e7, before the disturbance observer (its estimate, tiny on the
     # exact plant, moves h; it is tested on its own in test_plants.py); handed to OSQP every
     # tick (the unconstrained optimum, when it holds, is tested in test_unconstrained.py)
-    settings = ReactiveSettings(disturbance_bandwidth=0.0, unconstrained_first=False)
-    return robot, ReactiveAvoidance(robot, settings=settings, **kw)
+    settings = SingleStepSettings(disturbance_bandwidth=0.0, unconstrained_first=False)
+    return robot, SingleStepAvoidance(robot, settings=settings, **kw)
 
 
 def _close(new: np.ndarray, old: np.ndarray) -> float:
@@ -88,12 +89,12 @@ def _memory(g: dict, base: str) -> PlanMemory:
     return PlanMemory(get("x_prev"), None if t_prev is None else float(t_prev), get("a_applied"))
 
 
-@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("form", ["local", "single-step"])
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_the_assembled_qp_equals_the_recorded_one(golden, name, form):
     sc = scenarios.get(name)
     robot, ctl = _controller(form, sc)
-    key = f"{name}/{form}"
+    key = f"{name}/{RECORDED[form]}"
     shape = tuple(golden[f"{key}/shape"])
     q_start = start_configuration(robot, sc)
     ticks = golden[f"{key}/ticks"]

@@ -18,8 +18,8 @@ from controllers import (
     FALLBACKS,
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
     simulate,
 )
 from controllers.online import clearance_criterion
@@ -93,7 +93,7 @@ def test_met_task_gives_zero_task_acceleration(horizon):
 
 
 @pytest.mark.parametrize(("speed", "rtol"), [(0.0, 1e-5), (1.0, 1e-2)])
-def test_reactive_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
+def test_single_step_qp_is_the_cartesian_pd_law_in_free_space(speed, rtol):
     """horizon=1, no obstacle near: J a + Jdot v equals xddot* of the PD law.
 
     Exactly at rest; moving, to O(h |v|): the knot is linearised at q + h v (h = 6 ms).
@@ -267,9 +267,9 @@ def test_fallback_when_osqp_stops_after_one_iteration(rung, level):
     )
     assert x_next >= 0.3 - 1e-7
     if rung:  # the rung's torque is the single-step controller's own, on the same state
-        braking = ReactiveSettings().braking_deceleration  # no plan yet: the task's own
+        braking = SingleStepSettings().braking_deceleration  # no plan yet: the task's own
         same = replace(ctl.single_step.s, braking_deceleration=braking)
-        alone = ReactiveAvoidance(robot, obstacles=[WALL], kp=95.0, settings=same)
+        alone = SingleStepAvoidance(robot, obstacles=[WALL], kp=95.0, settings=same)
         np.testing.assert_allclose(tau, alone.torque(q, v, np.array([0.2, 0.1, 0.0])), atol=1e-9)
 
 

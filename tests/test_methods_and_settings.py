@@ -10,13 +10,14 @@ import sys
 import numpy as np
 import pytest
 
+import controllers
 from avoidance import OptimizeSettings
 from controllers import (
     METHODS,
     ComputedTorque,
     LocalAvoidance,
     LocalSettings,
-    ReactiveSettings,
+    SingleStepSettings,
     TickReport,
     run,
     scenarios,
@@ -33,7 +34,7 @@ def test_every_method_is_registered_with_its_settings_and_levels():
         "global-optimize",
         "local",
         "horizon",
-        "reactive",
+        "single-step",
         "thesis-local",
         "plain-brake",
         "observed-brake",
@@ -41,10 +42,10 @@ def test_every_method_is_registered_with_its_settings_and_levels():
     assert method_names() == list(METHODS)
     assert method("plain-brake").kind == "law" and not method("plain-brake").walls_only
     assert method("local").settings is LocalSettings and method("local").levels[0] == "qp"
-    assert method("reactive").settings is ReactiveSettings
-    assert "previous" not in method("reactive").levels
+    assert method("single-step").settings is SingleStepSettings
+    assert "previous" not in method("single-step").levels
     assert method("horizon").settings is LocalSettings and "previous" in method("horizon").levels
-    assert method("local").levels == method("reactive").levels  # its tick is the single step
+    assert method("local").levels == method("single-step").levels  # its tick is the single step
     assert method("global-optimize").settings is OptimizeSettings
     with pytest.raises(InvalidParameter, match="thesis-local"):
         method("no-such-method")
@@ -75,26 +76,26 @@ def test_a_registered_method_runs_through_controllers_run(monkeypatch):
 def test_a_scenario_carries_settings_for_any_method():
     sc = dataclasses.replace(
         scenarios.get("fig4_7"),
-        settings=(LocalSettings(horizon=4), ReactiveSettings(safety_distance=0.03)),
+        settings=(LocalSettings(horizon=4), SingleStepSettings(safety_distance=0.03)),
     )
-    assert sc.settings_for(ReactiveSettings).safety_distance == 0.03
+    assert sc.settings_for(SingleStepSettings).safety_distance == 0.03
     assert sc.settings_for(LocalSettings).horizon == 4
     assert sc.settings_for(OptimizeSettings) is None
 
     def nearest(result):
         return result.ee[result.t >= sc.hold, 0].min() - 0.3  # the wall x = 0.3 m
 
-    kept = nearest(run(sc, "reactive"))
-    plain = nearest(run(dataclasses.replace(sc, settings=None), "reactive"))
+    kept = nearest(run(sc, "single-step"))
+    plain = nearest(run(dataclasses.replace(sc, settings=None), "single-step"))
     assert kept >= 0.03 - 0.05e-3 and kept > plain + 0.01  # the 30 mm of the scenario kept
-    with pytest.raises(InvalidParameter, match="ReactiveSettings"):
-        run(sc, "reactive", settings=LocalSettings())
+    with pytest.raises(InvalidParameter, match="SingleStepSettings"):
+        run(sc, "single-step", settings=LocalSettings())
 
 
 def test_one_validator_for_every_settings_class():
     for cls, field in (
         (LocalSettings, "horizon_step"),
-        (ReactiveSettings, "eps"),
+        (SingleStepSettings, "eps"),
         (OptimizeSettings, "eps"),
     ):
         with pytest.raises(InvalidParameter, match=field):
@@ -107,7 +108,7 @@ def test_one_validator_for_every_settings_class():
 
 
 def test_renamed_reactive_fields_keep_their_old_names():
-    s = ReactiveSettings(braking_time=0.2, slack_weight=5.0, check_tolerance=1e-4)
+    s = SingleStepSettings(braking_time=0.2, slack_weight=5.0, check_tolerance=1e-4)
     assert (s.activation_time, s.acceleration_slack_weight, s.violation_tolerance) == (
         0.2,
         5.0,
@@ -115,7 +116,9 @@ def test_renamed_reactive_fields_keep_their_old_names():
     )
     assert (s.braking_time, s.slack_weight, s.check_tolerance) == (0.2, 5.0, 1e-4)
     assert dataclasses.replace(s, slack_weight=7.0).acceleration_slack_weight == 7.0
-    _, kwargs = apply_variant(scenarios.get("fig4_7"), {"method": "reactive", "braking_time": 0.3})
+    _, kwargs = apply_variant(
+        scenarios.get("fig4_7"), {"method": "single-step", "braking_time": 0.3}
+    )
     assert kwargs["settings"].activation_time == 0.3
 
 
@@ -143,7 +146,7 @@ def test_the_tick_report_is_a_frozen_mapping(planar):
     [
         ("controllers.local_avoidance", "LocalAvoidance"),
         ("controllers.local_avoidance", "clearance_criterion"),
-        ("controllers.reactive", "ReactiveAvoidance"),
+        ("controllers.reactive", "SingleStepAvoidance"),
         ("controllers.static_html", "SceneRecorder"),
         ("controllers.snapshot", "snapshot"),
         ("controllers.runner", "run"),
@@ -155,7 +158,7 @@ def test_the_tick_report_is_a_frozen_mapping(planar):
 )
 def test_the_module_paths_of_0_1_still_import_and_warn(old, name, monkeypatch):
     monkeypatch.delitem(sys.modules, old, raising=False)  # imported before: import it again
-    new = {"local_avoidance": "online", "reactive": "online", "planner": "planning"}
+    new = {"local_avoidance": "online", "single-step": "online", "planner": "planning"}
     with pytest.warns(DeprecationWarning, match=r"since armguard 0\.2") as seen:
         module = importlib.import_module(old)
     assert callable(getattr(module, name))
@@ -168,7 +171,7 @@ def test_the_module_paths_of_0_1_still_import_and_warn(old, name, monkeypatch):
 @pytest.mark.parametrize(
     ("old", "new", "name"),
     [
-        ("reactive", "single_step.controller", "ReactiveAvoidance"),
+        ("reactive", "single_step.controller", "SingleStepAvoidance"),
         ("gatekeeper", "single_step.gate", "Gatekeeper"),
         ("fused", "single_step.fill", "FusedFill"),
         ("plan_stops", "single_step.tracked_plan", "offset_stop"),
@@ -202,16 +205,69 @@ def test_no_exported_controller_is_a_baseline_and_the_old_name_warns():
         controllers.NoSuchController  # noqa: B018
 
 
+@pytest.mark.parametrize(
+    "package",
+    ["controllers", "controllers.online", None],  # None: each name's own module
+)
+@pytest.mark.parametrize(
+    ("old", "new", "home"),
+    [
+        ("ReactiveAvoidance", "SingleStepAvoidance", "controllers.online.single_step.controller"),
+        ("ReactiveSettings", "SingleStepSettings", "controllers.online.settings"),
+        ("REACTIVE_FALLBACKS", "SINGLE_STEP_FALLBACKS", "controllers.online.report"),
+    ],
+)
+def test_the_single_step_form_s_0_2_names_are_its_new_ones_and_warn(package, old, new, home):
+    """0.3 calls the single-step form so everywhere: 0.2's names give the same objects, warned."""
+    module = importlib.import_module(package or home)
+    with pytest.warns(DeprecationWarning, match=f"{old} is .*{new} since armguard 0.3"):
+        given = getattr(module, old)
+    assert given is getattr(importlib.import_module(home), new)
+    assert old not in getattr(module, "__all__", ())
+
+
+def test_the_method_reactive_runs_as_single_step_and_warns():
+    """0.2's method name gives 0.3's method; a run records the new name."""
+    with pytest.warns(DeprecationWarning, match="'reactive' is 'single-step'"):
+        assert method("reactive") is method("single-step")
+    assert "reactive" not in method_names()
+    with pytest.warns(DeprecationWarning, match="'reactive' is 'single-step'"):
+        result = controllers.run("fig4_5", "reactive")
+    assert result.metadata["method"] == "single-step"
+    again = controllers.run("fig4_5", "single-step")
+    np.testing.assert_array_equal(result.tau, again.tau)  # the same run (times aside)
+
+
+@pytest.mark.parametrize("form", ["SingleStepAvoidance", "LocalAvoidance", "HorizonAvoidance"])
+def test_every_form_takes_the_shared_arguments_with_setup_s_defaults(form):
+    """The arguments the forms share are declared once, in ``Setup.check``: each form's own
+    signature takes every one of them (but ``reach`` and ``look_ahead``, which come from its
+    settings), keyword-only and with the same default."""
+    import inspect
+
+    from controllers.online.horizon.qp import HorizonAvoidance
+    from controllers.online.setup import Setup
+
+    cls = {"HorizonAvoidance": HorizonAvoidance}.get(form) or getattr(controllers, form)
+    shared = inspect.signature(Setup.check).parameters
+    own = inspect.signature(cls.__init__).parameters
+    for name, p in shared.items():
+        if name in ("cls", "robot", "reach", "look_ahead"):
+            continue
+        assert own[name].kind is inspect.Parameter.KEYWORD_ONLY, name
+        assert own[name].default == p.default, (name, own[name].default, p.default)
+
+
 def test_a_setting_shared_by_both_forms_has_one_unit():
     """A setting named in both forms' settings is one quantity: the same unit in each (the
     look-ahead's ``nullspace_gain`` said rad/s^2 where the single-step's said 1/s^2)."""
     import dataclasses
 
-    from controllers import LocalSettings, ReactiveSettings
+    from controllers import LocalSettings, SingleStepSettings
 
     units = [
         {f.name: f.metadata.get("unit") for f in dataclasses.fields(kind)}
-        for kind in (LocalSettings, ReactiveSettings)
+        for kind in (LocalSettings, SingleStepSettings)
     ]
     shared = set(units[0]) & set(units[1])
     assert len(shared) > 10

@@ -3,9 +3,9 @@
 ``benchmarks/falsify.py`` on the mismatched plant (+20 % mass and inertia, 0.5 N m s/rad, the
 state a tick late) found both on-line forms going into the adversarial wall from starts its
 witness (the plain brake with the observer) keeps clear, with the gate told only
-``stop_model_error = 0.2``: the CRS arm up to 4.4 mm in (``crs_mismatch_reactive_case.toml``)
+``stop_model_error = 0.2``: the CRS arm up to 4.4 mm in (``crs_mismatch_single_step_case.toml``)
 and 3.6 mm (``crs_mismatch_local_case.toml``); with a share of 0.6, 3.2 mm
-(``crs_mismatch_reactive_case_2.toml``) and the planar arm's look-ahead form 2.3 mm
+(``crs_mismatch_single_step_case_2.toml``) and the planar arm's look-ahead form 2.3 mm
 (``planar_mismatch_local_case.toml``). Two causes:
 
 - the late state: the observer paired each velocity change with the torque after the one that
@@ -16,17 +16,17 @@ and 3.6 mm (``crs_mismatch_local_case.toml``); with a share of 0.6, 3.2 mm
   had no stop to keep. Rolled out on the heavier plant itself it keeps clear, and so does the
   look-ahead form (1.0 mm). Told the delay but still lengthening the brake's approach, the
   single-step form went 18.8 mm and 10.3 mm into the wall from two fast planar starts
-  (``planar_mismatch_reactive_case.toml``, ``_2``) the witness keeps 12.0 and 9.9 mm clear.
+  (``planar_mismatch_single_step_case.toml``, ``_2``) the witness keeps 12.0 and 9.9 mm clear.
 
 What is left, strict xfails: the observer's lag. Told everything, the search still found the
-CRS arm's single-step form 1.7 mm in (``crs_mismatch_reactive_case_3.toml``, a wall 17.2 mm
+CRS arm's single-step form 1.7 mm in (``crs_mismatch_single_step_case_3.toml``, a wall 17.2 mm
 past the witness) and the look-ahead form 0.084 mm (``crs_mismatch_local_case_2.toml``). While
 a stop decelerates the arm the disturbance ramps (the friction, 0.5 N m s/rad at 220 rad/s^2),
 and the estimate followed it 3.2 periods behind, 0.28 N m off on the CRS arm's light, coupled
 elbow: 70 rad/s^2 there, and the heavier arm did 0.74 of a 15 ms stop's deceleration and
 overshot its end. The wider Panda search then found the look-ahead form 0.43 mm in
 (``panda_mismatch_local_case.toml``; the single-step form 0.28 mm from another,
-``panda_mismatch_reactive_case.toml``) from a start the witness keeps only 0.048 mm clear: the
+``panda_mismatch_single_step_case.toml``) from a start the witness keeps only 0.048 mm clear: the
 first backup, the brake rolled out on the heavier plant, goes 2.7 mm in, the gate sends it
 throughout, and the arm carried out by the observer at 600 rad/s and the predicted state ends
 0.48 mm deeper than the witness's brake (the observer at 150, the late state as it is). Within
@@ -42,7 +42,7 @@ from pathlib import Path
 import pytest
 
 import controllers
-from controllers import LocalSettings, ReactiveSettings
+from controllers import LocalSettings, SingleStepSettings
 from controllers.experiments.scenario_files import read_scenario
 
 DATA = Path(__file__).parent / "data"
@@ -56,18 +56,18 @@ MISMATCH_MARGIN = 2e-3
 def _run(name: str, form: str, **gate) -> float:
     """The smallest clearance (m) of ``form`` on the case ``name``, the mismatched plant."""
     sc = read_scenario(DATA / f"{name}.toml")
-    kind = LocalSettings if form == "local" else ReactiveSettings
+    kind = LocalSettings if form == "local" else SingleStepSettings
     case = dataclasses.replace(sc, settings=kind(**gate))
     return controllers.run(case, method=form, plant="mismatch").metrics["min_clearance"]
 
 
 CASES = [
-    ("crs_mismatch_reactive_case", "reactive", {"stop_model_error": 0.2}),
+    ("crs_mismatch_single_step_case", "single-step", {"stop_model_error": 0.2}),
     ("crs_mismatch_local_case", "local", {"stop_model_error": 0.2}),
-    ("crs_mismatch_reactive_case_2", "reactive", GATE),
+    ("crs_mismatch_single_step_case_2", "single-step", GATE),
     ("planar_mismatch_local_case", "local", GATE),
-    ("planar_mismatch_reactive_case", "reactive", GATE),
-    ("planar_mismatch_reactive_case_2", "reactive", GATE),
+    ("planar_mismatch_single_step_case", "single-step", GATE),
+    ("planar_mismatch_single_step_case_2", "single-step", GATE),
 ]
 
 
@@ -86,14 +86,14 @@ def test_told_the_delay_the_gate_keeps_the_mismatched_arm_out(name, form, gate):
 
 def test_untold_the_delay_the_first_case_goes_in():
     """The defect the delay cures: the same case, the gate not told, goes 4.4 mm in."""
-    assert _run("crs_mismatch_reactive_case", "reactive", stop_model_error=0.2) < -1e-3
+    assert _run("crs_mismatch_single_step_case", "single-step", stop_model_error=0.2) < -1e-3
 
 
 LAGGED = [
-    ("crs_mismatch_reactive_case_3", "reactive"),
+    ("crs_mismatch_single_step_case_3", "single-step"),
     ("crs_mismatch_local_case_2", "local"),
     ("panda_mismatch_local_case", "local"),
-    ("panda_mismatch_reactive_case", "reactive"),
+    ("panda_mismatch_single_step_case", "single-step"),
 ]
 
 

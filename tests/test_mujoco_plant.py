@@ -57,7 +57,7 @@ def test_the_panda_fingers_are_fixed_where_the_model_locks_them():
 
 
 @pytest.mark.parametrize("name", ["fig4_7", "fig4_12"])
-@pytest.mark.parametrize("method", ["local", "reactive"])
+@pytest.mark.parametrize("method", ["local", "single-step"])
 def test_closed_loop_runs_on_mujoco_equal_the_exact_plant(name, method):
     exact, mj = run(name, method), run(name, method, plant="mujoco")
     assert mj.metadata["plant"]["plant"] == "mujoco"

@@ -18,7 +18,7 @@ from avoidance import InvalidParameter, Line, Wall
 from avoidance.qp.tick_state import TickState
 from avoidance.qp.variables import Variables
 from avoidance.terms import Orientation, OrientationTask, orientation_error
-from controllers import ReactiveAvoidance, simulate
+from controllers import SingleStepAvoidance, simulate
 from controllers.experiments.metrics import point_clearances
 
 DOWN = np.diag([1.0, -1.0, -1.0])  # the tool's z axis along world -z
@@ -81,7 +81,7 @@ def test_the_tool_turns_to_its_target_and_holds_it_while_the_tool_moves(held):
     reference = Line(x0, x0 + np.array([0.1, 0.15, -0.1]), 1.5)
     wall = Wall((0.0, 0.0, 1.0), x0[2] - 0.12, name="table top")
     orientation = Orientation(target) if held else None
-    ctl = ReactiveAvoidance(
+    ctl = SingleStepAvoidance(
         panda, obstacles=[wall], kp=100.0, reference=reference, orientation=orientation
     )
     res = simulate(panda, ctl, duration=2.0, q0=q0)
@@ -115,7 +115,7 @@ def test_bad_orientations_name_the_field(kwargs, field):
 
 def test_a_controller_refuses_what_is_not_an_orientation():
     with pytest.raises(InvalidParameter) as err:
-        ReactiveAvoidance(_panda(), obstacles=[], kp=100.0, orientation=DOWN)
+        SingleStepAvoidance(_panda(), obstacles=[], kp=100.0, orientation=DOWN)
     assert err.value.name == "orientation"
 
 

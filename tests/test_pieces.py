@@ -53,7 +53,7 @@ from avoidance.terms import (
     TorqueLimits,
     clearance_criterion,
 )
-from controllers import LocalSettings, ReactiveAvoidance, ReactiveSettings
+from controllers import LocalSettings, SingleStepAvoidance, SingleStepSettings
 from controllers.online import PlanMemory
 from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.single_step.fill import FusedFill
@@ -477,7 +477,7 @@ def check_smoothing(cost, tick):
 
 
 # ---------------------------------------------------------------------------------- driver
-FORMS = (HorizonAvoidance, ReactiveAvoidance)
+FORMS = (HorizonAvoidance, SingleStepAvoidance)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -495,7 +495,7 @@ def test_every_piece_against_its_oracle(form, name):
 @pytest.mark.parametrize("name", list(CASES))
 def test_the_fused_kernels_give_the_pieces_own_data(name):
     """The single-step form's kernels fill its QP as its pieces' numpy fill does."""
-    ctl = _controller(ReactiveAvoidance, name)
+    ctl = _controller(SingleStepAvoidance, name)
     rng = np.random.default_rng(7)
     for _ in range(STATES):
         q, v = _near_state(ctl.robot, rng)
@@ -518,7 +518,7 @@ def test_the_fused_kernels_give_the_pieces_own_data(name):
 def test_the_kernels_fill_their_declared_pieces_and_refuse_another_order():
     """The kernels' pieces are found by what they are, not by position; listed out of order,
     the fill refuses the assembly."""
-    ctl = _controller(ReactiveAvoidance, next(iter(CASES)))
+    ctl = _controller(SingleStepAvoidance, next(iter(CASES)))
     kernels, asm = ctl.kernel_pieces, ctl.assembly
     assert [r is k for r, k in zip(asm.rows, kernels.rows, strict=True)] == [True] * 3
     assert all(c is k for c, k in zip(asm.costs, kernels.costs, strict=False))
@@ -557,11 +557,11 @@ def _check_braking(tick, ctl) -> int:
     return int(binds.sum())
 
 
-def _braking_controller(name: str) -> ReactiveAvoidance:
+def _braking_controller(name: str) -> SingleStepAvoidance:
     """A cap no torque limit reaches (1000 m/s^2): the limits decide every pair's ``b``."""
     points, obstacles = CASES[name]
-    settings = ReactiveSettings(braking_deceleration=1e3)
-    return ReactiveAvoidance(
+    settings = SingleStepSettings(braking_deceleration=1e3)
+    return SingleStepAvoidance(
         _robot(name), obstacles=obstacles, points=points, kp=60.0, settings=settings
     )
 

@@ -18,8 +18,8 @@ from controllers import (
     MismatchedPlant,
     PinocchioPlant,
     Plant,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
     make_plant,
     run,
     simulate,
@@ -213,8 +213,8 @@ def test_the_observer_is_clipped_at_its_limit():
 
 def test_on_the_exact_model_the_observer_sees_almost_nothing_and_changes_little():
     """Fig 4.12 on the exact plant: the observer on or off, the same run to 0.1 mm."""
-    on = run("fig4_12", "reactive")
-    off = run("fig4_12", "reactive", settings=ReactiveSettings(disturbance_bandwidth=0.0))
+    on = run("fig4_12", "single-step")
+    off = run("fig4_12", "single-step", settings=SingleStepSettings(disturbance_bandwidth=0.0))
     assert abs(on.metrics["max_deviation"] - off.metrics["max_deviation"]) < 1e-4
     assert on.metrics["max_penetration"] <= 0.05e-3
 
@@ -222,10 +222,10 @@ def test_on_the_exact_model_the_observer_sees_almost_nothing_and_changes_little(
 def test_the_observer_removes_the_steady_offset_of_a_heavier_arm():
     """The single-step form on Fig 4.12 with a 20 % heavier, damped, late plant: 128 mm off
     without the observer (no integral action), within 1.5x the exact model's + 1 mm with it."""
-    exact = run("fig4_12", "reactive").metrics["max_deviation"]
-    on = run("fig4_12", "reactive", plant="mismatch").metrics
-    off = ReactiveSettings(disturbance_bandwidth=0.0)
-    without = run("fig4_12", "reactive", plant="mismatch", settings=off).metrics
+    exact = run("fig4_12", "single-step").metrics["max_deviation"]
+    on = run("fig4_12", "single-step", plant="mismatch").metrics
+    off = SingleStepSettings(disturbance_bandwidth=0.0)
+    without = run("fig4_12", "single-step", plant="mismatch", settings=off).metrics
     assert on["max_deviation"] <= 1.5 * exact + 1e-3
     assert without["max_deviation"] > 3.0 * exact  # the defect the observer cures
     assert on["max_penetration"] <= 0.05e-3
@@ -238,13 +238,13 @@ def test_the_controller_reports_its_estimate():
     robot = robots.load("planar_2link")
     from avoidance import Wall
 
-    ctl = ReactiveAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], kp=100.0)
+    ctl = SingleStepAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], kp=100.0)
     q = robot.q0 + 0.2
     ctl.torque(q, np.zeros(2), np.array([1.0, 1.0, 0.0]))
     assert np.all(ctl.observer.estimate == 0.0)  # nothing seen yet
     assert ctl.diagnostics["disturbance"] == 0.0
-    exact = run("fig4_12", "reactive")
-    heavy = run("fig4_12", "reactive", plant="mismatch")
+    exact = run("fig4_12", "single-step")
+    heavy = run("fig4_12", "single-step", plant="mismatch")
     assert exact.metrics["max_disturbance_estimate"] < 1e-3
     assert heavy.metrics["max_disturbance_estimate"] > 0.5
     recorded = heavy.diagnostics["disturbance"]

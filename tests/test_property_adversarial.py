@@ -96,21 +96,21 @@ def test_the_look_ahead_form_keeps_a_fast_planar_arm_out(x):
 @_settings(15)
 @given(x=_unit_box("planar_2link"))
 def test_the_single_step_form_keeps_a_fast_planar_arm_out(x):
-    _check("planar_2link", x, "reactive")
+    _check("planar_2link", x, "single-step")
 
 
 @_settings(10)
 @given(x=_unit_box("crs_3dof"))
 def test_both_forms_keep_a_fast_crs_arm_out(x):
     _check("crs_3dof", x, "local")
-    _check("crs_3dof", x, "reactive")
+    _check("crs_3dof", x, "single-step")
 
 
 @_settings(2)
 @given(x=_unit_box("panda"))
 def test_both_forms_keep_a_fast_panda_out(x):
     _check("panda", x, "local")
-    _check("panda", x, "reactive")
+    _check("panda", x, "single-step")
 
 
 def _moving(case, robot, advance: float, until: float):
@@ -135,7 +135,7 @@ def test_both_forms_keep_out_of_a_wall_that_advances_then_stops(x, advance, unti
     case, _ = case_from(sc, x)
     assume(case is not None)
     case = _moving(case, robot, advance, until)
-    for form in ("local", "reactive"):
+    for form in ("local", "single-step"):
         _, _, clear = _run_case(case, form)
         assert clear.min() >= -PENETRATION, f"{form}: {-clear.min() * 1e3:.4f} mm in"
 
@@ -168,7 +168,7 @@ def test_an_arm_whose_target_is_on_the_free_side_gets_there(u, angle, gap, room)
         points=(Point("tool"),),
         path=Sequence([Line(x0, target_point, 0.3), Hold(target_point, 0.7)]),
     )
-    for form in ("local", "reactive"):
+    for form in ("local", "single-step"):
         res = controllers.run(case, method=form)
         assert res.metrics["max_penetration"] <= PENETRATION
         error = np.linalg.norm(res.ee[-1] - target_point)

@@ -7,7 +7,7 @@ straight through the wall in one tick. 40 cases on the planar arm, 30 on the CRS
 the Panda (the cases of ``tests/test_property_adversarial.py``, drawn as floats from anywhere in
 the joint limits at speed, are the harder ones now): closed-loop runs of 0.2 s at 1 ms on the
 Pinocchio plant, for the look-ahead ``LocalAvoidance`` and again for the single-step
-``ReactiveAvoidance``, and 25 of the planar arm's held and jumping cases for
+``SingleStepAvoidance``, and 25 of the planar arm's held and jumping cases for
 ``HorizonAvoidance`` (the look-ahead QP alone, solved every tick; on straight moves it goes in
 where its QP stalls, the cases below). The three cases the property once found where the
 look-ahead QP went into the wall are ordinary tests below, for every form. Start and target
@@ -34,8 +34,8 @@ from avoidance.paths import Hold, Line
 from controllers import (
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
@@ -127,9 +127,9 @@ def _check(
 ) -> None:
     robot, q0, v0, wall, reference = _case(name, data, kinds)
     settings = {}
-    if plant == "mismatch" and form in (LocalAvoidance, ReactiveAvoidance):
+    if plant == "mismatch" and form in (LocalAvoidance, SingleStepAvoidance):
         # the gate's stops counted for a plant up to 20 % heavier (the mismatched plant's)
-        kind = LocalSettings if form is LocalAvoidance else ReactiveSettings
+        kind = LocalSettings if form is LocalAvoidance else SingleStepSettings
         settings = dict(settings=kind(stop_model_error=0.2))
     points = POINTS[name]
     ctl = form(robot, obstacles=[wall], points=points, kp=100.0, reference=reference, **settings)
@@ -215,7 +215,7 @@ class _Fixed:
 # look-ahead QP's ladder now tries the single-step QP on the measured state first
 # ("single-step"), and LocalAvoidance's tick is that QP: every form holds the wall on them.
 _COUNTEREXAMPLES = [(652, "line"), (171, "line"), (5497, "jump")]
-_FORMS = {"local": LocalAvoidance, "horizon": HorizonAvoidance, "reactive": ReactiveAvoidance}
+_FORMS = {"local": LocalAvoidance, "horizon": HorizonAvoidance, "single-step": SingleStepAvoidance}
 
 
 @pytest.mark.parametrize("form", sorted(_FORMS))
@@ -233,14 +233,16 @@ def test_every_form_holds_the_wall_on_the_counterexamples(seed, kind, form):
 # 0.08 mm in since the braking rows count only on what the arm can give with that joint at its
 # limit (31.7 m/s^2 at the first relaxed tick): a straight move where its QP lets the arm in
 # (README's known limits; it has no gate).
-@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("form", ["local", "single-step"])
 def test_both_forms_hold_the_wall_on_a_folding_arm(form):
     _check("planar_2link", _Fixed(53737, "line", 0), _FORMS[form])
 
 
 def test_the_single_step_form_goes_in_on_the_folding_arm_without_its_gate():
     def rows_only(*args, **kwargs):
-        return ReactiveAvoidance(*args, **kwargs, settings=ReactiveSettings(verified_stop=False))
+        return SingleStepAvoidance(
+            *args, **kwargs, settings=SingleStepSettings(verified_stop=False)
+        )
 
     with pytest.raises(AssertionError, match="penetration"):
         _check("planar_2link", _Fixed(53737, "line", 0), rows_only)
@@ -276,7 +278,7 @@ def test_without_the_single_step_rung_the_counterexample_goes_in():
         ((2344944320, "line", 1), "local"),
         ((5952, "line", 0), "local"),
         ((2852003033, "line", 2), "local"),
-        ((1940374772, "line", 3), "reactive"),
+        ((1940374772, "line", 3), "single-step"),
     ],
 )
 def test_the_elbow_brakes_in_time_on_a_heavier_plant(case, form):
@@ -295,29 +297,29 @@ def test_panda_never_enters_the_wall(data):
     _check("panda", data)
 
 
-# the single-step reactive form, on the same cases (it has no look-ahead: only its barrier and
+# the single-step form, on the same cases (it has no look-ahead: only its barrier and
 # next-tick rows stand between the point and the wall)
 @_settings(40)
 @given(data=st.data())
-def test_reactive_planar_arm_never_enters_the_wall(data):
-    _check("planar_2link", data, ReactiveAvoidance)
+def test_single_step_planar_arm_never_enters_the_wall(data):
+    _check("planar_2link", data, SingleStepAvoidance)
 
 
 @_settings(30)
 @given(data=st.data())
-def test_reactive_crs_arm_never_enters_the_wall(data):
-    _check("crs_3dof", data, ReactiveAvoidance)
+def test_single_step_crs_arm_never_enters_the_wall(data):
+    _check("crs_3dof", data, SingleStepAvoidance)
 
 
 @_settings(12)
 @given(data=st.data())
-def test_reactive_panda_never_enters_the_wall(data):
-    _check("panda", data, ReactiveAvoidance)
+def test_single_step_panda_never_enters_the_wall(data):
+    _check("panda", data, SingleStepAvoidance)
 
 
 # the same property on a plant that is not the model (20 % heavier, 0.5 N m s/rad of joint
 # damping, the state one tick late): a smaller set, both forms
-@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("form", ["local", "single-step"])
 @pytest.mark.parametrize(("arm", "cases"), [("planar_2link", 40), ("crs_3dof", 25), ("panda", 10)])
 def test_no_penetration_on_a_mismatched_plant(arm, cases, form):
     @_settings(cases)
@@ -381,7 +383,7 @@ def _issue_case(name: str):
     return robot, q0, v0, wall, reference, brake
 
 
-@pytest.mark.parametrize("form", ["local", "reactive"])
+@pytest.mark.parametrize("form", ["local", "single-step"])
 @pytest.mark.parametrize("case", sorted(_ISSUE_CASES))
 def test_the_issue_s_adversarial_cases_stay_out(case, form):
     robot, q0, v0, wall, reference, brake = _issue_case(case)
@@ -403,7 +405,7 @@ def test_the_issue_s_cases_go_in_on_the_rows_alone(case):
     rung taking the arm through the wall (the issue: 228 and 360 mm on the first)."""
     robot, q0, v0, wall, reference, _ = _issue_case(case)
     points = POINTS[robot.name]
-    for form, kind in ((ReactiveAvoidance, ReactiveSettings), (LocalAvoidance, LocalSettings)):
+    for form, kind in ((SingleStepAvoidance, SingleStepSettings), (LocalAvoidance, LocalSettings)):
         ctl = form(
             robot,
             obstacles=[wall],

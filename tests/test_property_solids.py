@@ -24,7 +24,13 @@ from hypothesis import strategies as st
 import robots
 from avoidance import Box, Capsule, Line, Point, Swing
 from avoidance.collision import CapsulePairs
-from controllers import LocalAvoidance, LocalSettings, ReactiveAvoidance, ReactiveSettings, simulate
+from controllers import (
+    LocalAvoidance,
+    LocalSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
+    simulate,
+)
 from controllers.experiments.metrics import point_clearances
 
 PENETRATION = 0.05e-3  # m
@@ -106,7 +112,7 @@ _SETTINGS = settings(
 @_SETTINGS
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_single_step_form_keeps_the_panda_off_boxes_and_capsules(seed, kind):
-    _check(seed, kind, ReactiveAvoidance)
+    _check(seed, kind, SingleStepAvoidance)
 
 
 @_SETTINGS
@@ -121,7 +127,7 @@ _SWINGING = settings(_SETTINGS, max_examples=examples(5))
 @_SWINGING
 @given(seed=st.integers(0, 2**32 - 1))
 def test_the_single_step_form_keeps_the_panda_off_a_swinging_box(seed):
-    _check(seed, "swinging box", ReactiveAvoidance)
+    _check(seed, "swinging box", SingleStepAvoidance)
 
 
 @_SWINGING
@@ -144,7 +150,7 @@ def _geometry_check(seed: int, kind: str, form: type, geometry: str = "collision
     assume(solid_distances(robot, [solid], q0[None], [0.0]).min() > 0.01)  # it starts clear
     if geometry == "capsules":  # and so do the capsules that hold it
         assume(CapsulePairs(robot, [solid]).terms(q0, np.zeros(robot.nv)).d.min() > 0.01)
-    kinds = {ReactiveAvoidance: ReactiveSettings, LocalAvoidance: LocalSettings}
+    kinds = {SingleStepAvoidance: SingleStepSettings, LocalAvoidance: LocalSettings}
     ctl = form(
         robot,
         obstacles=[solid],
@@ -170,7 +176,7 @@ _GEOMETRY = settings(_SETTINGS, max_examples=examples(6))
 @_GEOMETRY
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_single_step_form_keeps_the_panda_geometry_off_boxes_and_capsules(seed, kind):
-    _geometry_check(seed, kind, ReactiveAvoidance)
+    _geometry_check(seed, kind, SingleStepAvoidance)
 
 
 @_GEOMETRY
@@ -182,7 +188,7 @@ def test_the_look_ahead_form_keeps_the_panda_geometry_off_boxes_and_capsules(see
 @_GEOMETRY
 @given(seed=st.integers(0, 2**32 - 1), kind=st.sampled_from(["box", "capsule"]))
 def test_the_single_step_form_keeps_the_panda_capsules_off_boxes_and_capsules(seed, kind):
-    _geometry_check(seed, kind, ReactiveAvoidance, "capsules")
+    _geometry_check(seed, kind, SingleStepAvoidance, "capsules")
 
 
 @_GEOMETRY
@@ -194,4 +200,4 @@ def test_the_look_ahead_form_keeps_the_panda_capsules_off_boxes_and_capsules(see
 @_GEOMETRY
 @given(seed=st.integers(0, 2**32 - 1))
 def test_the_single_step_form_keeps_the_panda_capsules_off_a_swinging_box(seed):
-    _geometry_check(seed, "swinging box", ReactiveAvoidance, "capsules")
+    _geometry_check(seed, "swinging box", SingleStepAvoidance, "capsules")

@@ -1,6 +1,6 @@
 """Reliability: hard cases in closed loop, Ctrl-C, determinism, memory over long runs, security.
 
-Both on-line forms (the look-ahead ``LocalAvoidance`` and the single-step ``ReactiveAvoidance``)
+Both on-line forms (the look-ahead ``LocalAvoidance`` and the single-step ``SingleStepAvoidance``)
 go through the same hard cases: a start inside the wall, a wall that moves faster than the arm
 can brake, torque limits too low to hold the arm against gravity, a reference that jumps far
 through the wall in one tick. Every tick must give finite torques within the limits and report
@@ -39,8 +39,8 @@ from avoidance.paths import Hold
 from controllers import (
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
     SimulationResult,
+    SingleStepAvoidance,
     run,
     scenarios,
 )
@@ -49,7 +49,7 @@ from controllers.simulation import simulate
 from robots.errors import ModelError
 
 ROOT = Path(__file__).resolve().parent.parent
-FORMS = [LocalAvoidance, ReactiveAvoidance]
+FORMS = [LocalAvoidance, SingleStepAvoidance]
 
 
 def _loop(robot, ctl, q0, duration, v0=None):
@@ -105,7 +105,7 @@ def test_a_wall_faster_than_the_arm_can_brake(planar, form):
     depth = -d.min()
     # bounded, per form (the wall itself travels 0.27 m): the look-ahead form never lets it in
     # (measured 0), the single-step form 0.63 mm
-    assert depth <= {LocalAvoidance: 0.05e-3, ReactiveAvoidance: 2e-3}[form], depth
+    assert depth <= {LocalAvoidance: 0.05e-3, SingleStepAvoidance: 2e-3}[form], depth
     settled = res.t > 1.0  # the wall has stopped at 0.14 s: the arm must be out by then
     assert np.all(d[settled] >= -0.05e-3), (form.__name__, d[settled].min())
     assert statuses[-1] == "qp"
@@ -153,7 +153,7 @@ def test_a_reference_jumping_through_the_wall_in_one_tick(planar, form):
 # ---------------------------------------------------------------------------------- Ctrl-C
 def test_simulate_returns_the_ticks_before_an_interrupt(planar):
     def make():
-        return ReactiveAvoidance(
+        return SingleStepAvoidance(
             planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, reference=Hold([1.0, 0.5, 0.0], 1.0)
         )
 
@@ -253,7 +253,7 @@ def test_ctrl_c_in_the_command_leaves_a_loadable_partial_result(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- determinism
-@pytest.mark.parametrize("method", ["local", "reactive"])
+@pytest.mark.parametrize("method", ["local", "single-step"])
 def test_two_runs_are_bit_identical(method):
     sc = replace(scenarios.get("fig4_7"), hold=0.5)
     a, b = run(sc, method), run(sc, method)
@@ -279,11 +279,11 @@ def _rss() -> int:
 
 
 @pytest.mark.parametrize(
-    ("form", "measure"), [(ReactiveAvoidance, "tracemalloc"), (LocalAvoidance, "rss")]
+    ("form", "measure"), [(SingleStepAvoidance, "tracemalloc"), (LocalAvoidance, "rss")]
 )
 def test_memory_stays_flat_over_10000_ticks(form, measure):
     """After a warm-up, 10,000 more ticks (the reference circling past a wall) leave less than
-    1 MB more memory: tracemalloc's count for the reactive form; the resident set size for the
+    1 MB more memory: tracemalloc's count for the single-step form; the resident set size for the
     look-ahead form (tracemalloc makes its many small numpy temporaries 15x slower).
     benchmarks/long_run.py runs 100,000 ticks of each."""
     robot = robots.load("planar_2link")
@@ -487,7 +487,7 @@ def test_a_joint_far_past_its_limit_gets_a_joint_row_osqp_takes(form):
     ctl = form(panda, obstacles=[Wall((1.0, 0.0, 0.0), 0.6)], kp=95.0)
     tau = ctl.torque(q, v, np.array([0.4, 0.1, 0.4]), check=False)
     assert np.all(np.isfinite(tau))
-    tick = ctl if form is ReactiveAvoidance else ctl.tick
+    tick = ctl if form is SingleStepAvoidance else ctl.tick
     assert np.all(tick.assembly.lower <= tick.assembly.upper)
     assert ctl.diagnostics["fallback"] == "relaxed"
     assert "infeasible" in ctl.diagnostics["primary_status"]

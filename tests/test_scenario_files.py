@@ -98,7 +98,7 @@ def test_every_builtin_scenario_runs_bit_for_bit_from_its_file(name, tmp_path):
     """
     sc = scenarios.get(name)
     path = write_scenario(sc, tmp_path / f"{name}.toml")
-    methods = ["reactive"] + ([sc.method] if sc.method.startswith("global") else [])
+    methods = ["single-step"] + ([sc.method] if sc.method.startswith("global") else [])
     methods += ["local"] if name == "moving_wall" else []  # its Ramp in the look-ahead rows
     ticks = None if name == "moving_wall" else 1000
     for method in methods:
@@ -122,7 +122,7 @@ def test_export_then_run_on_the_command_line_gives_the_same_figures(tmp_path, ca
     monkeypatch.chdir(tmp_path)
     assert main(["export", "fig4_12"]) == 0
     Path("cell.toml").write_text(capsys.readouterr().out)
-    args = ["--method", "reactive", "--no-plot", "--no-progress"]
+    args = ["--method", "single-step", "--no-plot", "--no-progress"]
     assert main(["run", "cell.toml", *args, "--out", "a"]) == 0
     assert main(["run", "fig4_12", *args, "--out", "b"]) == 0
     a, b = (json.loads(Path(f"{d}/fig4_12/metrics.json").read_text())["metrics"] for d in "ab")
@@ -137,7 +137,7 @@ name = "my_cell"
 robot = "{urdf}"
 tool_frame = "tool"
 kp = 100.0
-method = "reactive"
+method = "single-step"
 hold = 0.5
 
 [path]

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 import robots
-from controllers import LocalSettings, Mismatch, MismatchedPlant, ReactiveSettings, run
+from controllers import LocalSettings, Mismatch, MismatchedPlant, SingleStepSettings, run
 from controllers.online.observer import DisturbanceObserver
 from controllers.online.predictor import StatePredictor
 from robots.errors import InvalidParameter
@@ -88,11 +88,11 @@ def test_the_observer_pairs_each_velocity_change_with_the_torque_that_made_it():
     assert np.abs(np.array(expected[50:])).max() > 0.5  # the friction is there to be found
 
 
-@pytest.mark.parametrize("form", ["reactive", "local"])
+@pytest.mark.parametrize("form", ["single-step", "local"])
 def test_a_tick_told_the_delay_runs_as_on_the_plant_without_it(form):
     """Fig 4.7 on the exact model read one tick late: told ``state_delay = 1`` the run keeps
     to the undelayed one within 0.1 mm of the tool, where untold it is off by more."""
-    kind = LocalSettings if form == "local" else ReactiveSettings
+    kind = LocalSettings if form == "local" else SingleStepSettings
     now = run("fig4_7", form, plant=Mismatch())
     told = run("fig4_7", form, plant=Mismatch(delay=1), settings=kind(state_delay=1))
     untold = run("fig4_7", form, plant=Mismatch(delay=1))
@@ -103,7 +103,7 @@ def test_a_tick_told_the_delay_runs_as_on_the_plant_without_it(form):
     assert told.metrics["max_penetration"] <= 0.05e-3
 
 
-@pytest.mark.parametrize("kind", [ReactiveSettings, LocalSettings])
+@pytest.mark.parametrize("kind", [SingleStepSettings, LocalSettings])
 def test_a_negative_or_fractional_delay_is_refused(kind):
     for bad in (-1, 0.5):
         with pytest.raises(InvalidParameter, match="state_delay"):

@@ -140,7 +140,7 @@ def test_the_gate_checks_the_capsules_and_holds_the_cell():
     sc = dataclasses.replace(
         controllers.scenarios.get("panda_table"), geometry="capsules", self_collision=False
     )
-    r = controllers.run(sc, method="reactive")
+    r = controllers.run(sc, method="single-step")
     assert r.metrics["min_geometry_clearance"] >= sc.settings.safety_distance - 1e-4
     stops = np.asarray(r.diagnostics["stop_clearance"])
     assert np.all(np.isfinite(stops[10:])) and stops[10:].min() >= 0.0

@@ -22,7 +22,7 @@ from avoidance.stops import JointPath, StopVerifier
 from avoidance.stops.brake import plain_brake_torque, roll_out_brake
 from avoidance.stops.levers import curvature_bound, lever_bounds
 from avoidance.stops.scaling import profile_at, time_at
-from controllers import Mismatch, ReactiveAvoidance, ReactiveSettings, simulate
+from controllers import Mismatch, SingleStepAvoidance, SingleStepSettings, simulate
 from controllers.plants import make_plant, scaled_model
 
 POINTS = {
@@ -38,9 +38,9 @@ def _robot(name: str) -> robots.Robot:
     return robots.load(name)
 
 
-def _gate(name: str, obstacles) -> ReactiveAvoidance:
+def _gate(name: str, obstacles) -> SingleStepAvoidance:
     robot = _robot(name)
-    ctl = ReactiveAvoidance(
+    ctl = SingleStepAvoidance(
         robot, obstacles=obstacles, points=POINTS[name], kp=100.0, reference=Hold((0, 0, 0), 1)
     )
     return ctl
@@ -299,8 +299,8 @@ def test_told_of_a_heavier_plant_the_brake_is_rolled_out_on_it_too(planar):
     on_model = roll_out_brake(
         _gate("planar_2link", [wall]).gatekeeper.verifier, q0, v0, 0.0, 0.0, gain=60.0, dt=1e-3
     ).clearance
-    told = dict(settings=ReactiveSettings(stop_model_error=0.2), reference=Hold((0, 0, 0), 1))
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], points=points, kp=100.0, **told)
+    told = dict(settings=SingleStepSettings(stop_model_error=0.2), reference=Hold((0, 0, 0), 1))
+    ctl = SingleStepAvoidance(planar, obstacles=[wall], points=points, kp=100.0, **told)
     check = roll_out_brake(ctl.gatekeeper.verifier, q0, v0, 0.0, 0.0, gain=60.0, dt=1e-3)
     assert on_heavy < on_model - 1e-3  # the heavier arm goes farther: the test can tell
     assert check.clearance <= on_heavy + 1e-9

@@ -87,10 +87,10 @@ def test_start_state_and_tuning_variants():
     _, kw = apply_variant(FIG4_7, {"safety_distance": 0.01, "horizon": 8.0})
     assert kw["settings"].safety_distance == 0.01
     assert kw["settings"].horizon == 8 and isinstance(kw["settings"].horizon, int)
-    _, kw = apply_variant(FIG4_7, {"method": "reactive", "braking_deceleration": 3.0})
+    _, kw = apply_variant(FIG4_7, {"method": "single-step", "braking_deceleration": 3.0})
     assert kw["settings"].braking_deceleration == 3.0
     with pytest.raises(InvalidParameter, match="horizon"):
-        apply_variant(FIG4_7, {"method": "reactive", "horizon": 8})
+        apply_variant(FIG4_7, {"method": "single-step", "horizon": 8})
     with pytest.raises(InvalidParameter, match="method"):
         apply_variant(FIG4_7, {"method": "global-clip", "safety_distance": 0.01})
     with pytest.raises(InvalidParameter, match="safety_distance"):
@@ -101,7 +101,7 @@ def test_a_variant_runs_what_the_same_scenario_built_by_hand_runs():
     row = sweep(
         FIG4_7,
         grid={"wall_offset": [0.35], "centre_x": [0.55], "kp": [90.0]},
-        method="reactive",
+        method="single-step",
         workers=0,
         frame=False,
     )[0]
@@ -110,7 +110,7 @@ def test_a_variant_runs_what_the_same_scenario_built_by_hand_runs():
         walls=(Wall((1.0, 0.0, 0.0), 0.35),),
         path=Circle((0.55, 0.0, 0.0), 0.25, 8.0),
     )
-    m = run(by_hand, "reactive", kp=90.0).metrics
+    m = run(by_hand, "single-step", kp=90.0).metrics
     for key in (
         "max_penetration",
         "min_clearance",
@@ -171,7 +171,7 @@ def test_random_layouts_need_a_thesis_arm_and_a_wall():
 # ----------------------------------------------------------------------------- execution
 def test_two_dask_workers_give_the_serial_table_bit_for_bit_and_record_failures():
     kwargs = dict(
-        grid={"kp": [80.0, 95.0, 110.0, -1.0]}, random=2, seed=5, method="reactive", frame=False
+        grid={"kp": [80.0, 95.0, 110.0, -1.0]}, random=2, seed=5, method="single-step", frame=False
     )
     serial = sweep(FIG4_7, workers=0, **kwargs)
     parallel = sweep(FIG4_7, workers=2, **kwargs)
@@ -189,7 +189,7 @@ def test_two_dask_workers_give_the_serial_table_bit_for_bit_and_record_failures(
 def test_a_sweep_runs_unchanged_on_an_existing_cluster_by_its_address():
     from dask.distributed import LocalCluster
 
-    kwargs = dict(grid={"kp": [80.0, 95.0]}, method="reactive", frame=False)
+    kwargs = dict(grid={"kp": [80.0, 95.0]}, method="single-step", frame=False)
     with LocalCluster(
         n_workers=1,
         threads_per_worker=1,
@@ -207,7 +207,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resume_runs_only_the_rest(tmp_p
     import controllers.experiments.sweeps as sweeps
 
     grid = {"kp": [70.0, 80.0, 90.0, 100.0, 110.0]}
-    common = dict(grid=grid, method="reactive", workers=0, frame=False, figures=False)
+    common = dict(grid=grid, method="single-step", workers=0, frame=False, figures=False)
 
     def stop_after_two(done, total):
         if done == 2:
@@ -299,9 +299,9 @@ def test_a_dataframe_when_pandas_is_installed():
 
 # ----------------------------------------------------------------------------- the command
 def test_parse_grid_types_the_values():
-    assert parse_grid(["kp=35,95.5", "method=local,reactive", "saturate=true,False"]) == {
+    assert parse_grid(["kp=35,95.5", "method=local,single-step", "saturate=true,False"]) == {
         "kp": [35, 95.5],
-        "method": ["local", "reactive"],
+        "method": ["local", "single-step"],
         "saturate": [True, False],
     }
     for bad in (["kp"], ["kp="], ["=1"], ["kp=1", "kp=2"]):
@@ -315,7 +315,7 @@ def test_armguard_sweep_writes_every_table_and_the_figure(tmp_path, capsys):
             "sweep",
             "fig4_7",
             "--method",
-            "reactive",
+            "single-step",
             "--grid",
             "kp=80,95",
             "--workers",
@@ -363,7 +363,7 @@ def test_armguard_sweep_ctrl_c_then_resume(tmp_path):
         "sweep",
         "fig4_7",
         "--method",
-        "reactive",
+        "single-step",
         "--grid",
         "kp=60,70,80,90,100,110",
         "--workers",

@@ -12,14 +12,14 @@ import pytest
 
 import robots
 from avoidance import Point, Wall
-from controllers import ReactiveAvoidance
+from controllers import SingleStepAvoidance
 from controllers.online.tick_tasks import JointTask, PlanAcceleration, ToolTask
 
 
 def _pair(arm: str):
     robot = robots.load(arm)
     args = dict(obstacles=[Wall((1, 0, 0), -0.05)], points=[Point("tool")], kp=100.0)
-    return robot, ReactiveAvoidance(robot, **args), ReactiveAvoidance(robot, **args)
+    return robot, SingleStepAvoidance(robot, **args), SingleStepAvoidance(robot, **args)
 
 
 @pytest.mark.parametrize("arm", ["planar_2link", "crs_3dof"])
@@ -51,7 +51,7 @@ def test_a_calls_inputs_become_one_typed_task():
     from controllers.online.tick_tasks import PathTask, TickInputs
 
     robot = robots.load("planar_2link")
-    ctl = ReactiveAvoidance(robot, obstacles=[], kp=100.0, reference=Hold((0.5, 0.3, 0.0), 1.0))
+    ctl = SingleStepAvoidance(robot, obstacles=[], kp=100.0, reference=Hold((0.5, 0.3, 0.0), 1.0))
     q, v, x = np.array([0.3, 0.6]), np.zeros(2), np.array([0.4, 0.2, 0.0])
 
     def inputs(sample=True, **refs):

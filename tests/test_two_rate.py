@@ -24,7 +24,7 @@ from controllers import (
     JointPlan,
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
+    SingleStepAvoidance,
     simulate,
 )
 from controllers.experiments.metrics import point_clearances
@@ -217,7 +217,7 @@ def test_the_tick_brakes_for_the_plan_and_without_it_as_the_single_step_form(pla
     ctl = _controller(planar)
     pc = ctl.tick.fill.pc
     ctl.torque(q0, v, t=0.0)  # no plan yet
-    single_step = ReactiveAvoidance(planar, obstacles=[WALL], kp=95.0)
+    single_step = SingleStepAvoidance(planar, obstacles=[WALL], kp=95.0)
     assert pc["brake_b"][0] == single_step.s.braking_deceleration
     for k in range(1, 11):
         ctl.torque(q0, v, t=k * DT)
@@ -230,7 +230,7 @@ def test_the_tick_brakes_for_the_plan_and_without_it_as_the_single_step_form(pla
     [
         (dict(settings=LocalSettings(max_plan_age=0.01)), "max_plan_age"),
         (dict(planner="threads"), "planner"),
-        (dict(planner_class=ReactiveAvoidance), "planner_class"),
+        (dict(planner_class=SingleStepAvoidance), "planner_class"),
         (dict(tick_class=HorizonAvoidance), "tick_class"),
         (dict(tick_settings=LocalSettings()), "tick_settings"),
     ],
@@ -328,21 +328,21 @@ import numba.core.dispatcher as dispatcher
 import robots
 from avoidance import Wall
 from avoidance.paths import Line
-from controllers import LocalAvoidance, ReactiveAvoidance
+from controllers import LocalAvoidance, SingleStepAvoidance
 r = robots.load("planar_2link")
 q = r.analytic.ik_branch(np.array([0.45, 0.2, 0.0]), "plus")
 common = dict(obstacles=[Wall((1.0, 0.0, 0.0), 0.3)], kp=95.0,
               reference=Line((0.45, 0.2, 0.0), (0.25, 0.3, 0.0), 1.0))
 local = LocalAvoidance(r, **common)
 worker = LocalAvoidance(r, **common, planner="worker")
-reactive = ReactiveAvoidance(r, **common)
+single_step = SingleStepAvoidance(r, **common)
 seen = []
 compile_for_args = dispatcher._DispatcherBase._compile_for_args
 def watched(self, *args, **kwargs):
     seen.append(self.py_func.__name__)
     return compile_for_args(self, *args, **kwargs)
 dispatcher._DispatcherBase._compile_for_args = watched
-for ctl in (local, worker, reactive):
+for ctl in (local, worker, single_step):
     for k in range(40):
         ctl.torque(q, np.zeros(2), t=k * 1e-3)
 ages = [local.diagnostics["plan_age"], worker.diagnostics["plan_age"]]

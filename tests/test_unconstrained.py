@@ -18,7 +18,7 @@ from avoidance import Wall
 from avoidance.paths import Line
 from avoidance.qp.unconstrained import UnconstrainedOptimum
 from avoidance.qp.workspace import SOLVED, OsqpWorkspace
-from controllers import LocalAvoidance, ReactiveAvoidance, ReactiveSettings, simulate
+from controllers import LocalAvoidance, SingleStepAvoidance, SingleStepSettings, simulate
 from robots.errors import InvalidParameter
 
 
@@ -121,9 +121,9 @@ def _run(planar, form, first: bool):
     ref = Line((0.45, 0.2, 0.0), (0.25, 0.3, 0.0), 1.0)
     # the single-step form's defaults for both: with LocalAvoidance's own tick defaults its plan
     # keeps every row slack on this run, and the ticks where rows bind would go untested
-    tick = ReactiveSettings(unconstrained_first=first)
-    if form is ReactiveAvoidance:
-        ctl = ReactiveAvoidance(planar, obstacles=[WALL], kp=95.0, reference=ref, settings=tick)
+    tick = SingleStepSettings(unconstrained_first=first)
+    if form is SingleStepAvoidance:
+        ctl = SingleStepAvoidance(planar, obstacles=[WALL], kp=95.0, reference=ref, settings=tick)
     else:
         ctl = LocalAvoidance(planar, obstacles=[WALL], kp=95.0, reference=ref, tick_settings=tick)
     statuses = []
@@ -137,7 +137,7 @@ def _run(planar, form, first: bool):
     return result, np.array([s for s, _ in statuses]), np.array([i for _, i in statuses])
 
 
-@pytest.mark.parametrize("form", [ReactiveAvoidance, LocalAvoidance])
+@pytest.mark.parametrize("form", [SingleStepAvoidance, LocalAvoidance])
 def test_the_tick_gives_osqps_answers_where_the_minimum_holds_every_row(planar, form):
     """The same run with OSQP every tick: the torques agree to OSQP's tolerance, the arm stays
     out of the wall, and both kinds of tick occurred (the wall rows bind on some)."""

@@ -121,7 +121,7 @@ def test_the_wheel_installs_into_a_fresh_venv_and_runs(built, tmp_path):
 
     assert armguard("--version").strip() == f"armguard {metadata.version('armguard')}"
     assert "all quantities agree" in armguard("check")
-    armguard("run", "fig4_8", "--method", "reactive", "--no-plot", "--no-progress")
+    armguard("run", "fig4_8", "--method", "single-step", "--no-plot", "--no-progress")
     metrics = json.loads((work / "out" / "fig4_8" / "metrics.json").read_text())["metrics"]
     assert metrics["max_penetration"] <= 5e-5 and metrics["max_deviation"] < 0.05  # m
     where = subprocess.run(

@@ -2,7 +2,7 @@
 
 Every QP armguard solves goes through :class:`OsqpWorkspace`: the horizon QP and the relaxed
 fallback of :class:`~controllers.LocalAvoidance`, the single-step QP of
-:class:`~controllers.ReactiveAvoidance` and the sequential QP of the global planner. OSQP is set
+:class:`~controllers.SingleStepAvoidance` and the sequential QP of the global planner. OSQP is set
 up once with the problem's fixed sparsity; every later solve only updates the values
 (``update``), warm starts (OSQP keeps its last solution; ``warm_start`` replaces it) and solves.
 

@@ -38,7 +38,7 @@ PIPELINES = (
     ("armguard local QP", "local"),
 )
 #: With a plant that is not the model: the pipelines, and armguard's single-step QP.
-PLANT_PIPELINES = (*PIPELINES, ("armguard single-step QP", "reactive"))
+PLANT_PIPELINES = (*PIPELINES, ("armguard single-step QP", "single-step"))
 #: SPEC 8's update steps of the thesis-style local law (s).
 SWEEP_STEPS = (0.001, 0.002, 0.005, 0.01, 0.02)
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from controllers.cli_help import subcommand
 from controllers.experiments.falsify import falsify, summary
-from controllers.experiments.methods import method_names
+from controllers.experiments.methods import canonical_method, method_names
 from controllers.experiments.scenario_files import resolve_scenario
 from controllers.plants import PLANTS
 
@@ -19,7 +19,9 @@ def add_falsify(sub: argparse._SubParsersAction, name_help: str) -> None:
     """The ``falsify`` subcommand's arguments."""
     fz = subcommand(sub, "falsify", "search for fast starts from which a method goes in")
     fz.add_argument("name", help=name_help)
-    fz.add_argument("--method", choices=method_names(), help="default: the scenario's")
+    fz.add_argument(
+        "--method", type=canonical_method, choices=method_names(), help="default: the scenario's"
+    )
     fz.add_argument("--budget", type=int, default=200, help="cases to evaluate (200)")
     fz.add_argument("--seed", type=int, default=0, help="the search's seed (0)")
     fz.add_argument("--plant", choices=list(PLANTS), help="the plant (default: the model)")

@@ -1,7 +1,7 @@
 """The one registry of methods: what runs a scenario, with which settings, reporting what.
 
 A :class:`Method` says, for one name (``"global-clip"``, ``"global-optimize"``, ``"local"``,
-``"reactive"``, ``"thesis-local"``): its kind, its settings type, the fallback levels it reports,
+``"single-step"``, ``"thesis-local"``): its kind, its settings type, the fallback levels it reports,
 what its compute figure measures, whether it takes walls only, and the function that builds the
 simulation policy for a scenario. :func:`controllers.run`, the sweeps, the comparison and the
 ``armguard`` command read it instead of branching on names; :func:`register_method` adds one.
@@ -9,6 +9,7 @@ simulation policy for a scenario. :func:`controllers.run`, the sweeps, the compa
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -21,11 +22,11 @@ from avoidance.planning import OptimizeSettings, plan
 from controllers.laws import ComputedTorque, PlainBrake, ThesisLocal, TrajectoryTracker
 from controllers.online import (
     FALLBACKS,
-    REACTIVE_FALLBACKS,
+    SINGLE_STEP_FALLBACKS,
     LocalAvoidance,
     LocalSettings,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SingleStepAvoidance,
+    SingleStepSettings,
 )
 from controllers.online.horizon.qp import HorizonAvoidance
 from controllers.online.observer import make_observer
@@ -36,10 +37,12 @@ from robots.robot import Robot
 __all__ = [
     "LOCAL_METHODS",
     "METHODS",
+    "RENAMED_METHODS",
     "ApproachThenTrack",
     "Built",
     "Method",
     "RunSetup",
+    "canonical_method",
     "method",
     "method_names",
     "register_method",
@@ -128,14 +131,14 @@ def unsupported(m: Method, scenario: Any) -> str | None:
     projection (``"global-clip"``) the tool point only.
     """
     if m.walls_only and not all(isinstance(w, Wall) for w in scenario.walls):
-        return "'local' or 'reactive' for a scenario with spheres or solids (walls only)"
+        return "'local' or 'single-step' for a scenario with spheres or solids (walls only)"
     if m.kind == "global" and scenario.orientation is not None:
         return (
-            "'local' or 'reactive' for a scenario with an orientation task (the global "
+            "'local' or 'single-step' for a scenario with an orientation task (the global "
             "planners track the tool position)"
         )
     if m.kind == "global" and scenario.geometry is not None and m.name != "global-optimize":
-        return "'global-optimize', 'local' or 'reactive' for a scenario with collision geometry"
+        return "'global-optimize', 'local' or 'single-step' for a scenario with collision geometry"
     return None
 
 
@@ -149,8 +152,30 @@ def register_method(m: Method, *, replace: bool = False) -> Method:
     return m
 
 
+#: Methods renamed in 0.3 (old -> new): the old name still runs, with a DeprecationWarning.
+RENAMED_METHODS = {"reactive": "single-step"}
+
+
+def canonical_method(name: Any) -> Any:
+    """``name``, or the name a renamed method has now (with a DeprecationWarning)."""
+    if isinstance(name, str) and name in RENAMED_METHODS:
+        new = RENAMED_METHODS[name]
+        warnings.warn(
+            f"method {name!r} is {new!r} since armguard 0.3; the old name is kept for one release",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        return new
+    return name
+
+
 def method(name: str) -> Method:
-    """The method called ``name``; raises InvalidParameter naming the ones there are."""
+    """The method called ``name`` (or renamed from it: :data:`RENAMED_METHODS`).
+
+    Raises:
+        InvalidParameter: an unknown name, naming the ones there are.
+    """
+    name = canonical_method(name)
     try:
         return _REGISTRY[name]
     except (KeyError, TypeError):
@@ -276,7 +301,7 @@ def _plain_brake(run: RunSetup) -> Built:
 
 def _observed_brake(run: RunSetup) -> Built:
     """The plain brake with the on-line forms' disturbance observer (their defaults)."""
-    s, robot = ReactiveSettings(), run.robot
+    s, robot = SingleStepSettings(), run.robot
     observer = make_observer(
         s.disturbance_bandwidth, s.disturbance_limit, robot.nv, run.dt, robot.effort_limit
     )
@@ -292,7 +317,7 @@ def _online(cls: type) -> Callable[[RunSetup], Built]:
         extra = {"planner": run.planner} if cls is LocalAvoidance else {}
         if sc.geometry is not None:
             if cls is HorizonAvoidance:
-                why = "local or reactive: the look-ahead QP alone has no collision geometry"
+                why = "local or single-step: the look-ahead QP alone has no collision geometry"
                 raise InvalidParameter("method", "horizon", why)
             extra.update(geometry=sc.geometry, self_collision=sc.self_collision)
         if sc.orientation is not None:
@@ -347,7 +372,7 @@ for _m in (
         "local",
         "online",
         LocalSettings,
-        REACTIVE_FALLBACKS,
+        SINGLE_STEP_FALLBACKS,
         "tick",
         False,
         _online(LocalAvoidance),
@@ -366,14 +391,14 @@ for _m in (
         baseline=True,
     ),
     Method(
-        "reactive",
+        "single-step",
         "online",
-        ReactiveSettings,
-        REACTIVE_FALLBACKS,
+        SingleStepSettings,
+        SINGLE_STEP_FALLBACKS,
         "tick",
         False,
-        _online(ReactiveAvoidance),
-        "the single-step QP every tick (ReactiveAvoidance)",
+        _online(SingleStepAvoidance),
+        "the single-step QP every tick (SingleStepAvoidance)",
     ),
     Method(
         "thesis-local",

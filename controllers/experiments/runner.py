@@ -3,9 +3,9 @@
 The methods are those of the registry (:mod:`.methods`): ``"global-clip"`` and
 ``"global-optimize"`` plan the whole joint trajectory first (:func:`avoidance.plan`), then a
 computed-torque loop tracks it on the Pinocchio plant; ``"local"``
-(:class:`~controllers.LocalAvoidance`) and ``"reactive"`` (:class:`~controllers.ReactiveAvoidance`)
-solve a QP every tick; ``"thesis-local"`` is the thesis's local law
-(:class:`~controllers.ThesisLocal`).
+(:class:`~controllers.LocalAvoidance`) and ``"single-step"``
+(:class:`~controllers.SingleStepAvoidance`) solve a QP every tick; ``"thesis-local"`` is the
+thesis's local law (:class:`~controllers.ThesisLocal`).
 
 The thesis's scenarios start at rest at q = 0, the arm stretched (a singular configuration,
 where a Cartesian task is ill-posed). During the first half of the hold phase the on-line
@@ -81,10 +81,10 @@ def run(
         saturate: Clip torques at the model's effort limits in the plant.
         margin: Planned clearance (m) for the global planner.
         settings: The method's settings (an ``OptimizeSettings``, ``LocalSettings`` or
-            ``ReactiveSettings``, as the method takes); default the scenario's, else the
+            ``SingleStepSettings``, as the method takes); default the scenario's, else the
             method's defaults.
         local_settings: The same for ``"local"`` (0.1's keyword).
-        reactive_settings: The same for ``"reactive"`` (0.1's keyword).
+        reactive_settings: The same for ``"single-step"`` (0.1's keyword).
         update_step: Update step of ``"thesis-local"`` (s; default the scenario's, 10 ms).
         planner: Where ``"local"`` makes its plans: ``"inline"`` (in the loop's call) or
             ``"worker"`` (a worker process; the same result, bit for bit, and tick times that
@@ -169,9 +169,9 @@ def _record(result: SimulationResult, m: Method, sc: Scenario, robot, built, ela
     result.metadata.update({"scenario": sc.name, "method": m.name, **built.metadata})
 
 
-def _settings(m: Method, sc: Scenario, settings: Any, local: Any, reactive: Any) -> Any:
+def _settings(m: Method, sc: Scenario, settings: Any, local: Any, single_step: Any) -> Any:
     """The settings the method runs with: given, the scenario's, or None (its defaults)."""
-    legacy = {"local": local, "reactive": reactive}.get(m.name)
+    legacy = {"local": local, "single-step": single_step}.get(m.name)
     given = legacy if legacy is not None else settings
     if given is None:
         return sc.settings_for(m.settings)

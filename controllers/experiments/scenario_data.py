@@ -27,7 +27,7 @@ from avoidance.planning import OptimizeSettings
 from avoidance.shapes import Box, Capsule, ConvexMesh, Cylinder
 from avoidance.terms.orientation import Orientation
 from avoidance.turns import Spin, Swing
-from controllers.online.settings import LocalSettings, ReactiveSettings
+from controllers.online.settings import LocalSettings, SingleStepSettings
 from controllers.scenarios import Scenario
 from robots.errors import InvalidParameter
 from robots.validate import as_scalar
@@ -62,9 +62,11 @@ MOTIONS: dict[str, type] = {
 }
 SETTINGS: dict[str, type] = {
     "local": LocalSettings,
-    "reactive": ReactiveSettings,
+    "single-step": SingleStepSettings,
     "optimize": OptimizeSettings,
 }
+#: Settings tables renamed in 0.3 (old -> new): a file with the old name still reads.
+RENAMED_SETTINGS = {"reactive": "single-step"}
 #: An obstacle's rate arguments: written only as its motion's own rate (then left out).
 _RATES = {"rate", "velocity", "motion_rate", "turn_rate"}
 _TEXT = ("name", "robot", "method", "description", "figure", "plot_unit", "branch", "tool_frame")
@@ -375,22 +377,23 @@ def _read_settings(value: Any, where: Where) -> Any:
     if not isinstance(value, Mapping) or not value:
         raise FieldError(where, value, "tables of settings: " + ", ".join(SETTINGS))
     out = []
-    for kind, fields in value.items():
+    for name, fields in value.items():
+        kind = RENAMED_SETTINGS.get(name, name)  # 0.2's [settings.reactive] reads as well
         if kind not in SETTINGS:
-            raise FieldError((*where, kind), fields, "settings of: " + ", ".join(SETTINGS))
+            raise FieldError((*where, name), fields, "settings of: " + ", ".join(SETTINGS))
         cls = SETTINGS[kind]
         names = [f.name for f in dataclasses.fields(cls) if f.init]
         if not isinstance(fields, Mapping):
-            raise FieldError((*where, kind), fields, "a table of settings")
+            raise FieldError((*where, name), fields, "a table of settings")
         for key in fields:
             if key not in names:
-                raise FieldError((*where, kind, key), fields[key], f"a field of {cls.__name__}")
+                raise FieldError((*where, name, key), fields[key], f"a field of {cls.__name__}")
         try:
             out.append(
                 cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
             )
         except InvalidParameter as exc:
-            raise FieldError((*where, kind, exc.name), exc.value, exc.valid) from None
+            raise FieldError((*where, name, exc.name), exc.value, exc.valid) from None
     return out[0] if len(out) == 1 else tuple(out)
 
 

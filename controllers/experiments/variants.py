@@ -16,8 +16,8 @@ Parameters (:func:`parameter_names` lists them for a scenario):
   translated so that :func:`avoidance.paths.path_centre` lands there); the start configuration
   ``q0_1`` ... ``q0_n`` (rad);
 - controller tuning: any field of the method's settings type (:mod:`.methods`:
-  :class:`~controllers.LocalSettings` for ``"local"``, :class:`~controllers.ReactiveSettings`
-  for ``"reactive"``, :class:`~avoidance.OptimizeSettings` for ``"global-optimize"``; a renamed
+  :class:`~controllers.LocalSettings` for ``"local"``, :class:`~controllers.SingleStepSettings`
+  for ``"single-step"``, :class:`~avoidance.OptimizeSettings` for ``"global-optimize"``; a renamed
   field's old name too), e.g. ``safety_distance`` (m),
   ``horizon``.
 
@@ -47,7 +47,7 @@ from avoidance.geometry import Wall, tool_point
 from avoidance.joint_reference import default_branch
 from avoidance.paths import Shifted, path_centre
 from avoidance.points import PointSet, obstacle_distances
-from controllers.experiments.methods import METHODS
+from controllers.experiments.methods import METHODS, canonical_method
 from controllers.experiments.methods import method as registered
 from controllers.scenarios import Scenario
 from robots.errors import ArmguardError, InvalidParameter
@@ -241,7 +241,7 @@ def apply_variant(
 
 def _tuned(scenario: Scenario, method: str, tuning: Mapping[str, Any]) -> Any:
     """The method's settings (the scenario's, or its defaults) with the ``tuning`` fields."""
-    cls = _SETTINGS.get(method)
+    cls = _SETTINGS.get(canonical_method(method))
     if cls is None:
         valid = " or ".join(repr(m) for m in _SETTINGS)
         raise InvalidParameter("method", method, f"{valid} for the tuning fields {sorted(tuning)}")

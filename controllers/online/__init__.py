@@ -1,6 +1,6 @@
 """The on-line avoidance controllers, one folder a form, on shared parts.
 
-- :mod:`.single_step`: :class:`ReactiveAvoidance`, one QP on this tick's accelerations, and its
+- :mod:`.single_step`: :class:`SingleStepAvoidance`, one QP on this tick's accelerations, and its
   safety gate;
 - :mod:`.horizon`: the look-ahead QP over a horizon of knots
   (:class:`~controllers.online.horizon.qp.HorizonAvoidance`), the planner of the two-rate form;
@@ -18,30 +18,38 @@ task values (:mod:`.tick_tasks`), the point frames (:mod:`.frames`), the disturb
 from avoidance.terms.nullspace import clearance_criterion
 from controllers.online.horizon.plan import JointPlan
 from controllers.online.horizon.qp import PlanMemory
-from controllers.online.report import FALLBACKS, LEVEL, REACTIVE_FALLBACKS, TickReport
-from controllers.online.settings import LocalSettings, ReactiveSettings, tick_settings
+from controllers.online.report import FALLBACKS, LEVEL, SINGLE_STEP_FALLBACKS, TickReport
+from controllers.online.settings import LocalSettings, SingleStepSettings, tick_settings
 from controllers.online.setup import Setup, arm_limits
-from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.controller import SingleStepAvoidance
 from controllers.online.two_rate.controller import LocalAvoidance
 from controllers.online.two_rate.planners import MODES as PLANNER_MODES
+from robots.moved import renamed
 
 __all__ = [
     "FALLBACKS",
     "LEVEL",
     "PLANNER_MODES",
-    "REACTIVE_FALLBACKS",
+    "SINGLE_STEP_FALLBACKS",
     "JointPlan",
     "LocalAvoidance",
     "LocalSettings",
     "PlanMemory",
-    "ReactiveAvoidance",
-    "ReactiveSettings",
     "Setup",
+    "SingleStepAvoidance",
+    "SingleStepSettings",
     "TickReport",
     "arm_limits",
     "clearance_criterion",
     "tick_settings",
 ]
+
+#: The single-step form's names before 0.3, and their names now.
+RENAMED = {
+    "ReactiveAvoidance": "SingleStepAvoidance",
+    "ReactiveSettings": "SingleStepSettings",
+    "REACTIVE_FALLBACKS": "SINGLE_STEP_FALLBACKS",
+}
 
 #: Names these packages gave before 0.3 that are baselines now, and where they live.
 _BASELINES = {"HorizonAvoidance": "controllers.online.horizon.qp"}
@@ -69,6 +77,8 @@ def baseline(name: str, package: str):
     return getattr(importlib.import_module(where), name)
 
 
-def __getattr__(name: str):
-    """``HorizonAvoidance``, with a warning (:func:`baseline`)."""
-    return baseline(name, "controllers.online")
+#: 0.2's names of the single-step form (``ReactiveAvoidance``...), kept for one release (a
+#: DeprecationWarning); ``HorizonAvoidance`` with a FutureWarning (:func:`baseline`).
+__getattr__ = renamed(
+    __name__, RENAMED, otherwise=lambda name: baseline(name, "controllers.online")
+)

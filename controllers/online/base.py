@@ -1,7 +1,7 @@
 """What both on-line controllers share: their setup, the inputs of a tick, its report.
 
 :class:`OnlineController` is the base of :class:`~controllers.LocalAvoidance` and
-:class:`~controllers.ReactiveAvoidance`: it keeps the checked :class:`~.setup.Setup` as
+:class:`~controllers.SingleStepAvoidance`: it keeps the checked :class:`~.setup.Setup` as
 attributes (``robot``, ``obstacles``, ``points``, ``kp``, ``kv``, ``dt``, ``reference``,
 ``task_axes``, ``torque_limit``, ``q_min``, ``q_max``, ``v_max``, ``strict``...), checks a
 tick's inputs (:meth:`OnlineController.inputs`), counts the levels of the fallback ladder

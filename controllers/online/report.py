@@ -19,14 +19,23 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["FALLBACKS", "LEVEL", "REACTIVE_FALLBACKS", "PlanFigures", "TickFigures", "TickReport"]
+from robots.moved import renamed
+
+__all__ = [
+    "FALLBACKS",
+    "LEVEL",
+    "SINGLE_STEP_FALLBACKS",
+    "PlanFigures",
+    "TickFigures",
+    "TickReport",
+]
 
 #: The fallback levels, in the order they are tried; ``diagnostics["status"]`` is the index.
 FALLBACKS = ("qp", "single-step", "previous", "relaxed", "brake")
 #: The number of each level.
 LEVEL = {name: i for i, name in enumerate(FALLBACKS)}
 #: The levels the single-step form uses (it has no plan to fall back on).
-REACTIVE_FALLBACKS = ("qp", "relaxed", "brake")
+SINGLE_STEP_FALLBACKS = ("qp", "relaxed", "brake")
 
 
 @dataclass(frozen=True, slots=True)
@@ -162,3 +171,7 @@ class PlanFigures(NamedTuple):
     plan_delay: float = 0.0
     plans: int = 0
     planner_status: str = ""
+
+
+#: 0.2's name of :data:`SINGLE_STEP_FALLBACKS`, kept for one release (a DeprecationWarning).
+__getattr__ = renamed(__name__, {"REACTIVE_FALLBACKS": "SINGLE_STEP_FALLBACKS"})

@@ -7,11 +7,11 @@ name, it means the same quantity: ``safety_distance``, ``activation_distance``,
 ``nullspace_damping``, ``brake_gain``, ``max_iter``, ``rho``.
 
 Renamed in 0.2 (the old names still work, in the constructor and as attributes): the single-step
-form's ``braking_time`` is :attr:`ReactiveSettings.activation_time` (the look-ahead time of its
+form's ``braking_time`` is :attr:`SingleStepSettings.activation_time` (the look-ahead time of its
 row activation; the look-ahead form's ``braking_time`` is its terminal rows' ``T_b``),
-``slack_weight`` is :attr:`ReactiveSettings.acceleration_slack_weight` (per (m/s^2)^2; the
+``slack_weight`` is :attr:`SingleStepSettings.acceleration_slack_weight` (per (m/s^2)^2; the
 look-ahead form's is per m^2) and ``check_tolerance`` is
-:attr:`ReactiveSettings.violation_tolerance` (in the rows' own units; the look-ahead form's is
+:attr:`SingleStepSettings.violation_tolerance` (in the rows' own units; the look-ahead form's is
 in metres over one tick).
 """
 
@@ -20,9 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from robots.errors import InvalidParameter
+from robots.moved import renamed
 from robots.settings import aliases, check_settings, setting
 
-__all__ = ["SINGLE_STEP_BRAKING", "LocalSettings", "ReactiveSettings", "tick_settings"]
+__all__ = ["SINGLE_STEP_BRAKING", "LocalSettings", "SingleStepSettings", "tick_settings"]
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,7 @@ class LocalSettings:
     """Tuning of :class:`~controllers.LocalAvoidance` (defaults used for every thesis scenario).
 
     Attributes:
-        horizon: Number of knots ``N`` (1: the reactive one-tick QP).
+        horizon: Number of knots ``N`` (1: a one-tick QP).
         horizon_step: Spacing ``h`` of the knots (s).
         fine_steps: The first ``fine_steps`` knot intervals are ``fine_step`` long instead
             (finer resolution where the plan is applied, coarser look-ahead after).
@@ -100,7 +101,7 @@ class LocalSettings:
             form's own 5 m/s^2 would hold the arm back from a plan it can follow. Without a
             plan the tick's rows are the single-step form's.
         braking_share: The share of the torque limits' deceleration the tick's braking row
-            counts on (:class:`ReactiveSettings`'s): more than the single-step form's, as the
+            counts on (:class:`SingleStepSettings`'s): more than the single-step form's, as the
             plan brakes in time; the rest is the margin for a plant heavier than the model (on
             a plant up to a fraction ``e`` heavier, use at most ``1/(1+e)``). Why 0.8: the
             CHANGELOG.
@@ -108,16 +109,16 @@ class LocalSettings:
             is :class:`~controllers.online.horizon.qp.HorizonAvoidance`'s own). Off by default:
             the tick's hard rows hold the plan's safety, and a plan is faster without it.
         disturbance_bandwidth: Bandwidth of the tick's disturbance observer (rad/s,
-            :mod:`~controllers.online.observer`, :class:`ReactiveSettings`'s); 0: off. The
+            :mod:`~controllers.online.observer`, :class:`SingleStepSettings`'s); 0: off. The
             look-ahead QP alone (:class:`~controllers.online.horizon.qp.HorizonAvoidance`) has none.
         disturbance_limit: Bound on its estimate, a fraction of each joint's torque limit.
-        verified_stop: The tick's safety gate (:class:`ReactiveSettings`'s): every torque sent
+        verified_stop: The tick's safety gate (:class:`SingleStepSettings`'s): every torque sent
             is part of a stop verified on the model, the plan's path the first tried.
         stop_model_error: How much heavier than the model the plant may be, for the gate's
-            stops (:class:`ReactiveSettings`'s; 0: the plant is the model).
+            stops (:class:`SingleStepSettings`'s; 0: the plant is the model).
         stop_torque_share: The share of the torque limits a stop may use
-            (:class:`ReactiveSettings`'s).
-        state_delay: How many periods old the measured state is (:class:`ReactiveSettings`'s;
+            (:class:`SingleStepSettings`'s).
+        state_delay: How many periods old the measured state is (:class:`SingleStepSettings`'s;
             :class:`~controllers.LocalAvoidance` brings the state forward for its plans and its
             tick; :class:`~controllers.online.horizon.qp.HorizonAvoidance` alone does not).
         plan_geometry_pairs: With the geometry as capsules, how many of their pair groups (the
@@ -187,8 +188,8 @@ class LocalSettings:
     check_tolerance="violation_tolerance",
 )
 @dataclass(frozen=True)
-class ReactiveSettings:
-    """Tuning of :class:`~controllers.ReactiveAvoidance`.
+class SingleStepSettings:
+    """Tuning of :class:`~controllers.SingleStepAvoidance`.
 
     Attributes:
         nullspace_weight: Weight of the null-space term against the task's 1 (dimensionless).
@@ -310,17 +311,17 @@ class ReactiveSettings:
 
 #: The single-step form's braking deceleration (m/s^2): the braking row of a tick that tracks
 #: the reference itself (no plan to brake in time for what is ahead).
-SINGLE_STEP_BRAKING = ReactiveSettings().braking_deceleration
+SINGLE_STEP_BRAKING = SingleStepSettings().braking_deceleration
 
 
-def tick_settings(s: LocalSettings) -> ReactiveSettings:
+def tick_settings(s: LocalSettings) -> SingleStepSettings:
     """The tracking tick's settings: the look-ahead form's rows, the single-step form's solver.
 
     The tick's own gradient-projection term (used while it tracks the reference itself) is on
     when the plan's is (``nullspace_weight > 0``), with the plan's gain.
     """
     on = s.nullspace_weight > 0.0
-    return ReactiveSettings(
+    return SingleStepSettings(
         nullspace_gain=s.nullspace_gain if on else 0.0,
         nullspace_damping=s.nullspace_damping if on else 0.0,
         barrier_gains=s.barrier_gains,
@@ -338,3 +339,7 @@ def tick_settings(s: LocalSettings) -> ReactiveSettings:
         stop_torque_share=s.stop_torque_share,
         state_delay=s.state_delay,
     )
+
+
+#: 0.2's name of :class:`SingleStepSettings`, kept for one release (a DeprecationWarning).
+__getattr__ = renamed(__name__, {"ReactiveSettings": "SingleStepSettings"})

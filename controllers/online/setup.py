@@ -74,22 +74,24 @@ class Setup:
         robot: Robot,
         *,
         obstacles: Sequence[Obstacle],
-        points: Sequence[Point] | None,
+        points: Sequence[Point] | None = None,
         kp: Any,
-        kv: Any,
-        dt: Any,
-        reference: Path | None,
-        task_axes: Sequence[int] | None,
-        torque_limit: Any,
-        joint_kp: Any,
-        joint_kv: Any,
-        strict: bool,
+        kv: Any = None,
+        dt: Any = 1e-3,
+        reference: Path | None = None,
+        task_axes: Sequence[int] | None = None,
+        torque_limit: Any = None,
+        joint_kp: Any = None,
+        joint_kv: Any = None,
+        strict: bool = False,
         geometry: str | Sequence[str] | None = None,
         self_collision: bool = False,
         reach: float = 0.15,
         look_ahead: float = 0.1,
     ) -> Setup:
-        """The on-line controllers' shared arguments, checked: their meaning is given here once.
+        """The on-line controllers' shared arguments, checked: their meaning and defaults, once.
+
+        Every form's signature takes them with these defaults (a test checks).
 
         Args:
             robot: The arm; its model is the controller's model.

@@ -10,7 +10,7 @@
 A call's arguments become a :class:`TickInputs` (its state and one task:
 :meth:`~controllers.online.base.OnlineController.inputs`); the task goes unchanged to the
 look-ahead's knots, a plan's request and the single-step tick's compiled fill
-(:meth:`~controllers.ReactiveAvoidance.track` takes a tool, joint or plan task).
+(:meth:`~controllers.SingleStepAvoidance.track` takes a tool, joint or plan task).
 """
 
 from __future__ import annotations

@@ -24,7 +24,7 @@ from avoidance.motions import Ramp
 from avoidance.paths import Line
 from avoidance.shapes import Box, Capsule
 from avoidance.terms.orientation import Orientation
-from controllers.online.settings import LocalSettings, ReactiveSettings
+from controllers.online.settings import LocalSettings, SingleStepSettings
 from controllers.scenarios.registry import Scenario, register
 
 __all__ = ["BOX_ON_TABLE", "FOREARM", "FOREARM_MOTION", "GRIPPER_DOWN", "GRIPPER_FORWARD", "SHELF"]
@@ -47,13 +47,13 @@ register(
         Line((0.30, -0.25, 0.35), (0.55, 0.25, 0.25), 2.5),
         (TABLE, BOX_ON_TABLE),
         kp=100.0,
-        method="reactive",
+        method="single-step",
         hold=1.0,
         points=(),
         geometry="collision",
         self_collision=True,
         orientation=GRIPPER_DOWN,
-        settings=ReactiveSettings(safety_distance=0.005),
+        settings=SingleStepSettings(safety_distance=0.005),
         tags=("cell", "geometry"),
         description="Panda reaching across a table over a box to a point behind it, gripper "
         "down, every URDF collision geometry kept 5 mm off",
@@ -99,13 +99,13 @@ register(
         ),
         SHELF,
         kp=100.0,
-        method="reactive",
+        method="single-step",
         hold=2.0,
         points=(),
         geometry="collision",
         self_collision=True,
         orientation=GRIPPER_FORWARD,
-        settings=ReactiveSettings(safety_distance=0.005),
+        settings=SingleStepSettings(safety_distance=0.005),
         tags=("cell", "geometry"),
         description="Panda turning its gripper level and reaching 22 cm into a shelf compartment "
         "(boards on five sides), every URDF collision geometry kept 5 mm off",

@@ -42,7 +42,7 @@ class Scenario:
         tags: Free labels (``"thesis"``, ``"redundant"``...).
         task_axes: World axes of the tool the local controller tracks (None: all).
         settings: Tuning for the methods: one settings object (``LocalSettings``,
-            ``ReactiveSettings``, ``OptimizeSettings``), a tuple of them (one per method), or
+            ``SingleStepSettings``, ``OptimizeSettings``), a tuple of them (one per method), or
             None (every method's defaults); a method takes the one of its settings type
             (:meth:`settings_for`).
         update_step: Update step of the thesis-style local law (s).

@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 import robots
-from controllers import LocalAvoidance, ReactiveAvoidance, scenarios
+from controllers import LocalAvoidance, SingleStepAvoidance, scenarios
 from controllers.experiments.runner import start_configuration
 from controllers.simulation import simulate
 
@@ -34,7 +34,7 @@ SCENARIOS = (
     "moving_wall",
     "sphere_obstacle",
 )
-FORMS = ("local", "reactive")
+FORMS = ("local", "single-step")
 
 
 class _Spy:
@@ -70,7 +70,7 @@ def build(form, sc, robot):
             task_axes=sc.task_axes,
             settings=sc.settings,
         )
-    return ReactiveAvoidance(
+    return SingleStepAvoidance(
         robot,
         obstacles=sc.walls,
         points=sc.points,

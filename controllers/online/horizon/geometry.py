@@ -1,6 +1,6 @@
 """The arm's collision geometry in the look-ahead plan: its nearest pairs in fixed rows.
 
-The tick (:class:`~controllers.ReactiveAvoidance`) holds every collision pair by its hard rows.
+The tick (:class:`~controllers.SingleStepAvoidance`) holds every collision pair by its hard rows.
 The plan (:class:`~controllers.online.horizon.qp.HorizonAvoidance`) sees the geometry too, so
 that the arm it plans is one the tick can follow: every body held by its capsule
 (:class:`~avoidance.collision.CapsulePairs`: smooth distances, which the plan's linearisation

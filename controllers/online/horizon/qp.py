@@ -7,8 +7,8 @@ the measured state (receding horizon, one solve a tick: 1.5-3 ms, longer than a 
 Called as a planner (:meth:`~HorizonAvoidance.plan`) it returns the whole
 :class:`~controllers.online.horizon.plan.JointPlan`, which :class:`~controllers.LocalAvoidance`
 makes beside its 1 kHz loop and tracks every tick. With ``horizon=1`` it is the classic
-reactive acceleration QP; with a longer horizon it looks ahead along the known reference and
-starts to leave a path that runs into a wall before it gets there, which a reactive law cannot.
+one-tick acceleration QP; with a longer horizon it looks ahead along the known reference and
+starts to leave a path that runs into a wall before it gets there, which a one-tick law cannot.
 
 Variables (:class:`~controllers.online.horizon.knots.Horizon`), for knots :math:`k = 1..N` at times
 :math:`\tau_1 = dt` and :math:`\tau_k = \tau_{k-1} + h`: the accelerations
@@ -39,7 +39,7 @@ torque:
 
 - ``"qp"``: accepted when OSQP reports *solved* or *solved inaccurate* and the rows acting on
   the applied acceleration hold to their tolerance;
-- ``"single-step"``: the single-step QP of :class:`~controllers.ReactiveAvoidance` on the
+- ``"single-step"``: the single-step QP of :class:`~controllers.SingleStepAvoidance` on the
   measured state, with its own hard rows, tracking the previous plan's acceleration now (or
   the task, before the first plan); its own ladder ends the descent (its relaxed QP, its
   brake). The shifted plan stays the next tick's linearisation point. A plan made for another
@@ -84,7 +84,7 @@ from controllers.online.horizon.rung import SingleStepRung
 from controllers.online.report import TickFigures
 from controllers.online.settings import LocalSettings
 from controllers.online.setup import Setup
-from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.controller import SingleStepAvoidance
 from controllers.online.single_step.pieces import checked_orientation
 from controllers.online.tick_tasks import TickInputs
 from robots.robot import Robot
@@ -120,7 +120,7 @@ class HorizonAvoidance(OnlineController):
         workspace: The QP solver factory (default
             :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
         single_step: Keep the ``"single-step"`` rung of the ladder (a
-            :class:`~controllers.ReactiveAvoidance` on the same arm, obstacles and task, with
+            :class:`~controllers.SingleStepAvoidance` on the same arm, obstacles and task, with
             :func:`~controllers.tick_settings` and the single-step braking row). Off in
             :class:`~controllers.LocalAvoidance`'s planner, whose tick is that QP already.
         orientation: The tool orientation held (:class:`~avoidance.terms.orientation.Orientation`).
@@ -183,7 +183,7 @@ class HorizonAvoidance(OnlineController):
         self._y: np.ndarray | None = None
 
     @property
-    def single_step(self) -> ReactiveAvoidance | None:
+    def single_step(self) -> SingleStepAvoidance | None:
         """The ``"single-step"`` rung's controller, or None (``single_step=False``)."""
         return None if self.rung is None else self.rung.controller
 

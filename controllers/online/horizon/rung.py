@@ -2,7 +2,7 @@
 
 When the look-ahead QP's answer cannot be used,
 :class:`~controllers.online.horizon.qp.HorizonAvoidance` does not apply a plan made for another
-state (0.1 did, and went into the wall). It asks a :class:`~controllers.ReactiveAvoidance` on the
+state (0.1 did, and went into the wall). It asks a :class:`~controllers.SingleStepAvoidance` on the
 same arm, obstacles and task, with its own hard rows on the measured state:
 
 - with a previous plan, to track that plan's acceleration now (the plan is re-integrated from
@@ -26,7 +26,7 @@ from avoidance.qp.tick_state import TickState
 from avoidance.qp.workspace import SolveResult, WorkspaceFactory, prefixed_roles
 from controllers.online.fallback import Outcome
 from controllers.online.settings import SINGLE_STEP_BRAKING, LocalSettings, tick_settings
-from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.controller import SingleStepAvoidance
 from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, sampled
 from robots.robot import Robot
 
@@ -43,7 +43,7 @@ class SingleStepRung:
         workspace: Its workspace factory; the rung's roles are prefixed ``"single-step."``.
 
     Attributes:
-        controller: The :class:`~controllers.ReactiveAvoidance`.
+        controller: The :class:`~controllers.SingleStepAvoidance`.
     """
 
     def __init__(
@@ -55,7 +55,7 @@ class SingleStepRung:
     ) -> None:
         # no safety gate: the rung answers only the ticks where the look-ahead QP failed, and
         # a gate must see every command sent to keep its stop
-        self.controller = ReactiveAvoidance(
+        self.controller = SingleStepAvoidance(
             robot,
             **common,
             settings=replace(tick_settings(settings), verified_stop=False),

@@ -57,7 +57,7 @@ def knot_targets(hz: Horizon, q, v, t, bias, displacements, task: ReferenceTask)
     e0 = capped(raw, s.max_task_error)
     knots = knots - (raw - e0)  # a far reference is dragged to within the cap
     x_star = acc0 + setup.kv * (v0 - v_tool) + setup.kp * e0
-    if s.horizon == 1:  # reactive: the knot follows the PD command x_star exactly
+    if s.horizon == 1:  # one knot: it follows the PD command x_star exactly
         tau = hz.tau[:, None]
         knots = tool + v_tool * tau + 0.5 * x_star * tau * tau
         speeds = v_tool + x_star * tau

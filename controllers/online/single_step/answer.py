@@ -20,7 +20,7 @@ from controllers.online.fallback import accept, brake_torque, failure, relaxed_s
 from controllers.online.report import TickFigures
 
 if TYPE_CHECKING:
-    from controllers.online.single_step.controller import ReactiveAvoidance
+    from controllers.online.single_step.controller import SingleStepAvoidance
 
 __all__ = ["CHECKED", "answer", "fall_back"]
 
@@ -30,7 +30,7 @@ _TRUSTED = (SOLVED, UNCONSTRAINED)  # OSQP's solved, or the cost's minimum holdi
 
 
 def answer(
-    ctl: ReactiveAvoidance, result, M, h, v, started: float, tick: tuple
+    ctl: SingleStepAvoidance, result, M, h, v, started: float, tick: tuple
 ) -> tuple[np.ndarray, float]:
     """The tick's torque and figures: the QP's answer, or the fallback's; and its end time.
 
@@ -97,7 +97,7 @@ def answer(
     return tau, t6
 
 
-def fall_back(ctl: ReactiveAvoidance, result, worst: float, bad: list, M, h, v) -> tuple:
+def fall_back(ctl: SingleStepAvoidance, result, worst: float, bad: list, M, h, v) -> tuple:
     """The relaxed QP, then the brake; returns ``(tau, outcome, why the QP was not used)``."""
     why = result.name
     if result.finite and result.status != -1:

@@ -14,7 +14,7 @@ import pinocchio as pin
 from avoidance.stops import StopCheck
 from avoidance.stops.brake import plain_brake_torque
 from avoidance.stops.scaling import profile_at
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import SingleStepSettings
 
 __all__ = ["BackupLaw"]
 
@@ -31,7 +31,7 @@ class BackupLaw:
     """
 
     def __init__(
-        self, model: pin.Model, data: pin.Data, dt: float, limit: np.ndarray, s: ReactiveSettings
+        self, model: pin.Model, data: pin.Data, dt: float, limit: np.ndarray, s: SingleStepSettings
     ) -> None:
         self.model, self.data, self.dt, self.limit, self.s = model, data, dt, limit, s
         self.kp, self.kv = s.stop_kp, s.stop_kv

@@ -1,6 +1,6 @@
-r"""The single-step (reactive) avoidance QP: the fast form, for loops at 1 kHz and more.
+r"""The single-step avoidance QP: the fast form, for loops at 1 kHz and more.
 
-:class:`ReactiveAvoidance` solves, every control tick, one small QP on the joint accelerations
+:class:`SingleStepAvoidance` solves, every control tick, one small QP on the joint accelerations
 ``a`` (nv variables) with one persistent OSQP workspace, and returns ``tau = M a + h`` (equal to
 Pinocchio's RNEA at ``(q, v, a)``; tested). It is the form pink and mink have (one step, no
 look-ahead), on the acceleration level, with hard rows. Its pieces (:meth:`pieces`, from
@@ -50,7 +50,7 @@ from controllers.online.base import OnlineController
 from controllers.online.frames import PointFrames
 from controllers.online.observer import make_observer
 from controllers.online.predictor import make_predictor
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import SingleStepSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step import kernels
 from controllers.online.single_step.answer import CHECKED, answer
@@ -69,13 +69,14 @@ from controllers.online.tick_tasks import (
     TickTask,
     ToolTask,
 )
+from robots.moved import renamed
 from robots.robot import Robot
 from robots.validate import as_scalar
 
-__all__ = ["ReactiveAvoidance"]
+__all__ = ["SingleStepAvoidance"]
 
 
-class ReactiveAvoidance(OnlineController):
+class SingleStepAvoidance(OnlineController):
     """Single-step acceleration-level avoidance QP on OSQP (the module docstring).
 
     The arguments every on-line controller takes (``robot``, ``obstacles``, ``points``, ``kp``,
@@ -85,7 +86,7 @@ class ReactiveAvoidance(OnlineController):
 
     Args:
         posture: Configuration of the posture pull (default the first q seen).
-        settings: :class:`ReactiveSettings`.
+        settings: :class:`SingleStepSettings`.
         workspace: The QP solver factory (default
             :func:`~avoidance.qp.active_set.default_workspace`: OSQP, DAQP for the relaxed QP).
         orientation: The tool frame's orientation held too (:class:`~avoidance.terms.Orientation`).
@@ -116,7 +117,7 @@ class ReactiveAvoidance(OnlineController):
         joint_kp: Any = None,
         joint_kv: Any = None,
         posture: Any = None,
-        settings: ReactiveSettings | None = None,
+        settings: SingleStepSettings | None = None,
         strict: bool = False,
         workspace: WorkspaceFactory = default_workspace,
         geometry: str | Sequence[str] | None = None,
@@ -125,14 +126,14 @@ class ReactiveAvoidance(OnlineController):
     ) -> None:
         common = dict(obstacles=obstacles, points=points, kp=kp, kv=kv, dt=dt, reference=reference)
         common.update(task_axes=task_axes, torque_limit=torque_limit, strict=strict)
-        settings = ReactiveSettings() if settings is None else settings
+        settings = SingleStepSettings() if settings is None else settings
         reach, look = (
             getattr(settings, k, 0.0) for k in ("activation_distance", "activation_time")
         )
         ahead = dict(reach=reach, look_ahead=look)  # a bad settings type: refused below
         geometry = dict(geometry=geometry, self_collision=self_collision, **ahead)
         setup = Setup.check(robot, **common, joint_kp=joint_kp, joint_kv=joint_kv, **geometry)
-        super().__init__(setup, settings, ReactiveSettings)
+        super().__init__(setup, settings, SingleStepSettings)
         self.posture = None if posture is None else robot.check_configuration(posture, "posture")
         self._posture_given = self.posture
         self._pull = bool(self.s.posture_gain)  # a posture pull: its error is needed
@@ -171,7 +172,7 @@ class ReactiveAvoidance(OnlineController):
 
     def __repr__(self) -> str:
         return (
-            f"ReactiveAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
+            f"SingleStepAvoidance({self.robot.name!r}, obstacles={len(self.obstacles)}, "
             f"points={[p.label for p in self.points]}, kp={self.kp.tolist()})"
         )
 
@@ -234,7 +235,7 @@ class ReactiveAvoidance(OnlineController):
         return pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, v)
 
 
-def _warm_up(ctl: ReactiveAvoidance) -> None:
+def _warm_up(ctl: SingleStepAvoidance) -> None:
     """Run every kernel of ``ctl`` once at rest (numba compiles it now, not in a tick)."""
     q, zero, zero3 = pin.neutral(ctl.model), ctl._zero, ctl._zero3
     M, h = ctl._kinematics(q, zero)
@@ -258,7 +259,7 @@ def _phases(times: np.ndarray, t0, t1, t2, t3, t4, t5, t6) -> None:
     times[3], times[4], times[5] = t4 - t3, t5 - t4, t6 - t5
 
 
-def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarray, np.ndarray]:
+def _gated(ctl: SingleStepAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarray, np.ndarray]:
     """The tick's torque through its safety gate: ``(tau, acceleration)`` to send."""
     bias = None if ctl.observer is None else ctl.observer.estimate
     k = ctl.fill.point_pairs  # the points' clearances this tick, point-major: (m, o)
@@ -267,7 +268,9 @@ def _gated(ctl: ReactiveAvoidance, q, v, t: float, tau, M, h) -> tuple[np.ndarra
     return ctl.gatekeeper.gate(q, v, t, ctl.acceleration, tau, M, h, plan, bias, near)
 
 
-def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: ReactiveSettings) -> tuple:
+def _workspaces(
+    workspace: WorkspaceFactory, asm: Assembly, a: Block, s: SingleStepSettings
+) -> tuple:
     """The single-step QP's workspace and its relaxed fallback, set up once."""
     main = workspace(
         asm.P,
@@ -299,3 +302,7 @@ def _workspaces(workspace: WorkspaceFactory, asm: Assembly, a: Block, s: Reactiv
         eps_dual_inf=1e-12,
     )
     return main, relaxed
+
+
+#: 0.2's name of :class:`SingleStepAvoidance`, kept for one release (a DeprecationWarning).
+__getattr__ = renamed(__name__, {"ReactiveAvoidance": "SingleStepAvoidance"})

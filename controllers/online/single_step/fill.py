@@ -20,7 +20,7 @@ from avoidance.qp.workspace import OSQP_INFINITY
 from avoidance.terms.braking import braking_scratch_shape
 from avoidance.terms.formulas import braking_peak
 from controllers.online.frames import PointFrames
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import SingleStepSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step import kernels
 from controllers.online.single_step.pair_terms import TickPairs
@@ -46,7 +46,7 @@ def _record(dtype: np.dtype, **values: float) -> np.ndarray:
     return out
 
 
-def _kernel_constants(s: ReactiveSettings, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def _kernel_constants(s: SingleStepSettings, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """The kernels' constants as their named records: the pairs' and the QP's."""
     a0, a1 = s.barrier_gains
     b, w = s.braking_deceleration, s.nullspace_weight
@@ -97,7 +97,7 @@ class FusedFill:
         kernels: KernelPieces,
         frames: PointFrames,
         setup: Setup,
-        s: ReactiveSettings,
+        s: SingleStepSettings,
     ) -> None:
         self.asm, self.frames, self.setup = assembly, frames, setup
         self.kernels = kernels

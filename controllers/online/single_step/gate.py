@@ -69,7 +69,7 @@ from avoidance.stops.kernels import (
     symmetric,
 )
 from controllers.online.frames import PointFrames
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import SingleStepSettings
 from controllers.online.setup import Setup
 from controllers.online.single_step.backup import BackupLaw
 from controllers.online.single_step.tracked_plan import TrackedPlan, offset_stop
@@ -81,7 +81,7 @@ _OWN = ("command", "line")  # the paths the gate fills in place
 _SPACING = (0.01, 0.02)  # m: the capsules' spheres, the safety distance apart within these
 
 
-def _checked_places(frames: PointFrames, setup: Setup, s: ReactiveSettings) -> Cover:
+def _checked_places(frames: PointFrames, setup: Setup, s: SingleStepSettings) -> Cover:
     """What the stops check: the points, and the link capsules' spheres (``blend`` None: none)."""
     point_frames = [frames.frame_ids[i] for i in frames.point_frames]
     if setup.collision is None:
@@ -101,7 +101,7 @@ def _covered(collision) -> bool:
     return isinstance(collision, CapsulePairs) and not np.any(collision.own)
 
 
-def _stop_verifier(checked: Cover, setup: Setup, s: ReactiveSettings) -> StopVerifier:
+def _stop_verifier(checked: Cover, setup: Setup, s: SingleStepSettings) -> StopVerifier:
     """The verifier of the gate's stops: the checked places, the arm's limits, the settings."""
     return StopVerifier(
         checked.model,
@@ -151,7 +151,7 @@ class Gatekeeper:
         figures: The last tick's :class:`GateFigures`.
     """
 
-    def __init__(self, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> None:
+    def __init__(self, frames: PointFrames, setup: Setup, s: SingleStepSettings) -> None:
         checked = _checked_places(frames, setup, s)
         model, blend = checked.model, checked.blend
         self.verifier = _stop_verifier(checked, setup, s)
@@ -172,7 +172,9 @@ class Gatekeeper:
         self.reset()
 
     @classmethod
-    def made_for(cls, frames: PointFrames, setup: Setup, s: ReactiveSettings) -> Gatekeeper | None:
+    def made_for(
+        cls, frames: PointFrames, setup: Setup, s: SingleStepSettings
+    ) -> Gatekeeper | None:
         """The gate of a controller, or None where it has none.
 
         None: off (``verified_stop=False``), nothing to check (no point or capsule, or no

@@ -1,4 +1,4 @@
-r"""The arithmetic of a :class:`~controllers.ReactiveAvoidance` tick, compiled by numba.
+r"""The arithmetic of a :class:`~controllers.SingleStepAvoidance` tick, compiled by numba.
 
 The single-step QP is declared by the same pieces as the look-ahead one (:mod:`avoidance.terms`);
 these kernels fill its data in place, fused, because a tick's own arithmetic works on vectors of

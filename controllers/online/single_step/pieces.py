@@ -29,7 +29,7 @@ from avoidance.terms import (
     TorqueLimits,
 )
 from avoidance.terms.orientation import Orientation, OrientationTask
-from controllers.online.settings import ReactiveSettings
+from controllers.online.settings import SingleStepSettings
 from controllers.online.setup import Setup
 from robots.errors import InvalidParameter
 from robots.robot import Robot
@@ -81,7 +81,7 @@ def orientation_costs(robot: Robot, a: Block, orientation: Orientation | None) -
     return [OrientationTask(a, robot.model, tool, orientation)]
 
 
-def single_step_pieces(setup: Setup, s: ReactiveSettings, a: Block) -> KernelPieces:
+def single_step_pieces(setup: Setup, s: SingleStepSettings, a: Block) -> KernelPieces:
     """The single-step QP's pieces on the acceleration ``a`` that its compiled kernels fill.
 
     The weights follow the cost ``1/2 x' P x``: the task's is 1/2 (``1/2 |J a - x*|^2``).

@@ -9,7 +9,7 @@ r"""Look-ahead avoidance in a 1 kHz loop: a plan made beside the loop, tracked e
   (:class:`~controllers.online.horizon.plan.JointPlan`) and runs in the loop's call, in a worker
   process beside the loop, or in that worker against the wall clock (``planner=``,
   :mod:`.planners`);
-- **the tick** (:class:`~controllers.ReactiveAvoidance`'s single-step QP, tens of
+- **the tick** (:class:`~controllers.SingleStepAvoidance`'s single-step QP, tens of
   microseconds): every tick it tracks the plan at the current time, the task
   ``a* = a_plan + K_v (v_plan - v) + K_p (q_plan - q)`` (``tracking_kp``, ``tracking_kv``),
   with its own hard rows on the measured state (distances, torque limits, joint limits), so
@@ -18,7 +18,7 @@ r"""Look-ahead avoidance in a 1 kHz loop: a plan made beside the loop, tracked e
 
 The ladder: with no plan yet, or one older than ``max_plan_age``, the tick tracks the reference
 itself (the single-step form's behaviour and rows); the tick's own QP falls back as that form's
-does (``"qp"``, ``"relaxed"``, ``"brake"``, :data:`~controllers.REACTIVE_FALLBACKS`). A planner
+does (``"qp"``, ``"relaxed"``, ``"brake"``, :data:`~controllers.SINGLE_STEP_FALLBACKS`). A planner
 that fails keeps the plan in use; a worker process that dies is started again. ``diagnostics``
 adds ``plan_age``, ``plan_time``, ``plan_wait``, ``plans`` and ``planner_status`` to the tick's
 report.
@@ -47,11 +47,11 @@ from controllers.online.report import PlanFigures, TickReport
 from controllers.online.settings import (
     SINGLE_STEP_BRAKING,
     LocalSettings,
-    ReactiveSettings,
+    SingleStepSettings,
     tick_settings,
 )
 from controllers.online.setup import Setup
-from controllers.online.single_step.controller import ReactiveAvoidance
+from controllers.online.single_step.controller import SingleStepAvoidance
 from controllers.online.single_step.tracked_plan import TrackedPlan
 from controllers.online.tick_tasks import PlanAcceleration, ReferenceTask, TickInputs, sampled
 from controllers.online.two_rate.planners import MODES, make_planner
@@ -71,7 +71,7 @@ class LocalAvoidance(OnlineController):
 
     Args:
         settings: :class:`LocalSettings` (the plan's, the schedule and the tracking).
-        tick_settings: The tick's :class:`ReactiveSettings` (default :func:`tick_settings`).
+        tick_settings: The tick's :class:`SingleStepSettings` (default :func:`tick_settings`).
         planner: ``"inline"`` (deterministic, the asking call plans), ``"worker"``
             (deterministic, a worker process plans, the due tick waits for it) or
             ``"realtime"`` (the worker, and the tick never waits): :mod:`.planners`.
@@ -79,9 +79,9 @@ class LocalAvoidance(OnlineController):
             ``"planner.relaxed"``, the tick's ``"main"`` and ``"relaxed"``.
         planner_class: The planner's class: :class:`HorizonAvoidance` or a subclass (its own
             pieces, e.g. a row family added to the plan).
-        tick_class: The tick's class: :class:`ReactiveAvoidance` or a subclass.
+        tick_class: The tick's class: :class:`SingleStepAvoidance` or a subclass.
         geometry: The URDF's collision geometry kept clear by the tick's hard rows
-            (``"collision"``, ``"capsules"`` or a list of names; :class:`ReactiveAvoidance`'s);
+            (``"collision"``, ``"capsules"`` or a list of names; :class:`SingleStepAvoidance`'s);
             with ``"capsules"`` the plan holds the nearest pairs of the same capsules
             (``settings.plan_geometry_pairs``, :mod:`~controllers.online.horizon.geometry`); with
             the hulls it sees the points only (a plan holding capsules, which hold more than
@@ -90,7 +90,7 @@ class LocalAvoidance(OnlineController):
 
     Attributes:
         planner: The look-ahead QP (:class:`~controllers.online.horizon.qp.HorizonAvoidance`).
-        tick: The tracking tick (:class:`~controllers.ReactiveAvoidance`).
+        tick: The tracking tick (:class:`~controllers.SingleStepAvoidance`).
         runner: Where the plans are made (:mod:`.planners`).
         current_plan: The plan tracked now
             (:class:`~controllers.online.horizon.plan.JointPlan`), or None.
@@ -112,12 +112,12 @@ class LocalAvoidance(OnlineController):
         joint_kp: Any = None,
         joint_kv: Any = None,
         settings: LocalSettings | None = None,
-        tick_settings: ReactiveSettings | None = None,
+        tick_settings: SingleStepSettings | None = None,
         planner: str = "inline",
         strict: bool = False,
         workspace: WorkspaceFactory = default_workspace,
         planner_class: type[HorizonAvoidance] = HorizonAvoidance,
-        tick_class: type[ReactiveAvoidance] = ReactiveAvoidance,
+        tick_class: type[SingleStepAvoidance] = SingleStepAvoidance,
         geometry: str | Sequence[str] | None = None,
         self_collision: bool = False,
         orientation: Orientation | None = None,
@@ -132,7 +132,7 @@ class LocalAvoidance(OnlineController):
         _check_schedule(self.s, self.dt)
         self.mode = planner
         _check_class("planner_class", planner_class, HorizonAvoidance)
-        _check_class("tick_class", tick_class, ReactiveAvoidance)
+        _check_class("tick_class", tick_class, SingleStepAvoidance)
         ticks = _tick_settings(self.s, tick_settings)
         shapes = dict(geometry=geometry, self_collision=self_collision, orientation=orientation)
         self.tick = tick_class(
@@ -337,11 +337,11 @@ def _check_schedule(s: LocalSettings, dt: float) -> None:
         )
 
 
-def _tick_settings(s: LocalSettings, given: ReactiveSettings | None) -> ReactiveSettings:
+def _tick_settings(s: LocalSettings, given: SingleStepSettings | None) -> SingleStepSettings:
     if given is None:
         return tick_settings(s)
-    if not isinstance(given, ReactiveSettings):
-        raise InvalidParameter("tick_settings", given, "a controllers.ReactiveSettings")
+    if not isinstance(given, SingleStepSettings):
+        raise InvalidParameter("tick_settings", given, "a controllers.SingleStepSettings")
     return given
 
 

@@ -1,4 +1,4 @@
-"""The single-step reactive QP: every term against an independent oracle, its rows, fallbacks."""
+"""The single-step QP: every term against an independent oracle, its rows, fallbacks."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from avoidance import Point, Sphere, Wall
 from avoidance.paths import Hold
 from controllers import (
     FALLBACKS,
-    REACTIVE_FALLBACKS,
-    ReactiveAvoidance,
-    ReactiveSettings,
+    SINGLE_STEP_FALLBACKS,
+    SingleStepAvoidance,
+    SingleStepSettings,
     SolverFailure,
     run,
     simulate,
@@ -34,10 +34,10 @@ def _tool_acceleration(robot, q, v, a):
 def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
     """No row on: J a + Jdot v is the Cartesian PD command on the task axes (to 1e-6)."""
     far = Wall((1, 0, 0), -5.0)
-    exact = ReactiveSettings(  # the observer's estimate (round-off here) off: the law exactly
+    exact = SingleStepSettings(  # the observer's estimate (round-off here) off: the law exactly
         nullspace_weight=1e-10, regularization=1e-12, disturbance_bandwidth=0.0
     )
-    ctl = ReactiveAvoidance(
+    ctl = SingleStepAvoidance(
         planar,
         obstacles=[far],
         kp=95.0,
@@ -69,8 +69,8 @@ def test_in_free_space_the_tool_follows_the_pd_law_exactly(planar):
 def test_an_active_wall_row_holds_the_barrier(planar):
     """Near the wall and closing: d_dd >= -(a0 + a1) d_dot - a0 a1 d, checked by Pinocchio."""
     wall = Wall((1, 0, 0), 0.8)  # 0.1 m from the tool
-    s = ReactiveSettings()
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e6)
+    s = SingleStepSettings()
+    ctl = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e6)
     q = np.array([-1.0, 2.2])
     J = planar.ee_jacobian(q)
     v = np.linalg.lstsq(J[:2], [-1.0, 0.0], rcond=None)[0]  # the tool towards the wall at 1 m/s
@@ -92,7 +92,7 @@ def test_an_active_wall_row_holds_the_barrier(planar):
 
 
 def test_torque_limits_hold(planar):
-    ctl = ReactiveAvoidance(planar, obstacles=[], kp=400.0, torque_limit=[20.0, 5.0])
+    ctl = SingleStepAvoidance(planar, obstacles=[], kp=400.0, torque_limit=[20.0, 5.0])
     tau = ctl.torque([0.3, 1.2], [0.0, 0.0], [1.2, 0.8, 0.0])
     assert np.all(np.abs(tau) <= [20.0 + 1e-9, 5.0 + 1e-9])
     assert ctl.diagnostics["fallback"] == "qp"
@@ -103,8 +103,8 @@ def test_the_static_wall_path_equals_the_general_one(planar):
     static = Wall((0.6, 0.8, 0), 0.35)
     general = Wall((0.6, 0.8, 0), lambda t: 0.35)
     pts = [Point("tool"), Point("link2", offset=(0.3, 0, 0), radius=0.02)]
-    a = ReactiveAvoidance(planar, obstacles=[static], points=pts, kp=95.0)
-    b = ReactiveAvoidance(planar, obstacles=[general], points=pts, kp=95.0)
+    a = SingleStepAvoidance(planar, obstacles=[static], points=pts, kp=95.0)
+    b = SingleStepAvoidance(planar, obstacles=[general], points=pts, kp=95.0)
     assert a.fill.walls is not None and b.fill.walls is None
     rng = np.random.default_rng(0)
     for _ in range(10):
@@ -138,7 +138,7 @@ def test_points_with_offsets_are_frames_of_a_private_model(planar):
     from avoidance import PointSet
 
     pts = [Point("link2", offset=(0.5, 0.0, 0.0), radius=0.03)]
-    ctl = ReactiveAvoidance(planar, obstacles=[Wall((0, 1, 0), -3.0)], points=pts, kp=50.0)
+    ctl = SingleStepAvoidance(planar, obstacles=[Wall((0, 1, 0), -3.0)], points=pts, kp=50.0)
     q, v = np.array([0.4, 0.9]), np.array([0.3, -0.2])
     ctl.torque(q, v, [1.0, 1.0, 0.0])
     ref = PointSet(planar, pts)
@@ -175,7 +175,7 @@ def test_every_points_terms_equal_pinocchio_and_finite_differences(name):
 
     robot = robots.load(name)
     pts = _ARM_POINTS[name]
-    ctl = ReactiveAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], points=pts, kp=50.0)
+    ctl = SingleStepAvoidance(robot, obstacles=[Wall((1, 0, 0), -5.0)], points=pts, kp=50.0)
     ref = PointSet(robot, pts)
     rows = ctl.frames.point_frames
     rng = np.random.default_rng(11)
@@ -203,8 +203,8 @@ def test_the_pair_rows_bounds_are_the_documented_barriers(planar):
 
     walls = [Wall((1, 0, 0), 0.3), Wall((0.6, -0.8, 0), -0.4), Wall((0, 1, 0), -0.9)]
     pts = [Point("tool", radius=0.01), Point("link2", offset=(0.4, 0, 0))]
-    s = ReactiveSettings()
-    ctl = ReactiveAvoidance(planar, obstacles=walls, points=pts, kp=95.0, settings=s)
+    s = SingleStepSettings()
+    ctl = SingleStepAvoidance(planar, obstacles=walls, points=pts, kp=95.0, settings=s)
     ref = PointSet(planar, pts)
     normals = np.array([w.normal for w in walls])
     offsets = np.array([w.offset for w in walls])
@@ -255,9 +255,9 @@ import json, sys
 import numpy as np
 import robots
 from avoidance import Point, Wall
-from controllers import ReactiveAvoidance
+from controllers import SingleStepAvoidance
 r = robots.load("planar_2link")
-ctl = ReactiveAvoidance(r, obstacles=[Wall((1, 0, 0), 0.5), Wall((0, 1, 0), -0.2)],
+ctl = SingleStepAvoidance(r, obstacles=[Wall((1, 0, 0), 0.5), Wall((0, 1, 0), -0.2)],
                         points=[Point("tool"), Point("link2")], kp=95.0)
 rng = np.random.default_rng(2)
 out = []
@@ -297,8 +297,8 @@ def test_gradient_projection_moves_the_elbow_away_without_moving_the_tool(crs):
         "task_axes": (1, 2),
         "torque_limit": 1e6,
     }
-    with_gp = ReactiveAvoidance(crs, **base)
-    without = ReactiveAvoidance(crs, **base, settings=ReactiveSettings(nullspace_gain=0.0))
+    with_gp = SingleStepAvoidance(crs, **base)
+    without = SingleStepAvoidance(crs, **base, settings=SingleStepSettings(nullspace_gain=0.0))
     v = np.zeros(3)
     x = crs.ee_position(q)
     with_gp.torque(q, v, x)
@@ -319,7 +319,7 @@ def _inside(planar):
 
 def test_a_start_inside_the_wall_relaxes_and_names_the_row(planar):
     wall, q, v = _inside(planar)
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0)
+    ctl = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0)
     tau = ctl.torque(q, v, [1.6, 0.0, 0.0])
     d = ctl.diagnostics
     assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= planar.effort_limit + 1e-9)
@@ -330,14 +330,14 @@ def test_a_start_inside_the_wall_relaxes_and_names_the_row(planar):
 
 def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
     wall, q, v = _inside(planar)
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, strict=True)
+    ctl = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0, strict=True)
     with pytest.raises(SolverFailure, match="primal infeasible") as err:
         ctl.torque(q, v, [1.6, 0.0, 0.0])
     # no answer to check: the rows named are those that must give way (the tool's distance
     # to the wall it starts 0.4 m inside), as the relaxed fallback's conflicts name them
     assert err.value.rows == ["distance[tool, wall]"]
     assert err.value.iterations > 0
-    relaxed = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0)
+    relaxed = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0)
     relaxed.torque(q, v, [1.6, 0.0, 0.0])
     assert list(relaxed.diagnostics["conflicts"]) == err.value.rows
 
@@ -346,11 +346,11 @@ def test_strict_mode_raises_a_solver_failure_naming_the_rows(planar):
 def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
     wall = Wall((1, 0, 0), 0.3)
     limit = {"max_iter": 1} if fault == "max_iter" else {}
-    settings = ReactiveSettings(unconstrained_first=False, **limit)  # OSQP every tick
+    settings = SingleStepSettings(unconstrained_first=False, **limit)  # OSQP every tick
     make = fakes.factory(
         main=fakes.error("solver raised RuntimeError: injected") if fault == "raise" else None
     )
-    ctl = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings, workspace=make)
+    ctl = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0, settings=settings, workspace=make)
     q, v = np.array([-1.1, 2.3]), np.zeros(2)
     tau = ctl.torque(q, v, [0.2, 0.0, 0.0])
     assert np.all(np.isfinite(tau))
@@ -369,8 +369,8 @@ def test_solver_faults_fall_back_in_the_same_tick_and_recover(planar, fault):
 def test_the_brake_is_damped_gravity_compensation(planar):
     """Both QPs fail: the torque is h - M (k v), within the limits."""
     make = fakes.factory(main=fakes.error(), relaxed=fakes.error("relaxed too"))
-    every = fakes.osqp_every_tick(ReactiveAvoidance)
-    ctl = ReactiveAvoidance(
+    every = fakes.osqp_every_tick(SingleStepAvoidance)
+    ctl = SingleStepAvoidance(
         planar, obstacles=[Wall((1, 0, 0), 0.3)], kp=95.0, workspace=make, **every
     )
     q, v = np.array([-1.1, 2.3]), np.array([0.4, -0.3])
@@ -384,12 +384,12 @@ def test_the_brake_is_damped_gravity_compensation(planar):
 
 
 def test_closed_loop_on_the_thesis_circle_never_enters_the_wall():
-    result = run("fig4_7", "reactive")
+    result = run("fig4_7", "single-step")
     assert result.metrics["max_penetration"] <= 0.05e-3
     assert result.metrics["solver_failures"] == 0
-    assert result.metadata["method"] == "reactive"
+    assert result.metadata["method"] == "single-step"
     levels = {FALLBACKS[int(s)] for s in np.unique(result.diagnostics["status"])}
-    assert levels == {"qp"} and levels <= set(REACTIVE_FALLBACKS)
+    assert levels == {"qp"} and levels <= set(SINGLE_STEP_FALLBACKS)
 
 
 def test_a_moving_sphere_is_kept_clear(planar):
@@ -397,7 +397,7 @@ def test_a_moving_sphere_is_kept_clear(planar):
     pts = [Point("tool", radius=0.02), Point("link2", offset=(0.5, 0, 0), radius=0.02)]
     q0 = np.array([-0.2, 1.2])
     target = planar.ee_position(q0)
-    ctl = ReactiveAvoidance(
+    ctl = SingleStepAvoidance(
         planar, obstacles=[ball], points=pts, kp=100.0, reference=Hold(target, 1.0)
     )
     res = simulate(planar, ctl, duration=1.0, q0=q0)
@@ -420,7 +420,7 @@ def test_a_moving_sphere_is_kept_clear(planar):
 def test_bad_arguments_name_the_field(planar, kwargs, field):
     args = {"obstacles": [], "kp": 10.0, **kwargs}
     with pytest.raises(InvalidParameter) as err:
-        ReactiveAvoidance(planar, **args)
+        SingleStepAvoidance(planar, **args)
     assert field in str(err.value)
 
 
@@ -435,12 +435,12 @@ def test_bad_arguments_name_the_field(planar, kwargs, field):
 )
 def test_bad_settings_name_the_field(kwargs, field):
     with pytest.raises(InvalidParameter) as err:
-        ReactiveSettings(**kwargs)
+        SingleStepSettings(**kwargs)
     assert field in str(err.value)
 
 
 def test_no_reference_at_all_is_an_error(planar):
-    ctl = ReactiveAvoidance(planar, obstacles=[], kp=10.0)
+    ctl = SingleStepAvoidance(planar, obstacles=[], kp=10.0)
     with pytest.raises(InvalidParameter, match="x_ref"):
         ctl.torque([0.1, 0.2], [0.0, 0.0])
     with pytest.raises(InvalidParameter, match="q"):
@@ -448,7 +448,7 @@ def test_no_reference_at_all_is_an_error(planar):
 
 
 def test_a_joint_reference_is_tracked_in_free_space(planar):
-    ctl = ReactiveAvoidance(planar, obstacles=[], kp=10.0, joint_kp=50.0, torque_limit=1e6)
+    ctl = SingleStepAvoidance(planar, obstacles=[], kp=10.0, joint_kp=50.0, torque_limit=1e6)
     q, v = np.array([0.2, 0.5]), np.array([0.1, 0.0])
     q_ref = np.array([0.4, 0.9])
     ctl.torque(q, v, q_ref=q_ref)
@@ -464,8 +464,8 @@ def test_without_torque_limits_the_bounds_stay_at_osqps_infinity(planar):
     """An infinite limit is OSQP's infinity (1e30), never beyond it; the torque is the one a
     huge finite limit gives, to OSQP's tolerance."""
     wall = Wall((1, 0, 0), 0.8)
-    free = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=np.inf)
-    huge = ReactiveAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e12)
+    free = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=np.inf)
+    huge = SingleStepAvoidance(planar, obstacles=[wall], kp=95.0, torque_limit=1e12)
     rng = np.random.default_rng(8)
     solved = 0
     for _ in range(40):
