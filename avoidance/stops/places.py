@@ -29,6 +29,7 @@ class CheckedPlaces:
         frame_ids: The frames, (f,).
         blend: Points blended from the frames, ``P = blend @ frames`` (m, f), each on the
             segment between two frames of one body (a capsule's axis); None: the frames.
+        data: The ``pinocchio.Data`` its kinematics run on (default its own).
 
     Attributes:
         count: How many points are checked: the frames', or the blend's rows.
@@ -39,9 +40,13 @@ class CheckedPlaces:
     """
 
     def __init__(
-        self, model: pin.Model, frame_ids: Sequence[int], blend: np.ndarray | None = None
+        self,
+        model: pin.Model,
+        frame_ids: Sequence[int],
+        blend: np.ndarray | None = None,
+        data: pin.Data | None = None,
     ) -> None:
-        self.model, self.data = model, model.createData()
+        self.model, self.data = model, model.createData() if data is None else data
         self.frame_ids = list(frame_ids)
         self.blend = None if blend is None else np.ascontiguousarray(blend, dtype=float)
         self.levers = blended_levers(lever_bounds(model, self.frame_ids), self.blend)

@@ -158,7 +158,7 @@ class StopVerifier:
         #: The heavier plant a brake is rolled out on too (None: the plant is the model).
         self.heavy = heavier_model(model, 1.0 + model_error) if model_error > 0.0 else None
         self.pool = pin.ModelPool(model, 1)
-        places = self.places = CheckedPlaces(model, frame_ids, blend)
+        places = self.places = CheckedPlaces(model, frame_ids, blend, self.data)
         self.frame_ids, self.blend, self.levers = places.frame_ids, places.blend, places.levers
         self.points = places.count  # how many are checked: the frames, or the blend's rows
         self.clearance = StopClearance(

@@ -125,49 +125,77 @@ class Setup:
         Raises:
             InvalidParameter: the first bad argument, named.
         """
-        obstacles = tuple(obstacles)
-        for i, ob in enumerate(obstacles):
-            if not isinstance(ob, Obstacle):
-                raise InvalidParameter(
-                    f"obstacles[{i}]", ob, "an avoidance obstacle (Wall, Box...)"
-                )
+        obstacles = _checked_obstacles(obstacles)
         if reference is not None and not isinstance(reference, Path):
             raise InvalidParameter("reference", reference, "an avoidance.Path or None")
         dt = as_scalar("dt", dt, low=0.0, high=0.1, low_open=True)
         kp = _gain("kp", kp, 3, _CARTESIAN)
         kv = 2.0 * np.sqrt(kp) if kv is None else _gain("kv", kv, 3, _CARTESIAN)
-        n = robot.nv
-        valid = f"a positive finite scalar or a ({n},) vector"
-        if joint_kp is None:
-            jkp = np.full(n, float(kp.mean()))
-        else:
-            jkp = _gain("joint_kp", joint_kp, n, valid)
-        if joint_kv is None:
-            jkv = 2.0 * np.sqrt(jkp) if joint_kp is not None else np.full(n, float(kv.mean()))
-        else:
-            jkv = _gain("joint_kv", joint_kv, n, valid)
-        axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
-        if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
-            raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
-        weights = np.zeros(3)
-        weights[list(axes)] = 1.0
+        jkp, jkv = _joint_gains(robot.nv, kp, kv, joint_kp, joint_kv)
+        axes, weights = _task_axes(task_axes)
         pts = tuple(points) if points is not None else (tool_point(robot),)
         limits = arm_limits(robot, torque_limit)
         gains = (kp, kv, dt, reference, axes, weights, jkp, jkv)
-        collision = None
-        if geometry is not None:
-            own = bool(self_collision)
-            args = dict(self_collision=own, reach=reach, look_ahead=look_ahead)
-            if isinstance(geometry, str) and geometry == "capsules":
-                collision = CapsulePairs(robot, obstacles, self_collision=own, reach=reach)
-            else:
-                collision = CollisionPairs(robot, obstacles, geometry, **args)
-        elif self_collision:
-            raise InvalidParameter("self_collision", self_collision, "False without geometry=")
+        collision = _collision(robot, obstacles, geometry, self_collision, reach, look_ahead)
         return cls(robot, obstacles, pts, *gains, *limits, bool(strict), collision)
 
 
 _CARTESIAN = "a positive finite scalar or a (3,) vector (Cartesian axes)"
+
+
+def _checked_obstacles(obstacles: Sequence[Obstacle]) -> tuple[Obstacle, ...]:
+    obstacles = tuple(obstacles)
+    for i, ob in enumerate(obstacles):
+        if not isinstance(ob, Obstacle):
+            raise InvalidParameter(f"obstacles[{i}]", ob, "an avoidance obstacle (Wall, Box...)")
+    return obstacles
+
+
+def _joint_gains(
+    n: int, kp: np.ndarray, kv: np.ndarray, joint_kp: Any, joint_kv: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """The joint task's gain (1/s^2) and damping (1/s), (n,): given, or from the Cartesian ones."""
+    valid = f"a positive finite scalar or a ({n},) vector"
+    if joint_kp is None:
+        jkp = np.full(n, float(kp.mean()))
+    else:
+        jkp = _gain("joint_kp", joint_kp, n, valid)
+    if joint_kv is None:
+        jkv = 2.0 * np.sqrt(jkp) if joint_kp is not None else np.full(n, float(kv.mean()))
+    else:
+        jkv = _gain("joint_kv", joint_kv, n, valid)
+    return jkp, jkv
+
+
+def _task_axes(task_axes: Sequence[int] | None) -> tuple[tuple[int, ...], np.ndarray]:
+    """The tracked world axes and their weights (1 on them, 0 elsewhere, (3,))."""
+    axes = (0, 1, 2) if task_axes is None else tuple(task_axes)
+    if not axes or any(a not in (0, 1, 2) for a in axes) or len(set(axes)) != len(axes):
+        raise InvalidParameter("task_axes", task_axes, "distinct indices among 0, 1, 2")
+    weights = np.zeros(3)
+    weights[list(axes)] = 1.0
+    return axes, weights
+
+
+def _collision(
+    robot: Robot,
+    obstacles: tuple[Obstacle, ...],
+    geometry: str | Sequence[str] | None,
+    self_collision: bool,
+    reach: float,
+    look_ahead: float,
+) -> CollisionPairs | CapsulePairs | None:
+    """The collision geometry's pairs (:meth:`Setup.check`'s ``geometry``), or None."""
+    if geometry is None:
+        if self_collision:
+            raise InvalidParameter("self_collision", self_collision, "False without geometry=")
+        return None
+    own = bool(self_collision)
+    if isinstance(geometry, str) and geometry == "capsules":
+        return CapsulePairs(robot, obstacles, self_collision=own, reach=reach)
+    return CollisionPairs(
+        robot, obstacles, geometry, self_collision=own, reach=reach, look_ahead=look_ahead
+    )
 
 
 def _gain(name: str, value: Any, size: int, valid: str) -> np.ndarray:

@@ -122,6 +122,12 @@ def _stop_verifier(checked: Cover, setup: Setup, s: SingleStepSettings) -> StopV
     )
 
 
+def _at_rest(model: pin.Model) -> JointPath:
+    """A quadratic path at rest at the neutral configuration: a buffer the gate fills."""
+    zero = np.zeros(model.nv)
+    return JointPath.quadratic(pin.neutral(model), zero, zero)
+
+
 class GateFigures(NamedTuple):
     """What the gate did on a tick (the report's stop fields).
 
@@ -157,18 +163,16 @@ class Gatekeeper:
         self.verifier = _stop_verifier(checked, setup, s)
         self.covered = blend is not None  # the tick's own distances are the points' alone
         self.model, self.dt, self.s = model, setup.dt, s
-        self.limit = np.minimum(setup.torque_limit, 1e30)
+        self.limit = self.verifier.limit  # the torque limits (N m), none as 1e30
         self.kp, self.kv = s.stop_kp, s.stop_kv
         #: The backup's own command (:class:`~.backup.BackupLaw`).
         self.law = BackupLaw(model, self.verifier.data, setup.dt, self.limit, s)
-        self._flat = frames.model.nq == frames.model.nv
         n = frames.model.nv
-        self._L, self._M = np.zeros((n, n)), np.zeros((n, n))
+        self._L, self._M, self.row_sums, self._zero = *np.zeros((2, n, n)), *np.zeros((2, n))
         self.reserve = self.limit - self.verifier.usable  # the torque a stop leaves (N m)
-        self.row_sums, self._zero, self.flat = np.zeros(n), np.zeros(n), self._flat
+        self.flat = frames.model.nq == frames.model.nv  # positions add (no quaternion joints)
         self._step = tuple(np.empty(n) for _ in range(4))  # a, q1, v1, stepped: gate's own
-        rest = (pin.neutral(model), self._zero, self._zero)
-        self._quads = {k: [JointPath.quadratic(*rest), JointPath.quadratic(*rest)] for k in _OWN}
+        self._quads = {k: [_at_rest(model), _at_rest(model)] for k in _OWN}  # two a kind
         self.reset()
 
     @classmethod
@@ -212,7 +216,7 @@ class Gatekeeper:
         z, R = np.zeros(n), ver.levers
         fit = (R, self.kp, self.kv, self.row_sums, z, self.reserve, 0.0)
         plan_offset(stages.starts, stages.dq, stages.vel, stages.acc, 0.0, q, q, v, *fit)
-        command_step(M, h, h, q, v, self.dt, self._flat, self._L, *(np.zeros(n) for _ in range(4)))
+        command_step(M, h, h, q, v, self.dt, self.flat, self._L, *(np.zeros(n) for _ in range(4)))
         symmetric(M, self._M)
         self.reset()
 
@@ -274,7 +278,7 @@ class Gatekeeper:
         if self.backup is None:
             self._first(q, v, t)
         a, q1, v1, stepped = self._step
-        flat, dt = self._flat, self.dt  # what the torque does (a clipped one's is not the QP's)
+        flat, dt = self.flat, self.dt  # what the torque does (a clipped one's is not the QP's)
         if not command_step(M, h, tau, q, v, dt, flat, self._L, a, q1, v1, stepped):
             a[:] = np.linalg.solve(np.triu(M) + np.triu(M, 1).T, tau - h)
             step = dt * (v + (0.5 * dt) * a)
