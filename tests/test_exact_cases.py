@@ -45,15 +45,31 @@ def test_both_forms_keep_out_of_the_wall(name, form):
 
 
 def test_the_kept_level_never_walks_below_the_first_backups(monkeypatch):
-    """The defect: the level as the last backup's clearance lets the arm in, 10 um a backup."""
-    seen = []
+    """The defect: the level as the last backup's clearance walks down, 10 um a backup.
+
+    With it the look-ahead form went 0.057 mm into the wall on this case; since a stop may sit
+    at a joint's limit to the solver's tolerance (``avoidance.stops.kernels.broken_limit``) the
+    run takes other backups and stays within a micrometre of it, but the level still walks
+    below -0.04 mm, where a stop verified to it may go. The anchored level does not.
+    """
+    seen, kept = [], []
+    levels = Gatekeeper._level
 
     def walking(self, t):  # the level before the anchor: the last backup's, down it goes
         level = min(self.s.safety_distance, self.backup.clearance)
         seen.append(level)
         return level
 
+    def anchored(self, t):
+        level = levels(self, t)
+        kept.append((level, self.anchor - self.s.stop_tolerance))
+        return level
+
     monkeypatch.setattr(Gatekeeper, "_level", walking)
     run = controllers.run(_case(), method="local")
-    assert run.metrics["min_clearance"] < -PENETRATION
     assert min(seen) < -4e-5  # several tolerances below where it started
+    assert run.metrics["min_clearance"] < 0.01e-3
+    monkeypatch.setattr(Gatekeeper, "_level", anchored)
+    controllers.run(_case(), method="local")
+    assert all(level >= floor - 1e-12 for level, floor in kept)
+    assert min(level for level, _ in kept) > -0.011e-3

@@ -54,22 +54,34 @@ def stage_bounds(starts, vel, acc, sa, sb, qd_out, qdd_out):
             qdd_out[i] = max(qdd_out[i], abs(acc[k, i]))
 
 
+#: rad: how far past a joint limit (or past its start, where that is past it) a stop may go: the
+#: QP holds a joint at its limit to its solver's tolerance, and a stop from there that goes a
+#: micro-radian on is not one a joint's margin to its hard stop notices.
+_JOINT_TOLERANCE = 1e-6
+
+
 @njit(cache=True, nogil=True)
 def broken_limit(s, q, qd, beta, v_max, q_min, q_max, flat):
     """0 where the stop keeps its limits at the samples; 1 velocity, 2 position limits.
 
-    ``s`` (K,): the samples before the stop's end; ``q`` (K, nq), ``qd`` (K, nv): the path's
-    configuration and first derivative there; the speed is ``qd sqrt(1 - 2 beta s)``.
+    ``s`` (K,): the samples before the stop's end, the first its start; ``q`` (K, nq), ``qd``
+    (K, nv): the path's configuration and first derivative there; the speed is ``qd sqrt(1 -
+    2 beta s)``. A joint's limit is its ``v_max`` or its speed where the stop starts, the larger:
+    a stop may not go faster than either (a state the QP put at a limit is over it by the
+    solver's tolerance, and slowing down from it is what a stop does); likewise a position
+    limit, or the start where that is past it, give or take :data:`_JOINT_TOLERANCE`.
     """
     K, n = qd.shape
     for j in range(K):
         w = math.sqrt(max(1.0 - 2.0 * beta * s[j], 0.0))
         for i in range(n):
-            if abs(qd[j, i]) * w > v_max[i] * (1.0 + 1e-9):
+            cap = max(v_max[i], abs(qd[0, i]) * math.sqrt(max(1.0 - 2.0 * beta * s[0], 0.0)))
+            if abs(qd[j, i]) * w > cap * (1.0 + 1e-9):
                 return 1
         if flat:
             for i in range(q.shape[1]):
-                if q[j, i] < q_min[i] - 1e-9 or q[j, i] > q_max[i] + 1e-9:
+                lo, hi = min(q_min[i], q[0, i]), max(q_max[i], q[0, i])
+                if q[j, i] < lo - _JOINT_TOLERANCE or q[j, i] > hi + _JOINT_TOLERANCE:
                     return 2
     return 0
 
