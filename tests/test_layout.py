@@ -28,6 +28,7 @@ RANKS = {
     "avoidance.qp": 11,
     "avoidance.terms": 12,
     "avoidance.collision": 13,
+    "avoidance.stops.geometry_clearance": 13.5,  # the stops' side of the collision shapes
     "avoidance.planning": 14,  # the planner's capsule rows are the collision layer's
     "controllers": 20,
     "controllers.laws": 20,

@@ -278,6 +278,13 @@ class CollisionPairs:
                 dist, g, _, _ = ob.distance_terms_many(w, zero, zero, t, np.zeros(len(w)))
                 d[mine], normals[mine], points[mine, 1] = dist, -g, w - dist[:, None] * g
 
+    def ball_bounds(self, centres: np.ndarray, t: float) -> np.ndarray:
+        """Every pair's bounding balls' distance (m), (P,): a lower bound of its own.
+
+        ``centres`` (G, 3): the geometries' balls' centres in the world (m); ``t`` (s).
+        """
+        return self._broad_phase(centres, t)[0]
+
     def _broad_phase(self, centres: np.ndarray, t: float):
         """Every pair's bounding balls: distances, normals and closest points.
 

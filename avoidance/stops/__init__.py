@@ -5,7 +5,9 @@
 - :mod:`~avoidance.stops.levers`: how far a point curves off a chord (bounds from the chain);
 - :mod:`~avoidance.stops.verifier`: a stop checked (:class:`StopVerifier`, :class:`StopCheck`);
 - :mod:`~avoidance.stops.brake`: the plain brake, rolled out on the model;
-- :mod:`~avoidance.stops.cover`: link capsules as the spheres a stop checks.
+- :mod:`~avoidance.stops.cover`: link capsules as the spheres a stop checks;
+- :mod:`~avoidance.stops.geometry_clearance`: convex hulls and self pairs along a stop (coal at
+  the samples, separating planes between them).
 """
 
 from avoidance.stops.paths import JointPath

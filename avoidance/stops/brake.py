@@ -117,6 +117,12 @@ def _rolled(verifier, plant, q, v, start, level, gain, dt, max_time, rest, error
     times = start + dt * np.arange(K)
     clear = verifier.clearance.of_samples(steps, dt * np.arange(K), P, times, error)
     clear = min(clear, verifier.clearance.at_rest(P[-1], times[-1]))  # a moving obstacle after
+    geometry = verifier.geometry
+    if geometry is not None:  # at most 21 of the steps: the bound covers the ones between
+        kept = np.unique(np.linspace(0, K - 1, min(K, 21)).round().astype(int))
+        Q, s = np.array(qs)[kept], dt * kept
+        clear = min(clear, geometry.along(steps, s, Q, lambda x: start + x, -np.inf, error=error))
+        clear = min(clear, geometry.at_rest(qs[-1], times[-1]))
     ok = (not moving) and clear >= level - verifier.tolerance
     why = "" if ok else ("still moving" if moving else "clearance")
     return StopCheck("brake", ok, clear, duration, 0.0, start, None, why)

@@ -44,12 +44,16 @@ def _kind(joint: pin.JointModel) -> str:
     )
 
 
-def lever_bounds(model: pin.Model, frame_ids: Sequence[int]) -> np.ndarray:
+def lever_bounds(
+    model: pin.Model, frame_ids: Sequence[int], radii: Sequence[float] | None = None
+) -> np.ndarray:
     """``R[k, c]`` (m, or 1 for a prismatic joint): joint column ``c``'s lever on frame ``k``.
 
     The distance from the joint's axis to the frame's origin, in any configuration, is at most
     the sum of the link lengths between them (and of the travels of the prismatic joints among
-    them); 0 where the joint does not move the frame. Shape (len(frame_ids), nv).
+    them); 0 where the joint does not move the frame. With ``radii`` (m, one a frame), the
+    lever on every point of a ball of that radius about the frame's origin. Shape
+    (len(frame_ids), nv).
 
     Raises:
         InvalidParameter: a joint in a frame's chain is neither revolute nor prismatic.
@@ -59,6 +63,7 @@ def lever_bounds(model: pin.Model, frame_ids: Sequence[int]) -> np.ndarray:
     for k, fid in enumerate(frame_ids):
         frame = model.frames[fid]
         reach = float(np.linalg.norm(frame.placement.translation))
+        reach += 0.0 if radii is None else float(radii[k])
         j = frame.parentJoint
         while j > 0:
             joint = model.joints[j]

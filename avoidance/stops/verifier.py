@@ -26,7 +26,7 @@ track it share them. What is proven and what is not:
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -123,6 +123,8 @@ class StopVerifier:
         max_time: The longest stop verified (s): a slower one is not.
         hold: How long the arm at rest after a stop is checked against moving obstacles (s).
         blend: Points blended from the frames (m, f; :class:`~.places.CheckedPlaces`).
+        geometry: The clearance side of the shapes a stop keeps clear too (convex hulls, self
+            pairs: :class:`~.geometry_clearance.GeometryClearance` of the same model), or None.
         model_error: How much heavier than the model the plant may be (a fraction): a stop's
             approach to each obstacle is counted that much longer, and it counts on
             ``share / (1 + model_error)`` of the torque limits (the plant needs that much more
@@ -153,6 +155,7 @@ class StopVerifier:
         hold: float = 0.25,
         model_error: float = 0.0,
         blend: np.ndarray | None = None,
+        geometry: Any = None,
     ) -> None:
         self.model, self.data = model, model.createData()
         #: The heavier plant a brake is rolled out on too (None: the plant is the model).
@@ -164,6 +167,10 @@ class StopVerifier:
         self.clearance = StopClearance(
             self._places, radii, self.levers, obstacles, refinements, hold, model_error
         )
+        #: The collision pairs' side (:class:`~.geometry_clearance.GeometryClearance`), or None.
+        self.geometry = geometry
+        #: Whether an obstacle a stop checks moves.
+        self.moving = self.clearance.moving or bool(self.geometry and self.geometry.moving)
         self.limit = np.minimum(np.asarray(torque_limit, dtype=float), 1e30)
         self.q_min, self.q_max, self.v_max = q_min, q_max, v_max
         self.flat = model.nq == model.nv
@@ -299,12 +306,24 @@ class StopVerifier:
             clear = clearance.along(path, s[even], P, times, floor)
             if clearance.moving and clear >= floor:
                 clear = min(clear, clearance.at_rest(P[-1], start + 1.0 / beta))
+        if self.geometry is not None and clear >= floor:
+            clear = min(clear, self._geometry_along(path, s, b.Q, start, beta, floor))
         duration = 1.0 / beta
         if broken:
             why = "velocity limits" if broken == 1 else "joint limits"
             return StopCheck(kind, False, clear, duration, beta, start, path, why)
         ok = clear >= floor
         return StopCheck(kind, ok, clear, duration, beta, start, path, "" if ok else "clearance")
+
+    def _geometry_along(self, path, s, Q, start: float, beta: float, floor: float) -> float:
+        """The collision pairs' lowest clearance over the stop (m), at its even samples."""
+        even = self._even(s)
+        configurations = Q[:, even].T
+        times = _stop_times(start, beta)
+        clear = self.geometry.along(path, s[even], configurations, times, floor)
+        if self.geometry.moving and clear >= floor:
+            clear = min(clear, self.geometry.at_rest(configurations[-1], start + 1.0 / beta))
+        return clear
 
     def rest_of(self, check: StopCheck, e: float) -> float:
         """The clearance (m) of the rest of a kept stop, ``e`` s after it started.
@@ -324,8 +343,14 @@ class StopVerifier:
         P = self._P[: len(s)]
         for j in range(len(s)):
             self._places(path, s[j], P[j])
-        clear = self.clearance.along(path, s, P, _stop_times(check.start, beta), -np.inf)
-        return min(clear, self.clearance.at_rest(P[-1], check.start + 1.0 / beta))
+        times = _stop_times(check.start, beta)
+        clear = self.clearance.along(path, s, P, times, -np.inf)
+        clear = min(clear, self.clearance.at_rest(P[-1], check.start + 1.0 / beta))
+        if self.geometry is not None and self.geometry.moving:
+            Q = np.array([path.state(self.model, x)[0] for x in s])
+            clear = min(clear, self.geometry.along(path, s, Q, times, -np.inf))
+            clear = min(clear, self.geometry.at_rest(Q[-1], check.start + 1.0 / beta))
+        return clear
 
     def _even(self, s: np.ndarray) -> np.ndarray:
         """The columns of the evenly spread samples among ``s`` (stage ends inserted)."""
@@ -345,6 +370,8 @@ class StopVerifier:
         self.positions(q, P[0])
         clear = float(self.clearance.distances(P, np.array([start])).min(initial=np.inf))
         clear = min(clear, self.clearance.at_rest(P[0], start))
+        if self.geometry is not None:
+            clear = min(clear, self.geometry.now(q, start), self.geometry.at_rest(q, start))
         held = JointPath.quadratic(q, self._zero, self._zero)
         g = pin.computeGeneralizedGravity(self.model, self.data, q)
         if bias is not None:

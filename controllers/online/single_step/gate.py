@@ -29,12 +29,16 @@ goes into an obstacle (something comes at the arm faster than any stop can keep 
 stop is verified, stopping is no safer than the tick's own torque, and the tick sends its own
 (``command`` ``"qp"``, ``stop_clearance`` negative).
 
-Which controllers have a gate: every single-step tick with checked points (or link capsules)
-and obstacles and ``verified_stop`` on (the default), :class:`~controllers.LocalAvoidance`'s tick
-included. With ``geometry="capsules"`` its stops check each capsule as spheres on its axis
-(:mod:`avoidance.stops.cover`: exact against walls, within half their spacing against solids).
-With convex hulls or self-collision pairs it is off for now: a backup must not take what it
-does not check in (the rows hold it). ``HorizonAvoidance``'s own QP has none.
+Which controllers have a gate: every single-step tick with checked points, link capsules or
+the URDF's collision geometry, obstacles (or self-collision pairs) and ``verified_stop`` on (the
+default), :class:`~controllers.LocalAvoidance`'s tick included. With ``geometry="capsules"``
+its stops check each capsule as spheres on its axis (:mod:`avoidance.stops.cover`: exact
+against walls, within half their spacing against solids); with ``geometry="collision"`` each
+convex hull, against the obstacles and against the other links of its self-collision pairs
+(:mod:`avoidance.stops.geometry_clearance`: coal at the samples, separating planes with their
+sag between them). Capsules kept clear of each other are the one case left without a gate: a
+backup must not take what it does not check in (the rows hold it). ``HorizonAvoidance``'s own
+QP has none.
 
 The argument. A stop is kept only when verified; the backup's command follows it, so the state
 it leads to lies on a stop that is still verified (the rest of the same stop). Starting from a
@@ -61,6 +65,7 @@ from avoidance.collision import CapsulePairs
 from avoidance.stops import JointPath, StopCheck, StopVerifier
 from avoidance.stops.brake import roll_out_brake
 from avoidance.stops.cover import Cover, capsule_cover
+from avoidance.stops.geometry_clearance import GeometryClearance
 from avoidance.stops.kernels import (
     acceleration_of,
     command_step,
@@ -84,7 +89,7 @@ _SPACING = (0.01, 0.02)  # m: the capsules' spheres, the safety distance apart w
 def _checked_places(frames: PointFrames, setup: Setup, s: SingleStepSettings) -> Cover:
     """What the stops check: the points, and the link capsules' spheres (``blend`` None: none)."""
     point_frames = [frames.frame_ids[i] for i in frames.point_frames]
-    if setup.collision is None:
+    if not isinstance(setup.collision, CapsulePairs):  # none, or coal's (their own side)
         return Cover(frames.model, point_frames, None, frames.radii, 0.0)
     spacing = float(np.clip(s.safety_distance, *_SPACING))
     capsules = setup.collision.capsules
@@ -92,13 +97,12 @@ def _checked_places(frames: PointFrames, setup: Setup, s: SingleStepSettings) ->
 
 
 def _covered(collision) -> bool:
-    """Whether the gate checks what the rows keep clear: the points, and link capsules.
+    """Whether the gate checks what the rows keep clear: the points, capsules and coal's pairs.
 
-    Convex hulls (``geometry="collision"``) and self-collision pairs are not covered.
+    The capsules' self-collision pairs are not covered (a stop checks their spheres against
+    the obstacles only); coal's (convex hulls, ``geometry="collision"``) are, self pairs too.
     """
-    if collision is None:
-        return True
-    return isinstance(collision, CapsulePairs) and not np.any(collision.own)
+    return not isinstance(collision, CapsulePairs) or not np.any(collision.own)
 
 
 def _stop_verifier(checked: Cover, setup: Setup, s: SingleStepSettings) -> StopVerifier:
@@ -119,6 +123,16 @@ def _stop_verifier(checked: Cover, setup: Setup, s: SingleStepSettings) -> StopV
         hold=s.stop_hold,
         model_error=s.stop_model_error,
         blend=checked.blend,
+        geometry=_shapes_checked(checked, setup, s),
+    )
+
+
+def _shapes_checked(checked: Cover, setup: Setup, s: SingleStepSettings):
+    """The stops' side for coal's pairs (convex hulls, self pairs), or None (none, or capsules)."""
+    if setup.collision is None or isinstance(setup.collision, CapsulePairs):
+        return None
+    return GeometryClearance(
+        checked.model, setup.collision, hold=s.stop_hold, error=s.stop_model_error
     )
 
 
@@ -181,11 +195,15 @@ class Gatekeeper:
     ) -> Gatekeeper | None:
         """The gate of a controller, or None where it has none.
 
-        None: off (``verified_stop=False``), nothing to check (no point or capsule, or no
-        obstacle), or convex hulls or self-collision pairs kept clear (the stops check points
-        and capsules only, and a backup must not take the rest in: its rows hold it).
+        None: off (``verified_stop=False``), nothing to check (no point, capsule or shape, or
+        no obstacle and no self pair), or link capsules kept clear of each other (the stops
+        check their spheres against obstacles only, and a backup must not take the rest in:
+        the rows hold it).
         """
-        checked = (len(setup.points) or setup.collision is not None) and len(setup.obstacles)
+        own = setup.collision is not None and bool(np.any(setup.collision.own))
+        checked = (len(setup.points) or setup.collision is not None) and (
+            len(setup.obstacles) or own
+        )
         if not s.verified_stop or not checked or not _covered(setup.collision):
             return None
         return cls(frames, setup, s)
@@ -323,7 +341,7 @@ class Gatekeeper:
         it than was known when it was kept, and a new stop then need not do better than the
         backup.
         """
-        if not self.verifier.clearance.moving:
+        if not self.verifier.moving:
             return self.level
         b = self.backup
         return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
@@ -338,7 +356,7 @@ class Gatekeeper:
         """
         if self.backup.why in _NOT_CARRIED_OUT:
             return True
-        return level < 0.0 and self.verifier.clearance.moving
+        return level < 0.0 and self.verifier.moving
 
     def _fit(self, level: float, M, bias) -> Gatekeeper:
         """This tick's figures for :func:`~.tracked_plan.offset_stop`."""
