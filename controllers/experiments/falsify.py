@@ -40,6 +40,7 @@ import numpy as np
 from avoidance.geometry import Wall
 from avoidance.paths import Hold, Line, Sequence
 from avoidance.points import PointSet, point_clearances
+from controllers.experiments.falsify_geometry import geometry_clearance, nearest_along
 from controllers.experiments.methods import method as registered
 from controllers.experiments.runner import run
 from controllers.experiments.scenario_files import resolve_scenario, write_scenario
@@ -128,7 +129,9 @@ def case_from(sc: Scenario, x: Any, plant: Any = None) -> tuple[Scenario | None,
         return None, {**info, "why": "the brake is still moving"}
     if sc.walls and brake.metrics["min_clearance"] < 0.0:
         return None, {**info, "why": "the brake enters the cell's obstacles"}
-    wall, margin = _wall(robot, q0, v0, x, pts, brake.q)
+    if sc.geometry is not None and brake.metrics["min_geometry_clearance"] < 0.0:
+        return None, {**info, "why": "the brake takes the geometry into an obstacle"}
+    wall, margin = _wall(robot, q0, v0, x, pts, brake.q, sc.geometry)
     if wall is None:
         return None, {**info, "why": "the tool does not move"}
     target = x0 - wall.normal * (x0 @ wall.normal - wall.offset + _BEHIND * x[-2])
@@ -143,7 +146,10 @@ def case_from(sc: Scenario, x: Any, plant: Any = None) -> tuple[Scenario | None,
         figure="",
         tags=("falsify",),
     )
-    clear = point_clearances(robot, brake.q, [wall], points).min()
+    if sc.geometry is None:
+        clear = point_clearances(robot, brake.q, [wall], points).min()
+    else:
+        clear = nearest_along(robot, sc.geometry, brake.q, wall.normal) - wall.offset
     return case, {**info, "brake_clearance": float(clear)}
 
 
@@ -157,19 +163,28 @@ def _witness(plant: Any) -> str:
     return "plain-brake" if plant in (None, "exact") else "observed-brake"
 
 
-def _wall(robot, q0, v0, x, pts: PointSet, brake_q: np.ndarray) -> tuple[Wall | None, float]:
-    """The adversarial wall: facing the tool's start velocity, a margin past the brake."""
+def _wall(robot, q0, v0, x, pts: PointSet, brake_q, geometry=None) -> tuple[Wall | None, float]:
+    """The adversarial wall: facing the tool's start velocity, a margin past the brake.
+
+    Past the checked points, or past the collision geometry where the cell keeps it
+    (``geometry``, :func:`~.falsify_geometry.nearest_along`).
+    """
     xd = robot.ee_jacobian(q0) @ v0
     if np.linalg.norm(xd) < 1e-9:
         return None, 0.0
     tilt = _TILT * (2.0 * x[-5:-2] - 1.0)
     normal = -xd / np.linalg.norm(xd) + tilt
-    planar = all(np.allclose(robot.frame_jacobian(q0, p.frame)[2], 0.0) for p in pts.points)
+    planar = len(pts.points) and all(
+        np.allclose(robot.frame_jacobian(q0, p.frame)[2], 0.0) for p in pts.points
+    )
     if planar:
         normal[2] = 0.0
     normal /= np.linalg.norm(normal)
-    places = np.array([pts.positions_at(q) for q in brake_q])  # (K, m, 3)
-    closest = float((places @ normal - pts.radii[None, :]).min())
+    if geometry is not None:
+        closest = nearest_along(robot, geometry, brake_q, normal)
+    else:
+        places = np.array([pts.positions_at(q) for q in brake_q])  # (K, m, 3)
+        closest = float((places @ normal - pts.radii[None, :]).min())
     margin = _MARGIN * x[-4]
     return Wall(normal, closest - margin, name="adversarial wall"), margin
 
@@ -193,7 +208,10 @@ def evaluate(sc: Scenario, method: str, x: Any, plant: Any = None) -> dict[str, 
             "score": _NOT_VIABLE,
         }
     clear = float(result.metrics["min_clearance"])
-    pen = float(result.metrics["max_penetration"])
+    if case.geometry is not None:  # every tick's
+        robot = case.load_robot()
+        clear = min(clear, geometry_clearance(robot, case, result.q, result.t))
+    pen = max(0.0, -clear)
     return {**row, "min_clearance": clear, "max_penetration": pen, "score": clear}
 
 
