@@ -15,7 +15,8 @@ figures do not depend on the machine.
 
 Run: .venv/bin/python benchmarks/falsify.py [--budget 500 | fig4_7=460,fig4_12=1400,panda_wall=100]
 [--seeds 0,1] [--plants exact,mismatch] [--append: keep the rows this run does not redo]
-[--cells fig4_7,fig4_12] [--forms local,single-step] [--workers 2] (writes results/falsify.md;
+[--cells fig4_7,fig4_12,panda_table] [--forms local,single-step] [--workers 2] (writes
+results/falsify.md;
 every search's log under out/falsify-bench/)
 """
 
@@ -31,6 +32,8 @@ import numpy as np
 from common import RESULTS, write
 
 CELLS = {"fig4_7": "planar_2link", "fig4_12": "crs_3dof", "panda_wall": "panda"}
+#: Cells whose shapes are the URDF's convex hulls (``--cells panda_table``): on the exact plant.
+GEOMETRY_CELLS = {"panda_table": "panda", "panda_shelf": "panda"}
 ELBOW = {"planar_2link": 1, "crs_3dof": 2, "panda": 3}  # the joint that stretches the arm
 FORMS = ("local", "single-step")
 PLANTS = ("exact", "mismatch", "mujoco")
@@ -56,14 +59,15 @@ def _one(job: tuple[str, str, str, int, int]) -> dict:
     sc = get(cell)
     if plant == "mismatch":  # the gate counts on a plant up to 20 % heavier
         kind = LocalSettings if form == "local" else SingleStepSettings
-        sc = dataclasses.replace(sc, settings=kind(**MISMATCH_GATE))
+        own = dataclasses.asdict(sc.settings) if sc.settings is not None else {}
+        sc = dataclasses.replace(sc, settings=kind(**{**own, **MISMATCH_GATE}))
     started = time.perf_counter()
     out = f"out/falsify-bench/{cell}-{form}-{plant}-{seed}"
     result = falsify(
         sc, form, budget=budget, seed=seed, out=out, plant=None if plant == "exact" else plant
     )
     viable = [r for r in result.rows if r["viable"]]
-    elbow = ELBOW[CELLS[cell]]
+    elbow = ELBOW[{**CELLS, **GEOMETRY_CELLS}[cell]]
     singular = sum(abs(np.sin(r["q0"][elbow])) < 0.1 for r in viable)
     return dict(
         key=(cell, form, plant),
