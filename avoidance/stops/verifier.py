@@ -325,12 +325,14 @@ class StopVerifier:
             clear = min(clear, self.geometry.at_rest(configurations[-1], start + 1.0 / beta))
         return clear
 
-    def rest_of(self, check: StopCheck, e: float) -> float:
+    def rest_of(self, check: StopCheck, e: float, floor: float = -np.inf) -> float:
         """The clearance (m) of the rest of a kept stop, ``e`` s after it started.
 
         The same path at the same deceleration, where the obstacles will be on the way, then
         the arm at rest where it ends, for ``hold`` s from then (or from now, once it has
-        ended): what the stop still answers for, now.
+        ended): what the stop still answers for, now. Its intervals are halved while their
+        bound is below ``floor`` (m; the level it was kept at: a coarser figure than the one it
+        was verified with would let the gate give the stop up for no reason).
         """
         path, beta, now = check.path, check.beta, check.start + e
         if path is None:  # the brake: its rollout's figure
@@ -344,12 +346,14 @@ class StopVerifier:
         for j in range(len(s)):
             self._places(path, s[j], P[j])
         times = _stop_times(check.start, beta)
-        clear = self.clearance.along(path, s, P, times, -np.inf)
+        clear = self.clearance.along(path, s, P, times, floor)
         clear = min(clear, self.clearance.at_rest(P[-1], check.start + 1.0 / beta))
         if self.geometry is not None and self.geometry.moving:
             Q = np.array([path.state(self.model, x)[0] for x in s])
-            clear = min(clear, self.geometry.along(path, s, Q, times, -np.inf))
+            clear = min(clear, self.geometry.along(path, s, Q, times, floor))
             clear = min(clear, self.geometry.at_rest(Q[-1], check.start + 1.0 / beta))
+        elif self.geometry is not None:  # still: the rest keeps what the whole stop kept
+            clear = min(clear, check.clearance)
         return clear
 
     def _even(self, s: np.ndarray) -> np.ndarray:

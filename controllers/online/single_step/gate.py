@@ -46,7 +46,11 @@ state with a verified stop, the arm therefore never leaves the states that have 
 comes nearer an obstacle than the level the stops were verified to: ``min(safety_distance,
 the first backup's clearance)``, less twice ``stop_tolerance``. The first backup is the straight
 line's stop or, where that does not hold, the plain brake rolled out on the model (the one
-adversarial searches take to say a start can be kept clear). What it assumes: the plant is the
+adversarial searches take to say a start can be kept clear). Where even that goes in (a plant
+counted heavier than the model makes its figure pessimistic: a fast CRS start whose brake the
+heavier count puts 46.7 mm into a wall, which the brake with the observer keeps 0.74 mm clear
+of on the mismatched plant), the level is 0: the gate sends the brake until a stop is verified
+clear, instead of letting the arm anywhere above the pessimistic figure (18.9 mm in, before). What it assumes: the plant is the
 model (the command's acceleration is what the arm does over the period; a plant that is not
 the model takes the arm off the stop by what the disturbance observer has not caught up with);
 the state is now, or its delay is known (``state_delay``: the tick brings it forward,
@@ -241,11 +245,15 @@ class Gatekeeper:
     def reset(self) -> None:
         """Forget the backup (a new motion)."""
         self.backup: StopCheck | None = None
-        #: The first backup's clearance, at most the safety distance (m): less a tolerance, the
-        #: floor no kept stop's level goes below, so that the tolerance does not add up (None:
-        #: no backup yet).
+        #: The first backup's clearance, at most the safety distance and at least 0 (m): less a
+        #: tolerance, the floor no kept stop's level goes below, so that the tolerance does not
+        #: add up (None: no backup yet). Where the first backup goes in (its clearance below 0:
+        #: on the model a start no brake keeps clear, on a plant counted heavier its pessimistic
+        #: figure), no stop is kept that goes in: the gate sends the backup, a brake, until one
+        #: is verified clear.
         self.anchor: float | None = None
         self._command = "qp"  # the last tick's: its figures are made when read
+        self._lost = False  # an obstacle came at the arm faster than the backup kept clear of
         self._reach: dict[str, float] = {}  # each path's last stop length, the next's guess
 
     @property
@@ -293,8 +301,9 @@ class Gatekeeper:
             bias: The observer's estimate (N m), (nv,), or None.
             near: The points' clearances now (m), (m, o) (the tick's), or None.
         """
-        if self.backup is None:
+        if self.backup is None or self._lost:
             self._first(q, v, t)
+            self._lost = False
         a, q1, v1, stepped = self._step
         flat, dt = self.flat, self.dt  # what the torque does (a clipped one's is not the QP's)
         if not command_step(M, h, tau, q, v, dt, flat, self._L, a, q1, v1, stepped):
@@ -322,6 +331,7 @@ class Gatekeeper:
                 return tau, a.copy()
         if self._hopeless(level):
             self._keep(check, "qp")
+            self._lost = self.verifier.moving  # the next tick starts again from its state
             return tau, a.copy()
         symmetric(M, self._M)
         out = self.law.command(self.backup, q, v, t, self._M, h)
@@ -343,20 +353,23 @@ class Gatekeeper:
         """
         if not self.verifier.moving:
             return self.level
-        b = self.backup
-        return min(self.s.safety_distance, self.verifier.rest_of(b, t - b.start))
+        b, s = self.backup, self.s
+        floor = min(s.safety_distance, b.clearance) - s.stop_tolerance
+        return min(s.safety_distance, self.verifier.rest_of(b, t - b.start, floor))
 
     def _hopeless(self, level: float) -> bool:
         """Whether no verified stop can be had: then the tick's own torque is sent.
 
         The backup cannot be carried out (the torque limits cannot bring the arm to rest and
         hold it: too weak for gravity, say), or an obstacle comes at the arm faster than the
-        backup's stop keeps clear of. With still obstacles a backup that goes in is still kept:
-        no new stop may go in deeper.
+        backup's stop keeps clear of (its rest goes in by more than ``stop_tolerance``; the next
+        tick then starts again from its own state: the straight line's stop, or the plain
+        brake). With still obstacles a backup that goes in is still kept: no new stop may go in
+        deeper.
         """
         if self.backup.why in _NOT_CARRIED_OUT:
             return True
-        return level < 0.0 and self.verifier.moving
+        return level < -self.s.stop_tolerance and self.verifier.moving
 
     def _fit(self, level: float, M, bias) -> Gatekeeper:
         """This tick's figures for :func:`~.tracked_plan.offset_stop`."""
@@ -411,4 +424,4 @@ class Gatekeeper:
             dt=self.dt,
         )
         self.backup = brake if brake.clearance > line.clearance else line
-        self.anchor = min(self.s.safety_distance, self.backup.clearance)
+        self.anchor = min(self.s.safety_distance, max(self.backup.clearance, 0.0))
