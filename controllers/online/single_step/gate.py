@@ -50,12 +50,12 @@ adversarial searches take to say a start can be kept clear). Where even that goe
 counted heavier than the model makes its figure pessimistic: a fast CRS start whose brake the
 heavier count puts 46.7 mm into a wall, which the brake with the observer keeps 0.74 mm clear
 of on the mismatched plant), the level is 0: the gate sends the brake until a stop is verified
-clear, instead of letting the arm anywhere above the pessimistic figure (18.9 mm in, before). What it assumes: the plant is the
-model (the command's acceleration is what the arm does over the period; a plant that is not
-the model takes the arm off the stop by what the disturbance observer has not caught up with);
-the state is now, or its delay is known (``state_delay``: the tick brings it forward,
-:mod:`~controllers.online.predictor`); a moving obstacle moves as its motion says, and the stop
-answers for it until the arm is at rest.
+clear, instead of letting the arm anywhere above the pessimistic figure (18.9 mm in, before).
+What it assumes: the plant is the model (the command's acceleration is what the arm does over
+the period; a plant that is not the model takes the arm off the stop by what the disturbance
+observer has not caught up with); the state is now, or its delay is known (``state_delay``: the
+tick brings it forward, :mod:`~controllers.online.predictor`); a moving obstacle moves as its
+motion says, and the stop answers for it until the arm is at rest.
 """
 
 from __future__ import annotations
