@@ -49,8 +49,9 @@ line's stop or, where that does not hold, the plain brake rolled out on the mode
 adversarial searches take to say a start can be kept clear). Where even that goes in (a plant
 counted heavier than the model makes its figure pessimistic: a fast CRS start whose brake the
 heavier count puts 46.7 mm into a wall, which the brake with the observer keeps 0.74 mm clear
-of on the mismatched plant), the level is 0: the gate sends the brake until a stop is verified
-clear, instead of letting the arm anywhere above the pessimistic figure (18.9 mm in, before).
+of on the mismatched plant), the level is 0 (or, from a start inside, where the arm is): the
+gate sends the brake until a stop is verified clear, instead of letting the arm anywhere above
+the pessimistic figure (18.9 mm in, before).
 What it assumes: the plant is the model (the command's acceleration is what the arm does over
 the period; a plant that is not the model takes the arm off the stop by what the disturbance
 observer has not caught up with); the state is now, or its delay is known (``state_delay``: the
@@ -245,12 +246,13 @@ class Gatekeeper:
     def reset(self) -> None:
         """Forget the backup (a new motion)."""
         self.backup: StopCheck | None = None
-        #: The first backup's clearance, at most the safety distance and at least 0 (m): less a
-        #: tolerance, the floor no kept stop's level goes below, so that the tolerance does not
-        #: add up (None: no backup yet). Where the first backup goes in (its clearance below 0:
-        #: on the model a start no brake keeps clear, on a plant counted heavier its pessimistic
-        #: figure), no stop is kept that goes in: the gate sends the backup, a brake, until one
-        #: is verified clear.
+        #: The first backup's clearance, at most the safety distance, and at least 0 or the
+        #: arm's clearance where it started if that is in (m): less a tolerance, the floor no
+        #: kept stop's level goes below, so that the tolerance does not add up (None: no backup
+        #: yet). Where the first backup goes in from a start outside (on the model a start no
+        #: brake keeps clear, on a plant counted heavier its pessimistic figure), no stop is
+        #: kept that goes in: the gate sends the backup, a brake, until one is verified clear;
+        #: from a start inside, none that goes deeper.
         self.anchor: float | None = None
         self._command = "qp"  # the last tick's: its figures are made when read
         self._lost = False  # an obstacle came at the arm faster than the backup kept clear of
@@ -424,4 +426,5 @@ class Gatekeeper:
             dt=self.dt,
         )
         self.backup = brake if brake.clearance > line.clearance else line
-        self.anchor = min(self.s.safety_distance, max(self.backup.clearance, 0.0))
+        now = self.verifier.at_rest(q, t, -np.inf).clearance  # where the arm is
+        self.anchor = min(self.s.safety_distance, max(self.backup.clearance, min(now, 0.0)))
