@@ -68,7 +68,27 @@ CASES = [
     ("planar_mismatch_local_case", "local", GATE),
     ("planar_mismatch_single_step_case", "single-step", GATE),
     ("planar_mismatch_single_step_case_2", "single-step", GATE),
+    ("crs_mismatch_local_case_4", "local", GATE),  # 18.9 mm in with the level at the brake's
 ]
+
+
+def test_the_level_stays_at_0_where_the_heavier_count_puts_the_first_brake_in(monkeypatch):
+    """The first backup, the brake counted on a plant 20 % heavier, goes 46.7 mm in; the
+    observed brake keeps 0.74 mm clear. With the level anchored at the brake's figure the
+    look-ahead form went 18.9 mm in on the mismatched plant; held at 0 it keeps out."""
+    from controllers.online.single_step.gate import Gatekeeper
+
+    first = Gatekeeper._first
+    anchors = []
+
+    def watched(self, q, v, t):
+        first(self, q, v, t)
+        anchors.append((self.backup.clearance, self.anchor))
+
+    monkeypatch.setattr(Gatekeeper, "_first", watched)
+    assert _run("crs_mismatch_local_case_4", "local", **GATE, **TOLD) >= 0.0
+    clearance, anchor = anchors[0]
+    assert clearance < -0.04 and anchor == 0.0
 
 
 @pytest.mark.parametrize("name", [c[0] for c in CASES])
