@@ -133,3 +133,20 @@ def test_the_gate_keeps_the_arm_out_despite_the_observers_lag(name, form):
 @pytest.mark.parametrize(("name", "form"), LAGGED)
 def test_the_lagged_cases_stay_within_the_stated_margin(name, form):
     assert _run(name, form, **GATE, **TOLD) >= -MISMATCH_MARGIN
+
+
+def test_the_witness_keeps_the_case_past_the_margin_clear():
+    sc = read_scenario(DATA / "crs_mismatch_single_step_case_4.toml")
+    brake = controllers.run(sc, method="observed-brake", plant="mismatch")
+    assert brake.metrics["min_clearance"] >= 0.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="issue 33: past the stated margin")
+def test_the_single_step_form_keeps_the_crs_case_4_within_the_margin():
+    """The fresh search on the final gate (seed 8): 3.78 mm in, the observed brake 0.21 mm
+    clear. It kept out (+0.004 mm) with the level at the first brake's figure, the rule that let
+    ``crs_mismatch_local_case_4`` 18.9 mm in: holding the level at 0 sends the gate's brake,
+    which on this plant goes in."""
+    assert (
+        _run("crs_mismatch_single_step_case_4", "single-step", **GATE, **TOLD) >= -MISMATCH_MARGIN
+    )
