@@ -146,20 +146,6 @@ def test_a_moving_box_is_taken_where_it_will_be(panda):
     assert near >= 2
 
 
-def test_the_slack_is_added_to_every_figure(panda):
-    pairs = CollisionPairs(panda, [TABLE, BOX], self_collision=True)
-    plain = GeometryClearance(panda.model, pairs)
-    slack = GeometryClearance(panda.model, pairs, slack=0.005)
-    q = pin.neutral(panda.model)
-    assert slack.now(q, 0.0) == pytest.approx(plain.now(q, 0.0) + 0.005, abs=1e-12)
-    path, end = next(_stops(panda, np.random.default_rng(2), 1))
-    s = np.linspace(0.0, end, 5)
-    Q = np.array([path.state(panda.model, x)[0] for x in s])
-    a = plain.along(path, s, Q, lambda x: 0.0 * x, -np.inf)
-    b = slack.along(path, s, Q, lambda x: 0.0 * x, -np.inf)
-    assert b == pytest.approx(a + 0.005, abs=1e-12)
-
-
 def test_a_stop_that_dips_toward_a_slab_between_its_samples_is_bounded_to_second_order(panda):
     """The elbow swings the hand through its lowest point, 4.3 mm over a slab, between samples
     5 cm and 3 cm above it: the planes' bound with its sag stays below the truth, and is tight

@@ -152,8 +152,6 @@ class GeometryClearance:
         hold: How long (s) the arm at rest after a stop is checked against moving obstacles.
         error: How much heavier than the model the plant may be (a fraction): each pair's
             approach over the stop is lengthened by it (:func:`~.kernels.robust`).
-        slack: How much nearer than the level the pairs may come (m): every clearance this side
-            gives is the pairs' own plus ``slack`` (0: held to the level, as the points are).
 
     Attributes:
         levers: Each pair's levers (m), (P, nv): a self pair's two bodies' added.
@@ -167,7 +165,6 @@ class GeometryClearance:
         refinements: int = 6,
         hold: float = 0.25,
         error: float = 0.0,
-        slack: float = 0.0,
     ) -> None:
         self.model, self.data, self.pairs = model, model.createData(), pairs
         self.geometry, self.request = pairs.geometry, pairs.request
@@ -179,7 +176,7 @@ class GeometryClearance:
         other = np.where(self.own[:, None], bodies[self.second % len(bodies)], 0.0)
         self.levers = bodies[self.first] + other
         self.count, self.empty = len(keep), len(keep) == 0
-        self.refinements, self.hold, self.error, self.slack = refinements, hold, error, slack
+        self.refinements, self.hold, self.error = refinements, hold, error
         self._twins = pairs.twins
         obstacle = ~self.own  # a pair's second is an obstacle (else a body)
         moves = np.array([*(bool(ob.moving) for ob in pairs.obstacles), False])
@@ -307,11 +304,10 @@ class GeometryClearance:
         """
         if self.empty:
             return np.inf
-        own = self._along(path, s, Q, times, floor - self.slack, d0, error)
-        return own + self.slack
+        return self._along(path, s, Q, times, floor, d0, error)
 
     def _along(self, path, s, Q, times, floor: float, d0, error) -> float:
-        """:meth:`along` in the pairs' own distances (no slack)."""
+        """:meth:`along`, the pairs there."""
         error = self.error if error is None else error
         s = np.asarray(s, dtype=float)
         t = times(s)
@@ -394,13 +390,13 @@ class GeometryClearance:
             R, p = self._placed(q)  # the arm at rest: placed once, the obstacle at each time
             D = np.array([self._coal(R, p, float(x), which)[0] for x in t])
             low = min(low, float(np.minimum(D.min(), (0.5 * (D[:-1] + D[1:] - moved)).min())))
-        return low + self.slack
+        return low
 
     def now(self, q: np.ndarray, t: float) -> float:
         """The lowest clearance at ``q`` (rad) and ``t`` (s) (m): coal for every pair."""
         if self.empty:
             return np.inf
-        return float(self.exact(q, t, np.arange(self.count)).min()) + self.slack
+        return float(self.exact(q, t, np.arange(self.count)).min())
 
 
 def _pick(sample: _Sample, n: int) -> _Sample:
